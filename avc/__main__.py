@@ -1,0 +1,5 @@
+import sys
+
+from avc.cli import main
+
+sys.exit(main())
