@@ -45,3 +45,55 @@ class ModalPlant:
         den = s * s + 2.0 * self.zeta[None, :] * self.omega_rad_s[None, :] * s + self.omega_rad_s[None, :] ** 2
         g = 1.0 / den  # (n_f, n)
         return np.einsum("om,fm,mi->foi", c, g, b)
+
+
+@dataclass(frozen=True)
+class ModalSolution:
+    """Mass-normalised modes: phi^T M phi = I, phi^T K phi = diag(omega^2)."""
+
+    omega_rad_s: np.ndarray   # (n,), rigid-body modes set to exactly 0
+    phi: np.ndarray           # (N, n)
+    zeta: np.ndarray          # (n,)
+
+    @property
+    def f_hz(self) -> np.ndarray:
+        return self.omega_rad_s / (2 * np.pi)
+
+
+def modal_solution(M: np.ndarray, K: np.ndarray, zeta: float = 0.05, rigid_below_hz: float = 0.1) -> ModalSolution:
+    """Solve K phi = w^2 M phi with scipy.linalg.eigh; mass-normalised; modes below
+    ``rigid_below_hz`` are rigid-body (omega = 0, zeta = 0); the others get modal damping ``zeta``."""
+    from scipy.linalg import eigh
+
+    lam, phi = eigh(K, M)
+    lam = np.where(lam < 0, 0.0, lam)
+    omega = np.sqrt(lam)
+    rigid = omega < 2 * np.pi * rigid_below_hz
+    omega = np.where(rigid, 0.0, omega)
+    # fix the sign of each mode so the largest entry is positive (deterministic output)
+    idx = np.argmax(np.abs(phi), axis=0)
+    sgn = np.sign(phi[idx, np.arange(phi.shape[1])])
+    phi = phi * sgn
+    z = np.where(rigid, 0.0, float(zeta))
+    return ModalSolution(omega_rad_s=omega, phi=phi, zeta=z)
+
+
+def damping_matrix(M: np.ndarray, ms: ModalSolution) -> np.ndarray:
+    """C = M Phi diag(2 zeta omega) Phi^T M (the physical damping of the modal model)."""
+    MP = M @ ms.phi
+    return MP @ np.diag(2 * ms.zeta * ms.omega_rad_s) @ MP.T
+
+
+def state_space(plant: ModalPlant):
+    """The modal plant as a python-control state space: states [q; q'], outputs = displacements."""
+    import control
+
+    n = plant.n_modes
+    W = np.diag(plant.omega_rad_s)
+    Z = np.diag(plant.zeta)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-W @ W, -2 * Z @ W]])
+    B = np.vstack([np.zeros_like(plant.b_modal), plant.b_modal])
+    C = np.hstack([plant.c_disp, np.zeros_like(plant.c_disp)])
+    D = np.zeros((plant.c_disp.shape[0], plant.b_modal.shape[1]))
+    return control.ss(A, B, C, D, inputs=list(plant.input_names) or None,
+                      outputs=list(plant.output_names) or None)
