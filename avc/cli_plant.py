@@ -37,6 +37,8 @@ def register(sub) -> None:
     p.add_argument("--f-max-hz", type=float, default=None, help="band end [Hz] (default 1000)")
     p.add_argument("--points", type=int, default=None, help="number of frequency points (default 901)")
     p.add_argument("--variant", default=None, help="single (paper, default) or reaction (force pair on housing)")
+    p.add_argument("--concepts", default=",".join(CONCEPTS),
+                   help=f"comma-separated subset of {','.join(CONCEPTS)} (default: all)")
     p.add_argument("--out", metavar="DIR", default=None, help="write concepts.json, concepts.csv and the plots")
     p.add_argument("--json", action="store_true", help="print the JSON result")
     p.set_defaults(func=cmd_concepts)
@@ -65,8 +67,6 @@ def cmd_modes(args) -> int:
 
     scn = _scenario(args)
     if args.list_keys:
-        from dataclasses import fields
-
         for key in all_keys():
             section, name = key.split(".")
             print(f"{key} = {getattr(getattr(scn, section), name)!r}")
@@ -96,9 +96,8 @@ def _concepts_csv(js) -> str:
         for k in ("voltage_v", "current_a", "power_va"):
             if k in d:
                 cols.append((f"{c}_{k}", d[k]))
-    for c, v in js["si_db"].items():
-        if c in ("c1_force", "c2"):
-            cols.append((f"si_{'c2' if c == 'c2' else 'c1_c3_c4'}_db", v))
+    si = {("si_c2_db" if c == "c2" else "si_c1_c3_c4_db"): v for c, v in js["si_db"].items()}
+    cols.extend(sorted(si.items()))
     wr.writerow([n for n, _ in cols])
     for row in zip(*[v for _, v in cols]):
         wr.writerow([f"{x:.9g}" for x in row])
@@ -110,7 +109,13 @@ def cmd_concepts(args) -> int:
 
     _check_variant(args.variant)
     scn = _scenario(args)
-    study = concept_study(scn, args.f_min_hz, args.f_max_hz, args.points, args.variant)
+    concepts = tuple(c.strip() for c in args.concepts.split(",") if c.strip())
+    for c in concepts:
+        if c not in CONCEPTS:
+            raise InputError(f"--concepts: unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}")
+    if not concepts:
+        raise InputError(f"--concepts: give at least one of {', '.join(CONCEPTS)}")
+    study = concept_study(scn, args.f_min_hz, args.f_max_hz, args.points, args.variant, concepts)
     js = to_jsonable(study_json(study))
     js["scenario"] = scn.name
     js["summary"] = band_summary(study)

@@ -1,0 +1,25 @@
+import os
+import subprocess
+import sys
+
+import pytest
+
+from avc.scenario import load_scenario
+
+
+@pytest.fixture(scope="session")
+def baseline():
+    return load_scenario()
+
+
+def run_cli(*args, timeout=300):
+    """Run ``python -m avc ARGS`` as a subprocess; returns CompletedProcess (text)."""
+    env = dict(os.environ)
+    env.setdefault("MPLBACKEND", "Agg")
+    return subprocess.run([sys.executable, "-m", "avc", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.fixture
+def cli():
+    return run_cli
