@@ -1,0 +1,92 @@
+"""The plant commands as a user runs them (subprocess): JSON shape, files, bad input -> one line, exit 2."""
+import json
+
+import numpy as np
+import pytest
+
+
+def test_modes_json(cli):
+    r = cli("modes", "--json")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    assert js["n_dof"] == 75 and len(js["modes"]) == 75
+    f = [m["f_hz"] for m in js["modes"]]
+    assert f == sorted(f) and f[0] == 0.0 and js["modes"][0]["label"] == "rigid-body roll"
+    assert any(150 < m["f_hz"] < 260 and m["label"].startswith("torsion, gear pair") for m in js["modes"])
+    r2 = cli("modes", "--json", "--concept2")
+    assert json.loads(r2.stdout)["n_dof"] == 76
+
+
+def test_concepts_json_and_out_folder(cli, tmp_path):
+    out = tmp_path / "rep"
+    r = cli("concepts", "--json", "--out", str(out), "--points", "181")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    assert len(js["f_hz"]) == 181 and js["f_hz"][0] == 100.0 and js["f_hz"][-1] == 1000.0
+    assert set(js["concepts"]) == {"c1_torque", "c1_force", "c2", "c3", "c4"}
+    for c, d in js["concepts"].items():
+        assert len(d["force_n"]) == 181 and all(v > 0 for v in d["force_n"])
+        assert ("voltage_v" in d) == (c in ("c3", "c4"))
+    for c in ("c3", "c4"):
+        assert {"current_a", "power_va"} <= set(js["concepts"][c])
+    assert len(js["housing_accel_te_db"]) == 181 and set(js["si_db"]) == set(js["concepts"])
+    assert 400 < js["crosspoint_hz"] < 700 and js["variant"] == "single"
+    assert json.loads((out / "concepts.json").read_text()) == js
+    csv_lines = (out / "concepts.csv").read_text().splitlines()
+    assert len(csv_lines) == 182 and csv_lines[0].startswith("f_hz,")
+    for name in ("fig08_mesh_force", "fig09_housing_response", "fig10_required_force", "fig11_piezo",
+                 "fig13_sensitivity_index"):
+        assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [p for p in out.iterdir() if p.name.startswith(".")], "no temporary files left"
+
+
+def test_concepts_is_deterministic_and_human_table(cli):
+    a = cli("concepts", "--json", "--points", "91")
+    b = cli("concepts", "--json", "--points", "91")
+    assert a.stdout == b.stdout
+    h = cli("concepts")
+    assert h.returncode == 0 and "cross-point" in h.stdout and "c3 [N]" in h.stdout
+
+
+def test_reaction_variant_reports_its_variant(cli):
+    js = json.loads(cli("concepts", "--json", "--variant", "reaction", "--points", "91").stdout)
+    assert js["variant"] == "reaction"
+    assert js["crosspoint_hz"] is None and js["crosspoint_reason"]
+
+
+def test_parametric_json(cli):
+    r = cli("parametric", "--json")
+    assert r.returncode == 0, r.stderr
+    cases = json.loads(r.stdout)["cases"]
+    assert [(c["shaft_diameter_mm"], c["bearing_stiffness_scale"]) for c in cases] == \
+        [(9.52, 1.0), (6.35, 1.0), (12.7, 1.0), (9.52, 0.5), (9.52, 2.0)]
+    cp = {c["shaft_diameter_mm"]: c["crosspoint_hz"] for c in cases if c["bearing_stiffness_scale"] == 1.0}
+    assert cp[6.35] < cp[9.52] < cp[12.7]
+    # the paper: bearing stiffness barely moves the cross-point (here within 2 %)
+    base = cp[9.52]
+    for c in cases:
+        if c["bearing_stiffness_scale"] != 1.0:
+            assert abs(c["crosspoint_hz"] / base - 1) < 0.02
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("concepts", "--set", "rotor.bearing_k_n_per_m=-2e7"), "rotor.bearing_k_n_per_m"),
+    (("concepts", "--set", "rotor.mesh_k_n_per_m=nan"), "rotor.mesh_k_n_per_m"),
+    (("concepts", "--set", "rotor.not_a_key=1"), "rotor.not_a_key"),
+    (("concepts", "--concepts", "c1_torque,c7"), "c7"),
+    (("concepts", "--variant", "diagonal"), "diagonal"),
+    (("concepts", "--f-min-hz", "800", "--f-max-hz", "300"), "empty band"),
+    (("concepts", "--f-min-hz", "nan"), "--f-min-hz"),
+    (("concepts", "--points", "1"), "--points"),
+    (("modes", "--scenario", "/nonexistent/s.toml"), "not found"),
+    (("parametric", "--variant", "x"), "variant"),
+    (("concepts", "--points", "many"), "--points"),
+])
+def test_bad_input_one_line_exit_2(cli, args, needle, tmp_path):
+    r = cli(*args, "--out", str(tmp_path / "o")) if args[0] == "concepts" else cli(*args)
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert needle in lines[0] and "Traceback" not in r.stderr
+    assert r.stdout == ""
+    assert not (tmp_path / "o").exists(), "a failed run writes nothing"
