@@ -1,0 +1,186 @@
+"""numba kernels of the adaptive controllers: arrays and scalars only, no validation.
+
+Sign convention everywhere: e = d + S*u, update w <- (1 - mu beta) w - mu_eff e r_hat.
+Normalised step: mu_eff = mu_bar / (eps + ||r_hat||^2).
+
+Buffers use the "double buffer" layout: a history of length L lives in an array of length 2L;
+the newest sample is at ``pos`` and at ``pos + L``, so ``buf[pos:pos+L]`` is x(n), x(n-1), ...,
+x(n-L+1) without wrapping. ``push`` moves pos one step back (mod L) and writes both copies.
+
+Every kernel has a plain-Python twin in ``controllers/reference.py`` (tested to < 1e-12).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Compiler flags, in one place. fastmath without 'nnan'/'ninf': divergence checks rely on NaN/inf
+# comparisons behaving as IEEE says. 'reassoc' lets LLVM vectorise the dot products.
+FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
+JIT = dict(cache=True, fastmath=FASTMATH, nogil=True)
+
+
+@njit(inline="always", **JIT)
+def push(buf, pos, length, x):
+    """Insert x as the newest sample; returns the new pos."""
+    pos -= 1
+    if pos < 0:
+        pos = length - 1
+    buf[pos] = x
+    buf[pos + length] = x
+    return pos
+
+
+@njit(inline="always", **JIT)
+def dot_buf(w, buf, pos, n):
+    """sum_k w[k] * buf[pos + k], k < n."""
+    acc = 0.0
+    for k in range(n):
+        acc += w[k] * buf[pos + k]
+    return acc
+
+
+@njit(inline="always", **JIT)
+def energy_buf(buf, pos, n):
+    acc = 0.0
+    for k in range(n):
+        v = buf[pos + k]
+        acc += v * v
+    return acc
+
+
+@njit(inline="always", **JIT)
+def lms_update(w, buf, pos, n, leak, g):
+    """w[k] <- leak * w[k] - g * buf[pos + k]."""
+    for k in range(n):
+        w[k] = leak * w[k] - g * buf[pos + k]
+
+
+@njit(**JIT)
+def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):
+    """FIR FxLMS with an FIR secondary path (no plant model): the controller-level kernel.
+
+    x (N,) reference, d (N,) disturbance at the error sensor, s (Ms,) true secondary path FIR,
+    shat (Mh,) its model, L taps, m2 (N,) sensor noise (or length 0).
+    u(n) = w(n).x_buf;  e(n) = d(n) + sum_j s[j] u(n-j) + m2(n);  r_hat(n) = sum_j shat[j] x(n-j);
+    w(n+1) = (1 - mu beta) w(n) - mu_eff e(n) r_hat_buf(n). Returns (e, u, w).
+    """
+    n_s = x.shape[0]
+    ms = s.shape[0]
+    mh = shat.shape[0]
+    lx = max(L, mh)
+    xb = np.zeros(2 * lx)
+    rb = np.zeros(2 * L)
+    ub = np.zeros(2 * ms)
+    w = np.zeros(L)
+    e = np.zeros(n_s)
+    u = np.zeros(n_s)
+    px = 0
+    pr = 0
+    pu = 0
+    leak = 1.0 - mu * beta
+    has_m2 = m2.shape[0] > 0
+    for n in range(n_s):
+        px = push(xb, px, lx, x[n])
+        un = dot_buf(w, xb, px, L)
+        u[n] = un
+        pu = push(ub, pu, ms, un)
+        en = d[n] + dot_buf(s, ub, pu, ms)
+        if has_m2:
+            en += m2[n]
+        e[n] = en
+        pr = push(rb, pr, L, dot_buf(shat, xb, px, mh))
+        g = mu
+        if normalized:
+            g = mu / (eps + energy_buf(rb, pr, L))
+        lms_update(w, rb, pr, L, leak, g * en)
+    return e, u, w
+
+
+@njit(**JIT)
+def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
+    """Narrowband FxLMS, two weights per harmonic, Shat a complex gain per harmonic.
+
+    c, sn (H, N): cos and sin references; d (N,); s (Ms,) true secondary path FIR;
+    g_re, g_im (H,): Shat(e^{j h w}). Filtered references r_c = Re(G) c - Im(G) s,
+    r_s = Im(G) c + Re(G) s. u = sum_h a_h c_h + b_h s_h. Returns (e, u, a, b).
+    """
+    nh = c.shape[0]
+    n_s = c.shape[1]
+    ms = s.shape[0]
+    ub = np.zeros(2 * ms)
+    a = np.zeros(nh)
+    b = np.zeros(nh)
+    rc = np.zeros(nh)
+    rs = np.zeros(nh)
+    e = np.zeros(n_s)
+    u = np.zeros(n_s)
+    pu = 0
+    leak = 1.0 - mu * beta
+    has_m2 = m2.shape[0] > 0
+    for n in range(n_s):
+        un = 0.0
+        for h in range(nh):
+            un += a[h] * c[h, n] + b[h] * sn[h, n]
+        u[n] = un
+        pu = push(ub, pu, ms, un)
+        en = d[n] + dot_buf(s, ub, pu, ms)
+        if has_m2:
+            en += m2[n]
+        e[n] = en
+        nrm = 0.0
+        for h in range(nh):
+            rc[h] = g_re[h] * c[h, n] - g_im[h] * sn[h, n]
+            rs[h] = g_im[h] * c[h, n] + g_re[h] * sn[h, n]
+            nrm += rc[h] * rc[h] + rs[h] * rs[h]
+        g = mu
+        if normalized:
+            g = mu / (eps + nrm)
+        for h in range(nh):
+            a[h] = leak * a[h] - g * en * rc[h]
+            b[h] = leak * b[h] - g * en * rs[h]
+    return e, u, a, b
+
+
+@njit(**JIT)
+def phasor_lms_batch(d_c, s_c, shat_c, delay, mu, beta, amp, n_steps, w0):
+    """The tonal loop in phasor form (complex reference of amplitude ``amp``, rotating frame).
+
+    u(n) = W(n) amp;  E(n) = d_c + s_c u(n - delay);  W(n+1) = (1 - mu beta) W(n) - mu E(n) conj(shat_c amp).
+    Characteristic equation z^{D+1} - z^D + a e^{j phi} = 0, a e^{j phi} = mu amp^2 conj(shat_c) s_c
+    (beta = 0). Returns (W history (n_steps + 1,), E history (n_steps,)), complex.
+    """
+    wh = np.zeros(n_steps + 1, dtype=np.complex128)
+    eh = np.zeros(n_steps, dtype=np.complex128)
+    wh[0] = w0
+    leak = 1.0 - mu * beta
+    gr = mu * np.conj(shat_c) * amp
+    for n in range(n_steps):
+        if n - delay >= 0:
+            ud = wh[n - delay] * amp
+        else:
+            ud = 0.0 + 0.0j
+        en = d_c + s_c * ud
+        eh[n] = en
+        wh[n + 1] = leak * wh[n] - gr * en
+    return wh, eh
+
+
+@njit(**JIT)
+def nlms_identify(v, y, m, mu_bar, eps):
+    """Offline identification of an FIR model (m taps) of the path v -> y by normalised LMS.
+
+    f(n) = y(n) - shat . v_buf(n);  shat <- shat + mu_bar f v_buf / (eps + ||v_buf||^2).
+    Returns (shat, f)."""
+    n_s = v.shape[0]
+    vb = np.zeros(2 * m)
+    sh = np.zeros(m)
+    f = np.zeros(n_s)
+    pv = 0
+    for n in range(n_s):
+        pv = push(vb, pv, m, v[n])
+        fn = y[n] - dot_buf(sh, vb, pv, m)
+        f[n] = fn
+        g = mu_bar * fn / (eps + energy_buf(vb, pv, m))
+        lms_update(sh, vb, pv, m, 1.0, -g)
+    return sh, f
