@@ -115,7 +115,16 @@ def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, vari
     for c in concepts:
         if c not in CONCEPTS:
             raise InputError(f"unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}")
-    f = np.linspace(f_min_hz, f_max_hz, int(points))
+    return study_on_grid(scn, np.linspace(f_min_hz, f_max_hz, int(points)), variant, concepts)
+
+
+def study_on_grid(scn: Scenario, f_hz, variant: str = "single", concepts=CONCEPTS) -> ConceptStudy:
+    """The concept study on any frequency grid ``f_hz`` (Hz, > 0); see :func:`concept_study`."""
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise InputError("frequencies must be finite and > 0 Hz")
+    if variant not in VARIANTS:
+        raise InputError(f"--variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
     w = 2 * np.pi * f
     te = scn.excitation.te_amplitude_m
     plants = {"baseline": RotorFRF.build(scn.rotor)}
