@@ -1,0 +1,465 @@
+"""Study layer of the internal-resonance absorber (Jin et al. 2022): design constants, slow flow
+(Table 3, Figs. 3, 6, 7, 8) and the time-domain cases of Figs. 4-5 and Sec. 5.2-5.3, each result
+beside the paper's claim, with the assumptions of absorber.md (d) that were used.
+
+SI inside; µm only in the ``*_um`` output keys. The paper's time-domain numbers are not expected to
+reproduce (absorber.md (e)): the physics is reported as found, never tuned.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from avc.absorber_scenario import AbsorberScenario
+from avc.errors import InputError
+from avc.io import atomic_savefig, atomic_savez
+from plant import absorber as A
+
+CASES = ("fig5", "transient", "periodic", "te")
+MODELS = A.MODELS
+
+# Table 3 of the paper: Δa1 (x 1e-5) against σ
+PAPER_TABLE3 = {-0.4: 3.254, -0.35: 3.754, -0.3: 4.345, -0.25: 5.036, -0.2: 5.842, -0.15: 6.749,
+                -0.1: 7.773, -0.05: 8.865, 0.0: 10.0, 0.05: 8.860, 0.1: 7.772, 0.15: 6.756,
+                0.2: 5.841, 0.25: 5.037, 0.3: 4.343, 0.35: 3.754}
+PAPER_BANDWIDTH = (-1.4, 1.4)
+
+ASSUMPTIONS = {
+    1: "Table 1 'Meshing damping (kg mm^2)' 43.52/212.96 read as inertias Ip, Ig",
+    2: "k0 = 6.89e4 N/mm (Table 1) for omega1, k and the slow flow; time domain run with 6.67e4 and 6.89e4",
+    3: "base radii Rb = m z cos(25 deg)/2: Rp = 22.658 mm, Rg = 33.987 mm",
+    4: "km = k0 + k1 cos(omega_m t), k1 = 3.121e7 N/m, omega_m = 20 x 800 = 16000 rad/s",
+    5: "800 rad/s is the pinion speed; gear speed 533.3 rad/s",
+    6: "xi2 omega2 (not xi1 omega2) in D1 a2",
+    7: "xi1 = 5e-4 in the slow flow; cm = 0.2 N s/m in the time domain",
+    8: "Fig. 6 xi values read both as printed (i) and as physical, xi/eps (ii)",
+    9: "Eq. (2) with a free pinion is the default model; Eqs. (12)-(13) the 'paper' variant",
+    10: "free pinion driven by Tp = Tg Rp/Rg, starting at 800 rad/s",
+    11: "'without absorber' = absorber locked at x = 0 (Ig + m r^2 kept)",
+    12: "initial states: Fig. 5 (i) static equilibrium, (ii) unloaded start; Sec. 5.2 readings A, B, C",
+    13: "k = 2.32e4 N/mm as quoted (omega2 = 34059 rad/s)",
+    14: "amplitude = half peak-to-peak of delta over 20 ms (Figs. 5, 11, 12) or 5 ms (Sec. 5.2) ending at the check time",
+    15: "half-power bandwidth by both max/2 and max/sqrt(2)",
+    16: "mu^2 x centrifugal softening kept in the time domain, dropped in the slow flow",
+}
+CASE_ASSUMPTIONS = {"fig5": (1, 2, 3, 4, 5, 9, 10, 11, 12, 13, 14), "transient": (1, 2, 3, 5, 9, 10, 11, 12, 13, 14),
+                    "periodic": (1, 2, 3, 4, 5, 9, 10, 11, 12, 13, 14), "te": (1, 2, 3, 4, 5, 9, 10, 11, 12, 13, 14)}
+TE_SIGN = "mesh force km (delta - e) + cm (delta' - e'), e = e0 + e1 sin(omega_m t): positive e relieves the mesh"
+
+# the paper's claims: (check time s, without µm, with µm); None where the paper gives no number
+PAPER_CLAIMS = {
+    "fig5": {"initial": None, "checks": [(8.0, 39.01, 26.48)], "source": "Sec. 4.1, Fig. 5"},
+    "transient": {"initial": 20.5, "checks": [(0.3, None, {1.0: 13.5, 9.5: 4.0})], "source": "Sec. 5.2, Fig. 10"},
+    "periodic": {"initial": 37.0, "checks": [(2.0, 32.0, 27.5), (6.0, 30.5, 22.0)], "source": "Sec. 5.3, Fig. 11"},
+    "te": {"initial": 68.5, "checks": [(2.0, 59.5, 48.0), (4.0, 52.0, 39.0)], "source": "Sec. 5.3, Fig. 12"},
+}
+
+
+def _check_model(model):
+    if model not in MODELS:
+        raise InputError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+
+
+# ------------------------------------------------------------------------------------------------
+# params
+# ------------------------------------------------------------------------------------------------
+def params_report(scn: AbsorberScenario, model: str = "eq2") -> dict:
+    """Design and modal constants (SI, nondimensional where stated) with the paper's values beside."""
+    _check_model(model)
+    p = scn.params
+    mc = A.modal_constants(p, model)
+    xs, ds = A.static_offsets(p)
+    out = {
+        "model": model,
+        "omega1_rad_s": mc["omega1_rad_s"], "paper_omega1_rad_s": 3.4026e4,
+        "omega1_k0_6p67e7_rad_s": mc["omega1_k0_6p67e7_rad_s"],
+        "omega2_rad_s": mc["omega2_rad_s"],
+        "k_n_per_m": mc["k_tuned_n_per_m"], "paper_k_n_per_m": 2.32e7, "k_used_n_per_m": p.k_n_per_m,
+        "c_n_s_per_m": mc["c_xi2_0p007_n_s_per_m"], "paper_c_n_s_per_m": 9.5, "c_used_n_s_per_m": p.c_n_s_per_m,
+        "xi1_from_cm": mc["xi1"], "xi1_slow": p.xi1_slow, "xi2": mc["xi2"],
+        "mbar": mc["mbar"], "mu": mc["mu"], "mu_hat": mc["mu_hat"], "epsilon": p.epsilon,
+        "P": mc["P"], "Q": mc["Q"], "kappa": mc["kappa"], "kappa_phys_rad_s": mc["kappa_phys_rad_s"],
+        "v": mc["v"], "kappa_paper_model": A.modal_constants(p, "paper")["kappa"],
+        "kappa_eq2_model": A.modal_constants(p, "eq2")["kappa"],
+        "omega_clamped_pinion_rad_s": mc["omega_clamped_pinion_rad_s"],
+        "detuning_rad_s": mc["detuning_rad_s"],
+        "rp_m": p.rp_m, "rg_m": p.rg_m, "ig_star_kg_m2": p.ig_star_kg_m2, "me_kg": p.me_kg,
+        "omega_g_rad_s": p.omega_g_rad_s, "tp_n_m": p.tp_balanced_n_m,
+        "x_s_m": xs, "delta_s_m": ds,
+        "linear_locked_rad_s": A.linear_frequencies(p, locked=True).tolist(),
+        "linear_free_rad_s": A.linear_frequencies(p).tolist(),
+        "step_s": A.step_size(p.with_(k1_n_per_m=scn.get("operation", "k1_n_per_m")),
+                              scn.get("time", "n_per_period"))[0],
+        "assumptions": [ASSUMPTIONS[i] for i in (1, 2, 3, 5, 6, 7, 9, 13)],
+    }
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# slow flow
+# ------------------------------------------------------------------------------------------------
+def sigma_grid(sigma_min: float, sigma_max: float, sigma_step: float) -> np.ndarray:
+    """Inclusive σ grid; validates the range (InputError on NaN, step <= 0, empty range)."""
+    for name, v in (("sigma-min", sigma_min), ("sigma-max", sigma_max), ("sigma-step", sigma_step)):
+        if not math.isfinite(v):
+            raise InputError(f"--{name} must be finite, got {v!r}")
+    if sigma_step <= 0:
+        raise InputError(f"--sigma-step must be > 0, got {sigma_step:g}")
+    if sigma_max < sigma_min:
+        raise InputError(f"empty sigma range: --sigma-max {sigma_max:g} < --sigma-min {sigma_min:g}")
+    n = int(math.floor((sigma_max - sigma_min) / sigma_step + 1e-9)) + 1
+    if n > 100001:
+        raise InputError(f"too many sigma points ({n}); use a larger --sigma-step")
+    return np.round(sigma_min + sigma_step * np.arange(n), 12)
+
+
+def slowflow_study(scn: AbsorberScenario, model: str = "paper", sigma_min: float = -0.4,
+                   sigma_max: float = 0.35, sigma_step: float = 0.05) -> dict:
+    """Δa1(σ) (closed form and the numerical slow flow over 0..t1_end), bandwidth (both criteria,
+    closed form and from the samples), Fig. 6 decay rates (both readings), ξ2 of fastest decay,
+    next to the paper's Table 3 and bandwidth. Amplitudes nondimensional; Δa1 also x 1e-5."""
+    _check_model(model)
+    p = scn.params
+    sig = sigma_grid(sigma_min, sigma_max, sigma_step)
+    t1 = scn.get("slowflow", "t1_end")
+    closed = A.delta_a1_closed(p, sig, model)
+    numeric = A.delta_a1_numeric(p, sig, model, T1_end=t1, n_out=int(min(200001, max(2001, 20 * t1))))
+    paper = [PAPER_TABLE3.get(round(float(s), 6)) for s in sig]
+    xi2 = scn.get("slowflow", "fig6_xi2")
+    mc = A.modal_constants(p, model)
+    return {
+        "model": model,
+        "sigma": sig.tolist(),
+        "delta_a1": (numeric * 1e5).tolist(),
+        "delta_a1_units": "x 1e-5 (a1 nondimensional, a1(0) = a10)",
+        "delta_a1_closed": (closed * 1e5).tolist(),
+        "paper_table3": paper,
+        "paper_table3_full": {str(k): v for k, v in PAPER_TABLE3.items()},
+        "kappa": mc["kappa"], "v": mc["v"], "P": mc["P"], "Q": mc["Q"], "a10": p.a10,
+        "epsilon": p.epsilon, "t1_end": t1,
+        "bandwidth": {**A.bandwidth(p, model), "from_samples": A.bandwidth_from_samples(sig, numeric)},
+        "paper_bandwidth": list(PAPER_BANDWIDTH),
+        "decay": {"xi2": list(xi2),
+                  "rate_printed": A.decay_rate(p, xi2, model, reading="printed").tolist(),
+                  "rate_scaled": A.decay_rate(p, xi2, model, reading="scaled").tolist(),
+                  "rate_units": "per unit slow time T1 = eps omega1 t",
+                  "optimum_printed": A.optimal_xi2(p, model, "printed"),
+                  "optimum_scaled": A.optimal_xi2(p, model, "scaled"),
+                  "paper_best_xi2": 0.007},
+        "assumptions": [ASSUMPTIONS[i] for i in (2, 5, 6, 7, 8, 9, 15, 16)],
+    }
+
+
+def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
+    """Figs. 3, 6, 7 and 8 analogues as PNGs in ``out_dir``; returns the paths."""
+    plt = _plt()
+    p = scn.params
+    model = study["model"]
+    out = Path(out_dir)
+    paths = []
+    t1 = study["t1_end"]
+    v = study["v"]
+    # Fig. 3: undamped exchange at σ = 0
+    T = np.linspace(0.0, min(t1, 100.0), 2001)
+    a1, a2 = A.slowflow_closed(p, T, 0.0, 0.0, 0.0, model=model)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(T, a1, label="a1 (gear torsional mode)")
+    ax.plot(T, a2 * math.sqrt(v), "--", label="sqrt(v) a2 (absorber mode)")
+    ax.plot(T, np.sqrt(a1 ** 2 + v * a2 ** 2), ":", label="sqrt(a1^2 + v a2^2)")
+    _finish(plt, fig, ax, out / "fig3_exchange.png", f"Fig. 3: undamped 1:1 exchange, sigma = 0 ({model})",
+            "slow time T1 [-]", "modal amplitude [-]")
+    paths.append(out / "fig3_exchange.png")
+    # Fig. 6: damping
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    T = np.linspace(0.0, min(t1, 200.0), 2001)
+    for x2 in study["decay"]["xi2"]:
+        a1p, _ = A.slowflow_closed(p, T, 0.0, p.xi1_slow, x2, model=model)
+        a1s, _ = A.slowflow_closed(p, T, 0.0, p.xi1_slow / p.epsilon, x2 / p.epsilon, model=model)
+        axs[0].plot(T, a1p, label=f"xi2 = {x2:g} (printed)")
+        axs[1].plot(T, a1s, label=f"xi2 = {x2:g} (xi/eps)")
+    for ax, t in zip(axs, ("(i) as printed", "(ii) xi/eps")):
+        ax.set_xlabel("slow time T1 [-]")
+        ax.set_ylabel("a1 [-]")
+        ax.set_title(f"Fig. 6 {t}", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_savefig(fig, out / "fig6_damping.png", dpi=120)
+    plt.close(fig)
+    paths.append(out / "fig6_damping.png")
+    # Fig. 6b: decay rate vs ξ2
+    xs = np.linspace(0.0, 2.5 * study["decay"]["optimum_scaled"]["xi2_closed"], 400)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(xs, A.decay_rate(p, xs, model, reading="scaled") * p.epsilon * A.omega1_rad_s(p),
+            label="reading (ii) xi/eps")
+    ax.plot(xs, A.decay_rate(p, xs, model, reading="printed") * p.epsilon * A.omega1_rad_s(p),
+            label="reading (i) as printed")
+    ax.axvline(0.007, color="k", ls=":", label="paper's best xi2 = 0.007")
+    _finish(plt, fig, ax, out / "fig6_decay_rate.png", "decay rate of the slow flow, sigma = 0",
+            "absorber damping ratio xi2 [-]", "decay rate [1/s]")
+    paths.append(out / "fig6_decay_rate.png")
+    # Fig. 7: a1 over slow time for several σ
+    T = np.linspace(0.0, t1, 8001)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for s in (-0.4, -0.2, 0.0, 0.2, 0.35):
+        a1, _ = A.slowflow_closed(p, T, s, model=model)
+        ax.plot(T, a1, lw=0.8, label=f"sigma = {s:g}")
+    _finish(plt, fig, ax, out / "fig7_sigma.png", f"Fig. 7: a1 against detuning ({model})",
+            "slow time T1 [-]", "a1 [-]")
+    paths.append(out / "fig7_sigma.png")
+    # Fig. 8: Δa1 vs σ with half-power levels
+    fig, ax = plt.subplots(figsize=(7, 4))
+    sf = np.linspace(min(study["sigma"]), max(study["sigma"]), 600)
+    ax.plot(sf, A.delta_a1_closed(p, sf, model) * 1e5, label="closed form")
+    ax.plot(study["sigma"], study["delta_a1"], "o", label="slow flow, max over T1")
+    ks = sorted(PAPER_TABLE3)
+    ax.plot(ks, [PAPER_TABLE3[k] for k in ks], "x", label="paper Table 3")
+    dmax = max(study["delta_a1"])
+    ax.axhline(dmax / 2, color="k", ls=":", lw=0.8, label="max/2")
+    ax.axhline(dmax / math.sqrt(2), color="k", ls="--", lw=0.8, label="max/sqrt(2)")
+    _finish(plt, fig, ax, out / "fig8_bandwidth.png", "Fig. 8: energy transfer against detuning",
+            "detuning sigma [-]", "delta a1 [x 1e-5]")
+    paths.append(out / "fig8_bandwidth.png")
+    return paths
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _finish(plt, fig, ax, path, title, xlabel, ylabel):
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=120)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------------------------------------
+# time-domain cases
+# ------------------------------------------------------------------------------------------------
+def _runs(scn: AbsorberScenario, case: str, model: str):
+    """The list of runs of a case: dicts with label, group, locked, params, y0 and simulate kwargs."""
+    base = scn.params
+    tv = scn.values["time"]
+    op = scn.values["operation"]
+    runs = []
+
+    def add(group, label, p, locked, y0, **kw):
+        runs.append({"group": group, "label": label, "params": p, "locked": locked, "y0": y0, "kw": kw})
+
+    if case in ("fig5", "periodic", "te"):
+        c = tv["fig5_c_n_s_per_m"] if case == "fig5" else base.c_n_s_per_m
+        e1 = op["e1_m"] if case == "te" else 0.0
+        variants = [(k0, op["mesh_freq_rad_s"]) for k0 in tv["k0_values_n_per_m"]]
+        if case == "fig5":
+            variants.append((tv["k0_values_n_per_m"][0], 2 * math.pi * op["mesh_freq_rad_s"]))
+        ics = ("static", "unloaded") if case == "fig5" else ("unloaded", "static")
+        for ic in ics:
+            for k0, wm in variants:
+                if wm != op["mesh_freq_rad_s"] and ic != "static":
+                    continue
+                p = base.with_(k0_n_per_m=k0, k1_n_per_m=op["k1_n_per_m"], omega_mesh_rad_s=wm,
+                               c_n_s_per_m=c, e1_m=e1)
+                lit = " literal 2pi*omega_m" if wm != op["mesh_freq_rad_s"] else ""
+                group = f"IC {'(i) static' if ic == 'static' else '(ii) unloaded'}, k0 = {k0 / 1e7:.3g}e4 N/mm{lit}"
+                for locked in (True, False):
+                    add(group, "without" if locked else f"with c = {c:g}", p, locked,
+                        A.initial_state(p, ic, model=model, locked=locked),
+                        reading=ic, k0=k0, wm=wm, c=None if locked else c)
+        return runs
+    # transient (Sec. 5.2)
+    kick = tv["transient_kick_m"]
+    tr = tv["ramp_s"]
+    for k0 in tv["k0_values_n_per_m"]:
+        p0 = base.with_(k0_n_per_m=k0, k1_n_per_m=0.0)
+        group = f"reading A (static + {kick * 1e6:.3g} um LOA kick), k0 = {k0 / 1e7:.3g}e4 N/mm"
+        for locked, c in [(True, None)] + [(False, c) for c in tv["transient_c_n_s_per_m"]]:
+            p = p0 if c is None else p0.with_(c_n_s_per_m=c)
+            add(group, "without" if locked else f"with c = {c:g}", p, locked,
+                A.initial_state(p, "static", model=model, locked=locked, kick_m=kick), reading="A", k0=k0, c=c)
+    if model == "eq2":
+        k0 = tv["k0_values_n_per_m"][0]
+        p0 = base.with_(k0_n_per_m=k0, k1_n_per_m=0.0)
+        j_rigid = p0.ig_star_kg_m2 + p0.ip_kg_m2 * p0.rg_m ** 2 / p0.rp_m ** 2
+        pulse = (p0.rp_m / p0.rg_m) * j_rigid * p0.omega_g_rad_s / tr
+        for reading, kw in (("B", {"drive": "prescribed", "w_ref_rad_s": 0.0, "t_ramp_s": tr}),
+                            ("C", {"w_ref_rad_s": 0.0, "pulse_n_m": pulse, "pulse_end_s": tr})):
+            desc = ("prescribed pinion ramp 0->800 rad/s in 1 ms from rest" if reading == "B"
+                    else f"free pinion, torque pulse +{pulse:.1f} N m for 1 ms from rest")
+            group = f"reading {reading} ({desc}), k0 = {k0 / 1e7:.3g}e4 N/mm"
+            for locked, c in [(True, None)] + [(False, c) for c in tv["transient_c_n_s_per_m"]]:
+                p = p0 if c is None else p0.with_(c_n_s_per_m=c)
+                add(group, "without" if locked else f"with c = {c:g}", p, locked, np.zeros(6),
+                    reading=reading, k0=k0, c=c, sim=kw)
+    return runs
+
+
+def case_settings(scn: AbsorberScenario, case: str) -> tuple[float, float]:
+    """(t_end_s, window_s) of a case from the scenario."""
+    tv = scn.values["time"]
+    return {"fig5": (tv["fig5_t_end_s"], tv["fig5_window_s"]),
+            "transient": (tv["transient_t_end_s"], tv["transient_window_s"]),
+            "periodic": (tv["periodic_t_end_s"], tv["periodic_window_s"]),
+            "te": (tv["te_t_end_s"], tv["periodic_window_s"])}[case]
+
+
+def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s: float | None = None,
+                  progress: bool = False) -> dict:
+    """Run every reading of a case with and without the absorber; amplitudes (half peak-to-peak of
+    delta, µm) at the paper's check times beside the paper's numbers. Returns a JSON-able dict plus
+    ``_series`` (arrays for the plots/npz, removed before printing)."""
+    if case not in CASES:
+        raise InputError(f"unknown case {case!r}; expected one of {', '.join(CASES)}")
+    _check_model(model)
+    t_case, window = case_settings(scn, case)
+    if t_end_s is not None:
+        if not (math.isfinite(t_end_s) and t_end_s > 0):
+            raise InputError(f"--t-end must be > 0, got {t_end_s!r}")
+        t_case = t_end_s
+    if window > t_case:
+        raise InputError(f"amplitude window {window:g} s is longer than the run ({t_case:g} s)")
+    claims = PAPER_CLAIMS[case]
+    checks = [c for c in claims["checks"] if c[0] <= t_case + 1e-12] or [(t_case, None, None)]
+    runs = _runs(scn, case, model)
+    npp = scn.get("time", "n_per_period")
+    hs = [A.step_size(r["params"], npp, model)[0] for r in runs]
+    total = sum(int(math.ceil(t_case / h / 100)) * 100 for h in hs)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=total, unit="step", unit_scale=True, desc=f"absorber {case}", leave=False)
+    t0 = time.perf_counter()
+    results = []
+    try:
+        for r, h in zip(runs, hs):
+            kw = r["kw"].get("sim", {})
+            res = A.simulate(r["params"], t_case, model=model, locked=r["locked"], y0=r["y0"], h_s=h,
+                             save_every=100, progress=(bar.update if bar is not None else None), **kw)
+            results.append(res)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    # rows: one per (group, with-run), "without" = the locked run of the group
+    rows = []
+    series = {}
+    for i, (r, res) in enumerate(zip(runs, results)):
+        t_env, env = res.envelope_m(window)
+        key = f"run{i}"
+        series[f"{key}_t_s"] = t_env
+        series[f"{key}_amp_m"] = env
+        series[f"{key}_tblock_s"] = res.t_s[1:]
+        series[f"{key}_delta_min_m"] = res.delta_min_m
+        series[f"{key}_delta_max_m"] = res.delta_max_m
+        xi = 2 if model == "eq2" else 1
+        series[f"{key}_x_m"] = res.y[:, xi]
+        r["series_key"] = key
+        r["result"] = res
+    groups = []
+    for r in runs:
+        if r["group"] not in groups:
+            groups.append(r["group"])
+    for g in groups:
+        members = [r for r in runs if r["group"] == g]
+        wo = [r for r in members if r["locked"]][0]
+        for w in (r for r in members if not r["locked"]):
+            row = {"group": g, "label": w["label"], "reading": w["kw"]["reading"],
+                   "k0_n_per_m": w["kw"]["k0"], "c_n_s_per_m": w["kw"]["c"],
+                   "mesh_freq_rad_s": w["kw"].get("wm"), "h_s": w["result"].h_s,
+                   "initial_without_um": 1e6 * wo["result"].amplitude_m(window, window),
+                   "initial_with_um": 1e6 * w["result"].amplitude_m(window, window),
+                   "paper_initial_um": claims["initial"], "checkpoints": [],
+                   "series": {"without": wo["series_key"], "with": w["series_key"]}}
+            for tc, pw, pa in checks:
+                if isinstance(pa, dict):
+                    pa = pa.get(w["kw"]["c"])
+                row["checkpoints"].append({
+                    "t_s": tc, "window_s": window,
+                    "amplitude_without_um": 1e6 * wo["result"].amplitude_m(tc, window),
+                    "amplitude_with_um": 1e6 * w["result"].amplitude_m(tc, window),
+                    "paper_without_um": pw, "paper_with_um": pa})
+            rows.append(row)
+    primary = _primary(case, rows, scn)
+    last = primary["checkpoints"][-1]
+    amp_wo, amp_w = last["amplitude_without_um"], last["amplitude_with_um"]
+    return {
+        "case": case, "model": model, "source": claims["source"],
+        "primary": f"{primary['group']}, {primary['label']}",
+        "t_eval_s": last["t_s"], "window_s": window, "t_end_s": t_case,
+        "amplitude_without_um": amp_wo, "amplitude_with_um": amp_w,
+        "reduction_pct": 100.0 * (1.0 - amp_w / amp_wo) if amp_wo > 0 else None,
+        "paper_without_um": last["paper_without_um"], "paper_with_um": last["paper_with_um"],
+        "paper_initial_um": claims["initial"],
+        "rows": rows,
+        "n_runs": len(runs), "n_steps_total": int(sum(r.n_steps for r in results)), "wall_s": wall,
+        "transmission_error_sign": TE_SIGN,
+        "assumptions": [ASSUMPTIONS[i] for i in CASE_ASSUMPTIONS[case]]
+                       + (["case 'te': e0 = 0 (not given), e1 from operation.e1_m, phase 0"] if case == "te" else [])
+                       + (["readings B and C need the rigid mode: eq2 model only"] if case == "transient" and model == "paper" else []),
+        "note": "the paper's time-domain numbers are not expected to reproduce (absorber.md (e)); "
+                "physics reported as found, not tuned",
+        "_series": series,
+    }
+
+
+def _primary(case, rows, scn):
+    k0 = scn.get("time", "k0_values_n_per_m")[0]
+    if case == "transient":
+        want = [r for r in rows if r["reading"] == "A" and r["k0_n_per_m"] == k0 and r["c_n_s_per_m"] == 9.5]
+    else:
+        ic = "static" if case == "fig5" else "unloaded"
+        want = [r for r in rows if r["reading"] == ic and r["k0_n_per_m"] == k0
+                and r["mesh_freq_rad_s"] == scn.get("operation", "mesh_freq_rad_s")]
+    return want[0] if want else rows[0]
+
+
+def simulate_outputs(result: dict, out_dir) -> list:
+    """Write the npz of all runs and one time-history PNG per row group; returns the paths."""
+    plt = _plt()
+    out = Path(out_dir)
+    case = result["case"]
+    series = result["_series"]
+    paths = [out / f"absorber_{case}.npz"]
+    atomic_savez(paths[0], **series)
+    groups = []
+    for r in result["rows"]:
+        if r["group"] not in groups:
+            groups.append(r["group"])
+    for gi, g in enumerate(groups):
+        rows = [r for r in result["rows"] if r["group"] == g]
+        fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        wo = rows[0]["series"]["without"]
+        t = series[f"{wo}_tblock_s"]
+        axs[0].fill_between(t, series[f"{wo}_delta_min_m"] * 1e6, series[f"{wo}_delta_max_m"] * 1e6,
+                            color="0.6", alpha=0.6, lw=0, label="without absorber (locked)")
+        for r in rows:
+            k = r["series"]["with"]
+            axs[0].plot(series[f"{k}_t_s"], series[f"{k}_amp_m"] * 1e6, lw=1, label=f"{r['label']}: amplitude")
+            axs[1].plot(series[f"{k}_tblock_s"][: len(series[f"{k}_x_m"]) - 1], series[f"{k}_x_m"][1:] * 1e6,
+                        lw=0.5, label=r["label"])
+        axs[0].plot(series[f"{wo}_t_s"], series[f"{wo}_amp_m"] * 1e6, "k--", lw=1, label="without: amplitude")
+        axs[0].set_ylabel("LOA deflection delta [um]")
+        axs[1].set_ylabel("absorber x [um] (sampled)")
+        axs[1].set_xlabel("time t [s]")
+        axs[0].set_title(f"{case} ({result['model']}): {g}", fontsize=9)
+        for ax in axs:
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        path = out / f"absorber_{case}_{gi}.png"
+        atomic_savefig(fig, path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths

@@ -1,0 +1,163 @@
+"""``avc absorber {params,slowflow,simulate}``: the internal-resonance absorber of Jin et al. 2022."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from avc.absorber_scenario import load_absorber_scenario
+from avc.errors import InputError
+from avc.io import atomic_write_json, to_jsonable
+
+
+def _scenario_args(p):
+    p.add_argument("--scenario", metavar="FILE", default=None,
+                   help="absorber scenario TOML (default: built-in avc/scenarios/jin2022.toml)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                   help="override one scenario value, e.g. --set absorber.c_n_s_per_m=5 (repeatable)")
+    p.add_argument("--model", default=None, help="eq2 (Lagrangian Eq. 2, free pinion) or paper (Eqs. 12-13)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def register(sub) -> None:
+    ab = sub.add_parser("absorber", help="internal-resonance absorber (Jin et al. 2022): params, slowflow, simulate",
+                        description="Passive internal-resonance absorber on a gear pair (Jin, Bian, Tian, Gao, "
+                                    "Machines 2022). SI inside; um at the output edge.")
+    asub = ab.add_subparsers(dest="absorber_command", metavar="SUBCOMMAND")
+    asub.required = True
+
+    p = asub.add_parser("params", help="design and modal constants (omega1, k, c, Mbar, mu, kappa, v)")
+    _scenario_args(p)
+    p.set_defaults(func=cmd_params)
+
+    p = asub.add_parser("slowflow", help="slow flow: Table 3, bandwidth, Figs. 3, 6, 7, 8")
+    _scenario_args(p)
+    p.add_argument("--sigma-min", type=float, default=-0.4, help="first detuning sigma (default -0.4)")
+    p.add_argument("--sigma-max", type=float, default=0.35, help="last detuning sigma (default 0.35)")
+    p.add_argument("--sigma-step", type=float, default=0.05, help="sigma step (default 0.05)")
+    p.add_argument("--out", metavar="DIR", default=None, help="write slowflow.json and the PNGs of Figs. 3, 6, 7, 8")
+    p.set_defaults(func=cmd_slowflow)
+
+    p = asub.add_parser("simulate", help="time-domain cases with and without the absorber")
+    _scenario_args(p)
+    p.add_argument("--case", required=True, help="fig5, transient, periodic or te")
+    p.add_argument("--t-end", type=float, default=None, dest="t_end",
+                   help="shorten the run to this many seconds (checks after it are dropped)")
+    p.add_argument("--out", metavar="DIR", default=None, help="write simulate_CASE.json, an npz and the PNGs")
+    p.set_defaults(func=cmd_simulate)
+
+
+def _model(args, default):
+    m = default if args.model is None else args.model
+    if m not in ("eq2", "paper"):
+        raise InputError(f"unknown model {m!r}; expected eq2 or paper")
+    return m
+
+
+def _print_json(obj):
+    sys.stdout.write(json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n")
+
+
+def _fmt(v, spec=".4g"):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(v, spec)
+
+
+def cmd_params(args) -> int:
+    from avc.absorber import params_report
+
+    model = _model(args, "eq2")
+    scn = load_absorber_scenario(args.scenario, args.overrides)
+    rep = params_report(scn, model)
+    if args.json:
+        _print_json(rep)
+        return 0
+    lines = [f"absorber parameters (model {model})",
+             f"  {'quantity':<28}{'ours':>14}{'paper':>14}"]
+    for label, k, pk in (("omega1 [rad/s]", "omega1_rad_s", "paper_omega1_rad_s"),
+                         ("k = m omega1^2 [N/m]", "k_n_per_m", "paper_k_n_per_m"),
+                         ("c (xi2 = 0.007) [N s/m]", "c_n_s_per_m", "paper_c_n_s_per_m"),
+                         ("omega2 [rad/s]", "omega2_rad_s", None), ("Mbar [-]", "mbar", None),
+                         ("mu [-]", "mu", None), ("mu_hat = mu/eps [-]", "mu_hat", None),
+                         ("kappa [-]", "kappa", None), ("kappa_phys [rad/s]", "kappa_phys_rad_s", None),
+                         ("v [-]", "v", None), ("xi1 from cm [-]", "xi1_from_cm", None),
+                         ("x_s [m]", "x_s_m", None), ("delta_s [m]", "delta_s_m", None),
+                         ("RK4 step [s]", "step_s", None)):
+        lines.append(f"  {label:<28}{_fmt(rep[k], '.6g'):>14}{_fmt(rep[pk] if pk else None, '.6g'):>14}")
+    lines.append(f"  linearised frequencies [rad/s]: locked {_fmt(rep['linear_locked_rad_s'][0], '.6g')}, "
+                 f"free {', '.join(_fmt(v, '.6g') for v in rep['linear_free_rad_s'])}")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def cmd_slowflow(args) -> int:
+    from avc.absorber import slowflow_plots, slowflow_study
+
+    model = _model(args, "paper")
+    scn = load_absorber_scenario(args.scenario, args.overrides)
+    st = slowflow_study(scn, model, args.sigma_min, args.sigma_max, args.sigma_step)
+    if args.out:
+        out = Path(args.out)
+        st["plots"] = [str(p) for p in slowflow_plots(scn, st, out)]
+        atomic_write_json(out / "slowflow.json", to_jsonable(st))
+    if args.json:
+        _print_json(st)
+        return 0
+    lines = [f"slow flow (model {model}): kappa = {st['kappa']:.5f}, v = {st['v']:.5g}, a10 = {st['a10']:g}",
+             f"  {'sigma':>7}{'delta_a1 [1e-5]':>17}{'closed form':>13}{'paper T3':>10}"]
+    for s, d, c, pt in zip(st["sigma"], st["delta_a1"], st["delta_a1_closed"], st["paper_table3"]):
+        lines.append(f"  {s:>7.3f}{d:>17.4f}{c:>13.4f}{_fmt(pt, '.3f'):>10}")
+    bw = st["bandwidth"]
+    lines.append(f"  half-power band, max/2:       ({bw['half_max']['sigma1']:.4f}, {bw['half_max']['sigma2']:.4f})")
+    lines.append(f"  half-power band, max/sqrt(2): ({bw['max_over_sqrt2']['sigma1']:.4f}, "
+                 f"{bw['max_over_sqrt2']['sigma2']:.4f})")
+    lines.append(f"  paper's band: ({st['paper_bandwidth'][0]}, {st['paper_bandwidth'][1]})")
+    d = st["decay"]
+    lines.append("  Fig. 6 decay rate per unit T1:  xi2 " + " ".join(f"{x:g}" for x in d["xi2"]))
+    lines.append("    (i) as printed " + " ".join(f"{x:.5f}" for x in d["rate_printed"]))
+    lines.append("    (ii) xi/eps    " + " ".join(f"{x:.5f}" for x in d["rate_scaled"]))
+    lines.append(f"  fastest decay at xi2 = {d['optimum_printed']['xi2_closed']:.5f} (i), "
+                 f"{d['optimum_scaled']['xi2_closed']:.5f} (ii); paper's best 0.007")
+    if args.out:
+        lines.append(f"  wrote {args.out}/slowflow.json and {len(st['plots'])} plots")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from avc.absorber import CASES, simulate_case, simulate_outputs
+
+    if args.case not in CASES:
+        raise InputError(f"unknown case {args.case!r}; expected one of {', '.join(CASES)}")
+    model = _model(args, "eq2")
+    scn = load_absorber_scenario(args.scenario, args.overrides)
+    res = simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=not args.json)
+    if args.out:
+        out = Path(args.out)
+        res["files"] = [str(p) for p in simulate_outputs(res, out)]
+        atomic_write_json(out / f"simulate_{args.case}.json", to_jsonable({k: v for k, v in res.items() if k != "_series"}))
+    res.pop("_series")
+    if args.json:
+        _print_json(res)
+        return 0
+    lines = [f"absorber simulate --case {res['case']} (model {res['model']}, {res['source']}): "
+             f"{res['n_runs']} runs, {res['n_steps_total']:.3g} RK4 steps, {res['wall_s']:.1f} s",
+             f"  amplitude = half peak-to-peak of delta over {res['window_s'] * 1e3:g} ms ending at t [um]",
+             f"  {'reading':<58}{'run':<14}{'t [s]':>7}{'without':>9}{'with':>9}{'paper w/o':>10}{'paper w':>9}"]
+    for r in res["rows"]:
+        lines.append(f"  {r['group'][:57]:<58}{r['label']:<14}{'start':>7}{r['initial_without_um']:>9.3f}"
+                     f"{r['initial_with_um']:>9.3f}{_fmt(r['paper_initial_um'], '.1f'):>10}{'':>9}")
+        for c in r["checkpoints"]:
+            lines.append(f"  {'':<58}{'':<14}{c['t_s']:>7.3g}{c['amplitude_without_um']:>9.3f}"
+                         f"{c['amplitude_with_um']:>9.3f}{_fmt(c['paper_without_um'], '.2f'):>10}"
+                         f"{_fmt(c['paper_with_um'], '.2f'):>9}")
+    lines.append(f"  primary: {res['primary']} at {res['t_eval_s']:g} s: without {res['amplitude_without_um']:.3f} um, "
+                 f"with {res['amplitude_with_um']:.3f} um (paper {_fmt(res['paper_without_um'])} / "
+                 f"{_fmt(res['paper_with_um'])} um)")
+    lines.append("  " + res["note"])
+    if args.out:
+        lines.append(f"  wrote {len(res['files'])} files to {args.out}")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
