@@ -1,0 +1,117 @@
+"""``avc absorber`` as a subprocess: JSON keys and values against plant.absorber, bad input -> exit 2
+with exactly one stderr line, outputs written with --out."""
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from plant import absorber as A
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "avc", "absorber", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_params_json_keys_and_values():
+    r = run("params", "--json")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    for k in ("omega1_rad_s", "k_n_per_m", "c_n_s_per_m", "mbar", "mu", "kappa", "v", "model"):
+        assert k in js
+    p = A.AbsorberParams()
+    assert js["model"] == "eq2"
+    assert js["omega1_rad_s"] == pytest.approx(A.omega1_rad_s(p), rel=1e-12)
+    assert js["k_n_per_m"] == pytest.approx(p.m_kg * A.omega1_rad_s(p) ** 2, rel=1e-12)
+    assert js["c_n_s_per_m"] == pytest.approx(2 * p.m_kg * math.sqrt(p.k_n_per_m / p.m_kg) * 0.007, rel=1e-12)
+    assert js["kappa"] == pytest.approx(0.1194, rel=5e-4)
+    rp = json.loads(run("params", "--json", "--model", "paper").stdout)
+    assert rp["kappa"] == pytest.approx(0.2188, rel=5e-4)
+
+
+def test_params_set_override_changes_result():
+    r = run("params", "--json", "--set", "gear.k0_n_per_m=6.67e7")
+    js = json.loads(r.stdout)
+    assert js["omega1_rad_s"] == pytest.approx(3.3472e4, rel=2e-5)
+
+
+def test_params_human_table():
+    r = run("params")
+    assert r.returncode == 0 and "omega1" in r.stdout and "34019.8" in r.stdout
+
+
+def test_slowflow_json_and_out(tmp_path):
+    r = run("slowflow", "--json", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    assert len(js["sigma"]) == 16 and js["sigma"][0] == -0.4 and js["sigma"][-1] == 0.35
+    assert js["model"] == "paper"
+    p = A.AbsorberParams()
+    closed = A.delta_a1_closed(p, js["sigma"]) * 1e5
+    assert max(abs(a - b) for a, b in zip(js["delta_a1"], closed)) < 1e-3
+    assert js["bandwidth"]["half_max"]["sigma2"] == pytest.approx(0.25268, abs=1e-4)
+    assert js["bandwidth"]["max_over_sqrt2"]["sigma2"] == pytest.approx(0.13407, abs=1e-4)
+    assert js["paper_table3"][0] == 3.254
+    for f in ("fig3_exchange.png", "fig6_damping.png", "fig6_decay_rate.png", "fig7_sigma.png",
+              "fig8_bandwidth.png", "slowflow.json"):
+        assert (tmp_path / f).stat().st_size > 1000
+    assert "NaN" not in r.stdout
+
+
+def test_simulate_json_keys_and_consistency(tmp_path):
+    r = run("simulate", "--case", "transient", "--t-end", "0.02", "--json", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    for k in ("amplitude_without_um", "amplitude_with_um", "paper_without_um", "paper_with_um", "model",
+              "assumptions"):
+        assert k in js
+    assert js["model"] == "eq2" and js["assumptions"]
+    assert "NaN" not in r.stdout
+    # the locked run with the 20.5 um kick decays at the mesh damping rate cm/(2 me) (1.7 /s)
+    p = A.AbsorberParams().with_(k0_n_per_m=6.67e7)
+    start = js["rows"][0]["initial_without_um"]
+    assert start == pytest.approx(20.5 + 0.0, rel=2e-3)
+    decay = math.exp(-p.cm_n_s_per_m / (2 * p.me_kg) * (0.02 - 0.005))
+    assert js["amplitude_without_um"] == pytest.approx(start * decay, rel=5e-3)
+    assert (tmp_path / "absorber_transient.npz").stat().st_size > 1000
+    assert (tmp_path / "absorber_transient_0.png").stat().st_size > 1000
+    assert r.stderr == ""
+
+
+def test_simulate_paper_model_fig5_short():
+    r = run("simulate", "--case", "fig5", "--model", "paper", "--t-end", "0.03", "--json")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    assert js["model"] == "paper" and js["paper_without_um"] is None
+    assert js["amplitude_with_um"] > 0 and js["amplitude_without_um"] > 0
+
+
+@pytest.mark.parametrize("args", [
+    ("simulate", "--case", "nope"),
+    ("simulate", "--case", "fig5", "--model", "bogus"),
+    ("params", "--set", "absorber.m_kg=-1"),
+    ("params", "--set", "absorber.m_kg=nan"),
+    ("params", "--set", "absorber.bogus=1"),
+    ("params", "--set", "nosuch.key=1"),
+    ("slowflow", "--sigma-step", "0"),
+    ("slowflow", "--sigma-step", "-0.1"),
+    ("slowflow", "--sigma-min", "0.3", "--sigma-max", "-0.3"),
+    ("slowflow", "--sigma-min", "nan"),
+    ("simulate", "--case", "te", "--t-end", "-1"),
+    ("params", "--scenario", "/nonexistent/absorber.toml"),
+])
+def test_bad_input_exit_2_one_line(args):
+    r = run(*args)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_unknown_key_in_file_named(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("[absorber]\nmass_kg = 0.02\n")
+    r = run("params", "--scenario", str(f))
+    assert r.returncode == 2 and "absorber.mass_kg" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
