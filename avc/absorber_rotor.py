@@ -1,0 +1,107 @@
+"""Study: the passive internal-resonance absorber on the FE rotor, beside the active concepts.
+
+Steady housing residual with and without the absorber at mesh frequencies, and its effect on a
+transient (a TE step). A passive absorber needs no actuator: force and power are zero.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from avc.errors import InputError
+from avc.scenario import Scenario
+from plant.absorber_rotor import TARGETS, build_rotor_absorber, simulate
+
+DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
+
+
+def tone_amplitude(t_s, y, f_hz, periods=None) -> float:
+    """Peak amplitude of the component of y at f_hz (single-bin DFT over a whole number of periods at the end)."""
+    t_s = np.asarray(t_s)
+    y = np.asarray(y)
+    dt = t_s[1] - t_s[0]
+    T = 1.0 / f_hz
+    n_per = int(np.floor((t_s[-1] - t_s[0]) / T)) if periods is None else periods
+    n = int(round(n_per * T / dt))
+    if n < 2:
+        raise ValueError("record shorter than one period")
+    tt, yy = t_s[-n:], y[-n:]
+    return float(2 * abs(np.mean(yy * np.exp(-2j * np.pi * f_hz * tt))))
+
+
+def _db(a):
+    return float(20 * np.log10(max(a, 1e-300)))
+
+
+def _builder(scn: Scenario, target: str | None):
+    ab = scn.absorber_on_rotor
+    target = ab.target_mode if target is None else target
+    if target not in TARGETS:
+        raise InputError(f"--target-mode: unknown target {target!r}; allowed: {', '.join(TARGETS)}")
+    return build_rotor_absorber(scn.rotor, ab.mass_kg, ab.radius_m, ab.damping_ratio, target)
+
+
+def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAULT_MESH_HZ,
+                         transient_mesh_hz: float | None = None, progress=None) -> dict:
+    """Housing residual (dB re 1 m/s^2) with and without the absorber at each mesh frequency, and a
+    TE-step transient; returns a JSON-ready dict."""
+    mesh_hz = [float(f) for f in mesh_hz]
+    for f in mesh_hz:
+        if not np.isfinite(f) or f <= 0:
+            raise InputError(f"--mesh-hz: every mesh frequency must be a finite value > 0 Hz, got {f}")
+    ra = _builder(scn, target)
+    z = scn.time.gear_teeth
+    amps = scn.time.te_harmonics_m
+    ph = np.deg2rad(scn.time.te_phases_deg)
+    # settle time of the absorber itself (its own damping) and of the rotor's slowest excited mode
+    settle = 8.0 / max(ra.damping_ratio * 2 * np.pi * ra.target_f_hz, 1e-9)
+    points = []
+    for f in mesh_hz:
+        dur = min(max(0.05, settle + 20.0 / f), 2.0)
+        res = {}
+        for locked in (True, False):
+            run = simulate(ra, dur, f, z, amps, ph, kind="harmonic", locked=locked)
+            tail = run.t_s >= run.t_s[-1] - max(10.0 / f, 0.02)
+            a = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
+            res[locked] = (a, float(np.max(np.abs(run.x_m - run.x_m[0]))), run.h_s, float(run.x_m[0]))
+            if progress:
+                progress()
+        points.append({
+            "mesh_hz": f, "housing_without_db": _db(res[True][0]), "housing_with_db": _db(res[False][0]),
+            "attenuation_db": _db(res[True][0]) - _db(res[False][0]),
+            "absorber_stroke_max_m": res[False][1], "absorber_offset_m": res[False][3],
+            "duration_s": dur, "step_s": res[False][2],
+            "force_n": 0.0, "power_va": 0.0,
+        })
+    ft = mesh_hz[0] if transient_mesh_hz is None else float(transient_mesh_hz)
+    tr = {}
+    dur = 0.3
+    for locked in (True, False):
+        run = simulate(ra, dur, ft, z, (amps[0],), None, kind="step", start="rest", locked=locked)
+        a = np.abs(run.housing_accel_m_s2)
+        peak = float(a.max())
+        above = np.flatnonzero(a > 0.01 * peak)
+        tr[locked] = {"peak_m_s2": peak, "rms_m_s2": float(np.sqrt(np.mean(a ** 2))),
+                      "ringdown_1pct_s": float(run.t_s[above[-1]]) if len(above) else 0.0,
+                      "stroke_max_m": float(np.max(np.abs(run.x_m - run.x_m[0])))}
+        if progress:
+            progress()
+    return {
+        "model": "FE rotor (modal, RK4) + radial absorber on the driven gear (Coriolis/centrifugal coupling)",
+        "target_mode": target or scn.absorber_on_rotor.target_mode,
+        "target_f_hz": ra.target_f_hz, "target_label": ra.target_label,
+        "mass_kg": ra.mass_kg, "radius_m": ra.radius_m, "k_n_per_m": ra.k_n_per_m,
+        "c_n_s_per_m": ra.c_n_s_per_m, "damping_ratio": ra.damping_ratio,
+        "modes_kept": int(len(ra.keep)), "cutoff_hz": ra.cutoff_hz,
+        "points": points,
+        "transient": {"kind": f"TE step of {amps[0] * 1e6:g} um at t = 0, spin at mesh {ft:g} Hz",
+                      "without": tr[True], "with": tr[False], "duration_s": dur},
+        "force_n": 0.0, "power_va": 0.0, "voltage_v": None, "current_a": None,
+        "note": "passive absorber: no actuator force, voltage, current or power",
+        "assumptions": [
+            "absorber mass adds to the gear u_z mass and m r^2 to I_yg (locked = this rigid point mass)",
+            "nonlinear coupling on theta_yg only (no coupling to gear translation)",
+            f"modes above {ra.cutoff_hz:g} Hz dropped; their static part added to the housing displacement",
+            "the rigid-body roll carries the spin; gear speed = 2 pi f_m / z_g",
+            "harmonic runs start from the linear steady state, absorber at its centrifugal offset",
+        ],
+    }

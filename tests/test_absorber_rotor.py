@@ -1,0 +1,117 @@
+"""The absorber on the FE rotor: locked = plain rotor, energy conservation, kernel vs reference, step refinement."""
+import numpy as np
+import pytest
+
+from avc.absorber_rotor import tone_amplitude
+from avc.frequency import RotorFRF, concept_study
+from plant.absorber_rotor import (add_point_mass_on_gear, build_rotor_absorber, energy, rk4_reference,
+                                  simulate)
+from plant.modal import modal_solution
+from plant.rotor import RotorParams, build_rotor
+
+
+@pytest.fixture(scope="module")
+def ra_mesh():
+    return build_rotor_absorber(RotorParams(), 0.02, 0.03, 0.007, "mesh")
+
+
+@pytest.fixture(scope="module")
+def ra_torsion():
+    return build_rotor_absorber(RotorParams(), 0.02, 0.03, 0.007, "torsion")
+
+
+def test_tuning_and_targets(ra_mesh, ra_torsion):
+    assert 6000 < ra_mesh.target_f_hz < 8000 and ra_mesh.target_label.startswith("mesh")
+    assert 150 < ra_torsion.target_f_hz < 260 and ra_torsion.target_label.startswith("torsion, gear pair")
+    for ra in (ra_mesh, ra_torsion):
+        wt = 2 * np.pi * ra.target_f_hz
+        assert np.sqrt(ra.k_n_per_m / ra.mass_kg) == pytest.approx(wt, rel=1e-12)
+        assert ra.c_n_s_per_m / (2 * ra.mass_kg * wt) == pytest.approx(0.007, rel=1e-12)
+
+
+def test_locked_absorber_equals_the_plain_rotor_with_its_mass(ra_torsion):
+    """Locked, from the linear steady state: the housing tone equals the FRF of the rotor + point mass."""
+    f = 300.0
+    run = simulate(ra_torsion, 0.02, f, 27, (10e-6,), (0.0,), locked=True)
+    a = tone_amplitude(run.t_s, run.housing_accel_m_s2, f)
+    model = add_point_mass_on_gear(build_rotor(RotorParams()), 0.02, 0.03)
+    ms = modal_solution(model.M, model.K, 0.05)
+    pl = RotorFRF(model, ms)
+    w = 2 * np.pi * np.array([f])
+    expected_all = abs(w[0] ** 2 * pl.frf(w, pl.unit("housing"), model.te_force)[0]) * 10e-6
+    # kept modes only (what the time integration carries) -- RK4 at 0.25/w_max: better than 1e-6
+    g = pl.modal_den(w)[:, ra_torsion.keep]
+    phi = ms.phi[:, ra_torsion.keep]
+    kept = abs(w[0] ** 2 * (g @ ((pl.unit("housing") @ phi) * (model.te_force @ phi)))[0]) * 10e-6
+    assert a == pytest.approx(kept, rel=1e-6)
+    # truncation at 25 kHz changes the housing acceleration at 300 Hz by < 0.1 %
+    assert kept == pytest.approx(expected_all, rel=1e-3)
+
+
+def test_zero_mass_absorber_is_the_baseline_rotor(baseline):
+    ra = build_rotor_absorber(RotorParams(), 0.0, 0.03, 0.007, "mesh")
+    f = 500.0
+    run = simulate(ra, 0.02, f, 27)
+    a = tone_amplitude(run.t_s, run.housing_accel_m_s2, f)
+    st = concept_study(baseline, f, f + 1, 2, concepts=("c3",))
+    assert a == pytest.approx(abs(st.housing_accel_te["baseline"][0]), rel=1e-3)
+
+
+@pytest.mark.parametrize("target", ["mesh", "torsion"])
+def test_energy_conserved_free_and_undamped(target, ra_mesh, ra_torsion):
+    ra = ra_mesh if target == "mesh" else ra_torsion
+    n = len(ra.keep)
+    rng = np.random.default_rng(3)
+    q0 = 1e-7 * rng.standard_normal(n)
+    qd0 = 1e-4 * rng.standard_normal(n)
+    spin = np.flatnonzero(ra.modes.omega_rad_s[ra.keep] == 0)[0]
+    qd0[spin] = 200.0 / ra.phi_g[spin]       # gear spinning at 200 rad/s
+    x0, xd0 = 2e-4, 0.05
+    from plant import _absorber_rotor_kernels as kern
+    w = ra.modes.omega_rad_s[ra.keep]
+    E0 = energy(ra, q0, qd0, x0, xd0)
+    E_vib = E0 - 0.5 * qd0[spin] ** 2
+    drift = []
+    for h in (0.25 / w.max(), 0.125 / w.max()):
+        steps = int(round(1e-3 / h))
+        out = kern.rk4_rotor_absorber(q0, qd0, x0, xd0, w ** 2, np.zeros(n), ra.b_te, ra.phi_g, ra.phi_h,
+                                      np.array([0.0]), np.array([0.0]), 0.0, 0, ra.mass_kg, ra.radius_m,
+                                      ra.k_n_per_m, 0.0, False, h, steps, steps)
+        drift.append(abs(energy(ra, *out[6:]) - E0) / E_vib)
+    # RK4 is not symplectic: its energy error over a fixed span falls at least as h^4; measured against
+    # the vibratory part of the energy (the spin carries ~1e6 times more)
+    assert drift[1] < 1e-5 and drift[0] / drift[1] > 12, drift
+    # the absorber really exchanged energy with the rotor in that time (the check is not vacuous)
+    assert abs(out[8] - x0) > 1e-6
+
+
+def test_kernel_equals_plain_python_reference(ra_torsion):
+    ra = ra_torsion
+    n = len(ra.keep)
+    rng = np.random.default_rng(11)
+    q0, qd0 = 1e-7 * rng.standard_normal(n), 1e-3 * rng.standard_normal(n)
+    amps, ph = np.array([10e-6, 2e-6]), np.array([0.3, -1.0])
+    h, steps, wm = 2e-6, 150, 2 * np.pi * 300
+    from plant import _absorber_rotor_kernels as kern
+    w = ra.modes.omega_rad_s[ra.keep]
+    z = ra.modes.zeta[ra.keep]
+    out = kern.rk4_rotor_absorber(q0, qd0, 1e-4, 0.02, w ** 2, 2 * z * w, ra.b_te, ra.phi_g, ra.phi_h, amps, ph,
+                                  wm, 0, ra.mass_kg, ra.radius_m, ra.k_n_per_m, ra.c_n_s_per_m, False, h, steps,
+                                  steps)
+    ref = rk4_reference(ra, q0, qd0, 1e-4, 0.02, h, steps, amps, ph, wm)
+    for a, b in zip(out[6:], ref):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)))
+
+
+def test_time_step_refinement_is_fourth_order(ra_torsion):
+    """Halving h divides the error of RK4 by ~16 (TE step from rest: a real transient, absorber free)."""
+    ra = ra_torsion
+    base = 0.25 / ra.modes.omega_rad_s[ra.keep].max()
+    finals = []
+    for k in (0.5, 1, 2, 8):
+        run = simulate(ra, 2000 * base, 300.0, 27, kind="step", start="rest", h_s=base / k,
+                       output_fs_hz=1.0 / (2000 * base))
+        finals.append(np.concatenate([run.final_state[0], run.final_state[1] * 1e-4, [run.final_state[2]]]))
+    e = [np.linalg.norm(finals[i] - finals[-1]) for i in range(3)]
+    # 2h -> h -> h/2 against h/8: 16 x (1 - 1/4096)/(1 - 1/256) ~ 16 for a 4th-order method
+    assert 13 < e[0] / e[1] < 20 and 13 < e[1] / e[2] < 20, e
