@@ -1,0 +1,100 @@
+"""``avc sweep SPEC.toml``: run the Cartesian grid of cases of a spec, locally or on Dask, resumable."""
+from __future__ import annotations
+
+import json
+import sys
+
+from avc.errors import InputError
+
+_SHOW_ROWS = 10
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sweep", help="run a grid of cases (TOML spec) on all cores or a Dask cluster; resumable",
+        description="Run every case of the [grid] of SPEC.toml (Cartesian product, last key fastest; "
+                    "[fixed] values added to each case) with avc.cases.run_case. Frequencies in Hz, "
+                    "scenario keys in SI units (e.g. rotor.shaft_radius_m in m). Each finished case is "
+                    "appended to OUT/cases.jsonl; at the end OUT/results.csv and OUT/results.parquet "
+                    "(results.json without pyarrow) hold one row per case in grid order. A failing case "
+                    "is recorded with its reason and the sweep goes on; the exit status is 0 when every "
+                    "case ran. Example spec: avc/scenarios/sweep_example.toml.")
+    p.add_argument("spec", metavar="SPEC.toml", help="sweep spec: [sweep] name/kind/scenario, [grid], [fixed]")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default: sweep-<name>/ in the current folder); must be new or "
+                        "empty unless --resume")
+    p.add_argument("--workers", metavar="N", type=int, default=None,
+                   help="local worker processes, one BLAS thread each (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run on an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 "
+                        "(needs pip install avc[dask]); same rows as the local run")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the cases already in OUT/cases.jsonl and run only the others")
+    p.add_argument("--json", action="store_true",
+                   help='print JSON {"n_cases", "n_failed", "out", "wall_s", "files", "rows"} (no progress bar)')
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.5g}"
+    return str(v)
+
+
+def _table(rows, cols) -> str:
+    cells = [[c for c in cols]] + [[_fmt(r.get(c)) for c in cols] for r in rows]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(cols))]
+    lines = ["  ".join(s.ljust(w) for s, w in zip(row, widths)).rstrip() for row in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def cmd_sweep(args) -> int:
+    from pathlib import Path
+
+    from avc.io import to_jsonable
+    from avc.sweep import load_spec, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: expected a whole number >= 1, got {args.workers}")
+    spec = load_spec(args.spec)
+    out = Path(args.out) if args.out else Path(f"sweep-{spec.name}")
+    res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
+                    dask_address=args.dask, resume=args.resume, progress=not (args.quiet or args.json))
+    if args.json:
+        print(json.dumps(to_jsonable({"n_cases": res.n_cases, "n_failed": res.n_failed, "out": str(out),
+                                      "wall_s": res.wall_s, "n_resumed": res.n_resumed,
+                                      "files": res.files, "rows": res.rows}), allow_nan=False))
+        return 0
+    where = f"Dask {args.dask}" if args.dask else f"{args.workers or 'all'} local worker(s)"
+    summary = [
+        ("sweep", f"{spec.name} (kind {spec.kind}, {where})"),
+        ("cases", f"{res.n_cases} ({res.n_cases - res.n_resumed} run now, {res.n_resumed} from the journal)"),
+        ("failed", f"{res.n_failed}" + (" (see the status and error columns)" if res.n_failed else "")),
+        ("wall time", f"{res.wall_s:.2f} s"),
+        ("files", ", ".join(res.files)),
+    ]
+    print("\n".join(f"{k:<10} {v}" for k, v in summary))
+    failed = [r for r in res.rows if r["status"] != "ok"]
+    for r in failed[:5]:
+        print(f"failed    {r['id']}: {r.get('error')}")
+    if len(failed) > 5:
+        print(f"failed    ... and {len(failed) - 5} more")
+    case_cols = list(spec.grid) + list(spec.fixed)
+    metric_cols = []
+    for r in res.rows:
+        for k, v in r.items():
+            if k not in metric_cols and k not in case_cols and k not in ("id", "status", "kind", "error") \
+                    and not isinstance(v, (list, dict)):
+                metric_cols.append(k)
+    cols = ["id", "status", *case_cols, *metric_cols[:6]]
+    n = min(_SHOW_ROWS, len(res.rows))
+    print(f"\nfirst {n} of {len(res.rows)} rows (all columns in {out / 'results.csv'}):")
+    print(_table(res.rows[:n], cols))
+    sys.stdout.flush()
+    return 0
