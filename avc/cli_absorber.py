@@ -47,6 +47,22 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="DIR", default=None, help="write simulate_CASE.json, an npz and the PNGs")
     p.set_defaults(func=cmd_simulate)
 
+    p = asub.add_parser("rotor", help="the absorber on the driven gear of the FE rotor, beside the active concepts",
+                        description="Absorber (absorber_on_rotor.* keys of the rotor scenario) mounted on the driven "
+                                    "gear of the 75-DOF rotor, tuned to its mesh mode (~6.9 kHz) or its gear-pair "
+                                    "torsion mode (~192 Hz); housing residual with and without it at each mesh "
+                                    "frequency (dB re 1 m/s^2) and its effect on a TE step. Passive: force and "
+                                    "power are zero.")
+    from avc.cli import add_scenario_args
+
+    add_scenario_args(p)
+    p.add_argument("--target-mode", default=None, help="mesh (default) or torsion")
+    p.add_argument("--mesh-hz", default="150,300,500,800",
+                   help="comma-separated mesh frequencies [Hz] (default 150,300,500,800)")
+    p.add_argument("--json", action="store_true", help="print the JSON result")
+    p.add_argument("--out", metavar="DIR", default=None, help="write absorber_rotor.json")
+    p.set_defaults(func=cmd_rotor)
+
 
 def _model(args, default):
     m = default if args.model is None else args.model
@@ -160,4 +176,68 @@ def cmd_simulate(args) -> int:
     if args.out:
         lines.append(f"  wrote {len(res['files'])} files to {args.out}")
     sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
+    """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            v = float(part)
+        except ValueError:
+            raise InputError(f"{name}: {part!r} is not a number; expected comma-separated frequencies in Hz") from None
+        if not math.isfinite(v) or v <= 0:
+            raise InputError(f"{name}: every frequency must be finite and > 0 Hz, got {part}")
+        out.append(v)
+    if not out:
+        raise InputError(f"{name}: give at least one frequency in Hz")
+    return out
+
+
+def cmd_rotor(args) -> int:
+    from pathlib import Path
+
+    from avc.absorber_rotor import absorber_rotor_study
+    from avc.io import atomic_write_json
+    from avc.scenario import load_scenario
+
+    from plant.absorber_rotor import TARGETS
+
+    scn = load_scenario(args.scenario, args.overrides)
+    mesh = parse_hz_list(args.mesh_hz)
+    if args.target_mode is not None and args.target_mode not in TARGETS:
+        raise InputError(f"--target-mode: unknown target {args.target_mode!r}; allowed: {', '.join(TARGETS)}")
+    bar = None
+    if not args.json:
+        from tqdm import tqdm
+
+        bar = tqdm(total=2 * len(mesh) + 2, desc="absorber on rotor", unit="run", file=sys.stderr, leave=False,
+                   disable=None)
+    try:
+        res = absorber_rotor_study(scn, args.target_mode, mesh, progress=(bar.update if bar else None))
+    finally:
+        if bar:
+            bar.close()
+    res = to_jsonable(res)
+    if args.out:
+        atomic_write_json(Path(args.out) / "absorber_rotor.json", res)
+    if args.json:
+        _print_json(res)
+        return 0
+    print(f"absorber on the driven gear: m = {res['mass_kg'] * 1e3:g} g, r = {res['radius_m'] * 1e3:g} mm, "
+          f"tuned to the {res['target_label']} at {res['target_f_hz']:.1f} Hz "
+          f"(k = {res['k_n_per_m']:.4g} N/m, c = {res['c_n_s_per_m']:.4g} N s/m)")
+    print(f"{'mesh [Hz]':>9} {'without [dB]':>12} {'with [dB]':>10} {'atten. [dB]':>11} {'stroke [um]':>11}")
+    for pnt in res["points"]:
+        print(f"{pnt['mesh_hz']:>9.1f} {pnt['housing_without_db']:>12.2f} {pnt['housing_with_db']:>10.2f} "
+              f"{pnt['attenuation_db']:>11.4f} {pnt['absorber_stroke_max_m'] * 1e6:>11.4g}")
+    tr = res["transient"]
+    print(f"transient ({tr['kind']}): peak {tr['without']['peak_m_s2']:.4g} -> {tr['with']['peak_m_s2']:.4g} m/s^2, "
+          f"RMS {tr['without']['rms_m_s2']:.4g} -> {tr['with']['rms_m_s2']:.4g} m/s^2, ring-down to 1 % "
+          f"{tr['without']['ringdown_1pct_s'] * 1e3:.1f} -> {tr['with']['ringdown_1pct_s'] * 1e3:.1f} ms")
+    print(res["note"])
     return 0

@@ -115,3 +115,20 @@ def test_time_step_refinement_is_fourth_order(ra_torsion):
     e = [np.linalg.norm(finals[i] - finals[-1]) for i in range(3)]
     # 2h -> h -> h/2 against h/8: 16 x (1 - 1/4096)/(1 - 1/256) ~ 16 for a 4th-order method
     assert 13 < e[0] / e[1] < 20 and 13 < e[1] / e[2] < 20, e
+
+
+def test_cli_absorber_rotor(cli, tmp_path):
+    import json
+
+    r = cli("absorber", "rotor", "--json", "--mesh-hz", "300,800", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    assert [p["mesh_hz"] for p in js["points"]] == [300.0, 800.0]
+    assert js["force_n"] == 0.0 and js["power_va"] == 0.0 and "passive" in js["note"]
+    assert 6000 < js["target_f_hz"] < 8000
+    # tuned far above the mesh frequencies, the absorber cannot change the steady residual (< 0.01 dB)
+    assert all(abs(p["attenuation_db"]) < 0.01 for p in js["points"])
+    assert json.loads((tmp_path / "absorber_rotor.json").read_text()) == js
+    for bad in (("--target-mode", "bogus"), ("--mesh-hz", "0"), ("--set", "absorber_on_rotor.mass_kg=-1")):
+        b = cli("absorber", "rotor", *bad)
+        assert b.returncode == 2 and len(b.stderr.strip().splitlines()) == 1, b.stderr

@@ -1,0 +1,96 @@
+"""``avc bench``: run the benchmarks in benchmarks/ and print one table.
+
+Each benchmark module ``benchmarks/bench_*.py`` has ``run(quick) -> list[dict]`` with keys
+``name, samples_per_s, baseline, baseline_samples_per_s, ratio, compile_s, ok``; every one checks
+its own answer, and ``avc bench`` exits 1 when any answer is wrong.
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import platform
+import sys
+import time
+
+from avc.errors import InputError
+
+BENCHMARKS = ("bench_closedloop", "bench_absorber", "bench_frequency", "bench_sweep")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="run the benchmark suite (samples/s, baselines, ratios, compile time)",
+                       description="Runs every benchmark of benchmarks/ in one process: the closed loop "
+                                   "(full and truncated plant, narrowband and FIR) against a numpy loop and "
+                                   "control.forced_response, the absorber integrator against solve_ivp, the "
+                                   "frequency sweep against python-control, the sweep's parallel efficiency. "
+                                   "Rates are samples (or cases) per second; compile time is reported apart.")
+    p.add_argument("--quick", action="store_true", help="shorter runs (for a smoke test)")
+    p.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(BENCHMARKS)}")
+    p.add_argument("--json", action="store_true", help='print {"machine": ..., "results": [...]}')
+    p.set_defaults(func=cmd_bench)
+
+
+def machine_info() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import numba
+    import numpy
+    import scipy
+
+    return {"platform": platform.platform(), "cpu": cpu, "cores": os.cpu_count(),
+            "python": platform.python_version(), "numpy": numpy.__version__, "scipy": scipy.__version__,
+            "numba": numba.__version__}
+
+
+def cmd_bench(args) -> int:
+    names = BENCHMARKS if args.only is None else tuple(n.strip() for n in args.only.split(",") if n.strip())
+    for n in names:
+        if n not in BENCHMARKS:
+            raise InputError(f"--only: unknown benchmark {n!r}; allowed: {', '.join(BENCHMARKS)}")
+    results = []
+    t_all = time.perf_counter()
+    for n in names:
+        try:
+            mod = importlib.import_module(f"benchmarks.{n}")
+        except ModuleNotFoundError:
+            sys.stderr.write(f"avc bench: {n} is not available in this installation, skipped\n")
+            continue
+        if not args.json:
+            sys.stderr.write(f"avc bench: running {n} ...\n")
+        for row in mod.run(quick=args.quick):
+            row = dict(row)
+            row["benchmark"] = n
+            results.append(row)
+    from avc.io import to_jsonable
+
+    out = {"machine": machine_info(), "quick": bool(args.quick), "wall_s": time.perf_counter() - t_all,
+           "results": to_jsonable(results)}
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+    else:
+        m = out["machine"]
+        print(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
+        print(f"{'benchmark':<58} {'samples/s':>11} {'baseline':>11} {'ratio':>8} {'compile s':>9}  ok  baseline")
+        for r in out["results"]:
+            sps = r.get("samples_per_s")
+            bps = r.get("baseline_samples_per_s")
+            ratio = r.get("ratio")
+            comp = r.get("compile_s")
+            print(f"{r['name'][:58]:<58} {_g(sps):>11} {_g(bps):>11} {_g(ratio, 'x'):>8} {_g(comp):>9}  "
+                  f"{'yes' if r.get('ok') else 'NO '} {r.get('baseline', '')}")
+        print(f"total {out['wall_s']:.1f} s")
+    return 0 if all(r.get("ok") for r in results) else 1
+
+
+def _g(v, suffix=""):
+    if v is None:
+        return "-"
+    return f"{v:.3g}{suffix}"
