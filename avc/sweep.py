@@ -403,7 +403,7 @@ def _iter_dask(address, jobs, scenario_path, digest):
     except ImportError:
         raise InputError("--dask: dask.distributed is not installed; pip install avc[dask]") from None
     try:
-        client = Client(address, timeout="20s", set_as_default=False)
+        client = Client(address, set_as_default=False)      # timeout: distributed.comm.timeouts.connect
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"--dask {address}: cannot connect to the scheduler ({exc})") from None
     try:
@@ -412,7 +412,7 @@ def _iter_dask(address, jobs, scenario_path, digest):
                           key=keys, retries=0)
         by_key = {f.key: cid for f, (cid, _) in zip(futs, jobs)}
         try:
-            for fut in as_completed(futs):
+            for fut in as_completed(futs, loop=client.loop):      # no default client needed
                 cid = by_key[fut.key]
                 try:
                     rec = fut.result()
@@ -455,7 +455,8 @@ def make_rows(cases_with_ids, records) -> list:
                 row[k] = v
         row["error"] = rec.get("error")
         rows.append(to_jsonable(row))
-    return rows
+    cols = _columns(rows)                                    # every row has every column (None = no value)
+    return [{c: r.get(c) for c in cols} for r in rows]
 
 
 def _columns(rows) -> list:
