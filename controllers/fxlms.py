@@ -75,7 +75,7 @@ class SecondaryPathModel:
     id_mu: float = 0.05
     online_mu: float = 0.005
     probe_rms: float | None = None
-    probe_snr_db: float = 0.0
+    probe_snr_db: float = 20.0
     seed: int = 12345
 
     def validate(self) -> "SecondaryPathModel":
@@ -118,7 +118,7 @@ class FxLMSConfig:
     harmonics: tuple = (1,)
     taps: int = 32
     mu: float | None = None
-    mu_fraction: float = 0.5
+    mu_fraction: float = 0.3
     normalized: bool = False
     leak: float = 0.0
     eps: float = 1e-12

@@ -1,0 +1,876 @@
+"""The FxLMS closed loop on a discrete modal plant, sample by sample, in one numba loop.
+
+Per sample n (the order matters; it defines the delays):
+
+1. the actuator force f(n) = sat(u_tot(n - D_c)) comes out of the computational-delay line
+   (D_c >= 1 samples, default 1: the command computed at sample n is applied from sample n + 1);
+2. plant outputs at the sample instant: error e(n) = housing acceleration + m2(n) [m/s^2], and the
+   total actuator-coordinate displacement x_r(n) [m or rad];
+3. the plant state advances with te(n) and f(n) held over the sample (exact ZOH);
+4. the controller reads the reference (tachometer phase, + m1) and gives u(n) = w(n) . x(n);
+5. the weights update with e(n): w(n+1) = (1 - mu beta) w(n) - mu_eff e(n) r_hat(n);
+6. u_tot(n) = u(n) + v(n) (probe / auxiliary noise) enters the delay line.
+
+So the secondary path the controller sees is S(z) = z^{-D_c} H_acc(z) (the ZOH acceleration FRF with its
+direct feedthrough), and in the phasor model of fxlms.md result 3 the delay is D = D_c. Every result
+states ``delay_samples``.
+
+Units: SI inside (s, N or N m, m, m/s^2); Hz and dB only in the result's reported fields.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, asdict
+
+import numpy as np
+from numba import njit
+
+from avc.errors import InputError, StabilityError
+from controllers import _kernels as K
+from controllers.fxlms import (ControllerInputError, FxLMSConfig, SecondaryPathModel, fir_matching,
+                               fir_response, phasor_a_max)
+from plant.discrete import DiscreteModalPlant
+from plant.excitation import MeshExcitation, noise_rms_for_snr
+
+JIT = K.JIT
+
+# integer parameter slots
+I_FORM, I_L, I_NORM, I_SHMODE, I_IDMODE, I_NON, I_NTAIL, I_DEC, I_NB, I_DC, I_M = range(11)
+# float parameter slots
+F_MU, F_BETA, F_EPS, F_MUID, F_FSAT, F_ELIM, F_ULIM = range(7)
+FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
+
+
+@njit(**JIT)
+def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, v, ip, fp):
+    """The loop. P (11, n_modes): a11, a12, a21, a22, g1, g2, b_te, b_act, hq, hqd, cx;
+    dsc (4,): housing-acc feedthrough of te and f, actuator-displacement feedthrough of te and f.
+    te, phase (N,); harm, g_re, g_im (H,); shat0 (M,); w0 (L or 2H,); m1 (R, N or 0); m2, v (N or 0).
+    Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, shat, n_done, diverged)."""
+    a11 = P[0]
+    a12 = P[1]
+    a21 = P[2]
+    a22 = P[3]
+    g1 = P[4]
+    g2 = P[5]
+    bte = P[6]
+    bac = P[7]
+    hq = P[8]
+    hqd = P[9]
+    cx = P[10]
+    nm = a11.shape[0]
+    d_te = dsc[0]
+    d_f = dsc[1]
+    x_te = dsc[2]
+    x_f = dsc[3]
+    form = ip[I_FORM]
+    L = ip[I_L]
+    normalized = ip[I_NORM] != 0
+    shmode = ip[I_SHMODE]
+    idmode = ip[I_IDMODE]
+    n_on = ip[I_NON]
+    n_tail = ip[I_NTAIL]
+    dec = ip[I_DEC]
+    nb = ip[I_NB]
+    dc = ip[I_DC]
+    M = ip[I_M]
+    mu = fp[F_MU]
+    leak = 1.0 - fp[F_MU] * fp[F_BETA]
+    eps = fp[F_EPS]
+    mu_id = fp[F_MUID]
+    fsat = fp[F_FSAT]
+    elim = fp[F_ELIM]
+    ulim = fp[F_ULIM]
+    N = te.shape[0]
+    nh = harm.shape[0]
+    has_m1 = m1.shape[1] > 0
+    has_m2 = m2.shape[0] > 0
+    has_v = v.shape[0] > 0
+
+    q = np.zeros(nm)
+    qd = np.zeros(nm)
+    ring = np.zeros(dc)
+    w = w0.copy()
+    sh = shat0.copy()
+    lx = max(L, M)
+    xb = np.zeros(2 * lx)
+    rb = np.zeros(2 * L)
+    vb = np.zeros(2 * M)
+    cb = np.zeros((2 * nh, 2 * M))
+    rc = np.zeros(nh)
+    rs = np.zeros(nh)
+    px = 0
+    pr = 0
+    pv = 0
+    pc = 0
+    lc = np.zeros(N // nb + 1)
+    nd = N // dec + 1
+    e_dec = np.zeros(nd)
+    f_dec = np.zeros(nd)
+    x_dec = np.zeros(nd)
+    nt = max(N - n_tail, 0)
+    tail_e = np.zeros(nt)
+    tail_f = np.zeros(nt)
+    tail_x = np.zeros(nt)
+    diverged = False
+    n_done = N
+    for n in range(N):
+        # 1. actuator force from the delay line
+        slot = n % dc
+        f = ring[slot]
+        if f > fsat:
+            f = fsat
+        elif f < -fsat:
+            f = -fsat
+        ten = te[n]
+        # 2.-3. outputs and ZOH state update, fused over modes
+        y = d_te * ten + d_f * f
+        xr = x_te * ten + x_f * f
+        for i in range(nm):
+            q0 = q[i]
+            q1 = qd[i]
+            y += hq[i] * q0 + hqd[i] * q1
+            xr += cx[i] * q0
+            um = bte[i] * ten + bac[i] * f
+            q[i] = a11[i] * q0 + a12[i] * q1 + g1[i] * um
+            qd[i] = a21[i] * q0 + a22[i] * q1 + g2[i] * um
+        e = y
+        if has_m2:
+            e += m2[n]
+        if not (abs(e) <= elim):
+            diverged = True
+            n_done = n
+            break
+        # secondary-path identification (offline before n_on, online throughout)
+        vn = 0.0
+        if has_v:
+            vn = v[n]
+        if idmode > 0:
+            pv = K.push(vb, pv, M, vn)
+            if idmode == 2 or n < n_on:
+                fid = e - K.dot_buf(sh, vb, pv, M)
+                K.lms_update(sh, vb, pv, M, 1.0, -mu_id * fid / (eps + K.energy_buf(vb, pv, M)))
+        # 4.-5. controller
+        u = 0.0
+        if form == 0:
+            xn = 0.0
+            for h in range(nh):
+                xn += math.cos(harm[h] * phase[n])
+            if has_m1:
+                xn += m1[0, n]
+            px = K.push(xb, px, lx, xn)
+            pr = K.push(rb, pr, L, K.dot_buf(sh, xb, px, M))
+            if n >= n_on:
+                u = K.dot_buf(w, xb, px, L)
+                g = mu
+                if normalized:
+                    g = mu / (eps + K.energy_buf(rb, pr, L))
+                K.lms_update(w, rb, pr, L, leak, g * e)
+        elif form == 1:
+            nrm = 0.0
+            if shmode == 1:
+                pc -= 1
+                if pc < 0:
+                    pc = M - 1
+            for h in range(nh):
+                ph = harm[h] * phase[n]
+                cn = math.cos(ph)
+                sn = math.sin(ph)
+                if has_m1:
+                    cn += m1[2 * h, n]
+                    sn += m1[2 * h + 1, n]
+                u += w[h] * cn + w[nh + h] * sn
+                if shmode == 0:
+                    rc[h] = g_re[h] * cn - g_im[h] * sn
+                    rs[h] = g_im[h] * cn + g_re[h] * sn
+                else:
+                    cb[2 * h, pc] = cn
+                    cb[2 * h, pc + M] = cn
+                    cb[2 * h + 1, pc] = sn
+                    cb[2 * h + 1, pc + M] = sn
+                    rc[h] = K.dot_buf(sh, cb[2 * h], pc, M)
+                    rs[h] = K.dot_buf(sh, cb[2 * h + 1], pc, M)
+                nrm += rc[h] * rc[h] + rs[h] * rs[h]
+            if n >= n_on:
+                g = mu
+                if normalized:
+                    g = mu / (eps + nrm)
+                ge = g * e
+                for h in range(nh):
+                    w[h] = leak * w[h] - ge * rc[h]
+                    w[nh + h] = leak * w[nh + h] - ge * rs[h]
+            else:
+                u = 0.0
+        if not (abs(u) <= ulim):
+            diverged = True
+            n_done = n
+            break
+        # 6. command (+ probe) into the delay line
+        ring[slot] = u + vn
+        # records
+        lc[n // nb] += e * e
+        if n % dec == 0:
+            k = n // dec
+            e_dec[k] = e
+            f_dec[k] = f
+            x_dec[k] = xr
+        if n >= n_tail:
+            k = n - n_tail
+            tail_e[k] = e
+            tail_f[k] = f
+            tail_x[k] = xr
+    return lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged
+
+
+def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, v, ip, fp):
+    """Plain-Python reference of :func:`_closed_loop_kernel` (explicit histories, no buffers).
+
+    Same arguments and returns; slow (tests use a few hundred samples)."""
+    a11, a12, a21, a22, g1, g2, bte, bac, hq, hqd, cx = [np.array(r, dtype=float) for r in P]
+    d_te, d_f, x_te, x_f = [float(x) for x in dsc]
+    form, L, norm, shmode, idmode, n_on, n_tail, dec, nb, dc, M = [int(x) for x in ip]
+    mu, beta, eps, mu_id, fsat, elim, ulim = [float(x) for x in fp]
+    N, nh = len(te), len(harm)
+    q = np.zeros(len(a11))
+    qd = np.zeros(len(a11))
+    w = np.array(w0, dtype=float)
+    sh = np.array(shat0, dtype=float)
+    utot = []          # u_tot history
+    xs, rhat, vs = [], [], []
+    cs = [[] for _ in range(nh)]
+    ss = [[] for _ in range(nh)]
+    lc = np.zeros(N // nb + 1)
+    e_dec, f_dec, x_dec = np.zeros(N // dec + 1), np.zeros(N // dec + 1), np.zeros(N // dec + 1)
+    nt = max(N - n_tail, 0)
+    te_, tf_, tx_ = np.zeros(nt), np.zeros(nt), np.zeros(nt)
+
+    def hist(seq, length):
+        return np.array([seq[-1 - k] if k < len(seq) else 0.0 for k in range(length)])
+
+    for n in range(N):
+        f = utot[n - dc] if n - dc >= 0 else 0.0
+        f = min(max(f, -fsat), fsat)
+        y = d_te * te[n] + d_f * f + float(hq @ q + hqd @ qd)
+        xr = x_te * te[n] + x_f * f + float(cx @ q)
+        um = bte * te[n] + bac * f
+        q, qd = a11 * q + a12 * qd + g1 * um, a21 * q + a22 * qd + g2 * um
+        e = y + (m2[n] if len(m2) else 0.0)
+        if not abs(e) <= elim:
+            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True
+        vn = v[n] if len(v) else 0.0
+        if idmode > 0:
+            vs.append(vn)
+            if idmode == 2 or n < n_on:
+                vv = hist(vs, M)
+                fid = e - float(sh @ vv)
+                sh = sh + mu_id * fid * vv / (eps + float(vv @ vv))
+        u = 0.0
+        if form == 0:
+            xn = sum(math.cos(harm[h] * phase[n]) for h in range(nh)) + (m1[0, n] if m1.shape[1] else 0.0)
+            xs.append(xn)
+            rhat.append(float(sh @ hist(xs, M)))
+            if n >= n_on:
+                u = float(w @ hist(xs, L))
+                rv = hist(rhat, L)
+                g = mu / (eps + float(rv @ rv)) if norm else mu
+                w = (1 - mu * beta) * w - g * e * rv
+        elif form == 1:
+            cn = np.array([math.cos(harm[h] * phase[n]) for h in range(nh)])
+            sn = np.array([math.sin(harm[h] * phase[n]) for h in range(nh)])
+            if m1.shape[1]:
+                cn = cn + m1[0::2, n]
+                sn = sn + m1[1::2, n]
+            u = float(w[:nh] @ cn + w[nh:] @ sn)
+            if shmode == 0:
+                rcv = g_re * cn - g_im * sn
+                rsv = g_im * cn + g_re * sn
+            else:
+                rcv, rsv = np.zeros(nh), np.zeros(nh)
+                for h in range(nh):
+                    cs[h].append(cn[h])
+                    ss[h].append(sn[h])
+                    rcv[h] = float(sh @ hist(cs[h], M))
+                    rsv[h] = float(sh @ hist(ss[h], M))
+            if n >= n_on:
+                g = mu / (eps + float(rcv @ rcv + rsv @ rsv)) if norm else mu
+                w = np.concatenate([(1 - mu * beta) * w[:nh] - g * e * rcv, (1 - mu * beta) * w[nh:] - g * e * rsv])
+            else:
+                u = 0.0
+        if not abs(u) <= ulim:
+            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True
+        utot.append(u + vn)
+        lc[n // nb] += e * e
+        if n % dec == 0:
+            e_dec[n // dec], f_dec[n // dec], x_dec[n // dec] = e, f, xr
+        if n >= n_tail:
+            te_[n - n_tail], tf_[n - n_tail], tx_[n - n_tail] = e, f, xr
+    return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, N, False
+
+
+# ----------------------------------------------------------------------------- plant plumbing
+
+@dataclass(frozen=True)
+class LoopPlant:
+    """The arrays the kernel needs, for one (TE input, actuator input, error output, actuator output)."""
+
+    P: np.ndarray
+    dsc: np.ndarray
+    fs_hz: float
+    te_index: int
+    act_index: int
+    err_index: int
+    xr_index: int
+    n_modes: int
+
+
+def loop_plant(dp: DiscreteModalPlant, te_input="te", actuator_input=None, error_output="housing",
+               actuator_output="actuator") -> LoopPlant:
+    """Select the inputs/outputs of a discrete plant for the loop (actuator_input None = the input
+    that is not ``te_input``)."""
+    try:
+        ti = dp.index_in(te_input)
+        if actuator_input is None:
+            others = [i for i in range(dp.n_in) if i != ti]
+            if not others:
+                raise ValueError("the plant has no actuator input besides the TE input")
+            ai = others[0]
+        else:
+            ai = dp.index_in(actuator_input)
+        ei = dp.index_out(error_output)
+        xi = dp.index_out(actuator_output)
+    except ValueError as exc:
+        raise InputError(str(exc)) from exc
+    P = np.ascontiguousarray(np.vstack([dp.a11, dp.a12, dp.a21, dp.a22, dp.g1, dp.g2, dp.b_in[ti], dp.b_in[ai],
+                                        dp.c_acc_q[ei], dp.c_acc_qd[ei], dp.c_disp[xi]]))
+    dsc = np.array([dp.d_acc[ei, ti], dp.d_acc[ei, ai], dp.d_disp[xi, ti], dp.d_disp[xi, ai]], dtype=float)
+    return LoopPlant(P=P, dsc=dsc, fs_hz=dp.fs_hz, te_index=ti, act_index=ai, err_index=ei, xr_index=xi,
+                     n_modes=dp.n_modes)
+
+
+def secondary_path(dp: DiscreteModalPlant, f_hz, delay_samples: int = 1, actuator_input=None,
+                   error_output="housing", te_input="te") -> np.ndarray:
+    """S(e^{jwT}) = e^{-j w T D_c} H_acc,d from the actuator command to the error [m/s^2 per N]."""
+    lp = loop_plant(dp, te_input, actuator_input, error_output)
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    h = dp.frequency_response(f, "acc")[:, lp.err_index, lp.act_index]
+    return h * np.exp(-2j * np.pi * f / dp.fs_hz * delay_samples)
+
+
+def primary_path(dp: DiscreteModalPlant, f_hz, error_output="housing", te_input="te") -> np.ndarray:
+    """H_hTE(e^{jwT}): housing acceleration per metre of TE [m/s^2 / m] (sampled, ZOH)."""
+    ti, ei = dp.index_in(te_input), dp.index_out(error_output)
+    return dp.frequency_response(np.atleast_1d(f_hz), "acc")[:, ei, ti]
+
+
+def impulse_response(lp: LoopPlant, n_taps: int, delay_samples: int = 1) -> np.ndarray:
+    """Impulse response of S = z^{-D_c} H_acc (command -> error), n_taps samples [m/s^2 per N]."""
+    a11, a12, a21, a22, g1, g2, _, bac, hq, hqd, _ = lp.P
+    h = np.zeros(n_taps)
+    q = g1 * bac
+    qd = g2 * bac
+    for k in range(n_taps - delay_samples):
+        if k == 0:
+            h[delay_samples] = lp.dsc[1]
+            continue
+        h[delay_samples + k] = hq @ q + hqd @ qd
+        q, qd = a11 * q + a12 * qd, a21 * q + a22 * qd
+    return h
+
+
+# ----------------------------------------------------------------------------- stability
+
+@dataclass(frozen=True)
+class StabilityBound:
+    """mu_max and the default mu for one controller on one plant (see :func:`stability_bound`).
+
+    ``mu_max`` is the bound used (``method``); ``mu_max_phasor`` the phasor-rule value beside it."""
+
+    mu_max: float
+    mu_default: float
+    mu_max_phasor: float
+    method: str
+    a_max: tuple
+    delay_samples: int
+    effective_delay_samples: tuple
+    phase_error_deg: tuple
+    rule: str
+
+
+def _group_delay_samples(dp, f_hz, lp: LoopPlant) -> np.ndarray:
+    df = 1e-3 * np.maximum(f_hz, 1.0)
+    h1 = dp.frequency_response(f_hz - df, "acc")[:, lp.err_index, lp.act_index]
+    h2 = dp.frequency_response(f_hz + df, "acc")[:, lp.err_index, lp.act_index]
+    dphi = np.angle(h2 / h1)
+    return -dphi / (2 * np.pi * 2 * df) * dp.fs_hz
+
+
+def narrowband_loop_matrix(lp: LoopPlant, omegas_rad, shat_gains, mu: float, delay_samples: int = 1) -> np.ndarray:
+    """State matrix of the closed loop "plant + delay + real two-weight narrowband FxLMS".
+
+    With a tonal reference the two-weight controller is exactly the LTI filter (adaptive notch)
+    G(z) = U/E = -mu [Re(conj(Shat) p) z - Re(Shat)] / (z^2 - 2 cos(w) z + 1), p = e^{jw}, per
+    harmonic; so the loop is LTI and stable iff this matrix has spectral radius < 1.
+    Plant modes that the error cannot see (rigid modes in acceleration) or the actuator cannot
+    drive are left out (they do not take part in the loop)."""
+    a11, a12, a21, a22, g1, g2, _, bac, hq, hqd, _ = lp.P
+    keep = ((hq != 0) | (hqd != 0)) & (bac != 0)
+    n = int(keep.sum())
+    D = int(delay_samples)
+    om = np.atleast_1d(omegas_rad)
+    shg = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
+    nh = len(om)
+    ns = 2 * n + D + 2 * nh
+    A = np.zeros((ns, ns))
+    idx = np.arange(n)
+    A[idx, idx] = a11[keep]
+    A[idx, n + idx] = a12[keep]
+    A[n + idx, idx] = a21[keep]
+    A[n + idx, n + idx] = a22[keep]
+    iz = 2 * n  # delay line z_1..z_D; f = z_D
+    A[idx, iz + D - 1] = g1[keep] * bac[keep]
+    A[n + idx, iz + D - 1] = g2[keep] * bac[keep]
+    for k in range(1, D):
+        A[iz + k, iz + k - 1] = 1.0
+    C = np.concatenate([hq[keep], hqd[keep]])
+    dfe = lp.dsc[1]
+    ig = iz + D
+    for h in range(nh):
+        p = np.exp(1j * om[h])
+        b1 = -mu * np.real(np.conj(shg[h]) * p)
+        b0 = mu * np.real(shg[h])
+        r = ig + 2 * h
+        # xi(n+1) = [[2cos w, -1], [1, 0]] xi + [1, 0] e(n),  e = C x + dfe f
+        A[r, r] = 2 * np.cos(om[h])
+        A[r, r + 1] = -1.0
+        A[r + 1, r] = 1.0
+        A[r, :2 * n] += C
+        A[r, iz + D - 1] += dfe
+        # u(n) = sum_h b1 xi1 + b0 xi2 -> z_1(n+1)
+        A[iz, r] = b1
+        A[iz, r + 1] = b0
+    return A
+
+
+def _spectral_radius(A) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def exact_mu_max_narrowband(lp: LoopPlant, omegas_rad, shat_gains, delay_samples: int = 1,
+                            mu_guess: float = 1.0) -> float:
+    """Largest mu of the real two-weight form for which :func:`narrowband_loop_matrix` is stable
+    (bisection to 0.1 %; 0 if no mu > 0 is stable, e.g. model phase error beyond 90 deg)."""
+    def stable(mu):
+        return _spectral_radius(narrowband_loop_matrix(lp, omegas_rad, shat_gains, mu, delay_samples)) < 1.0 - 1e-12
+
+    lo, hi = 0.0, float(mu_guess)
+    while stable(hi):
+        lo, hi = hi, hi * 4.0
+        if hi > 1e30:
+            return math.inf
+    if lo == 0.0:
+        tiny = hi
+        for _ in range(60):
+            tiny *= 0.25
+            if stable(tiny):
+                lo = tiny
+                break
+        else:
+            return 0.0
+        hi = lo * 4.0
+    while hi / lo > 1.001:
+        mid = math.sqrt(lo * hi)
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def stability_bound(dp: DiscreteModalPlant, config: FxLMSConfig, mesh_hz: float, delay_samples: int = 1,
+                    shat_gains=None, lp: LoopPlant | None = None, method: str = "exact",
+                    ref_noise_power: float = 0.0) -> StabilityBound:
+    """Step-size bound from the plant's secondary path at the controlled harmonics.
+
+    * ``method="phasor"`` (fxlms.md result 3): a = mu |S||Shat| A^2 < a_max(D, phi),
+      a_max(D, 0) = 2 sin(pi/(2(2D+1))), phi = arg S - arg Shat, D = D_c + the plant's group delay at
+      the line (rounded; a resonance's slow envelope acts as delay). The real two-weight form adapts at
+      half the phasor rate (reference mean square 1/2): mu_max = 2 a_max/(|S||Shat|). This treats S as
+      a gain plus delay; on a resonant plant it can be an order of magnitude optimistic.
+    * ``method="exact"`` (default): the two-weight form with a tonal reference is exactly an LTI notch
+      filter, so the loop's poles on the full discrete plant give mu_max (see
+      :func:`narrowband_loop_matrix`). Valid for any phase error.
+    * FIR form (a stated conservative bound): with a tonal reference, L taps act like the two-weight
+      form with mu_nb = mu L/2 (exact when L w/pi is an integer); we take half of that:
+      mu_max_fir = 0.5 (2/L) mu_max_nb, and also at most the LMS bound 2/trR_hat,
+      trR_hat = L (sum_h |Shat_h|^2/2 + m1 power ||shat||^2).
+    * normalised: the same bound on mu_bar = mu (eps + ||r_hat||^2).
+    Default mu = ``config.mu_fraction`` * mu_max.
+    """
+    lp = lp or loop_plant(dp)
+    if method not in ("exact", "phasor"):
+        raise InputError(f"method must be 'exact' or 'phasor', got {method!r}")
+    harm = np.asarray(config.harmonics, dtype=float)
+    f = harm * float(mesh_hz)
+    om = 2 * np.pi * f / dp.fs_hz
+    s = dp.frequency_response(f, "acc")[:, lp.err_index, lp.act_index] * np.exp(-1j * om * delay_samples)
+    sh = s * config.model.perturbation * np.exp(-1j * om * config.model.extra_delay) \
+        if shat_gains is None else np.asarray(shat_gains, dtype=complex)
+    gd = np.maximum(0, np.round(_group_delay_samples(dp, f, lp))).astype(int)
+    d_eff = delay_samples + gd
+    phi = np.angle(s / sh)
+    a_max = np.array([phasor_a_max(int(d), float(p)) for d, p in zip(d_eff, phi)])
+    if np.any(a_max <= 0):
+        bad = np.rad2deg(phi[a_max <= 0])
+        raise StabilityError(f"model phase error {bad[0]:.1f} deg at harmonic {int(harm[a_max <= 0][0])}: "
+                             "|phi| >= 90 deg diverges at any mu")
+    mu_nb_phasor = float(np.min(2.0 * a_max / (np.abs(s) * np.abs(sh))))
+    if method == "exact":
+        mu_nb = exact_mu_max_narrowband(lp, om, sh, delay_samples, mu_guess=mu_nb_phasor)
+        if mu_nb <= 0:
+            raise StabilityError("no mu > 0 keeps the loop stable (model phase error too large)")
+    else:
+        mu_nb = mu_nb_phasor
+    if config.form == "narrowband":
+        mu_max, mu_ph = mu_nb, mu_nb_phasor
+        norm = np.sum(np.abs(sh) ** 2)
+        rule = f"narrowband, {method}: " + ("closed-loop poles of the LTI notch-filter equivalent"
+                                             if method == "exact" else "mu_max = 2 a_max(D_eff, phi)/(|S||Shat|)")
+    else:
+        tr = config.taps * (np.sum(np.abs(sh) ** 2) / 2.0 + ref_noise_power * np.sum(np.abs(sh) ** 2))
+        mu_max = min(0.5 * 2.0 / config.taps * mu_nb, 2.0 / tr)
+        mu_ph = min(0.5 * 2.0 / config.taps * mu_nb_phasor, 2.0 / tr)
+        norm = tr
+        rule = f"fir, {method}: mu_max = min(0.5 (2/L) mu_max_nb, 2/trR_hat) (conservative)"
+    if config.normalized:
+        mu_max *= config.eps + norm
+        mu_ph *= config.eps + norm
+        rule += "; normalised: on mu_bar"
+    return StabilityBound(mu_max=float(mu_max), mu_default=config.mu_fraction * float(mu_max),
+                          mu_max_phasor=float(mu_ph), method=method, a_max=tuple(a_max.tolist()),
+                          delay_samples=int(delay_samples), effective_delay_samples=tuple(int(x) for x in d_eff),
+                          phase_error_deg=tuple(np.rad2deg(phi).tolist()), rule=rule)
+
+
+# ----------------------------------------------------------------------------- result & metrics
+
+@dataclass
+class ClosedLoopResult:
+    """Outcome of one closed-loop run. Levels are peak amplitudes in dB re 1 m/s^2 from a
+    single-bin DFT over an integer number of mesh periods of the steady tail."""
+
+    fs_hz: float
+    delay_samples: int
+    duration_s: float
+    mesh_hz: float
+    harmonics: tuple
+    form: str
+    model: str
+    mu: float
+    mu_max: float | None
+    diverged: bool
+    diverged_at_s: float | None
+    verdict: str
+    uncontrolled_db: list
+    residual_db: list
+    attenuation_db: list
+    rms_uncontrolled_m_s2: float
+    rms_residual_m_s2: float
+    converged_s: float | None
+    force_amp_n: list
+    force_phase_rad: list
+    force_peak_n: float
+    stroke_m: float
+    stroke_amp_m: list
+    xr_amp_m: list
+    xr_phase_rad: list
+    saturated: bool
+    control_on_s: float
+    # histories
+    t_dec_s: np.ndarray = field(repr=False, default=None)
+    e_dec: np.ndarray = field(repr=False, default=None)
+    f_dec: np.ndarray = field(repr=False, default=None)
+    x_dec: np.ndarray = field(repr=False, default=None)
+    lc_t_s: np.ndarray = field(repr=False, default=None)
+    lc_db: np.ndarray = field(repr=False, default=None)
+    tail_t_s: np.ndarray = field(repr=False, default=None)
+    tail_e: np.ndarray = field(repr=False, default=None)
+    tail_f: np.ndarray = field(repr=False, default=None)
+    tail_x: np.ndarray = field(repr=False, default=None)
+    tail_phase_rad: np.ndarray = field(repr=False, default=None)
+    tail_e_uncontrolled: np.ndarray = field(repr=False, default=None)
+    weights: np.ndarray = field(repr=False, default=None)
+    shat: np.ndarray = field(repr=False, default=None)
+
+    def metrics(self) -> dict:
+        """The scalar/list fields (JSON-friendly)."""
+        return {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray)}
+
+    def histories(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if isinstance(v, np.ndarray)}
+
+
+def _tail_window(n_tail_avail: int, fs_hz: float, mesh_hz: float) -> int:
+    """Length (samples) <= n_tail_avail closest to an integer number of mesh periods."""
+    per = fs_hz / mesh_hz
+    kmax = int(n_tail_avail // per)
+    if kmax < 1:
+        return n_tail_avail
+    best, best_err = int(round(kmax * per)), 1e9
+    for k in range(kmax, max(kmax - 50, 0), -1):
+        nw = int(round(k * per))
+        if nw > n_tail_avail:
+            continue
+        err = abs(nw - k * per)
+        if err < best_err - 1e-12:
+            best, best_err = nw, err
+        if err < 1e-9:
+            break
+    return best
+
+
+def line_amplitudes(x: np.ndarray, phase: np.ndarray, harmonics) -> np.ndarray:
+    """Complex amplitude X_h = (2/N) sum x(n) e^{-j h phi(n)} (x ~ Re(X_h e^{j h phi}))."""
+    h = np.asarray(harmonics, dtype=float)[:, None]
+    return 2.0 / x.shape[0] * (np.exp(-1j * h * phase[None, :]) @ x)
+
+
+def _db(a):
+    return 20.0 * np.log10(np.maximum(np.abs(a), 1e-300))
+
+
+def _convergence_time(lc_db: np.ndarray, t: np.ndarray, t_on: float, n_final: int, k: int = 5):
+    """Time (from control on) at which the smoothed learning curve (moving mean of the block mean
+    squares over ``k`` blocks) first comes within 1 dB of the final residual (its mean over the
+    last ``n_final`` blocks). None if the end is not flat (the last two ``n_final`` windows differ by
+    more than 1 dB) or the curve never gets there."""
+    if len(lc_db) < 2 * n_final + k:
+        return None
+    pw = 10 ** (lc_db / 10)
+    sm = 10 * np.log10(np.convolve(pw, np.ones(k) / k, mode="valid"))
+    ts = t[k - 1:]
+    final = 10 * np.log10(np.mean(pw[-n_final:]))
+    prev = 10 * np.log10(np.mean(pw[-2 * n_final:-n_final]))
+    if abs(final - prev) > 1.0:
+        return None
+    ok = np.nonzero((sm <= final + 1.0) & (ts >= t_on))[0]
+    if len(ok) == 0:
+        return None
+    return float(max(ts[ok[0]] - t_on, 0.0))
+
+
+# ----------------------------------------------------------------------------- public runner
+
+def _to_input_error(fn, *a, **k):
+    try:
+        return fn(*a, **k)
+    except ControllerInputError as exc:
+        if "bound" in str(exc):
+            raise StabilityError(str(exc)) from exc
+        raise InputError(str(exc)) from exc
+
+
+def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSConfig, *,
+                    actuator_input=None, error_output="housing", actuator_output="actuator",
+                    te_input="te", delay_samples: int = 1, snr_ref_db: float = math.inf,
+                    snr_err_db: float = math.inf, seed: int = 0, f_sat_n: float = math.inf,
+                    tail_s: float | None = None, max_history: int = 20000, check_stability: bool = True,
+                    bound_method: str = "exact", kernel=None) -> ClosedLoopResult:
+    """Run the FxLMS loop on ``dp`` driven by ``exc`` (its TE and tachometer phase).
+
+    * ``delay_samples`` (D_c >= 1): computational delay, part of the secondary path.
+    * ``snr_ref_db``: reference SNR (tonal reference power / m1 power, per channel); ``snr_err_db``:
+      uncontrolled disturbance power at the error sensor / m2 power; inf = no noise. Seeded by ``seed``.
+    * ``f_sat_n``: actuator force saturation [N or N m] (inf = ideal actuator).
+    * ``tail_s``: steady tail used for the metrics (default: the last 20 %, at least 0.05 s).
+    * ``check_stability``: refuse a mu beyond :func:`stability_bound` (StabilityError naming it);
+      ``bound_method``: "exact" (closed-loop poles) or "phasor" (fxlms.md result 3 rule).
+    Returns :class:`ClosedLoopResult`; a run that blows up stops early with diverged=True and finite
+    metrics (NaN-free; levels of a diverged run are those of the samples before it stopped).
+    """
+    _to_input_error(config.validate)
+    if int(delay_samples) != delay_samples or delay_samples < 1:
+        raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}")
+    for nm, v in (("snr_ref_db", snr_ref_db), ("snr_err_db", snr_err_db)):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            raise InputError(f"{nm} must be a number or inf, got {v}")
+    if not (f_sat_n > 0):
+        raise InputError(f"f_sat_n must be > 0 (inf = no saturation), got {f_sat_n}")
+    if abs(exc.fs_hz - dp.fs_hz) > 1e-9 * dp.fs_hz:
+        raise InputError(f"excitation fs_hz {exc.fs_hz} differs from the plant's {dp.fs_hz}")
+    kernel = kernel or _closed_loop_kernel
+    lp = loop_plant(dp, te_input, actuator_input, error_output, actuator_output)
+    fs = dp.fs_hz
+    N = exc.n_samples
+    mesh_hz = float(exc.mesh_hz[-1])
+    harm = np.asarray(config.harmonics, dtype=float)
+    nh = len(harm)
+    model = config.model
+    dc = int(delay_samples)
+    tail_n = int(round((tail_s if tail_s is not None else max(0.2 * exc.t_s[-1], 0.05)) * fs))
+    tail_n = min(max(tail_n, 1), N)
+    n_tail = N - tail_n
+    nb = max(int(round(fs * 0.005)), 1)
+    dec = max(int(math.ceil(N / max_history)), 1)
+    phase = np.ascontiguousarray(exc.teeth * exc.shaft_phase_rad)
+    te = np.ascontiguousarray(exc.te_m)
+
+    # ---- open-loop pass: the uncontrolled disturbance
+    empty2 = np.zeros((1, 0))
+    empty = np.zeros(0)
+    ip0 = np.array([FORM_OFF, 1, 0, 0, 0, N, n_tail, dec, nb, dc, 1], dtype=np.int64)
+    fp0 = np.array([0.0, 0.0, 1.0, 0.0, math.inf, math.inf, math.inf])
+    out0 = kernel(lp.P, lp.dsc, te, phase, harm, np.zeros(nh), np.zeros(nh), np.zeros(1), np.zeros(1),
+                  empty2, empty, empty, ip0, fp0)
+    tail_d = out0[4]
+    d_power = float(np.mean(tail_d ** 2)) if tail_n else 0.0
+    d_peak = float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0
+    d_peak = max(d_peak, float(np.max(np.abs(tail_d))) if tail_n else 0.0, 1e-30)
+
+    # ---- model Shat
+    rng_seed = np.random.SeedSequence([int(seed), 7])
+    s_m1, s_m2, s_v = [np.random.default_rng(s) for s in rng_seed.spawn(3)]
+    f_lines = harm * mesh_hz
+    om = 2 * np.pi * f_lines / fs
+    s_true = secondary_path(dp, f_lines, dc, lp.act_index, lp.err_index, lp.te_index)
+    M = int(model.fir_taps)
+    ir = impulse_response(lp, max(M, 4096), dc)
+    n_on = 0
+    idmode = 0
+    v = empty
+    shmode = 0
+    g = s_true * model.perturbation * np.exp(-1j * om * model.extra_delay)
+    shat0 = np.zeros(M)
+    if model.kind in ("identified", "online"):
+        idmode = 1 if model.kind == "identified" else 2
+        shmode = 1
+        n_on = int(round(model.id_duration_s * fs))
+        if n_on >= N - tail_n:
+            raise InputError(f"model id_duration_s={model.id_duration_s} leaves no time for control before the tail")
+        probe = model.probe_rms
+        if probe is None:
+            probe = math.sqrt(d_power * 10 ** (model.probe_snr_db / 10)) / max(np.linalg.norm(ir), 1e-300)
+        v = probe * s_v.standard_normal(N)
+        if model.kind == "identified":
+            v[n_on:] = 0.0
+        else:
+            v[n_on:] *= 0.1  # auxiliary noise during control: -20 dB of the probe
+    else:
+        if config.form == "fir":
+            ir_m = np.concatenate([np.zeros(model.extra_delay), ir])[:M] * (1 + model.gain_error)
+            shat0 = fir_matching(ir_m, M, om, g)
+            shmode = 1
+    if config.form == "fir" and model.kind in ("exact", "perturbed"):
+        g_est = fir_response(shat0, om)
+    else:
+        g_est = g  # identified models are judged by the exact model's bound (they approximate it)
+
+    # ---- noise
+    ref_ch = 1 if config.form == "fir" else 2 * nh
+    ref_power = nh / 2.0 if config.form == "fir" else 0.5
+    m1_rms = noise_rms_for_snr(ref_power, snr_ref_db)
+    m1 = m1_rms * s_m1.standard_normal((ref_ch, N)) if m1_rms > 0 else empty2
+    m2_rms = noise_rms_for_snr(d_power, snr_err_db)
+    m2 = m2_rms * s_m2.standard_normal(N) if m2_rms > 0 else empty
+
+    # ---- step size
+    bound = None
+    try:
+        bound = stability_bound(dp, config, mesh_hz, dc, shat_gains=g_est, lp=lp,
+                                method=bound_method,
+                                ref_noise_power=(m1_rms ** 2 if config.form == "fir" else 0.0))
+    except StabilityError:
+        if check_stability:
+            raise
+    mu = config.mu
+    if mu is None:
+        if bound is None:
+            raise StabilityError("no stable default mu: the model phase error is >= 90 deg")
+        mu = bound.mu_default
+    elif check_stability and bound is not None and mu > bound.mu_max:
+        raise StabilityError(f"mu={mu:.4g} exceeds the stability bound mu_max={bound.mu_max:.4g} ({bound.rule})")
+
+    form = FORM_FIR if config.form == "fir" else FORM_NB
+    L = int(config.taps) if form == FORM_FIR else 1
+    w0 = np.zeros(L if form == FORM_FIR else 2 * nh)
+    # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it
+    f_req = d_peak / max(np.min(np.abs(s_true)), 1e-300)
+    ip = np.array([form, L, int(config.normalized), shmode, idmode, n_on, n_tail, dec, nb, dc, M], dtype=np.int64)
+    fp = np.array([mu, config.leak, config.eps, model.id_mu if idmode == 1 else model.online_mu,
+                   float(f_sat_n), 1e3 * d_peak + 10 * (m2_rms * 6), 1e6 * f_req + 1e-300])
+    if idmode == 2:
+        fp[F_MUID] = model.id_mu
+    out = kernel(lp.P, lp.dsc, te, phase, harm, np.ascontiguousarray(g_est.real), np.ascontiguousarray(g_est.imag),
+                 shat0, w0, m1, m2, v, ip, fp)
+    lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged = out
+    return _assemble(exc, fs, N, n_done, bool(diverged), n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config,
+                     mu, bound, lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_d, phase, w, sh, f_sat_n, out0)
+
+
+def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config, mu, bound,
+              lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_d, phase, w, sh, f_sat_n, out0):
+    t_on = n_on / fs
+    n_lc = max(n_done // nb, 1)
+    lc_mean = lc[:n_lc] / nb
+    lc_t = (np.arange(n_lc) + 0.5) * nb / fs
+    # learning-curve floor: 100 dB below the uncontrolled mean square (a noise-free run reaches
+    # machine precision; "converged" then means within 1 dB of this floor)
+    floor = max(float(np.mean(tail_d ** 2)), 1e-300) * 1e-10
+    lc_db = 10 * np.log10(np.maximum(lc_mean, floor))
+    n_dec = max((n_done - 1) // dec + 1, 1) if n_done > 0 else 0
+    t_dec = np.arange(n_dec) * dec / fs
+    # uncontrolled lines from the open-loop tail
+    nw = _tail_window(tail_n, fs, mesh_hz)
+    ph_t = phase[N - nw:]
+    unc = line_amplitudes(tail_d[tail_n - nw:], ph_t, harm)
+    rms_unc = float(np.sqrt(np.mean(tail_d ** 2)))
+    if diverged:
+        # finite metrics from what ran: the samples before the stop
+        good = max(n_done - n_tail, 0)
+        verdict = f"diverged at t = {n_done / fs:.4f} s"
+        res_amp = np.full(len(harm), np.nan)
+        if good > 0:
+            e_ok = tail_e[:good]
+            res_amp = line_amplitudes(e_ok, phase[n_tail:n_tail + good], harm)
+            rms_res = float(np.sqrt(np.mean(e_ok ** 2)))
+        else:
+            seg = e_dec[:n_dec]
+            rms_res = float(np.sqrt(np.mean(seg ** 2))) if n_dec else rms_unc
+            res_amp = np.abs(unc) * rms_res / max(rms_unc, 1e-300)
+        res_db = _db(res_amp)
+        fa = np.zeros(len(harm), complex)
+        xa = np.zeros(len(harm), complex)
+        stroke = float(np.max(np.abs(x_dec[:n_dec]))) if n_dec else 0.0
+        f_peak = float(np.max(np.abs(f_dec[:n_dec]))) if n_dec else 0.0
+        conv = None
+    else:
+        e_w, f_w, x_w = tail_e[tail_n - nw:], tail_f[tail_n - nw:], tail_x[tail_n - nw:]
+        res_amp = line_amplitudes(e_w, ph_t, harm)
+        res_db = _db(res_amp)
+        rms_res = float(np.sqrt(np.mean(tail_e ** 2)))
+        fa = line_amplitudes(f_w, ph_t, harm)
+        xa = line_amplitudes(x_w, ph_t, harm)
+        tt = np.arange(len(tail_x))
+        xd = tail_x - np.polyval(np.polyfit(tt, tail_x, 1), tt) if len(tail_x) > 2 else tail_x
+        stroke = float(np.max(np.abs(xd))) if len(xd) else 0.0
+        f_peak = float(np.max(np.abs(tail_f))) if len(tail_f) else 0.0
+        n_final = max(int(0.1 * len(lc_db)), 3)
+        conv = _convergence_time(lc_db, lc_t, t_on, n_final, k=5)
+        if conv is None:
+            verdict = "not converged within the run (learning curve still moving at the end)"
+        else:
+            verdict = f"converged in {conv:.4f} s"
+    unc_db = _db(unc)
+    att = unc_db - res_db
+    saturated = bool(math.isfinite(f_sat_n) and f_peak >= f_sat_n * (1 - 1e-12))
+    return ClosedLoopResult(
+        fs_hz=fs, delay_samples=dc, duration_s=N / fs, mesh_hz=mesh_hz, harmonics=tuple(int(h) for h in harm),
+        form=config.form, model=config.model.kind, mu=float(mu), mu_max=None if bound is None else bound.mu_max,
+        diverged=diverged, diverged_at_s=(n_done / fs) if diverged else None, verdict=verdict,
+        uncontrolled_db=unc_db.tolist(), residual_db=res_db.tolist(), attenuation_db=att.tolist(),
+        rms_uncontrolled_m_s2=rms_unc, rms_residual_m_s2=rms_res, converged_s=conv,
+        force_amp_n=np.abs(fa).tolist(), force_phase_rad=np.angle(fa).tolist(), force_peak_n=f_peak,
+        stroke_m=stroke, stroke_amp_m=np.abs(xa).tolist(), xr_amp_m=np.abs(xa).tolist(),
+        xr_phase_rad=np.angle(xa).tolist(), saturated=saturated, control_on_s=t_on,
+        t_dec_s=t_dec, e_dec=e_dec[:n_dec], f_dec=f_dec[:n_dec], x_dec=x_dec[:n_dec], lc_t_s=lc_t, lc_db=lc_db,
+        tail_t_s=(n_tail + np.arange(tail_n)) / fs, tail_e=tail_e, tail_f=tail_f, tail_x=tail_x,
+        tail_phase_rad=phase[n_tail:], tail_e_uncontrolled=tail_d, weights=np.asarray(w), shat=np.asarray(sh))

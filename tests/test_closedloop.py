@@ -1,0 +1,162 @@
+"""The closed loop: numba kernel vs plain-Python reference, open loop vs scipy, metrics, guards."""
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import dlsim
+
+from avc import closedloop as CL
+from avc.errors import InputError, StabilityError
+from controllers.fxlms import FxLMSConfig, SecondaryPathModel
+from plant.discrete import discretize, synthetic_plant
+from plant.excitation import mesh_excitation
+
+FS = 20_000.0
+
+
+@pytest.fixture(scope="module")
+def dp():
+    return discretize(synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0), FS)
+
+
+def _random_case(dp, form, shmode, idmode, norm, seed=0, n=240):
+    rng = np.random.default_rng(seed)
+    lp = CL.loop_plant(dp)
+    nh = 2
+    harm = np.array([1.0, 2.0])
+    M, L = 6, 5
+    te = 1e-6 * rng.standard_normal(n)
+    phase = np.cumsum(np.full(n, 0.09))
+    g = rng.standard_normal(nh) + 1j * rng.standard_normal(nh)
+    m1 = 0.1 * rng.standard_normal((1 if form == 0 else 2 * nh, n))
+    m2 = 0.5 * rng.standard_normal(n)
+    v = 0.3 * rng.standard_normal(n) if idmode else np.zeros(0)
+    shat0 = 0.1 * rng.standard_normal(M)
+    w0 = 0.01 * rng.standard_normal(L if form == 0 else 2 * nh)
+    ip = np.array([form, L, norm, shmode, idmode, 60, 200, 7, 11, 2, M], dtype=np.int64)
+    fp = np.array([1e-3 if not norm else 0.05, 0.02, 1e-3, 0.05, 40.0, 1e12, 1e12])
+    return (lp.P, lp.dsc, te, phase, harm, g.real.copy(), g.imag.copy(), shat0, w0, m1, m2, v, ip, fp)
+
+
+@pytest.mark.parametrize("form,shmode,idmode,norm", [
+    (0, 1, 0, 0), (0, 1, 2, 1), (1, 0, 0, 0), (1, 0, 0, 1), (1, 1, 1, 0), (1, 1, 2, 1), (-1, 0, 0, 0)])
+def test_kernel_equals_python_reference(dp, form, shmode, idmode, norm):
+    args = _random_case(dp, form, shmode, idmode, norm)
+    fast = CL._closed_loop_kernel(*args)
+    slow = CL.closed_loop_reference(*args)
+    for a, b in zip(fast, slow):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        assert a.shape == b.shape
+        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
+
+
+def test_open_loop_equals_scipy_dlsim(dp):
+    rng = np.random.default_rng(5)
+    n = 400
+    te = 1e-6 * rng.standard_normal(n)
+    lp = CL.loop_plant(dp)
+    ip = np.array([-1, 1, 0, 0, 0, n, 0, 1, 10, 1, 1], dtype=np.int64)
+    fp = np.array([0.0, 0.0, 1.0, 0.0, math.inf, math.inf, math.inf])
+    out = CL._closed_loop_kernel(lp.P, lp.dsc, te, np.zeros(n), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1),
+                                 np.zeros(1), np.zeros((1, 0)), np.zeros(0), np.zeros(0), ip, fp)
+    A, B, C, D = dp.state_space_matrices("acc")
+    _, y, _ = dlsim((A, B[:, [0]], C[[0]], D[[0], [0]].reshape(1, 1), 1 / FS), te)
+    assert np.max(np.abs(out[1][:n] - y[:, 0])) < 1e-9 * np.max(np.abs(y))
+    Ad, Bd, Cd, Dd = dp.state_space_matrices("disp")
+    _, x, _ = dlsim((Ad, Bd[:, [0]], Cd[[1]], Dd[[1], [0]].reshape(1, 1), 1 / FS), te)
+    assert np.max(np.abs(out[3][:n] - x[:, 0])) < 1e-9 * np.max(np.abs(x))
+
+
+def test_converged_force_equals_required_force_and_residual_vanishes(dp):
+    exc = mesh_excitation(FS, 0.6, mesh_hz=300.0)
+    r = CL.run_closed_loop(dp, exc, FxLMSConfig(form="narrowband"))
+    s = CL.secondary_path(dp, [300.0], 1)[0]
+    d = CL.primary_path(dp, [300.0])[0] * 10e-6
+    f_req = -d / s
+    assert r.delay_samples == 1 and not r.diverged
+    assert abs(r.force_amp_n[0] - abs(f_req)) < 1e-6 * abs(f_req)
+    # phase of the applied force f = u delayed by one sample
+    assert abs(np.angle(np.exp(1j * r.force_phase_rad[0]) / (f_req * np.exp(-2j * np.pi * 300.0 / FS)))) < 1e-6
+    assert r.attenuation_db[0] > 100.0
+    assert r.converged_s is not None and r.converged_s < 0.4
+    assert all(math.isfinite(x) for x in r.residual_db + r.uncontrolled_db)
+
+
+def test_same_seed_same_result_other_seed_differs(dp):
+    exc = mesh_excitation(FS, 0.2, mesh_hz=500.0)
+    cfg = FxLMSConfig(form="fir", taps=16)
+    r1 = CL.run_closed_loop(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=3)
+    r2 = CL.run_closed_loop(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=3)
+    r3 = CL.run_closed_loop(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=4)
+    assert np.array_equal(r1.tail_e, r2.tail_e) and r1.metrics() == r2.metrics()
+    assert not np.array_equal(r1.tail_e, r3.tail_e)
+
+
+def test_divergence_is_reported_without_nan(dp):
+    exc = mesh_excitation(FS, 0.5, mesh_hz=300.0)
+    cfg = FxLMSConfig(form="narrowband", mu=0.05, model=SecondaryPathModel(kind="perturbed", phase_error_deg=120.0))
+    with pytest.raises(StabilityError, match="90"):
+        CL.run_closed_loop(dp, exc, cfg)
+    r = CL.run_closed_loop(dp, exc, cfg, check_stability=False)
+    assert r.diverged and r.verdict.startswith("diverged at t = ") and 0 < r.diverged_at_s < 0.5
+    m = r.metrics()
+    for k, v in m.items():
+        for x in (v if isinstance(v, (list, tuple)) else [v]):
+            assert not (isinstance(x, float) and math.isnan(x)), k
+    assert np.all(np.isfinite(r.e_dec)) and np.all(np.isfinite(r.lc_db))
+
+
+def test_exact_bound_separates_stable_from_unstable(dp):
+    """The LTI notch-filter bound: 0.9 mu_max converges, 1.1 mu_max diverges (0.6 s run)."""
+    exc = mesh_excitation(FS, 0.6, mesh_hz=300.0)
+    b = CL.stability_bound(dp, FxLMSConfig(), 300.0, 1)
+    assert b.mu_max < b.mu_max_phasor  # the gain-plus-delay rule is optimistic on a resonant plant
+    ok = CL.run_closed_loop(dp, exc, FxLMSConfig(mu=0.9 * b.mu_max))
+    assert not ok.diverged and ok.attenuation_db[0] > 20.0
+    with pytest.raises(StabilityError, match="mu_max"):
+        CL.run_closed_loop(dp, exc, FxLMSConfig(mu=1.1 * b.mu_max))
+    bad = CL.run_closed_loop(dp, exc, FxLMSConfig(mu=1.1 * b.mu_max), check_stability=False)
+    growth = bad.lc_db[-5:].mean() - bad.lc_db[20:25].mean()
+    assert bad.diverged or growth > 3.0
+
+
+def test_saturation_limits_the_force(dp):
+    exc = mesh_excitation(FS, 0.3, mesh_hz=300.0)
+    r = CL.run_closed_loop(dp, exc, FxLMSConfig(), f_sat_n=20.0)
+    assert r.saturated and r.force_peak_n <= 20.0 + 1e-12
+    assert r.attenuation_db[0] < 20.0  # the required ~84 N cannot be delivered
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(delay_samples=0), "delay_samples"), (dict(snr_err_db=float("nan")), "snr_err_db"),
+    (dict(f_sat_n=0.0), "f_sat_n"), (dict(actuator_input="nope"), "input"),
+])
+def test_bad_run_arguments(dp, kw, match):
+    exc = mesh_excitation(FS, 0.05, mesh_hz=300.0)
+    with pytest.raises(InputError, match=match):
+        CL.run_closed_loop(dp, exc, FxLMSConfig(), **kw)
+
+
+def test_bad_config_becomes_input_error(dp):
+    exc = mesh_excitation(FS, 0.05, mesh_hz=300.0)
+    with pytest.raises(InputError, match="form"):
+        CL.run_closed_loop(dp, exc, FxLMSConfig(form="iir"))
+    with pytest.raises(InputError, match="mu"):
+        CL.run_closed_loop(dp, exc, FxLMSConfig(mu=-1.0))
+
+
+@pytest.mark.parametrize("kind,tol", [("identified", 0.1), ("online", 0.7)])
+def test_identified_models_converge(kind, tol):
+    """Offline NLMS identification (probe 20 dB above the disturbance, 0.2 s) gives Shat within
+    10 % of S at the line; the online (Eriksson) model drifts during the control transient (the
+    tonal error biases the LMS at the line) but keeps its phase well inside 90 deg."""
+    dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
+    exc = mesh_excitation(FS, 0.6, mesh_hz=1500.0)
+    cfg = FxLMSConfig(form="narrowband", model=SecondaryPathModel(kind=kind, fir_taps=128, id_duration_s=0.2))
+    r = CL.run_closed_loop(dp, exc, cfg)
+    assert not r.diverged and r.attenuation_db[0] > 30.0
+    s = CL.secondary_path(dp, [1500.0], 1)[0]
+    from controllers.fxlms import fir_response
+    g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
+    assert abs(g / s - 1) < tol
+    assert abs(np.angle(g / s)) < np.deg2rad(30.0)
