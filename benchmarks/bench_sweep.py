@@ -1,0 +1,121 @@
+"""Benchmark: ``avc sweep`` on 2 local processes and on a 2-worker Dask LocalCluster, against a
+serial ``run_case`` loop, in the same run; every parallel row must equal the serial row exactly.
+
+    python benchmarks/bench_sweep.py [--json] [--quick]
+
+Cases: frequency-domain cases on a refined FE mesh (``rotor.element_refinement`` = 16, a few
+hundred DOF, ~0.3 s each on one core), so the per-case cost, not process start-up, is measured.
+The serial baseline runs in one spawned process with one BLAS thread, like each sweep worker, so the
+comparison is core for core and the values can be compared exactly. ``compile_s`` is the start-up
+(spawning the processes or the cluster and importing avc there), timed apart; ``ratio_cold``
+includes it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+WORKERS = 2
+
+
+def _spec(quick: bool) -> dict:
+    mesh = [150.0, 300.0, 450.0, 600.0] if quick else [120.0, 180.0, 240.0, 300.0, 360.0, 420.0,
+                                                       480.0, 540.0, 600.0, 700.0, 800.0, 900.0]
+    return {"sweep": {"name": "bench"},
+            "grid": {"concept": ["c3", "c4"], "mesh_hz": mesh},
+            "fixed": {"rotor.element_refinement": 12 if quick else 16}}
+
+
+def _serial_loop(cases):
+    """A plain run_case loop (run in a spawned one-BLAS-thread process); returns (seconds, records)."""
+    from avc.sweep import run_one
+
+    t0 = time.perf_counter()
+    recs = [run_one(c) for c in cases]
+    return time.perf_counter() - t0, recs
+
+
+def _metrics_of_rows(rows):
+    return [(r["id"], r["status"], {k: v for k, v in r.items() if k not in ("error",)}) for r in rows]
+
+
+def run(quick: bool = False) -> list:
+    from dask.distributed import Client, LocalCluster
+
+    from avc.sweep import case_id, load_spec, local_pool, make_rows, run_sweep, start_pool
+
+    spec = load_spec(_spec(quick))
+    cases = spec.cases()
+    n = len(cases)
+
+    # serial baseline: one warm process, one BLAS thread
+    pool1 = local_pool(1)
+    start_pool(pool1, 1)
+    t_serial, recs = pool1.submit(_serial_loop, cases).result()
+    pool1.shutdown()
+    ids = [case_id(c) for c in cases]
+    serial_rows = make_rows(list(zip(ids, cases)), dict(zip(ids, recs)))
+    serial_ok = all(r["status"] == "ok" for r in serial_rows)
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        # local process pool: start-up timed apart, then the sweep on the warm pool
+        t0 = time.perf_counter()
+        pool = local_pool(WORKERS)
+        t_start = start_pool(pool, WORKERS)
+        res = run_sweep(spec, Path(tmp) / "local", executor=pool, progress=False)
+        t_cold = time.perf_counter() - t0
+        pool.shutdown()
+        ratio = t_serial / res.wall_s
+        out.append({
+            "name": f"sweep, {n} frequency cases (refinement {spec.fixed['rotor.element_refinement']}), "
+                    f"local pool x{WORKERS}",
+            "samples_per_s": n / res.wall_s, "wall_s": res.wall_s, "workers": WORKERS,
+            "baseline": "serial", "baseline_samples_per_s": n / t_serial, "ratio": ratio,
+            "parallel_efficiency": ratio / WORKERS, "ratio_cold": t_serial / t_cold, "compile_s": t_start,
+            "ok": bool(serial_ok and res.n_failed == 0 and res.rows == serial_rows)})
+
+        # Dask LocalCluster, 2 worker processes x 1 thread
+        t0 = time.perf_counter()
+        cluster = LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True, dashboard_address=None)
+        with Client(cluster, set_as_default=False) as c:
+            c.run(__import__, "avc.cases")                       # import avc in every worker
+        t_start = time.perf_counter() - t0
+        try:
+            res = run_sweep(spec, Path(tmp) / "dask", executor="dask", dask_address=cluster.scheduler_address,
+                            progress=False)
+        finally:
+            cluster.close()
+        t_cold = res.wall_s + t_start
+        ratio = t_serial / res.wall_s
+        out.append({
+            "name": f"sweep, {n} frequency cases (refinement {spec.fixed['rotor.element_refinement']}), "
+                    f"Dask LocalCluster {WORKERS}x1",
+            "samples_per_s": n / res.wall_s, "wall_s": res.wall_s, "workers": WORKERS,
+            "baseline": "serial", "baseline_samples_per_s": n / t_serial, "ratio": ratio,
+            "parallel_efficiency": ratio / WORKERS, "ratio_cold": t_serial / t_cold, "compile_s": t_start,
+            "ok": bool(serial_ok and res.n_failed == 0 and res.rows == serial_rows)})
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="8 cases at refinement 12")
+    a = ap.parse_args(argv)
+    res = run(quick=a.quick)
+    if a.json:
+        print(json.dumps(res, indent=2))
+    else:
+        for r in res:
+            print(f"{r['name']}: {r['samples_per_s']:.3g} cases/s vs serial {r['baseline_samples_per_s']:.3g} "
+                  f"cases/s, ratio {r['ratio']:.2f}, parallel efficiency {100 * r['parallel_efficiency']:.0f} %, "
+                  f"start-up {r['compile_s']:.2f} s (ratio with start-up {r['ratio_cold']:.2f}), ok={r['ok']}")
+    return 0 if all(r["ok"] for r in res) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
