@@ -58,7 +58,7 @@ def cmd_sweep(args) -> int:
     from pathlib import Path
 
     from avc.io import to_jsonable
-    from avc.sweep import load_spec, run_sweep
+    from avc.sweep import default_workers, load_spec, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a whole number >= 1, got {args.workers}")
@@ -71,7 +71,8 @@ def cmd_sweep(args) -> int:
                                       "wall_s": res.wall_s, "n_resumed": res.n_resumed,
                                       "files": res.files, "rows": res.rows}), allow_nan=False))
         return 0
-    where = f"Dask {args.dask}" if args.dask else f"{args.workers or 'all'} local worker(s)"
+    n_local = min(args.workers or default_workers(), max(res.n_cases - res.n_resumed, 1))
+    where = f"Dask {args.dask}" if args.dask else f"{n_local} local worker process(es)"
     summary = [
         ("sweep", f"{spec.name} (kind {spec.kind}, {where})"),
         ("cases", f"{res.n_cases} ({res.n_cases - res.n_resumed} run now, {res.n_resumed} from the journal)"),

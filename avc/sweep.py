@@ -397,15 +397,23 @@ def _iter_local(pool, jobs, scenario_path, owned: bool):
             pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _iter_dask(address, jobs, scenario_path, digest):
+def dask_client(address):
+    """``dask.distributed.Client(address)`` (not made the default client); InputError if dask is not
+    installed or the scheduler cannot be reached (timeout: distributed.comm.timeouts.connect)."""
     try:
-        from dask.distributed import Client, as_completed
+        from dask.distributed import Client
     except ImportError:
         raise InputError("--dask: dask.distributed is not installed; pip install avc[dask]") from None
     try:
-        client = Client(address, set_as_default=False)      # timeout: distributed.comm.timeouts.connect
+        return Client(address, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"--dask {address}: cannot connect to the scheduler ({exc})") from None
+
+
+def _iter_dask(client, jobs, scenario_path, digest):
+    """Yield (case id, record) as cases finish on a Dask cluster; closes the client at the end."""
+    from dask.distributed import as_completed
+
     try:
         keys = [f"avc-sweep-{digest[:10]}-{cid}" for cid, _ in jobs]
         futs = client.map(run_one, [case for _, case in jobs], scenario_path=scenario_path,
@@ -566,8 +574,14 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
     jobs_all = list(zip(ids, cases))
     digest = spec.digest()
     out = Path(out_dir)
-    _prepare_out(out, spec, digest, resume)
-    records, valid_len = read_journal(out / JOURNAL, set(ids)) if resume else ({}, 0)
+    client = dask_client(dask_address) if executor == "dask" else None   # fail before OUT is touched
+    try:
+        _prepare_out(out, spec, digest, resume)
+        records, valid_len = read_journal(out / JOURNAL, set(ids)) if resume else ({}, 0)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
     n_resumed = len(records)
     pending = [(cid, case) for cid, case in jobs_all if cid not in records]
     n_failed = sum(1 for r in records.values() if r["status"] != "ok")
@@ -586,7 +600,7 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
                     n = min(workers or default_workers(), len(pending))
                     it = _iter_local(local_pool(n), pending, spec.scenario, owned=True)
                 else:
-                    it = _iter_dask(dask_address, pending, spec.scenario, digest)
+                    it, client = _iter_dask(client, pending, spec.scenario, digest), None
                 case_of = dict(pending)
                 try:
                     for cid, rec in it:
@@ -601,6 +615,8 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
                     it.close()                               # cancel what is left, stop an owned pool
     finally:
         bar.close()
+        if client is not None:                               # dask, but nothing was left to run
+            client.close()
     rows = make_rows(jobs_all, records)
     files = write_results(out, rows)
     return SweepResult(rows=rows, n_done=len(records), n_failed=n_failed, wall_s=time.perf_counter() - t0,

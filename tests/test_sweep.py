@@ -187,6 +187,7 @@ def test_dask_bad_address_exit_2(tmp_path, monkeypatch):
     f = _write_spec(tmp_path / "s.toml", '[sweep]\nname = "x"\n[grid]\nconcept = ["c3"]\n')
     r = run_cli("sweep", f, "--out", str(tmp_path / "o"), "--dask", "tcp://127.0.0.1:1", "--quiet")
     assert r.returncode == 2 and "--dask" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()                            # nothing written, a rerun needs no --resume
 
 
 # ------------------------------------------------------------------------------------ kill and resume
@@ -325,3 +326,33 @@ def test_diverged_and_crashing_cases(monkeypatch, tmp_path):
     assert [r["e_rms"] for r in res.rows] == [0.2, None, None, 0.5]
     assert res.rows[1]["diverged"] is True and res.rows[2]["error"] == "ZeroDivisionError: boom"
     assert res.n_failed == 2 and res.n_done == 4
+
+
+def test_scenario_relative_to_spec_and_digest(tmp_path):
+    (tmp_path / "specs").mkdir()
+    scn = tmp_path / "specs" / "stiff.toml"
+    scn.write_text('name = "stiff"\n[rotor]\nbearing_k_n_per_m = 4.0e7\n')
+    spec = _write_spec(tmp_path / "specs" / "s.toml", '[sweep]\nname = "rel"\nscenario = "stiff.toml"\n'
+                                                      '[grid]\nconcept = ["c3", "c4"]\nmesh_hz = [300.0]\n')
+    res = run_sweep(spec, tmp_path / "o", workers=1, progress=False)
+    for row, case in zip(res.rows, load_spec(spec).cases()):
+        ref = to_jsonable(run_case(dict(case), scenario_path=str(scn)))
+        base = to_jsonable(run_case(dict(case)))
+        assert row["force_n"] == ref["force_n"] and row["force_n"] != base["force_n"]
+    # editing the scenario file makes the old output a different sweep
+    scn.write_text('name = "stiff"\n[rotor]\nbearing_k_n_per_m = 5.0e7\n')
+    with pytest.raises(InputError, match="different spec or scenario"):
+        run_sweep(spec, tmp_path / "o", resume=True, progress=False)
+
+
+def test_without_pyarrow_or_dask(local_small, tmp_path, monkeypatch):
+    from avc.sweep import write_results
+
+    monkeypatch.setitem(sys.modules, "pyarrow", None)             # import pyarrow -> ImportError
+    files = write_results(tmp_path, local_small.rows)
+    assert [Path(f).name for f in files] == ["results.csv", "results.json"]
+    assert json.loads((tmp_path / "results.json").read_text()) == local_small.rows
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(InputError, match=r"pip install avc\[dask\]"):
+        run_sweep(SMALL, tmp_path / "o", executor="dask", dask_address="tcp://127.0.0.1:8786", progress=False)
+    assert not (tmp_path / "o").exists()
