@@ -294,8 +294,10 @@ def test_failing_cases_recorded_others_finish(tmp_path):
     assert neg["status"] == "failed" and "rotor.bearing_k_n_per_m" in neg["error"] and "out of range" in neg["error"]
     assert neg["force_n"] is None and neg["si_db"] is None and set(neg) == set(ok[0])
     assert "concept" in by[("c9", 2e7, 300.0)]["error"]
-    # an unexpected exception (float("fast") in run_case) is recorded with its type
-    assert by[("c3", 2e7, "fast")]["error"].startswith("ValueError:")
+    # mesh_hz = "fast": today float("fast") inside run_case, an unexpected ValueError recorded with its
+    # type (an InputError naming mesh_hz if cases.py validates it first); either way the sweep goes on
+    fast = by[("c3", 2e7, "fast")]
+    assert fast["status"] == "failed" and ("ValueError: " in fast["error"] or "mesh_hz" in fast["error"])
     # the human summary says how many failed
     r = run_cli("sweep", spec, "--out", str(tmp_path / "o2"), "--quiet")
     assert r.returncode == 0 and "failed     7" in r.stdout and "cases      8" in r.stdout
