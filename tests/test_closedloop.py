@@ -160,3 +160,58 @@ def test_identified_models_converge(kind, tol):
     g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
     assert abs(g / s - 1) < tol
     assert abs(np.angle(g / s)) < np.deg2rad(30.0)
+
+
+# ---------------------------------------------------------------- piezo in the time domain
+
+def test_piezo_time_reduces_to_the_paper_when_x_is_only_hrr_f():
+    """If x_r = Re(H_rr F e^{j phi}) only, the time-domain V, I, W equal the frequency-domain
+    (paper's Eq. 16-19) figures, which equal plant.piezo.piezo_drive (1e-9 relative)."""
+    from avc.piezo_time import piezo_time
+    from plant.piezo import piezo_drive
+
+    n, fm = 2000, 500.0
+    ph = 2 * np.pi * fm * np.arange(n) / FS  # 40 samples per period, 50 periods
+    F = 120.0 * np.exp(0.3j)
+    H = 2e-9 * np.exp(-0.7j)
+    f_t = np.real(F * np.exp(1j * ph))
+    x_t = np.real(H * F * np.exp(1j * ph))
+    r = piezo_time(f_t, x_t, ph, [1], fm, [H])
+    ref = piezo_drive(2 * np.pi * fm, F, H)
+    assert abs(r.voltage_amp_v[0] / abs(ref.voltage_v) - 1) < 1e-9
+    assert abs(r.voltage_fd_amp_v[0] / abs(ref.voltage_v) - 1) < 1e-9
+    assert abs(r.current_amp_a[0] / abs(ref.current_a) - 1) < 1e-9
+    assert abs(r.power_va[0] / ref.power_va - 1) < 1e-9
+    assert abs(r.td_vs_fd_db[0]) < 1e-8
+    assert r.within_limits
+
+
+def test_piezo_limits_are_checked():
+    from avc.piezo_time import piezo_time
+
+    n, fm = 400, 500.0
+    ph = 2 * np.pi * fm * np.arange(n) / FS
+    f_t = 8000.0 * np.cos(ph)  # 8 kN needs 8000/(K_p d33) = 1176 V: beyond +-500 V
+    r = piezo_time(f_t, np.zeros(n), ph, [1], fm, [1e-9])
+    assert not r.within_voltage and not r.within_limits and "500 V" in r.verdict
+    assert abs(r.v_swing_v - 8000.0 / (4e8 * 1.7e-8)) < 1e-6 * r.v_swing_v
+    r2 = piezo_time(np.zeros(n), 20e-6 * np.cos(ph), ph, [1], fm, [1e-9])
+    assert not r2.within_stroke and "um" in r2.verdict
+    with pytest.raises(InputError, match="h_rr"):
+        piezo_time(f_t, np.zeros(n), ph, [1, 2], fm, [1e-9])
+
+
+def test_piezo_time_from_closed_loop_matches_phasor_prediction(dp):
+    """Closed loop: V_h = (F_h + K_p X_h)/(K_p d33) with X_h the total actuator displacement
+    predicted in the frequency domain, X = H_r,te e + H_rr F (discrete FRFs), to 1e-6."""
+    from avc.piezo_time import piezo_from_result
+
+    fm = 300.0
+    r = CL.run_closed_loop(dp, mesh_excitation(FS, 0.6, mesh_hz=fm), FxLMSConfig())
+    hd = dp.frequency_response([fm], "disp")[0]
+    Fh = r.force_amp_n[0] * np.exp(1j * r.force_phase_rad[0])
+    X = hd[1, 0] * 10e-6 + hd[1, 1] * Fh
+    V = (Fh + 4e8 * X) / (4e8 * 1.7e-8)
+    # the rigid mode drifts under any DC in the force start-up: compare the harmonic only
+    pz = piezo_from_result(r, [hd[1, 1]])
+    assert abs(pz.voltage_amp_v[0] / abs(V) - 1) < 1e-6
