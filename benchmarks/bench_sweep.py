@@ -38,10 +38,6 @@ def _serial_loop(cases):
     return time.perf_counter() - t0, recs
 
 
-def _metrics_of_rows(rows):
-    return [(r["id"], r["status"], {k: v for k, v in r.items() if k not in ("error",)}) for r in rows]
-
-
 def run(quick: bool = False) -> list:
     from dask.distributed import Client, LocalCluster
 
