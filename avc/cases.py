@@ -39,13 +39,20 @@ def _toml_literal(v):
     return repr(v)
 
 
+def _number(case: dict, key: str, default):
+    v = case.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(f"{key}: expected a number, got {v!r}")
+    return float(v)
+
+
 def _frequency_case(case: dict, scn: Scenario) -> dict:
     from avc.frequency import study_on_grid
 
     concept = case.get("concept")
     if concept not in CONCEPTS:
         raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}")
-    mesh_hz = float(case.get("mesh_hz", 300.0))
+    mesh_hz = _number(case, "mesh_hz", 300.0)
     if not math.isfinite(mesh_hz) or mesh_hz <= 0:
         raise InputError(f"mesh_hz: must be a finite frequency > 0 Hz, got {case.get('mesh_hz')!r}")
     variant = case.get("variant", scn.study.variant)
