@@ -215,3 +215,58 @@ def test_piezo_time_from_closed_loop_matches_phasor_prediction(dp):
     # the rigid mode drifts under any DC in the force start-up: compare the harmonic only
     pz = piezo_from_result(r, [hd[1, 1]])
     assert abs(pz.voltage_amp_v[0] / abs(V) - 1) < 1e-6
+
+
+# ---------------------------------------------------------------- rotor plant: time domain vs frequency domain
+
+@pytest.fixture(scope="module")
+def scn():
+    from avc.scenario import load_scenario
+
+    return load_scenario()
+
+
+@pytest.mark.parametrize("concept", ["c1_torque", "c1_force", "c2", "c3", "c4"])
+def test_converged_force_equals_frequency_domain_required_force(scn, concept):
+    """The steady actuator force of the time-domain loop (ZOH, 20 kHz) at a 300 Hz mesh equals the
+    frequency-domain F_r = -y_hTE/H_hr within 1 %; with sensor noise (40 dB) the line residual
+    falls to the noise floor (below its expected DFT-bin level + 6 dB)."""
+    from avc.cli_fxlms import fxlms_case
+    from avc.closedloop import _tail_window
+    from avc.frequency import study_on_grid
+
+    fm = 300.0
+    study = study_on_grid(scn, [fm], concepts=(concept,))
+    f_freq = float(study.force_n(concept)[0])
+    js, r = fxlms_case(scn, concept, fm, duration_s=0.8, snr_err_db=40.0, seed=3, keep_result=True)
+    assert not js["diverged"] and js["delay_samples"] == 1
+    assert abs(js["force_n"][0] / f_freq - 1) < 0.01
+    nw = _tail_window(len(r.tail_e), r.fs_hz, fm)
+    floor_db = 10 * np.log10(4 * r.rms_uncontrolled_m_s2 ** 2 / 1e4 / nw)
+    assert js["residual_db"][0] < floor_db + 6.0
+    if concept in ("c3", "c4"):
+        assert js["voltage_v"][0] > 0 and js["current_a"][0] > 0 and js["power_va"][0] > 0
+    else:
+        assert js["voltage_v"] is None
+
+
+def test_cli_fxlms_json_out_and_errors(tmp_path, capsys):
+    import json as _json
+
+    from avc.cli import main
+
+    rc = main(["fxlms", "--concept", "c3", "--duration-s", "0.4", "--json", "--out", str(tmp_path)])
+    assert rc == 0
+    js = _json.loads(capsys.readouterr().out)
+    for k in ("concept", "mesh_hz", "fs_hz", "attenuation_db", "residual_db", "uncontrolled_db", "force_n",
+              "voltage_v", "current_a", "power_va", "converged_s", "diverged", "within_limits", "delay_samples"):
+        assert k in js
+    assert js["attenuation_db"][0] > 60.0
+    for f in ("fxlms.json", "fxlms.npz", "learning_curve.png", "signals.png", "spectra.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    for bad in (["--form", "iir"], ["--taps", "0", "--form", "fir"], ["--mu", "-1"], ["--concept", "c9"],
+                ["--model", "magic"], ["--mu", "1e12"], ["--mesh-hz", "nan"]):
+        argv = ["fxlms", "--concept", "c3", "--duration-s", "0.1"] + bad
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "error" in err
