@@ -240,7 +240,11 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
                              difference_db=js["residual_db"][0] - pred, diverged=js["diverged"]))
     return to_jsonable(dict(concept=concept, mesh_hz=mesh_hz, form=form, rows=rows,
                             note="Eq. 21 at the line: reference noise -> uncontrolled - 10 log10(1 + SNR_r) "
-                                 "(coherence limit); sensor noise -> the noise's own DFT-bin level."))
+                                 "(coherence limit); sensor noise -> the noise's own DFT-bin level. The tonal "
+                                 "loop beats the coherence limit with WHITE reference noise: the noise reaches "
+                                 "the error through the delayed S only, uncorrelated with r_hat at the same "
+                                 "sample, so W is not shrunk (the broadband Wiener case, where Eq. 20-21 hold "
+                                 "to 1.5 dB, is in tests/test_fxlms_theory.py)."))
 
 
 def cmd_noise(args) -> int:

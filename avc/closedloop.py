@@ -46,7 +46,8 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
     """The loop. P (11, n_modes): a11, a12, a21, a22, g1, g2, b_te, b_act, hq, hqd, cx;
     dsc (4,): housing-acc feedthrough of te and f, actuator-displacement feedthrough of te and f.
     te, phase (N,); harm, g_re, g_im (H,); shat0 (M,); w0 (L or 2H,); m1 (R, N or 0); m2, v (N or 0).
-    Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, shat, n_done, diverged)."""
+    Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, shat, n_done, diverged, tail_y):
+    e is the measured error (with m2), y the physical housing acceleration."""
     a11 = P[0]
     a12 = P[1]
     a21 = P[2]
@@ -112,6 +113,7 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
     tail_e = np.zeros(nt)
     tail_f = np.zeros(nt)
     tail_x = np.zeros(nt)
+    tail_y = np.zeros(nt)
     diverged = False
     n_done = N
     for n in range(N):
@@ -219,7 +221,8 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
             tail_e[k] = e
             tail_f[k] = f
             tail_x[k] = xr
-    return lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged
+            tail_y[k] = y
+    return lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y
 
 
 def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, v, ip, fp):
@@ -242,7 +245,7 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
     lc = np.zeros(N // nb + 1)
     e_dec, f_dec, x_dec = np.zeros(N // dec + 1), np.zeros(N // dec + 1), np.zeros(N // dec + 1)
     nt = max(N - n_tail, 0)
-    te_, tf_, tx_ = np.zeros(nt), np.zeros(nt), np.zeros(nt)
+    te_, tf_, tx_, ty_ = np.zeros(nt), np.zeros(nt), np.zeros(nt), np.zeros(nt)
 
     def hist(seq, length):
         return np.array([seq[-1 - k] if k < len(seq) else 0.0 for k in range(length)])
@@ -256,7 +259,7 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
         q, qd = a11 * q + a12 * qd + g1 * um, a21 * q + a22 * qd + g2 * um
         e = y + (m2[n] if len(m2) else 0.0)
         if not abs(e) <= elim:
-            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True
+            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_
         vn = v[n] if len(v) else 0.0
         if idmode > 0:
             vs.append(vn)
@@ -297,14 +300,14 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
             else:
                 u = 0.0
         if not abs(u) <= ulim:
-            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True
+            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_
         utot.append(u + vn)
         lc[n // nb] += e * e
         if n % dec == 0:
             e_dec[n // dec], f_dec[n // dec], x_dec[n // dec] = e, f, xr
         if n >= n_tail:
-            te_[n - n_tail], tf_[n - n_tail], tx_[n - n_tail] = e, f, xr
-    return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, N, False
+            te_[n - n_tail], tf_[n - n_tail], tx_[n - n_tail], ty_[n - n_tail] = e, f, xr, y
+    return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, N, False, ty_
 
 
 # ----------------------------------------------------------------------------- plant plumbing
@@ -556,7 +559,10 @@ def stability_bound(dp: DiscreteModalPlant, config: FxLMSConfig, mesh_hz: float,
 @dataclass
 class ClosedLoopResult:
     """Outcome of one closed-loop run. Levels are peak amplitudes in dB re 1 m/s^2 from a
-    single-bin DFT over an integer number of mesh periods of the steady tail."""
+    single-bin DFT over an integer number of mesh periods of the steady tail of the PHYSICAL housing
+    acceleration (``tail_e``; the measured error with sensor noise is ``tail_e_measured``: at the line
+    the adaptive notch drives the measured error below the noise, so the physical residual sits at
+    the noise floor). ``e_dec`` and the learning curve are the measured error."""
 
     fs_hz: float
     delay_samples: int
@@ -598,6 +604,7 @@ class ClosedLoopResult:
     tail_x: np.ndarray = field(repr=False, default=None)
     tail_phase_rad: np.ndarray = field(repr=False, default=None)
     tail_e_uncontrolled: np.ndarray = field(repr=False, default=None)
+    tail_e_measured: np.ndarray = field(repr=False, default=None)
     weights: np.ndarray = field(repr=False, default=None)
     shat: np.ndarray = field(repr=False, default=None)
 
@@ -801,9 +808,11 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
         fp[F_MUID] = model.id_mu
     out = kernel(lp.P, lp.dsc, te, phase, harm, np.ascontiguousarray(g_est.real), np.ascontiguousarray(g_est.imag),
                  shat0, w0, m1, m2, v, ip, fp)
-    lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged = out
-    return _assemble(exc, fs, N, n_done, bool(diverged), n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config,
-                     mu, bound, lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_d, phase, w, sh, f_sat_n, out0)
+    lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y = out
+    res = _assemble(exc, fs, N, n_done, bool(diverged), n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config,
+                    mu, bound, lc, e_dec, f_dec, x_dec, tail_y, tail_f, tail_x, tail_d, phase, w, sh, f_sat_n, out0)
+    res.tail_e_measured = tail_e
+    return res
 
 
 def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config, mu, bound,

@@ -270,3 +270,15 @@ def test_cli_fxlms_json_out_and_errors(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "error" in err
+
+
+def test_noise_sweep_sensor_rows_follow_eq21_reference_rows_beat_it(scn):
+    from avc.cli_fxlms import noise_sweep
+
+    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 20.0), duration_s=0.8, seed=1)
+    for r in js["rows"]:
+        assert not r["diverged"]
+        if r["noise"] == "sensor":
+            assert abs(r["difference_db"]) < 3.0  # physical residual at the sensor-noise floor
+        else:
+            assert r["residual_db"] < r["eq21_db"] + 1.5  # never worse than the coherence limit
