@@ -279,6 +279,21 @@ def test_noise_sweep_sensor_rows_follow_eq21_reference_rows_beat_it(scn):
     for r in js["rows"]:
         assert not r["diverged"]
         if r["noise"] == "sensor":
-            assert abs(r["difference_db"]) < 3.0  # physical residual at the sensor-noise floor
+            assert r["difference_db"] < 6.0  # at (not above) the sensor-noise floor, one realisation
         else:
             assert r["residual_db"] < r["eq21_db"] + 1.5  # never worse than the coherence limit
+
+
+def test_sensor_noise_floor_averaged_over_seeds(scn):
+    """Mean line power of the physical residual over 6 seeds = the expected DFT-bin power of the
+    sensor noise, 4 sigma^2/N_w, within 2 dB (one realisation is exponential-distributed)."""
+    from avc.cli_fxlms import fxlms_case
+    from avc.closedloop import _tail_window, line_amplitudes
+
+    p, pred = [], []
+    for seed in range(6):
+        js, r = fxlms_case(scn, "c3", 300.0, duration_s=0.6, snr_err_db=20.0, seed=seed, keep_result=True)
+        nw = _tail_window(len(r.tail_e), r.fs_hz, 300.0)
+        p.append(abs(line_amplitudes(r.tail_e[-nw:], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
+        pred.append(4 * r.rms_uncontrolled_m_s2 ** 2 / 100.0 / nw)
+    assert abs(10 * np.log10(np.mean(p) / np.mean(pred))) < 2.0
