@@ -189,7 +189,8 @@ def run(quick: bool = False) -> list:
             args_s = _args(lp, exc_slow, form, mu=args[13][0])
             t_np, (np_tail, np_w) = _time(lambda: numpy_loop(*args_s), 1)
             k_out = CL._closed_loop_kernel(*args_s)
-            np_err = float(np.max(np.abs(np_tail - k_out[4])) / max(np.max(np.abs(k_out[4])), 1e-300))
+            # relative to the uncontrolled disturbance (the converged tail itself is at round-off)
+            np_err = float(np.max(np.abs(np_tail - k_out[4])) / max(np.max(np.abs(d_tail)), 1e-300))
             sps = n_fast / t_fast
             sps_np = n_slow / t_np
             target = 3e6 if form == "narrowband" else 2e6
@@ -248,7 +249,8 @@ def main(argv=None) -> int:
             print(f"{r['name']}\n    {r['samples_per_s']:.3g} samples/s ({r['realtime_factor']:.0f}x real time), "
                   f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} samples/s, ratio {r['ratio']:.0f}x, "
                   f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
-                  f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else ""))
+                  f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
+                  + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else ""))
     return 0 if all(r["ok"] for r in res) else 1
 
 
