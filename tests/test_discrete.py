@@ -113,3 +113,54 @@ def test_bad_input_is_rejected():
     bad = ModalPlant(p.omega_rad_s, p.zeta, p.b_modal * np.nan, p.c_disp)
     with pytest.raises(ValueError, match="b_modal"):
         discretize(bad, FS)
+
+
+# ---------------------------------------------------------------- excitation (plant/excitation.py)
+
+def test_mesh_phase_constant_speed_and_rpm_edge():
+    from plant.excitation import mesh_excitation, reference_signals
+
+    e1 = mesh_excitation(FS, 0.1, rpm=300.0 * 60 / 27)  # 300 Hz mesh with z = 27
+    e2 = mesh_excitation(FS, 0.1, mesh_hz=300.0)
+    t = np.arange(2000) / FS
+    assert np.max(np.abs(e1.mesh_phase_rad - 2 * np.pi * 300.0 * t)) < 1e-9
+    assert np.max(np.abs(e1.te_m - e2.te_m)) < 1e-15 and np.max(np.abs(e1.te_m - 10e-6 * np.cos(2 * np.pi * 300 * t))) < 1e-15
+    c, s = reference_signals(e2, [1, 2])
+    assert np.max(np.abs(c[1] - np.cos(2 * 2 * np.pi * 300.0 * t))) < 1e-9
+    assert e1.constant_speed
+
+
+def test_run_up_phase_derivative_is_the_mesh_frequency():
+    from plant.excitation import mesh_excitation
+
+    e = mesh_excitation(FS, 0.5, rpm=(222.0, 2222.0), te_amp_m=(10e-6, 2e-6), te_phase_rad=(0.0, 0.5))
+    dphi = np.diff(e.mesh_phase_rad) * FS / (2 * np.pi)
+    mid = 0.5 * (e.mesh_hz[1:] + e.mesh_hz[:-1])
+    assert np.max(np.abs(dphi - mid)) < 1e-6
+    assert abs(e.mesh_hz[0] - 27 * 222.0 / 60) < 1e-9 and abs(e.mesh_hz[-1] - 27 * 2222.0 / 60) < 1.0
+    k = 1234
+    ref = 10e-6 * np.cos(e.mesh_phase_rad[k]) + 2e-6 * np.cos(2 * e.mesh_phase_rad[k] + 0.5)
+    assert abs(e.te_m[k] - ref) < 1e-18
+    assert not e.constant_speed
+
+
+def test_noise_at_snr_is_seeded_and_scaled():
+    from plant.excitation import noise_at_snr
+
+    a = noise_at_snr(2.0, 10.0, 200_000, seed=5)
+    b = noise_at_snr(2.0, 10.0, 200_000, seed=5)
+    assert np.array_equal(a, b)
+    assert abs(np.mean(a ** 2) / 0.2 - 1) < 0.01  # 1 % for 2e5 samples (std 0.3 %)
+    assert not np.any(noise_at_snr(2.0, float("inf"), 10, seed=1))
+    with pytest.raises(ValueError, match="snr_db"):
+        noise_at_snr(1.0, float("nan"), 10, seed=1)
+
+
+@pytest.mark.parametrize("kw,match", [(dict(rpm=None, mesh_hz=None), "exactly one"), (dict(mesh_hz=-3.0), "speed"),
+                                      (dict(mesh_hz=300.0, teeth=0), "teeth"),
+                                      (dict(mesh_hz=300.0, te_amp_m=(1e-6, 1e-6), te_phase_rad=(0.0,)), "same length")])
+def test_excitation_bad_input(kw, match):
+    from plant.excitation import mesh_excitation
+
+    with pytest.raises(ValueError, match=match):
+        mesh_excitation(FS, 0.1, **kw)
