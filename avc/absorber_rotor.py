@@ -41,7 +41,7 @@ def _builder(scn: Scenario, target: str | None):
 
 
 def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAULT_MESH_HZ,
-                         transient_mesh_hz: float | None = None, progress=None) -> dict:
+                         transient_mesh_hz: float | None = None, progress=None, transient: bool = True) -> dict:
     """Housing residual (dB re 1 m/s^2) with and without the absorber at each mesh frequency, and a
     TE-step transient; returns a JSON-ready dict."""
     mesh_hz = [float(f) for f in mesh_hz]
@@ -75,7 +75,7 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
     ft = mesh_hz[0] if transient_mesh_hz is None else float(transient_mesh_hz)
     tr = {}
     dur = 0.3
-    for locked in (True, False):
+    for locked in ((True, False) if transient else ()):
         run = simulate(ra, dur, ft, z, (amps[0],), None, kind="step", start="rest", locked=locked)
         a = np.abs(run.housing_accel_m_s2)
         peak = float(a.max())
@@ -93,8 +93,8 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
         "c_n_s_per_m": ra.c_n_s_per_m, "damping_ratio": ra.damping_ratio,
         "modes_kept": int(len(ra.keep)), "cutoff_hz": ra.cutoff_hz,
         "points": points,
-        "transient": {"kind": f"TE step of {amps[0] * 1e6:g} um at t = 0, spin at mesh {ft:g} Hz",
-                      "without": tr[True], "with": tr[False], "duration_s": dur},
+        "transient": ({"kind": f"TE step of {amps[0] * 1e6:g} um at t = 0, spin at mesh {ft:g} Hz",
+                       "without": tr[True], "with": tr[False], "duration_s": dur} if transient else None),
         "force_n": 0.0, "power_va": 0.0, "voltage_v": None, "current_a": None,
         "note": "passive absorber: no actuator force, voltage, current or power",
         "assumptions": [

@@ -16,7 +16,18 @@ from avc.errors import InputError
 from avc.scenario import Scenario, load_scenario
 from plant.rotor import CONCEPTS
 
-CASE_KINDS = ("frequency",)
+CASE_KINDS = ("frequency", "fxlms", "absorber")
+_COMMON = ("kind", "concept", "mesh_hz", "variant")
+# the plain (non-dotted) keys each kind reads; load_spec of avc.sweep rejects any other
+CASE_KEYS = {
+    "frequency": _COMMON,
+    "fxlms": _COMMON + ("harmonics", "duration_s", "form", "taps", "mu", "normalized", "leak", "model",
+                        "model_phase_error_deg", "snr_ref_db", "snr_err_db", "seed"),
+    "absorber": ("kind", "concept", "mesh_hz", "target_mode"),
+}
+# per-harmonic metrics reported as the fundamental's value (and the whole list as KEY_h)
+PER_HARMONIC = ("attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v", "current_a",
+                "power_va", "voltage_fd_v", "td_vs_fd_db")
 
 
 def scenario_for(case: dict, base: Scenario | None = None, scenario_path=None) -> Scenario:
@@ -72,11 +83,71 @@ def _frequency_case(case: dict, scn: Scenario) -> dict:
     return out
 
 
+def _fxlms_case(case: dict, scn: Scenario) -> dict:
+    from avc.cli_fxlms import fxlms_case
+
+    concept = case.get("concept")
+    if concept not in CONCEPTS:
+        raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}")
+    kw = {}
+    for key in ("mesh_hz", "duration_s", "mu", "leak", "model_phase_error_deg", "snr_ref_db", "snr_err_db"):
+        if key in case and case[key] is not None:
+            kw[key] = _number(case, key, None)
+    for key in ("harmonics", "taps", "seed"):
+        if key in case:
+            v = case[key]
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise InputError(f"{key}: expected a whole number, got {v!r}")
+            kw[key] = v
+    for key in ("form", "model", "variant"):
+        if key in case:
+            kw[key] = str(case[key])
+    if "normalized" in case:
+        kw["normalized"] = bool(case["normalized"])
+    out = fxlms_case(scn, concept, **kw)
+    for key in PER_HARMONIC:
+        v = out.get(key)
+        if isinstance(v, list):
+            if len(v) > 1:
+                out[f"{key}_h"] = v
+            out[key] = v[0] if v else None
+    for key in ("concept", "mesh_hz"):
+        out.pop(key, None)
+    return out
+
+
+def _absorber_case(case: dict, scn: Scenario) -> dict:
+    from avc.absorber_rotor import absorber_rotor_study
+
+    mesh_hz = _number(case, "mesh_hz", 300.0)
+    res = absorber_rotor_study(scn, case.get("target_mode"), [mesh_hz], transient=False)
+    p = res["points"][0]
+    return {
+        "uncontrolled_db": p["housing_without_db"], "residual_db": p["housing_with_db"],
+        "attenuation_db": p["attenuation_db"], "force_n": 0.0, "voltage_v": None, "current_a": None,
+        "power_va": 0.0, "converged_s": None, "diverged": False, "within_limits": True,
+        "absorber_stroke_max_m": p["absorber_stroke_max_m"], "target_f_hz": res["target_f_hz"],
+        "verdict": "passive: no actuator force or power",
+    }
+
+
 def run_case(case: dict, scenario_path=None) -> dict:
-    """Run one case; returns the case's own keys plus its metrics."""
+    """Run one case; returns the case's own keys plus its metrics (fxlms per-harmonic lists are reported
+    as the fundamental's value, with the whole list as ``KEY_h`` when there are several harmonics)."""
     kind = case.get("kind", "frequency")
     if kind not in CASE_KINDS:
         raise InputError(f"kind: unknown case kind {kind!r}; allowed: {', '.join(CASE_KINDS)}")
+    unknown = [k for k in case if "." not in k and k not in CASE_KEYS[kind]]
+    if unknown:
+        raise InputError(f"{unknown[0]}: not a key of a {kind!r} case; allowed: {', '.join(CASE_KEYS[kind])} "
+                         "or a scenario key section.name")
     scn = scenario_for(case, scenario_path=scenario_path)
-    metrics = _frequency_case(case, scn)
+    if kind == "frequency":
+        metrics = _frequency_case(case, scn)
+    elif kind == "fxlms":
+        metrics = _fxlms_case(case, scn)
+    else:
+        if case.get("concept", "absorber") != "absorber":
+            raise InputError("concept: an 'absorber' case has concept 'absorber' (or none)")
+        metrics = _absorber_case(case, scn)
     return {**case, "kind": kind, **metrics}

@@ -319,8 +319,8 @@ def test_diverged_and_crashing_cases(monkeypatch, tmp_path):
         return {**case, "diverged": False, "e_rms": 2.0 * case["mu"]}
 
     monkeypatch.setattr(avc.cases, "run_case", fake)
-    spec = {"sweep": {"name": "fx"}, "grid": {"mu": [0.1, 0.9, -1.0, 0.25]}}
-    rec = run_one({"kind": "frequency", "mu": 0.9})
+    spec = {"sweep": {"name": "fx", "kind": "fxlms"}, "grid": {"mu": [0.1, 0.9, -1.0, 0.25]}}
+    rec = run_one({"kind": "fxlms", "mu": 0.9})
     assert rec["status"] == "failed" and rec["error"] == "mu=0.9 above the stability bound"
     with ThreadPoolExecutor(2) as pool:                             # in-process, so the monkeypatch holds
         res = run_sweep(spec, tmp_path / "o", executor=pool, progress=False)
