@@ -6,7 +6,9 @@ Per sample n (the order matters; it defines the delays):
    (D_c >= 1 samples, default 1: the command computed at sample n is applied from sample n + 1);
 2. plant outputs at the sample instant: error e(n) = housing acceleration + m2(n) [m/s^2], and the
    total actuator-coordinate displacement x_r(n) [m or rad];
-3. the plant state advances with te(n) and f(n) held over the sample (exact ZOH);
+3. the plant state advances exactly over the sample: f(n) held (ZOH: the DAC holds the command) and,
+   at constant speed, the TE as the continuous tones it physically is (:func:`exact_te_plant`; a ZOH
+   TE would alias its images through the stiff mesh path, -15 % at 800 Hz); for a run-up, te(n) held;
 4. the controller reads the reference (tachometer phase, + m1) and gives u(n) = w(n) . x(n);
 5. the weights update with e(n): w(n+1) = (1 - mu beta) w(n) - mu_eff e(n) r_hat(n);
 6. u_tot(n) = u(n) + v(n) (probe / auxiliary noise) enters the delay line.
@@ -84,6 +86,11 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
     ulim = fp[F_ULIM]
     N = te.shape[0]
     nh = harm.shape[0]
+    nte = 0
+    if dsc.shape[0] > 4:
+        nte = int(dsc[4])
+    tc = np.zeros(nte)
+    tsn = np.zeros(nte)
     has_m1 = m1.shape[1] > 0
     has_m2 = m2.shape[0] > 0
     has_v = v.shape[0] > 0
@@ -125,6 +132,10 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
         elif f < -fsat:
             f = -fsat
         ten = te[n]
+        for h in range(nte):
+            ph = dsc[5 + h] * phase[n]
+            tc[h] = math.cos(ph)
+            tsn[h] = math.sin(ph)
         # 2.-3. outputs and ZOH state update, fused over modes
         y = d_te * ten + d_f * f
         xr = x_te * ten + x_f * f
@@ -136,6 +147,16 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
             um = bte[i] * ten + bac[i] * f
             q[i] = a11[i] * q0 + a12[i] * q1 + g1[i] * um
             qd[i] = a21[i] * q0 + a22[i] * q1 + g2[i] * um
+        for h in range(nte):   # exact increments of the continuous TE tones (separate loop: keeps SIMD)
+            gqr = P[11 + 4 * h]
+            gqi = P[12 + 4 * h]
+            gdr = P[13 + 4 * h]
+            gdi = P[14 + 4 * h]
+            ch = tc[h]
+            sh_ = tsn[h]
+            for i in range(nm):
+                q[i] += gqr[i] * ch - gqi[i] * sh_
+                qd[i] += gdr[i] * ch - gdi[i] * sh_
         e = y
         if has_m2:
             e += m2[n]
@@ -229,8 +250,10 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
     """Plain-Python reference of :func:`_closed_loop_kernel` (explicit histories, no buffers).
 
     Same arguments and returns; slow (tests use a few hundred samples)."""
-    a11, a12, a21, a22, g1, g2, bte, bac, hq, hqd, cx = [np.array(r, dtype=float) for r in P]
-    d_te, d_f, x_te, x_f = [float(x) for x in dsc]
+    a11, a12, a21, a22, g1, g2, bte, bac, hq, hqd, cx = [np.array(r, dtype=float) for r in P[:11]]
+    d_te, d_f, x_te, x_f = [float(x) for x in dsc[:4]]
+    nte = int(dsc[4]) if len(dsc) > 4 else 0
+    hte = [float(x) for x in dsc[5:5 + nte]]
     form, L, norm, shmode, idmode, n_on, n_tail, dec, nb, dc, M = [int(x) for x in ip]
     mu, beta, eps, mu_id, fsat, elim, ulim = [float(x) for x in fp]
     N, nh = len(te), len(harm)
@@ -257,6 +280,10 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
         xr = x_te * te[n] + x_f * f + float(cx @ q)
         um = bte * te[n] + bac * f
         q, qd = a11 * q + a12 * qd + g1 * um, a21 * q + a22 * qd + g2 * um
+        for h in range(nte):   # exact response to the continuous tonal TE (see exact_te_plant)
+            c, s_ = math.cos(hte[h] * phase[n]), math.sin(hte[h] * phase[n])
+            q = q + np.asarray(P[11 + 4 * h]) * c - np.asarray(P[12 + 4 * h]) * s_
+            qd = qd + np.asarray(P[13 + 4 * h]) * c - np.asarray(P[14 + 4 * h]) * s_
         e = y + (m2[n] if len(m2) else 0.0)
         if not abs(e) <= elim:
             return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_
@@ -326,6 +353,30 @@ class LoopPlant:
     n_modes: int
 
 
+def exact_te_plant(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation):
+    """(P, dsc) of the loop with the TE entered exactly as a continuous sum of tones (constant speed).
+
+    The ZOH gains stay for the actuator (a DAC holds its command); the TE is a physical continuous
+    signal, so its modal increment over each sample is Re(sum_h G(h w_m) E_h e^{j h phi_m(n)}) with the
+    exact gains of :func:`plant.discrete.sinusoid_input_gains`. The rows 11 + 4h .. 14 + 4h of P hold
+    Re/Im of G_q E_h b_te and G_qd E_h b_te; dsc[4] is the number of tones and dsc[5:] their orders.
+    For a run-up (varying speed) the ZOH arrays are returned unchanged."""
+    if not exc.constant_speed:
+        return lp.P, lp.dsc
+    from plant.discrete import sinusoid_input_gains
+
+    wm = 2 * np.pi * float(exc.mesh_hz[0])
+    bte = lp.P[6]
+    rows = [lp.P[:6], np.zeros((1, lp.P.shape[1])), lp.P[7:11]]
+    for h, a, ph in zip(exc.harmonics, exc.te_amp_m, exc.te_phase_rad):
+        gq, gqd = sinusoid_input_gains(dp, h * wm)
+        E = a * np.exp(1j * ph) * bte
+        rows.append(np.vstack([(gq * E).real, (gq * E).imag, (gqd * E).real, (gqd * E).imag]))
+    P = np.ascontiguousarray(np.vstack(rows))
+    dsc = np.concatenate([lp.dsc[:4], [float(len(exc.harmonics))], np.asarray(exc.harmonics, dtype=float)])
+    return P, dsc
+
+
 def loop_plant(dp: DiscreteModalPlant, te_input="te", actuator_input=None, error_output="housing",
                actuator_output="actuator") -> LoopPlant:
     """Select the inputs/outputs of a discrete plant for the loop (actuator_input None = the input
@@ -360,9 +411,13 @@ def secondary_path(dp: DiscreteModalPlant, f_hz, delay_samples: int = 1, actuato
 
 
 def primary_path(dp: DiscreteModalPlant, f_hz, error_output="housing", te_input="te") -> np.ndarray:
-    """H_hTE(e^{jwT}): housing acceleration per metre of TE [m/s^2 / m] (sampled, ZOH)."""
+    """H_hTE: sampled housing acceleration per metre of TE [m/s^2 / m]. The TE is a continuous tone (not
+    held), so this is the exact tone response (:func:`plant.discrete.tone_response`), which the loop
+    reproduces at constant speed (see :func:`exact_te_plant`)."""
+    from plant.discrete import tone_response
+
     ti, ei = dp.index_in(te_input), dp.index_out(error_output)
-    return dp.frequency_response(np.atleast_1d(f_hz), "acc")[:, ei, ti]
+    return tone_response(dp, np.atleast_1d(f_hz), "acc")[:, ei, ti]
 
 
 def impulse_response(lp: LoopPlant, n_taps: int, delay_samples: int = 1) -> np.ndarray:
@@ -726,7 +781,8 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
     empty = np.zeros(0)
     ip0 = np.array([FORM_OFF, 1, 0, 0, 0, N, n_tail, dec, nb, dc, 1], dtype=np.int64)
     fp0 = np.array([0.0, 0.0, 1.0, 0.0, math.inf, math.inf, math.inf])
-    out0 = kernel(lp.P, lp.dsc, te, phase, harm, np.zeros(nh), np.zeros(nh), np.zeros(1), np.zeros(1),
+    P_run, dsc_run = exact_te_plant(lp, dp, exc)
+    out0 = kernel(P_run, dsc_run, te, phase, harm, np.zeros(nh), np.zeros(nh), np.zeros(1), np.zeros(1),
                   empty2, empty, empty, ip0, fp0)
     tail_d = out0[4]
     d_power = float(np.mean(tail_d ** 2)) if tail_n else 0.0
@@ -806,7 +862,7 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
                    float(f_sat_n), 1e3 * d_peak + 10 * (m2_rms * 6), 1e6 * f_req + 1e-300])
     if idmode == 2:
         fp[F_MUID] = model.id_mu
-    out = kernel(lp.P, lp.dsc, te, phase, harm, np.ascontiguousarray(g_est.real), np.ascontiguousarray(g_est.imag),
+    out = kernel(P_run, dsc_run, te, phase, harm, np.ascontiguousarray(g_est.real), np.ascontiguousarray(g_est.imag),
                  shat0, w0, m1, m2, v, ip, fp)
     lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y = out
     res = _assemble(exc, fs, N, n_done, bool(diverged), n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config,

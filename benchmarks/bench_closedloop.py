@@ -37,16 +37,17 @@ def _plant(cutoff_hz=None):
     return discretize(p, FS, cutoff_hz=cutoff_hz), name
 
 
-def macs_per_sample(n_modes: int, form: str, taps: int = 32, m: int = 64, n_h: int = 1) -> int:
+def macs_per_sample(n_modes: int, form: str, taps: int = 32, m: int = 64, n_h: int = 1, n_te: int = 1) -> int:
     """Multiply-adds per sample: plant 11 per mode (2 output acc, 1 actuator displacement, 2 modal
-    input, 3 + 3 state update) + 4 feedthrough; narrowband per harmonic: 2 output, 4 filtered
-    reference, 2 norm, 4 update; FIR: L output, M filtered reference, 2L update."""
-    plant = 11 * n_modes + 4
+    input, 3 + 3 state update) + 4 per mode per exact TE tone (2 + 2 increments) + 4 feedthrough;
+    narrowband per harmonic: 2 output, 4 filtered reference, 2 norm, 4 update; FIR: L output,
+    M filtered reference, 2L update."""
+    plant = (11 + 4 * n_te) * n_modes + 4
     ctrl = 12 * n_h if form == "narrowband" else taps + m + 2 * taps
     return plant + ctrl
 
 
-def _args(lp, exc, form, n_h=1, taps=32, m=64, mu=None):
+def _args(lp, exc, form, n_h=1, taps=32, m=64, mu=None, dp=None):
     """Kernel arguments for a run with exact Shat (gain, or 64-tap FIR)."""
     from avc import closedloop as CL
     from controllers.fxlms import FxLMSConfig, fir_matching
@@ -71,14 +72,19 @@ def _args(lp, exc, form, n_h=1, taps=32, m=64, mu=None):
     ip = np.array([fm, L, 0, sh_mode, 0, 0, n_tail, max(N // 2000, 1), 100, 1, len(shat)], dtype=np.int64)
     fp = np.array([mu, 0.0, 1e-12, 0.0, math.inf, 1e6, 1e12])
     phase = exc.teeth * exc.shaft_phase_rad
-    return (lp.P, lp.dsc, exc.te_m, phase, harm, np.ascontiguousarray(g.real), np.ascontiguousarray(g.imag),
+    # the production path: the TE entered exactly as continuous tones (avc.closedloop.exact_te_plant)
+    P, dsc = CL.exact_te_plant(lp, dp, exc) if dp is not None else (lp.P, lp.dsc)
+    return (P, dsc, exc.te_m, phase, harm, np.ascontiguousarray(g.real), np.ascontiguousarray(g.imag),
             shat, w0, np.zeros((1, 0)), np.zeros(0), np.zeros(0), ip, fp)
 
 
 def numpy_loop(P, dsc, te, phase, harm, g_re, g_im, shat, w0, m1, m2, v, ip, fp):
     """The same loop as plain numpy, one sample at a time (vectorised over modes and taps only);
     no noise/identification/saturation paths. Returns (tail_e, w)."""
-    a11, a12, a21, a22, g1, g2, bte, bac, hq, hqd, cx = P
+    a11, a12, a21, a22, g1, g2, bte, bac, hq, hqd, cx = P[:11]
+    nte = int(dsc[4]) if len(dsc) > 4 else 0
+    hte = np.asarray(dsc[5:5 + nte])
+    TQ = [P[11 + 4 * h:15 + 4 * h] for h in range(nte)]
     form, L, _, _, _, _, n_tail, *_ = ip
     mu = fp[0]
     N = len(te)
@@ -96,6 +102,10 @@ def numpy_loop(P, dsc, te, phase, harm, g_re, g_im, shat, w0, m1, m2, v, ip, fp)
         e = dsc[0] * te[n] + dsc[1] * f + hq @ q + hqd @ qd
         um = bte * te[n] + bac * f
         q, qd = a11 * q + a12 * qd + g1 * um, a21 * q + a22 * qd + g2 * um
+        for h in range(nte):
+            c, s_ = math.cos(hte[h] * phase[n]), math.sin(hte[h] * phase[n])
+            q = q + TQ[h][0] * c - TQ[h][1] * s_
+            qd = qd + TQ[h][2] * c - TQ[h][3] * s_
         if form == 1:
             c = np.cos(harm * phase[n])
             s = np.sin(harm * phase[n])
@@ -162,7 +172,7 @@ def run(quick: bool = False) -> list:
                                                                      f"({trunc.n_modes} modes + static)")):
         lp = CL.loop_plant(dp)
         for form in ("narrowband", "fir"):
-            args_tiny = _args(lp, exc_tiny, form)
+            args_tiny = _args(lp, exc_tiny, form, dp=dp)
             # compile (or load from cache) on the first call, timed apart
             t0 = time.perf_counter()
             CL._closed_loop_kernel(*args_tiny)
@@ -172,7 +182,7 @@ def run(quick: bool = False) -> list:
             slow = CL.closed_loop_reference(*args_tiny)
             ref_err = max(float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float)), initial=0.0))
                           / max(1.0, float(np.max(np.abs(np.asarray(b, float)), initial=0.0))) for a, b in zip(fast, slow))
-            args = _args(lp, exc_fast, form)
+            args = _args(lp, exc_fast, form, dp=dp)
             t_fast, out = _time(lambda: CL._closed_loop_kernel(*args), 2 if quick else 3)
             # correctness 2: attenuation reached at the line
             tail_e = out[4]
@@ -186,7 +196,7 @@ def run(quick: bool = False) -> list:
             att = float(20 * np.log10(abs(CL.line_amplitudes(d_tail[-nw:], ph[-nw:], [1])[0])
                                       / max(abs(CL.line_amplitudes(tail_e[-nw:], ph[-nw:], [1])[0]), 1e-300)))
             # baseline: numpy per-sample loop, same algorithm, checked against the kernel on its span
-            args_s = _args(lp, exc_slow, form, mu=args[13][0])
+            args_s = _args(lp, exc_slow, form, mu=args[13][0], dp=dp)
             t_np, (np_tail, np_w) = _time(lambda: numpy_loop(*args_s), 1)
             k_out = CL._closed_loop_kernel(*args_s)
             # relative to the uncontrolled disturbance (the converged tail itself is at round-off)
@@ -200,12 +210,12 @@ def run(quick: bool = False) -> list:
                 samples_per_s=sps, realtime_factor=sps / FS, baseline="numpy per-sample loop",
                 baseline_samples_per_s=sps_np, ratio=sps / sps_np, compile_s=compile_s, ok=ok,
                 target_samples_per_s=target, meets_target=bool(sps >= target and sps / sps_np >= 50),
-                macs_per_sample=macs_per_sample(dp.n_modes, form), attenuation_db=att,
+                macs_per_sample=macs_per_sample(dp.n_modes, form, n_te=1), attenuation_db=att,
                 ref_err=ref_err, numpy_err=np_err, n_modes=dp.n_modes, n_samples=n_fast))
     # open-loop plant alone: the kernel (controller off) vs control.forced_response
     dp = full
     lp = CL.loop_plant(dp)
-    args = list(_args(lp, exc_fast, "narrowband"))
+    args = list(_args(lp, exc_fast, "narrowband"))   # ZOH TE: the discretisation control.forced_response uses
     ip0 = args[12].copy()
     ip0[0] = CL.FORM_OFF
     args[12] = ip0

@@ -236,3 +236,51 @@ def synthetic_plant(n_modes: int = 4, f_max_hz: float = 2000.0, f_min_hz: float 
         c = np.hstack([[[0.0], [0.5]], c])
     return ModalPlant(omega_rad_s=omega, zeta=z, b_modal=b, c_disp=c,
                       input_names=tuple(input_names), output_names=tuple(output_names))
+
+
+def sinusoid_input_gains(dp: DiscreteModalPlant, nu_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact sample-to-sample response of each mode to a continuous input e^{j nu t} (not held).
+
+    Over one sample, x(n+1) = A_d x(n) + e^{j nu n T} G with
+    G = int_0^T e^{A_c (T - s)} B e^{j nu s} ds = (j nu I - A_c)^{-1} (e^{j nu T} I - A_d) B, B = [0, 1]^T
+    per unit modal force. Returns (G_q, G_qd), complex (n_modes,). A physical, continuous input such as
+    the transmission error must use these instead of the ZOH gains g1, g2: the ZOH staircase has
+    images at fs -+ f that the stiff mesh path passes to the housing acceleration and the sampling
+    aliases back onto f (about -15 % on the TE -> housing path at 800 Hz, fs = 20 kHz).
+    """
+    T = dp.dt_s
+    w = dp.omega_rad_s
+    z = dp.zeta
+    jn = 1j * float(nu_rad_s)
+    det = w * w + jn * jn + 2.0 * z * w * jn          # det(j nu I - A_c)
+    v1 = -dp.a12                                      # (e^{j nu T} I - A_d) [0, 1]^T
+    v2 = np.exp(jn * T) - dp.a22
+    gq = ((jn + 2.0 * z * w) * v1 + v2) / det
+    gqd = (-(w * w) * v1 + jn * v2) / det
+    return gq, gqd
+
+
+def tone_response(dp: DiscreteModalPlant, f_hz, output: str = "acc") -> np.ndarray:
+    """Sampled steady response to a continuous (not held) tone input, shape (n_f, n_out, n_in).
+
+    The same as the continuous FRF at f for the modes kept (exactly, whatever fs): the discrete
+    model with :func:`sinusoid_input_gains` has no ZOH image error. Compare with
+    ``dp.frequency_response`` (ZOH input, right for a DAC-driven actuator).
+    """
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    out = np.empty((len(f), dp.n_out, dp.n_in), dtype=complex)
+    for k, fk in enumerate(f):
+        nu = 2.0 * np.pi * fk
+        gq, gqd = sinusoid_input_gains(dp, nu)
+        z = np.exp(1j * nu * dp.dt_s)
+        det = (z - dp.a11) * (z - dp.a22) - dp.a12 * dp.a21
+        q = ((z - dp.a22) * gq + dp.a12 * gqd) / det
+        qd = (dp.a21 * gq + (z - dp.a11) * gqd) / det
+        if output == "disp":
+            out[k] = np.einsum("om,m,im->oi", dp.c_disp, q, dp.b_in) + dp.d_disp
+        elif output == "acc":
+            out[k] = (np.einsum("om,m,im->oi", dp.c_acc_q, q, dp.b_in)
+                      + np.einsum("om,m,im->oi", dp.c_acc_qd, qd, dp.b_in) + dp.d_acc)
+        else:
+            raise ValueError(f"output must be 'disp' or 'acc', got {output!r}")
+    return out

@@ -50,6 +50,50 @@ def test_kernel_equals_python_reference(dp, form, shmode, idmode, norm):
         assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
 
 
+@pytest.mark.parametrize("form", [0, 1, -1])
+def test_kernel_equals_python_reference_with_exact_te(dp, form):
+    """The same kernel-vs-reference check with the exact continuous-TE rows appended (two TE tones)."""
+    args = list(_random_case(dp, form, 1 if form == 0 else 0, 0, 0, seed=4))
+    exc = mesh_excitation(FS, 0.012, mesh_hz=300.0, te_amp_m=(10e-6, 3e-6), te_phase_rad=(0.2, -1.1))
+    P, dsc = CL.exact_te_plant(CL.loop_plant(dp), dp, exc)
+    assert P.shape[0] == 11 + 8 and dsc[4] == 2
+    args[0], args[1], args[2] = P, dsc, exc.te_m
+    args[3] = np.ascontiguousarray(exc.teeth * exc.shaft_phase_rad)
+    fast = CL._closed_loop_kernel(*args)
+    slow = CL.closed_loop_reference(*args)
+    for a, b in zip(fast, slow):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
+
+
+def test_exact_te_reproduces_the_continuous_response(dp):
+    """Open loop, constant speed: the steady housing acceleration and actuator displacement at the
+    mesh line equal the continuous modal FRF (the TE is not held), to 1e-9; the ZOH TE would not."""
+    from plant.discrete import tone_response
+
+    fm = 800.0
+    exc = mesh_excitation(FS, 3.0, mesh_hz=fm)
+    lp = CL.loop_plant(dp)
+    P, dsc = CL.exact_te_plant(lp, dp, exc)
+    N = exc.n_samples
+    n_tail = N - int(FS)          # the last second: 800 whole periods
+    phase = np.ascontiguousarray(exc.teeth * exc.shaft_phase_rad)
+    ip = np.array([-1, 1, 0, 0, 0, N, n_tail, 1, 100, 1, 1], dtype=np.int64)
+    fp = np.array([0.0, 0.0, 1.0, 0.0, math.inf, math.inf, math.inf])
+    out = CL._closed_loop_kernel(P, dsc, exc.te_m, phase, np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1),
+                                 np.zeros(1), np.zeros((1, 0)), np.zeros(0), np.zeros(0), ip, fp)
+    z = np.exp(-1j * phase[n_tail:])
+    Y = 2 * np.mean(out[11] * z)
+    mp = synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0)
+    w = 2 * np.pi * fm
+    cont = -w * w * mp.receptance([fm])[0, 0, 0] * 10e-6
+    # the rigid mode's start-up drift is a ramp in displacement, but has no acceleration: compare y
+    assert abs(Y / cont - 1) < 1e-9
+    assert abs(tone_response(dp, [fm], "acc")[0, 0, 0] * 10e-6 / cont - 1) < 1e-12
+    zoh = dp.frequency_response([fm], "acc")[0, 0, 0] * 10e-6
+    assert abs(zoh / cont - 1) > 1e-4   # the held staircase differs measurably
+
+
 def test_open_loop_equals_scipy_dlsim(dp):
     rng = np.random.default_rng(5)
     n = 400
@@ -201,18 +245,22 @@ def test_piezo_limits_are_checked():
         piezo_time(f_t, np.zeros(n), ph, [1, 2], fm, [1e-9])
 
 
-def test_piezo_time_from_closed_loop_matches_phasor_prediction(dp):
+def test_piezo_time_from_closed_loop_matches_phasor_prediction():
     """Closed loop: V_h = (F_h + K_p X_h)/(K_p d33) with X_h the total actuator displacement
-    predicted in the frequency domain, X = H_r,te e + H_rr F (discrete FRFs), to 1e-6."""
+    predicted in the frequency domain, X = H_r,te e + H_rr F (discrete FRFs: the exact tone response for
+    the continuous TE, the ZOH response for the held actuator command), to 1e-6."""
     from avc.piezo_time import piezo_from_result
+    from plant.discrete import tone_response
 
+    # no rigid mode here: its start-up drift (a ramp) would leak into the line of x_r
+    dp = discretize(synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0, rigid=False), FS)
     fm = 300.0
     r = CL.run_closed_loop(dp, mesh_excitation(FS, 0.6, mesh_hz=fm), FxLMSConfig())
     hd = dp.frequency_response([fm], "disp")[0]
+    ht = tone_response(dp, [fm], "disp")[0]
     Fh = r.force_amp_n[0] * np.exp(1j * r.force_phase_rad[0])
-    X = hd[1, 0] * 10e-6 + hd[1, 1] * Fh
+    X = ht[1, 0] * 10e-6 + hd[1, 1] * Fh
     V = (Fh + 4e8 * X) / (4e8 * 1.7e-8)
-    # the rigid mode drifts under any DC in the force start-up: compare the harmonic only
     pz = piezo_from_result(r, [hd[1, 1]])
     assert abs(pz.voltage_amp_v[0] / abs(V) - 1) < 1e-6
 
