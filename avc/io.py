@@ -78,3 +78,36 @@ def to_jsonable(obj):
         v = float(obj)
         return v if math.isfinite(v) else None
     return obj
+
+
+class atomic_dir:
+    """Build a folder in a temporary sibling and move it into place on success.
+
+    ``with atomic_dir(out) as tmp: write files into tmp``. On an exception the temporary folder is
+    removed and ``out`` is left as it was; on success an existing ``out`` is replaced whole.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+
+    def __enter__(self) -> Path:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", dir=self.path.parent))
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb):
+        import shutil
+
+        if exc_type is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            return False
+        os.chmod(self.tmp, 0o777 & ~_UMASK)
+        old = None
+        if self.path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.old.", dir=self.path.parent))
+            os.rmdir(old)
+            os.replace(self.path, old)
+        os.replace(self.tmp, self.path)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return False

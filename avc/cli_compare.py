@@ -1,0 +1,74 @@
+"""``avc compare``: the main job (see avc.compare)."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+
+from avc.cli import add_scenario_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser("compare", help="compare the four actuator concepts and the absorber (the main job)",
+                       description="Runs the FxLMS loop for each active concept (1 torque, 1 force, 2, 3, 4) at "
+                                   "each mesh frequency, the absorber model at the same frequencies and the "
+                                   "frequency-domain study of the band; prints a table and the verdicts and writes "
+                                   "a report folder. Levels in dB re 1 m/s^2 (peak, at the mesh line); force in N "
+                                   "(torque as T/R_g); voltage V, current mA, apparent power VA.")
+    add_scenario_args(p)
+    p.add_argument("--mesh-hz", default="150,300,500,800",
+                   help="comma-separated mesh frequencies [Hz] (default 150,300,500,800)")
+    p.add_argument("--duration-s", type=float, default=2.0, help="simulated time per FxLMS run [s] (default 2)")
+    p.add_argument("--snr-err-db", type=float, default=40.0,
+                   help="error-sensor SNR [dB] re the uncontrolled housing level (default 40; inf = no noise)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--form", default="narrowband", choices=("narrowband", "fir"),
+                   help="controller form (default narrowband)")
+    p.add_argument("--out", metavar="DIR", default="avc-report",
+                   help="report folder (default avc-report/): summary.json, summary.csv, report.md, PNGs, "
+                        "scenario.toml")
+    p.add_argument("--json", action="store_true", help="print summary.json instead of the table")
+    p.set_defaults(func=cmd_compare)
+
+
+def cmd_compare(args) -> int:
+    from avc.cli_absorber import parse_hz_list
+    from avc.compare import _check_settings, reproduce_command, run_compare, summary_json, table_lines, write_report
+    from avc.scenario import load_scenario
+
+    scn = load_scenario(args.scenario, args.overrides)
+    mesh = parse_hz_list(args.mesh_hz)
+    _check_settings(mesh, args.duration_s, args.snr_err_db)
+    n_units = 1 + 5 * len(mesh) + 2 * len(mesh) + 2
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    with tqdm(total=n_units, desc="avc compare", unit="run", file=sys.stderr, leave=False,
+              disable=None) as bar:
+        def tick(label):
+            bar.set_postfix_str(label, refresh=False)
+            bar.update()
+
+        cmp = run_compare(scn, mesh, args.duration_s, args.snr_err_db, args.seed, args.form, progress=tick)
+    command = reproduce_command(cmp.settings, args.out)
+    files = write_report(cmp, scn, args.out, command)
+    wall = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps(summary_json(cmp), allow_nan=False))
+        return 0
+    s = cmp.settings
+    print(f"avc compare: scenario {s['scenario']}, FxLMS {s['form']} (exact model), fs {s['fs_hz']:g} Hz, "
+          f"delay {s['delay_samples']} sample, sensor SNR {s['snr_err_db']:g} dB, {s['duration_s']:g} s per run")
+    print("levels: housing acceleration at the mesh line, dB re 1 m/s^2; force in N (torque as T/R_g)")
+    print()
+    for line in table_lines(cmp):
+        print(line)
+    print()
+    print("verdicts:")
+    for v in cmp.verdicts:
+        print(f"  - {v}")
+    print()
+    print(f"report: {args.out}/ ({', '.join(files)}), {wall:.1f} s")
+    print(f"repeat: {command}")
+    return 0

@@ -1,0 +1,252 @@
+"""``avc compare``: the four actuator concepts and the passive absorber, side by side.
+
+For each active concept and mesh frequency the FxLMS loop runs on the concept's plant; the absorber
+model runs at the same mesh frequencies; the frequency-domain study covers the whole band. The
+result is a table, plain-language verdicts and a report folder (JSON, CSV, Markdown with plots, and
+the scenario it ran). SI inside; Hz, dB, mA only in the reported fields.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from avc.errors import InputError
+from avc.scenario import Scenario, to_toml
+from plant.rotor import CONCEPT_TITLES, CONCEPTS, TORQUE_CONCEPTS
+
+DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
+SHORT = {"c1_torque": "1 torque", "c1_force": "1 force", "c2": "2 coupling", "c3": "3 bearing",
+         "c4": "4 shaft", "absorber": "absorber"}
+COLUMNS = ("concept", "mesh_hz", "attenuation_db", "residual_db", "uncontrolled_db", "force_n", "force_fd_n",
+           "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "within_limits", "why")
+
+
+@dataclass
+class Comparison:
+    settings: dict
+    rows: list
+    verdicts: list
+    band: object                      # avc.frequency.ConceptStudy
+    absorber: dict
+    results: dict = field(default_factory=dict)   # (concept, mesh_hz) -> ClosedLoopResult
+
+
+def _check_settings(mesh_hz, duration_s, snr_err_db):
+    if not mesh_hz:
+        raise InputError("--mesh-hz: give at least one mesh frequency in Hz")
+    for f in mesh_hz:
+        if not math.isfinite(f) or f <= 0:
+            raise InputError(f"--mesh-hz: every mesh frequency must be finite and > 0 Hz, got {f}")
+    if not (math.isfinite(duration_s) and duration_s >= 0.2):
+        raise InputError(f"--duration-s must be a finite time >= 0.2 s, got {duration_s}")
+    if math.isnan(snr_err_db):
+        raise InputError("--snr-err-db must be a number in dB or inf, got nan")
+
+
+def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
+                seed: int = 0, form: str = "narrowband", progress=None) -> Comparison:
+    """Run everything; ``progress(label)`` is called after each unit of work."""
+    from avc.absorber_rotor import absorber_rotor_study
+    from avc.cli_fxlms import fxlms_case
+    from avc.frequency import concept_study, study_on_grid
+
+    mesh_hz = [float(f) for f in mesh_hz]
+    _check_settings(mesh_hz, duration_s, snr_err_db)
+    tick = progress or (lambda label: None)
+    band = concept_study(scn)
+    at_mesh = study_on_grid(scn, mesh_hz, scn.study.variant)
+    tick("frequency-domain study")
+    rows, results = [], {}
+    for c in CONCEPTS:
+        for i, f in enumerate(mesh_hz):
+            js, r = fxlms_case(scn, c, f, duration_s=duration_s, snr_err_db=snr_err_db, seed=seed, form=form,
+                               keep_result=True)
+            results[(c, f)] = r
+            rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[i])))
+            tick(f"FxLMS {c} at {f:g} Hz")
+    ab = absorber_rotor_study(scn, None, mesh_hz, progress=lambda: tick("absorber"))
+    for p in ab["points"]:
+        rows.append({"concept": "absorber", "mesh_hz": p["mesh_hz"], "attenuation_db": p["attenuation_db"],
+                     "residual_db": p["housing_with_db"], "uncontrolled_db": p["housing_without_db"],
+                     "force_n": 0.0, "force_fd_n": 0.0, "voltage_v": None, "voltage_fd_v": None,
+                     "current_ma": None, "power_va": 0.0, "converged_s": None, "within_limits": True,
+                     "why": f"passive, no actuator; stroke {p['absorber_stroke_max_m'] * 1e6:.3g} um"})
+    settings = {"scenario": scn.name, "mesh_hz": mesh_hz, "duration_s": duration_s, "snr_err_db": snr_err_db,
+                "snr_ref_db": math.inf, "seed": seed, "form": form, "model": "exact",
+                "fs_hz": scn.time.fs_hz, "delay_samples": scn.time.delay_samples, "variant": scn.study.variant,
+                "te_harmonics_m": list(scn.time.te_harmonics_m), "absorber_target": ab["target_mode"],
+                "absorber_target_f_hz": ab["target_f_hz"]}
+    cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results)
+    cmp.verdicts = verdicts(cmp)
+    return cmp
+
+
+def _active_row(c, f, js, force_fd):
+    why = js["verdict"]
+    if js.get("piezo_verdict"):
+        why += "; " + js["piezo_verdict"]
+    elif c not in ("c3", "c4"):
+        why += "; ideal actuator (no stack modelled)"
+    if js["saturated"]:
+        why += "; saturated"
+    cur = js["current_a"][0] * 1e3 if js.get("current_a") else None
+    return {"concept": c, "mesh_hz": f, "attenuation_db": js["attenuation_db"][0],
+            "residual_db": js["residual_db"][0], "uncontrolled_db": js["uncontrolled_db"][0],
+            "force_n": js["force_n"][0], "force_fd_n": force_fd,
+            "voltage_v": js["voltage_v"][0] if js.get("voltage_v") else None,
+            "voltage_fd_v": js["voltage_fd_v"][0] if js.get("voltage_fd_v") else None,
+            "current_ma": cur, "power_va": js["power_va"][0] if js.get("power_va") else None,
+            "converged_s": js["converged_s"], "within_limits": bool(js["within_limits"]), "why": why}
+
+
+def verdicts(cmp: Comparison) -> list:
+    """Plain statements of which concept wins where, and why, from the numbers."""
+    out = []
+    rows = cmp.rows
+    mesh = cmp.settings["mesh_hz"]
+    ok = [r for r in rows if r["concept"] != "absorber" and r["within_limits"]]
+    for f in mesh:
+        here = [r for r in ok if r["mesh_hz"] == f]
+        if not here:
+            out.append(f"{f:g} Hz: no active concept converged within its limits")
+            continue
+        lo = min(here, key=lambda r: r["force_n"])
+        stacks = [r for r in here if r["power_va"] is not None]
+        best = max(here, key=lambda r: r["attenuation_db"])
+        s = f"{f:g} Hz: lowest force {SHORT[lo['concept']]} ({lo['force_n']:.3g} N)"
+        if stacks:
+            pw = min(stacks, key=lambda r: r["power_va"])
+            s += f", lowest piezo power {SHORT[pw['concept']]} ({pw['power_va']:.3g} VA)"
+        s += f", best attenuation {SHORT[best['concept']]} ({best['attenuation_db']:.1f} dB)"
+        out.append(s)
+    cp = cmp.band.crosspoint_hz
+    if cp is not None:
+        out.append(f"concept 3 needs less force than concept 4 above {cp:.0f} Hz and more below it "
+                   f"(frequency-domain cross-point, {cmp.band.variant}-coordinate variant): the bearing actuator "
+                   "is weak where the shaft bending modes below ~320 Hz make the bearing a poor path")
+    F = {c: cmp.band.force_n(c) for c in CONCEPTS}
+    small = np.minimum(F["c3"], F["c4"])
+    for c in TORQUE_CONCEPTS:
+        out.append(f"{SHORT[c]} needs a median {np.median(F[c] / small):.0f}x the force of the better of concepts "
+                   f"3/4 over {cmp.band.f_hz[0]:g}-{cmp.band.f_hz[-1]:g} Hz (torque reported as T/R_g), and its "
+                   "actuators rotate (slip rings)")
+    med = float(np.median(20 * np.log10(F["c1_force"] / F["c4"])))
+    out.append(f"concept 1 (force) and concept 4 need about the same force (median {med:+.1f} dB apart): "
+               "both push the driven shaft near the gear")
+    if ok:
+        a = [r["attenuation_db"] for r in ok]
+        out.append(f"every active concept that converged cancels the mesh line down to the sensor-noise floor "
+                   f"({min(a):.0f}-{max(a):.0f} dB at {cmp.settings['snr_err_db']:g} dB sensor SNR): the spread "
+                   "between concepts at one frequency is the noise floor and the convergence time, not the concept; "
+                   "force and power are what tell them apart")
+    att = [r["attenuation_db"] for r in rows if r["concept"] == "absorber"]
+    act = [r["attenuation_db"] for r in ok]
+    if att:
+        out.append(f"the absorber (tuned to the {cmp.absorber['target_label']} at {cmp.absorber['target_f_hz']:.0f} Hz) "
+                   f"changes the steady housing line by at most {max(abs(a) for a in att):.3g} dB, against "
+                   f"{min(act):.0f}-{max(act):.0f} dB for the active concepts: a passive internal-resonance "
+                   "absorber acts on free vibration near its tuning, not on a forced line far from it; it needs "
+                   "no force or power")
+    td = [r for r in ok if r["voltage_v"] and r["voltage_fd_v"]]
+    if td:
+        ratio = max(20 * np.log10(r["voltage_v"] / r["voltage_fd_v"]) for r in td)
+        out.append(f"piezo voltage from the time histories is up to {ratio:.0f} dB above the paper's Eq. 16 figure: "
+                   "the TE itself moves the actuator coordinate, which Eq. 16 leaves out")
+    return out
+
+
+def _fmt(v, spec):
+    if v is None:
+        width = "".join(ch for ch in spec.split(".")[0] if ch.isdigit())
+        return "-".rjust(int(width)) if width else "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return format(v, spec)
+
+
+def table_lines(cmp: Comparison) -> list:
+    hdr = (f"{'concept':<11} {'f [Hz]':>6} {'atten [dB]':>10} {'resid [dB]':>10} {'force [N]':>10} "
+           f"{'V [V]':>8} {'I [mA]':>8} {'W [VA]':>9} {'conv [s]':>8}  limits")
+    lines = [hdr]
+    for r in cmp.rows:
+        lim = "yes" if r["within_limits"] else "no: " + r["why"]
+        lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.0f} {_fmt(r['attenuation_db'], '10.1f')} "
+                     f"{_fmt(r['residual_db'], '10.1f')} {_fmt(r['force_n'], '10.3g')} {_fmt(r['voltage_v'], '8.3g')} "
+                     f"{_fmt(r['current_ma'], '8.3g')} {_fmt(r['power_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')}  "
+                     f"{lim}")
+    return lines
+
+
+def summary_json(cmp: Comparison) -> dict:
+    from avc.io import to_jsonable
+
+    return to_jsonable({"settings": cmp.settings, "rows": cmp.rows, "verdicts": cmp.verdicts,
+                        "crosspoint_hz": cmp.band.crosspoint_hz,
+                        "absorber": {k: v for k, v in cmp.absorber.items() if k != "points"}})
+
+
+def summary_csv(cmp: Comparison) -> str:
+    from avc.io import to_jsonable
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(COLUMNS)
+    for r in to_jsonable(cmp.rows):
+        w.writerow(["" if r[c] is None else r[c] for c in COLUMNS])
+    return buf.getvalue()
+
+
+def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
+    """Write the report folder atomically (a failed run leaves the old folder, or none)."""
+    from avc.io import atomic_dir, atomic_write_json, atomic_write_text
+    from avc.report_plots import compare_plots
+
+    with atomic_dir(out_dir) as tmp:
+        plots = compare_plots(cmp, tmp)
+        atomic_write_json(tmp / "summary.json", summary_json(cmp))
+        atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
+        atomic_write_text(tmp / "scenario.toml", to_toml(scn))
+        atomic_write_text(tmp / "report.md", report_md(cmp, plots, command))
+        names = sorted(p.name for p in tmp.iterdir())
+    return names
+
+
+def report_md(cmp: Comparison, plots: list, command: str) -> str:
+    s = cmp.settings
+    lines = [f"# avc compare: actuator concepts and absorber ({s['scenario']})", "",
+             f"Mesh frequencies {', '.join(f'{f:g}' for f in s['mesh_hz'])} Hz; FxLMS {s['form']} with the exact "
+             f"secondary-path model, fs = {s['fs_hz']:g} Hz, {s['delay_samples']} sample(s) of computational delay, "
+             f"{s['duration_s']:g} s per run, sensor SNR {s['snr_err_db']:g} dB (seed {s['seed']}); "
+             f"{s['variant']}-coordinate actuation variant. Levels are peak amplitudes of the housing "
+             "acceleration at the mesh line, dB re 1 m/s^2.", "",
+             "## Verdicts", ""]
+    lines += [f"* {v}" for v in cmp.verdicts]
+    lines += ["", "## Table", "",
+              "| concept | f [Hz] | attenuation [dB] | residual [dB] | force [N] | force, Eq. 13 [N] | V [V] | "
+              "V, Eq. 16 [V] | I [mA] | W [VA] | converged [s] | within limits |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in cmp.rows:
+        lim = "yes" if r["within_limits"] else f"no ({r['why']})"
+        lines.append(f"| {SHORT[r['concept']]} | {r['mesh_hz']:g} | {_fmt(r['attenuation_db'], '.1f')} | "
+                     f"{_fmt(r['residual_db'], '.1f')} | {_fmt(r['force_n'], '.4g')} | {_fmt(r['force_fd_n'], '.4g')} | "
+                     f"{_fmt(r['voltage_v'], '.4g')} | {_fmt(r['voltage_fd_v'], '.4g')} | {_fmt(r['current_ma'], '.3g')} | "
+                     f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | {lim} |")
+    lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
+              "their actuators are ideal.", "", "## Plots", ""]
+    for name, caption in plots:
+        lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
+    lines += ["## Repeat this run", "", "```bash", command, "```", ""]
+    return "\n".join(lines)
+
+
+def reproduce_command(settings: dict, out_dir) -> str:
+    return (f"avc compare --scenario {Path(out_dir) / 'scenario.toml'} --mesh-hz "
+            f"{','.join(f'{f:g}' for f in settings['mesh_hz'])} --duration-s {settings['duration_s']:g} "
+            f"--snr-err-db {settings['snr_err_db']:g} --seed {settings['seed']} --form {settings['form']} "
+            f"--out {out_dir}")

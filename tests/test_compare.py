@@ -1,0 +1,91 @@
+"""``avc compare``: the report folder, the cross-check of both halves, reproducibility, bad input."""
+import json
+
+import pytest
+
+from avc.io import atomic_dir
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    from conftest import run_cli
+
+    out = tmp_path_factory.mktemp("cmp") / "rep"
+    r = run_cli("compare", "--mesh-hz", "300,800", "--duration-s", "0.6", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out, r
+
+
+def test_report_folder_and_table(report):
+    out, r = report
+    names = {p.name for p in out.iterdir()}
+    assert {"summary.json", "summary.csv", "report.md", "scenario.toml", "convergence.png", "force_vs_frequency.png",
+            "piezo_vs_frequency.png", "residual_spectra.png", "absorber_vs_active.png"} <= names
+    assert not [n for n in names if n.startswith(".")]
+    js = json.loads((out / "summary.json").read_text())
+    assert len(js["rows"]) == 6 * 2
+    assert {r_["concept"] for r_ in js["rows"]} == {"c1_torque", "c1_force", "c2", "c3", "c4", "absorber"}
+    md = (out / "report.md").read_text()
+    for png in ("convergence.png", "force_vs_frequency.png", "absorber_vs_active.png"):
+        assert f"]({png})" in md
+    assert len((out / "summary.csv").read_text().splitlines()) == 13
+    assert "verdicts:" in r.stdout and "lowest force" in r.stdout and "4 shaft" in r.stdout
+
+
+def test_fxlms_force_equals_frequency_domain_force(report):
+    """Both halves of the project agree: converged FxLMS force = Eq. 13 force within 1 %."""
+    js = json.loads((report[0] / "summary.json").read_text())
+    for row in js["rows"]:
+        if row["concept"] == "absorber":
+            assert row["force_n"] == 0.0 and row["power_va"] == 0.0
+            continue
+        assert row["within_limits"] is True and row["converged_s"] is not None
+        assert row["force_n"] == pytest.approx(row["force_fd_n"], rel=0.01), row
+        assert row["attenuation_db"] > 40.0     # line cancelled down to the 40 dB sensor-noise floor or below
+        assert (row["voltage_v"] is not None) == (row["concept"] in ("c3", "c4"))
+
+
+def test_rerun_from_the_report_scenario_is_identical(report, cli, tmp_path):
+    out, _ = report
+    again = tmp_path / "again"
+    r = cli("compare", "--scenario", str(out / "scenario.toml"), "--mesh-hz", "300,800", "--duration-s", "0.6",
+            "--out", str(again), "--json")
+    assert r.returncode == 0, r.stderr
+    a = json.loads((out / "summary.json").read_text())
+    b = json.loads(r.stdout)
+    assert a["rows"] == b["rows"] and a["verdicts"] == b["verdicts"]
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("--mesh-hz", "0"), "--mesh-hz"),
+    (("--mesh-hz", "300,abc"), "--mesh-hz"),
+    (("--duration-s", "0.01"), "--duration-s"),
+    (("--set", "rotor.bearing_k_n_per_m=-1"), "rotor.bearing_k_n_per_m"),
+    (("--form", "iir"), "--form"),
+])
+def test_bad_input(cli, tmp_path, args, needle):
+    r = cli("compare", *args, "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_atomic_dir_keeps_the_old_folder_on_failure(tmp_path):
+    out = tmp_path / "rep"
+    with atomic_dir(out) as d:
+        (d / "a.txt").write_text("first")
+    with pytest.raises(RuntimeError):
+        with atomic_dir(out) as d:
+            (d / "a.txt").write_text("half")
+            raise RuntimeError("died midway")
+    assert (out / "a.txt").read_text() == "first"
+    assert [p.name for p in tmp_path.iterdir()] == ["rep"]
+    with atomic_dir(out) as d:
+        (d / "b.txt").write_text("second")
+    assert sorted(p.name for p in out.iterdir()) == ["b.txt"]
+
+
+def test_python_dash_m_and_help(cli):
+    for cmd in ("compare", "concepts", "modes", "parametric", "fxlms", "noise", "absorber", "sweep", "bench"):
+        r = cli(cmd, "--help")
+        assert r.returncode == 0 and "usage: avc" in r.stdout, (cmd, r.stderr)
+    assert "[Hz]" in cli("compare", "--help").stdout
