@@ -76,7 +76,11 @@ def run(quick: bool = False) -> list:
 
         # Dask LocalCluster, 2 worker processes x 1 thread
         t0 = time.perf_counter()
-        cluster = LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True, dashboard_address=None)
+        import logging
+
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)   # shutdown chatter, not results
+        cluster = LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.CRITICAL)
         with Client(cluster, set_as_default=False) as c:
             c.run(__import__, "avc.cases")                       # import avc in every worker
         t_start = time.perf_counter() - t0
