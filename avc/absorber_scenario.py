@@ -6,11 +6,11 @@ type, sign and range; an unknown section or key is an error naming it. SI units.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from avc.errors import ScenarioError
+from avc.scenario import parse_override, read_toml  # one --set syntax and one file reader for all scenarios
 from plant.absorber import AbsorberParams
 
 BUILTIN = Path(__file__).with_name("scenarios") / "jin2022.toml"
@@ -105,45 +105,15 @@ def _apply(values: dict, table: dict, origin: str) -> None:
             values[section][key] = _check(f"{section}.{key}", val, SCHEMA[section][key])
 
 
-def parse_override(text: str) -> tuple[str, str, object]:
-    """``SECTION.KEY=VALUE`` -> (section, key, value); the value is read as a TOML value
-    (a bare word is taken as a string)."""
-    if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. absorber.c_n_s_per_m=5")
-    key, raw = (s.strip() for s in text.split("=", 1))
-    if key.count(".") != 1:
-        raise ScenarioError(f"--set {key!r}: expected SECTION.KEY, e.g. absorber.c_n_s_per_m")
-    section, name = key.split(".")
-    if section not in SCHEMA:
-        raise ScenarioError(f"--set {key}: unknown section {section!r}; allowed: {', '.join(SCHEMA)}")
-    if name not in SCHEMA[section]:
-        raise ScenarioError(f"--set {key}: unknown key {key!r}; allowed in [{section}]: "
-                            f"{', '.join(sorted(SCHEMA[section]))}")
-    low = raw.lower()
-    if low in ("nan", "+nan", "-nan", "inf", "+inf", "-inf"):
-        raise ScenarioError(f"{key}: must be finite, got {raw}")
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return section, name, value
-
-
 def load_absorber_scenario(path=None, overrides=()) -> AbsorberScenario:
     """Built-in scenario, then the file ``path`` (if given), then the ``--set`` overrides."""
     values: dict = {s: {} for s in SCHEMA}
-    with open(BUILTIN, "rb") as fh:
-        _apply(values, tomllib.load(fh), "built-in jin2022.toml")
+    _apply(values, read_toml(BUILTIN), "built-in jin2022.toml")
     missing = [f"{s}.{k}" for s in SCHEMA for k in SCHEMA[s] if k not in values[s]]
     if missing:  # pragma: no cover - the built-in file is complete
         raise ScenarioError(f"built-in scenario lacks {', '.join(missing)}")
     if path is not None:
-        try:
-            with open(path, "rb") as fh:
-                table = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-        _apply(values, table, str(path))
+        _apply(values, read_toml(path), str(path))
     for text in overrides or ():
         section, name, value = parse_override(text)
         _apply(values, {section: {name: value}}, "--set")
