@@ -358,3 +358,22 @@ def test_without_pyarrow_or_dask(local_small, tmp_path, monkeypatch):
     with pytest.raises(InputError, match=r"pip install avc\[dask\]"):
         run_sweep(SMALL, tmp_path / "o", executor="dask", dask_address="tcp://127.0.0.1:8786", progress=False)
     assert not (tmp_path / "o").exists()
+
+
+def test_fxlms_kind_sweep_matches_compare_metrics_and_the_frequency_domain(tmp_path):
+    """A time-domain sweep (the same metrics as avc compare): 2 concepts x 2 phase errors, local pool;
+    rows equal in-process run_case, and the converged forces match the frequency-domain kind (1 %)."""
+    spec = {"sweep": {"name": "fx", "kind": "fxlms"},
+            "grid": {"concept": ["c3", "c4"], "model_phase_error_deg": [0.0, 60.0]},
+            "fixed": {"mesh_hz": 300.0, "duration_s": 0.5, "snr_err_db": 40.0, "seed": 3}}
+    res = run_sweep(spec, tmp_path / "o", workers=2, progress=False)
+    assert res.n_done == 4 and res.n_failed == 0
+    for case, row in zip(load_spec(spec).cases(), res.rows):
+        assert _metrics(row, case) == _metrics(to_jsonable(run_case(dict(case))), case)
+        fd = run_case({"kind": "frequency", "concept": case["concept"], "mesh_hz": 300.0})
+        assert row["force_n"] == pytest.approx(fd["force_n"], rel=0.01)
+        assert row["attenuation_db"] > 40.0 and row["within_limits"] is True and row["diverged"] is False
+    # a 60 deg model error (|phi| < 90 deg) converges to the same force as the exact model (fxlms.md 1)
+    by = {(r["concept"], r["model_phase_error_deg"]): r for r in res.rows}
+    for c in ("c3", "c4"):
+        assert by[(c, 60.0)]["force_n"] == pytest.approx(by[(c, 0.0)]["force_n"], rel=1e-3)
