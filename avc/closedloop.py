@@ -38,8 +38,8 @@ JIT = K.JIT
 
 # integer parameter slots
 I_FORM, I_L, I_NORM, I_SHMODE, I_IDMODE, I_NON, I_NTAIL, I_DEC, I_NB, I_DC, I_M = range(11)
-# float parameter slots
-F_MU, F_BETA, F_EPS, F_MUID, F_FSAT, F_ELIM, F_ULIM = range(7)
+# float parameter slots (7..9 optional: an fp of length 7 means no voltage limit)
+F_MU, F_BETA, F_EPS, F_MUID, F_FSAT, F_ELIM, F_ULIM, F_KP, F_SLO, F_SHI = range(10)
 FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
 
 
@@ -47,9 +47,21 @@ FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
 def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, v, ip, fp):
     """The loop. P (11, n_modes): a11, a12, a21, a22, g1, g2, b_te, b_act, hq, hqd, cx;
     dsc (4,): housing-acc feedthrough of te and f, actuator-displacement feedthrough of te and f.
-    te, phase (N,); harm, g_re, g_im (H,); shat0 (M,); w0 (L or 2H,); m1 (R, N or 0); m2, v (N or 0).
-    Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, shat, n_done, diverged, tail_y):
-    e is the measured error (with m2), y the physical housing acceleration."""
+    te, phase (N,); harm (H,); g_re, g_im (H,) the narrowband model gains, or (H*N,) per-sample gains
+    (index h*N + n: a run-up's model at the instantaneous frequency); shat0 (M,); w0 (L or 2H,);
+    m1 (R, N or 0); m2, v (N or 0).
+    Saturation: f is clamped to [-fsat, fsat]; then, if fp has the slots F_KP, F_SLO, F_SHI (stack
+    stiffness K_p [N/m] and free-stroke limits d33 V_lo, d33 V_hi [m]), to the stack-voltage window
+    K_p (d33 V_lo - x_r) <= f <= K_p (d33 V_hi - x_r) with the x_r of this sample (x_r = xr0 + x_f f,
+    so the bounds are divided by 1 + K_p x_f). The voltage window wins if the two are disjoint.
+    The same window is imposed at the end of the hold, with x_r(n+1) = X1 + b1 f (b1 the one-sample
+    displacement response to f): implicit in f, so a saturated stack acts as the stiff spring K_p it is
+    without the explicit-spring instability (the clamp on x_r(n) alone diverges within a millisecond
+    on the c4 rotor: K_p = 4e8 N/m fed back one sample late). If the two windows are disjoint the
+    end-of-hold one wins (the x_r(n) one can then be exceeded by the sample's change of x_r).
+    Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, shat, n_done, diverged, tail_y, n_sat):
+    e is the measured error (with m2), y the physical housing acceleration, n_sat (2,) the number of
+    samples at which the force / the voltage clamp changed f."""
     a11 = P[0]
     a12 = P[1]
     a21 = P[2]
@@ -86,6 +98,22 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
     ulim = fp[F_ULIM]
     N = te.shape[0]
     nh = harm.shape[0]
+    vlim = False
+    kp = 0.0
+    s_lo = -math.inf
+    s_hi = math.inf
+    if fp.shape[0] > F_SHI:
+        kp = fp[F_KP]
+        s_lo = fp[F_SLO]
+        s_hi = fp[F_SHI]
+        vlim = s_lo > -math.inf or s_hi < math.inf
+    kx = 1.0 + kp * dsc[3]
+    b1 = 0.0                       # x_r(n+1) per unit f(n): the one-sample displacement response
+    for i in range(nm):
+        b1 += cx[i] * g1[i] * bac[i]
+    kb = 1.0 + kp * b1
+    g_ps = g_re.shape[0] > nh      # per-sample model gains
+    n_sat = np.zeros(2, dtype=np.int64)
     nte = 0
     if dsc.shape[0] > 4:
         nte = int(dsc[4])
@@ -127,11 +155,25 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
         # 1. actuator force from the delay line
         slot = n % dc
         f = ring[slot]
+        ten = te[n]
         if f > fsat:
             f = fsat
+            n_sat[0] += 1
         elif f < -fsat:
             f = -fsat
-        ten = te[n]
+            n_sat[0] += 1
+        if vlim:   # stack-voltage window from this sample's x_r (a separate reduction: keeps SIMD)
+            xr0 = x_te * ten
+            for i in range(nm):
+                xr0 += cx[i] * q[i]
+            flo = kp * (s_lo - xr0) / kx
+            fhi = kp * (s_hi - xr0) / kx
+            if f > fhi:
+                f = fhi
+                n_sat[1] += 1
+            elif f < flo:
+                f = flo
+                n_sat[1] += 1
         for h in range(nte):
             ph = dsc[5 + h] * phase[n]
             tc[h] = math.cos(ph)
@@ -157,6 +199,26 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
             for i in range(nm):
                 q[i] += gqr[i] * ch - gqi[i] * sh_
                 qd[i] += gdr[i] * ch - gdi[i] * sh_
+        if vlim:   # the same window at the end of the hold, x_r(n+1) = X1 + b1 (f' - f): implicit in f'
+            x1 = 0.0
+            for i in range(nm):
+                x1 += cx[i] * q[i]
+            f2 = f
+            hi2 = kp * (s_hi - x1 + b1 * f) / kb
+            lo2 = kp * (s_lo - x1 + b1 * f) / kb
+            if f > hi2:
+                f2 = hi2
+            elif f < lo2:
+                f2 = lo2
+            df = f2 - f
+            if df != 0.0:
+                n_sat[1] += 1
+                for i in range(nm):
+                    q[i] += g1[i] * bac[i] * df
+                    qd[i] += g2[i] * bac[i] * df
+                y += d_f * df
+                xr += x_f * df
+                f = f2
         e = y
         if has_m2:
             e += m2[n]
@@ -204,8 +266,9 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
                     sn += m1[2 * h + 1, n]
                 u += w[h] * cn + w[nh + h] * sn
                 if shmode == 0:
-                    rc[h] = g_re[h] * cn - g_im[h] * sn
-                    rs[h] = g_im[h] * cn + g_re[h] * sn
+                    gk = h * N + n if g_ps else h
+                    rc[h] = g_re[gk] * cn - g_im[gk] * sn
+                    rs[h] = g_im[gk] * cn + g_re[gk] * sn
                 else:
                     cb[2 * h, pc] = cn
                     cb[2 * h, pc + M] = cn
@@ -243,7 +306,7 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
             tail_f[k] = f
             tail_x[k] = xr
             tail_y[k] = y
-    return lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y
+    return lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y, n_sat
 
 
 def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, v, ip, fp):
@@ -255,7 +318,12 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
     nte = int(dsc[4]) if len(dsc) > 4 else 0
     hte = [float(x) for x in dsc[5:5 + nte]]
     form, L, norm, shmode, idmode, n_on, n_tail, dec, nb, dc, M = [int(x) for x in ip]
-    mu, beta, eps, mu_id, fsat, elim, ulim = [float(x) for x in fp]
+    mu, beta, eps, mu_id, fsat, elim, ulim = [float(x) for x in fp[:7]]
+    kp, s_lo, s_hi = [float(x) for x in fp[7:10]] if len(fp) > 9 else (0.0, -math.inf, math.inf)
+    vlim = s_lo > -math.inf or s_hi < math.inf
+    b1 = sum(float(c) * float(g) * float(b) for c, g, b in zip(cx, g1, bac))
+    per_sample = len(g_re) > len(harm)
+    n_sat = np.zeros(2, dtype=np.int64)
     N, nh = len(te), len(harm)
     q = np.zeros(len(a11))
     qd = np.zeros(len(a11))
@@ -274,8 +342,15 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
         return np.array([seq[-1 - k] if k < len(seq) else 0.0 for k in range(length)])
 
     for n in range(N):
-        f = utot[n - dc] if n - dc >= 0 else 0.0
-        f = min(max(f, -fsat), fsat)
+        f0 = utot[n - dc] if n - dc >= 0 else 0.0
+        f = min(max(f0, -fsat), fsat)
+        n_sat[0] += f != f0
+        if vlim:
+            xr0 = x_te * te[n] + sum(float(c) * float(qq) for c, qq in zip(cx, q))
+            lo, hi = kp * (s_lo - xr0) / (1.0 + kp * x_f), kp * (s_hi - xr0) / (1.0 + kp * x_f)
+            f1 = lo if f < lo else (hi if f > hi else f)
+            n_sat[1] += f1 != f
+            f = f1
         y = d_te * te[n] + d_f * f + float(hq @ q + hqd @ qd)
         xr = x_te * te[n] + x_f * f + float(cx @ q)
         um = bte * te[n] + bac * f
@@ -284,9 +359,21 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
             c, s_ = math.cos(hte[h] * phase[n]), math.sin(hte[h] * phase[n])
             q = q + np.asarray(P[11 + 4 * h]) * c - np.asarray(P[12 + 4 * h]) * s_
             qd = qd + np.asarray(P[13 + 4 * h]) * c - np.asarray(P[14 + 4 * h]) * s_
+        if vlim:
+            x1 = sum(float(c) * float(qq) for c, qq in zip(cx, q))
+            hi2 = kp * (s_hi - x1 + b1 * f) / (1.0 + kp * b1)
+            lo2 = kp * (s_lo - x1 + b1 * f) / (1.0 + kp * b1)
+            f2 = hi2 if f > hi2 else (lo2 if f < lo2 else f)
+            if f2 != f:
+                n_sat[1] += 1
+                q = q + g1 * bac * (f2 - f)
+                qd = qd + g2 * bac * (f2 - f)
+                y += d_f * (f2 - f)
+                xr += x_f * (f2 - f)
+                f = f2
         e = y + (m2[n] if len(m2) else 0.0)
         if not abs(e) <= elim:
-            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_
+            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_, n_sat
         vn = v[n] if len(v) else 0.0
         if idmode > 0:
             vs.append(vn)
@@ -312,8 +399,10 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
                 sn = sn + m1[1::2, n]
             u = float(w[:nh] @ cn + w[nh:] @ sn)
             if shmode == 0:
-                rcv = g_re * cn - g_im * sn
-                rsv = g_im * cn + g_re * sn
+                gr = np.asarray(g_re).reshape(nh, -1)[:, n] if per_sample else g_re
+                gi = np.asarray(g_im).reshape(nh, -1)[:, n] if per_sample else g_im
+                rcv = gr * cn - gi * sn
+                rsv = gi * cn + gr * sn
             else:
                 rcv, rsv = np.zeros(nh), np.zeros(nh)
                 for h in range(nh):
@@ -327,14 +416,14 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
             else:
                 u = 0.0
         if not abs(u) <= ulim:
-            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_
+            return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, n, True, ty_, n_sat
         utot.append(u + vn)
         lc[n // nb] += e * e
         if n % dec == 0:
             e_dec[n // dec], f_dec[n // dec], x_dec[n // dec] = e, f, xr
         if n >= n_tail:
             te_[n - n_tail], tf_[n - n_tail], tx_[n - n_tail], ty_[n - n_tail] = e, f, xr, y
-    return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, N, False, ty_
+    return lc, e_dec, f_dec, x_dec, te_, tf_, tx_, w, sh, N, False, ty_, n_sat
 
 
 # ----------------------------------------------------------------------------- plant plumbing
@@ -646,6 +735,11 @@ class ClosedLoopResult:
     xr_phase_rad: list
     saturated: bool
     control_on_s: float
+    force_clamped_samples: int = 0      # samples at which the force limit changed the command
+    voltage_clamped_samples: int = 0    # samples at which the stack-voltage window changed it
+    saturation: list = field(default_factory=list)   # which limits bit: "force", "voltage"
+    model_tracking: str = "constant speed"            # run-up model: "instantaneous" or "final"
+    mesh_hz_start: float | None = None                # first mesh frequency [Hz] (run-up: != mesh_hz)
     # histories
     t_dec_s: np.ndarray = field(repr=False, default=None)
     e_dec: np.ndarray = field(repr=False, default=None)
@@ -735,6 +829,8 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
                     actuator_input=None, error_output="housing", actuator_output="actuator",
                     te_input="te", delay_samples: int = 1, snr_ref_db: float = math.inf,
                     snr_err_db: float = math.inf, seed: int = 0, f_sat_n: float = math.inf,
+                    v_window_v: tuple | None = None, k_p_n_per_m: float | None = None,
+                    d33_m_per_v: float | None = None, track_model: bool = True,
                     tail_s: float | None = None, max_history: int = 20000, check_stability: bool = True,
                     bound_method: str = "exact", kernel=None) -> ClosedLoopResult:
     """Run the FxLMS loop on ``dp`` driven by ``exc`` (its TE and tachometer phase).
@@ -743,6 +839,15 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
     * ``snr_ref_db``: reference SNR (tonal reference power / m1 power, per channel); ``snr_err_db``:
       uncontrolled disturbance power at the error sensor / m2 power; inf = no noise. Seeded by ``seed``.
     * ``f_sat_n``: actuator force saturation [N or N m] (inf = ideal actuator).
+    * ``v_window_v`` (V_lo, V_hi) [V]: stack-voltage saturation (concepts with a piezo stack), with
+      ``k_p_n_per_m`` and ``d33_m_per_v``: at each sample the force is clamped so that the stack
+      voltage V = (F_r + K_p x_r)/(K_p d33) (gear_rotor.md section 9, x_r the total actuator-coordinate
+      displacement of that sample) stays in [V_lo, V_hi]. V here is the dynamic part about the bias
+      (the static load is not modelled), so a 0..v_max drive about a v_max/2 bias is (-v_max/2, v_max/2).
+    * ``track_model``: for a run-up (varying mesh frequency) the exact/perturbed narrowband model
+      follows the instantaneous mesh frequency (per-sample Shat(h f_m(n)), interpolated from a grid
+      of 2001 frequencies over the ramp); False = the final frequency's gain throughout (the old
+      behaviour, kept for comparison). At constant speed both are the same.
     * ``tail_s``: steady tail used for the metrics (default: the last 20 %, at least 0.05 s).
     * ``check_stability``: refuse a mu beyond :func:`stability_bound` (StabilityError naming it);
       ``bound_method``: "exact" (closed-loop poles) or "phasor" (fxlms.md result 3 rule).
@@ -757,6 +862,14 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
             raise InputError(f"{nm} must be a number or inf, got {v}")
     if not (f_sat_n > 0):
         raise InputError(f"f_sat_n must be > 0 (inf = no saturation), got {f_sat_n}")
+    if v_window_v is not None:
+        vw = tuple(float(x) for x in v_window_v)
+        if len(vw) != 2 or any(math.isnan(x) for x in vw) or not vw[0] < vw[1]:
+            raise InputError(f"v_window_v must be a pair (V_lo, V_hi) with V_lo < V_hi [V], got {v_window_v}")
+        for nm_, val in (("k_p_n_per_m", k_p_n_per_m), ("d33_m_per_v", d33_m_per_v)):
+            if val is None or not (math.isfinite(float(val)) and float(val) > 0):
+                raise InputError(f"{nm_} must be a positive finite number with v_window_v, got {val}")
+        v_window_v = vw
     if abs(exc.fs_hz - dp.fs_hz) > 1e-9 * dp.fs_hz:
         raise InputError(f"excitation fs_hz {exc.fs_hz} differs from the plant's {dp.fs_hz}")
     kernel = kernel or _closed_loop_kernel
@@ -826,6 +939,21 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
         g_est = fir_response(shat0, om)
     else:
         g_est = g  # identified models are judged by the exact model's bound (they approximate it)
+    # run-up: the narrowband model at the instantaneous mesh frequency (per-sample gains)
+    runup = not exc.constant_speed
+    g_re_k, g_im_k = np.ascontiguousarray(g_est.real), np.ascontiguousarray(g_est.imag)
+    bound_f = [mesh_hz]
+    if runup:
+        fm = np.asarray(exc.mesh_hz, dtype=float)
+        bound_f = list(np.linspace(fm.min(), fm.max(), 5))
+        if track_model and config.form == "narrowband" and model.kind in ("exact", "perturbed"):
+            grid = np.linspace(fm.min(), fm.max(), 2001)
+            g_ps = np.empty((nh, N), complex)
+            for k, hk in enumerate(harm):
+                sg = secondary_path(dp, hk * grid, dc, lp.act_index, lp.err_index, lp.te_index)
+                sg = sg * model.perturbation * np.exp(-2j * np.pi * hk * grid / fs * model.extra_delay)
+                g_ps[k] = np.interp(fm, grid, sg.real) + 1j * np.interp(fm, grid, sg.imag)
+            g_re_k, g_im_k = np.ascontiguousarray(g_ps.real.ravel()), np.ascontiguousarray(g_ps.imag.ravel())
 
     # ---- noise
     ref_ch = 1 if config.form == "fir" else 2 * nh
@@ -836,12 +964,20 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
     m2 = m2_rms * s_m2.standard_normal(N) if m2_rms > 0 else empty
 
     # ---- step size
+    # (a run-up: the smallest bound over 5 frequencies of the ramp, each with its own model gain)
     bound = None
     try:
-        bound = stability_bound(dp, config, mesh_hz, dc, shat_gains=g_est, lp=lp,
-                                method=bound_method,
+        for fb in bound_f:
+            gb = g_est   # a fixed model (final frequency) is judged against the true S at fb
+            if len(g_re_k) > nh:
+                k_n = int(np.argmin(np.abs(np.asarray(exc.mesh_hz) - fb)))
+                gb = g_re_k[k_n::N] + 1j * g_im_k[k_n::N]
+            b = stability_bound(dp, config, fb, dc, shat_gains=gb, lp=lp, method=bound_method,
                                 ref_noise_power=(m1_rms ** 2 if config.form == "fir" else 0.0))
+            if bound is None or b.mu_max < bound.mu_max:
+                bound = b
     except StabilityError:
+        bound = None
         if check_stability:
             raise
     mu = config.mu
@@ -858,16 +994,36 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
     # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it
     f_req = d_peak / max(np.min(np.abs(s_true)), 1e-300)
     ip = np.array([form, L, int(config.normalized), shmode, idmode, n_on, n_tail, dec, nb, dc, M], dtype=np.int64)
+    kp_, s_lo, s_hi = 0.0, -math.inf, math.inf
+    if v_window_v is not None:
+        kp_, s_lo, s_hi = float(k_p_n_per_m), float(d33_m_per_v) * v_window_v[0], float(d33_m_per_v) * v_window_v[1]
+        if not (1.0 + kp_ * lp.dsc[3] > 0):
+            raise InputError("the stack stiffness and the plant's displacement feedthrough give 1 + K_p x_f <= 0")
+        # a clamped stack can demand |F| up to K_p (|x_r| + d33 |V|): widen the divergence guard by that
+        f_req = max(f_req, kp_ * (1e3 * max(abs(s_lo), abs(s_hi)) + 1e-3))
     fp = np.array([mu, config.leak, config.eps, model.id_mu if idmode == 1 else model.online_mu,
-                   float(f_sat_n), 1e3 * d_peak + 10 * (m2_rms * 6), 1e6 * f_req + 1e-300])
+                   float(f_sat_n), 1e3 * d_peak + 10 * (m2_rms * 6), 1e6 * f_req + 1e-300, kp_, s_lo, s_hi])
     if idmode == 2:
         fp[F_MUID] = model.id_mu
-    out = kernel(P_run, dsc_run, te, phase, harm, np.ascontiguousarray(g_est.real), np.ascontiguousarray(g_est.imag),
-                 shat0, w0, m1, m2, v, ip, fp)
-    lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y = out
+    out = kernel(P_run, dsc_run, te, phase, harm, g_re_k, g_im_k, shat0, w0, m1, m2, v, ip, fp)
+    lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, w, sh, n_done, diverged, tail_y, n_sat = out
     res = _assemble(exc, fs, N, n_done, bool(diverged), n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config,
                     mu, bound, lc, e_dec, f_dec, x_dec, tail_y, tail_f, tail_x, tail_d, phase, w, sh, f_sat_n, out0)
     res.tail_e_measured = tail_e
+    res.force_clamped_samples = int(n_sat[0])
+    res.voltage_clamped_samples = int(n_sat[1])
+    res.saturated = bool(res.saturated or n_sat[0] > 0 or n_sat[1] > 0)
+    res.saturation = [nm_ for nm_, c in (("force", n_sat[0]), ("voltage", n_sat[1])) if c > 0]
+    if res.saturation:
+        lim = []
+        if n_sat[0] > 0:
+            lim.append(f"force limit {f_sat_n:.4g} N (or N m) bit at {int(n_sat[0])} samples")
+        if n_sat[1] > 0:
+            lim.append(f"stack-voltage window [{v_window_v[0]:.4g}, {v_window_v[1]:.4g}] V bit at "
+                       f"{int(n_sat[1])} samples")
+        res.verdict = f"{res.verdict}; saturated: " + ", ".join(lim)
+    res.model_tracking = "instantaneous" if len(g_re_k) > nh else ("final" if runup else "constant speed")
+    res.mesh_hz_start = float(exc.mesh_hz[0])
     return res
 
 
@@ -939,3 +1095,56 @@ def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm,
         t_dec_s=t_dec, e_dec=e_dec[:n_dec], f_dec=f_dec[:n_dec], x_dec=x_dec[:n_dec], lc_t_s=lc_t, lc_db=lc_db,
         tail_t_s=(n_tail + np.arange(tail_n)) / fs, tail_e=tail_e, tail_f=tail_f, tail_x=tail_x,
         tail_phase_rad=phase[n_tail:], tail_e_uncontrolled=tail_d, weights=np.asarray(w), shat=np.asarray(sh))
+
+
+# ----------------------------------------------------------------------------- noise at the line
+
+def line_noise_power(lp: LoopPlant, omegas_rad, shat_gains, mu: float, delay_samples: int, n_window: int,
+                     inject: str = "sensor", harmonic_index: int = 0) -> float:
+    """Expected single-bin DFT power E|X_h|^2, X_h = (2/N) sum_n y(n) e^{-j w_h n} over ``n_window`` = N
+    samples, of the PHYSICAL housing acceleration y [m/s^2] when unit-variance white noise drives the
+    converged narrowband loop (the exact LTI notch-filter model of :func:`narrowband_loop_matrix`):
+
+    * ``inject="sensor"``: the noise is m2 at the error sensor: y = -T m2 with T = 1 - sensitivity,
+      T(w_h) = 1, so a wide notch gives the white floor 4 sigma^2/N and a notch narrower than the bin
+      (1/T_tail) less;
+    * ``inject="command"``: the noise adds to the actuator command (reference noise m1 fed through
+      the converged weights, u = w.(r + m1): variance |w|^2 sigma_1^2 per unit here); it reaches y
+      through S AND is then suppressed by the loop's own sensitivity at the line.
+
+    Exact for the sensor case (the loop is LTI); for the command case the m1 terms of the weight
+    update are neglected (second order in the noise). E|X|^2 = (4/N^2) [N R(0) + 2 sum_{m=1}^{N-1}
+    (N - m) R(m) cos(w_h m)] with R the output autocovariance from the discrete Lyapunov equation.
+    Units: (m/s^2)^2 per unit noise variance ((m/s^2)^2 for m2, N^2 or (N m)^2 for the command)."""
+    from scipy.linalg import solve_discrete_lyapunov
+
+    if inject not in ("sensor", "command"):
+        raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}")
+    om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
+    A = narrowband_loop_matrix(lp, om, shat_gains, mu, delay_samples)
+    if _spectral_radius(A) >= 1.0:
+        raise StabilityError(f"mu={mu:.4g}: the loop is unstable, no steady noise level")
+    hq, hqd, bac = lp.P[8], lp.P[9], lp.P[7]
+    keep = ((hq != 0) | (hqd != 0)) & (bac != 0)
+    n = int(keep.sum())
+    D = int(delay_samples)
+    iz, ig = 2 * n, 2 * n + D
+    ns = A.shape[0]
+    cy = np.zeros(ns)
+    cy[:n], cy[n:2 * n] = hq[keep], hqd[keep]
+    cy[iz + D - 1] += lp.dsc[1]
+    b = np.zeros(ns)
+    if inject == "sensor":
+        b[ig + 2 * np.arange(len(om))] = 1.0
+    else:
+        b[iz] = 1.0
+    Pss = solve_discrete_lyapunov(A, np.outer(b, b))
+    N = int(n_window)
+    v = Pss @ cy
+    r0 = float(cy @ v)
+    acc = N * r0
+    w0 = float(om[harmonic_index])
+    for m in range(1, N):
+        v = A @ v
+        acc += 2.0 * (N - m) * float(cy @ v) * math.cos(w0 * m)
+    return 4.0 * acc / (N * N)

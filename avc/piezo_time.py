@@ -112,8 +112,9 @@ def piezo_time(force_n: np.ndarray, x_r_m: np.ndarray, phase_rad: np.ndarray, ha
     tt = np.arange(x.size)
     xd = x - np.polyval(np.polyfit(tt, x, 1), tt)
     stroke = float(np.max(np.abs(xd)))
-    okv = swing <= 0.5 * vmax
-    oks = stroke <= smax
+    # (relative 1e-9 slack: a run clamped to the window sits on its edge to rounding)
+    okv = swing <= 0.5 * vmax * (1 + 1e-9)
+    oks = stroke <= smax * (1 + 1e-9)
     msgs = []
     if not okv:
         msgs.append(f"needs a {swing:.0f} V swing, more than +-{0.5 * vmax:.0f} V about the bias")
@@ -128,7 +129,8 @@ def piezo_time(force_n: np.ndarray, x_r_m: np.ndarray, phase_rad: np.ndarray, ha
         power_va=W.tolist(), power_fd_va=W_fd.tolist(), admittance_abs_s=np.abs(Y).tolist(),
         v_mean_v=vm, v_swing_v=swing, v_peak_to_peak_v=float(np.ptp(v_t)), stroke_m=stroke,
         within_voltage=bool(okv), within_stroke=bool(oks), within_limits=bool(okv and oks),
-        verdict="within the 0-1000 V and 17 um limits" if okv and oks else "; ".join(msgs))
+        verdict=(f"within the 0-{vmax:.0f} V (+-{0.5 * vmax:.0f} V about the bias) and {smax * 1e6:.0f} um limits"
+                 if okv and oks else "; ".join(msgs)))
 
 
 def piezo_from_result(result, h_rr_m_per_n, **constants) -> PiezoTimeResult:

@@ -50,6 +50,33 @@ def test_kernel_equals_python_reference(dp, form, shmode, idmode, norm):
         assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
 
 
+@pytest.mark.parametrize("form,shmode", [(0, 1), (1, 0), (1, 1)])
+def test_kernel_equals_python_reference_with_saturation_and_per_sample_model(dp, form, shmode):
+    """Force clamp + stack-voltage window (both ends of the hold) + per-sample narrowband model gains:
+    kernel == reference to 1e-12, and both limits actually bit (the counts are compared too)."""
+    args = list(_random_case(dp, form, shmode, 0, 0, seed=2, n=300))
+    n = len(args[2])
+    rng = np.random.default_rng(9)
+    if form == 1 and shmode == 0:
+        args[5] = rng.standard_normal(2 * n)     # (H*N,) per-sample gains
+        args[6] = rng.standard_normal(2 * n)
+    args[13] = fp = args[13].copy()
+    fp[CL.F_MU] *= 30.0                           # drive hard enough to hit both clamps
+    fp[CL.F_FSAT] = math.inf
+    free = CL._closed_loop_kernel(*args)
+    s = 0.3 * float(np.max(np.abs(free[3])))      # a stroke window well inside the free motion
+    fp = np.concatenate([fp[:7], [2e3, -s, 0.5 * s]])
+    fp[CL.F_FSAT] = 0.5 * float(np.max(np.abs(free[2])))
+    args[13] = fp
+    fast = CL._closed_loop_kernel(*args)
+    slow = CL.closed_loop_reference(*args)
+    assert fast[12][0] > 0 and fast[12][1] > 0
+    for a, b in zip(fast, slow):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        assert a.shape == b.shape
+        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
+
+
 @pytest.mark.parametrize("form", [0, 1, -1])
 def test_kernel_equals_python_reference_with_exact_te(dp, form):
     """The same kernel-vs-reference check with the exact continuous-TE rows appended (two TE tones)."""
@@ -323,7 +350,7 @@ def test_cli_fxlms_json_out_and_errors(tmp_path, capsys):
 def test_noise_sweep_sensor_rows_follow_eq21_reference_rows_beat_it(scn):
     from avc.cli_fxlms import noise_sweep
 
-    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 20.0), duration_s=0.8, seed=1)
+    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 20.0), duration_s=0.8, seed=1, seeds=2)
     for r in js["rows"]:
         assert not r["diverged"]
         if r["noise"] == "sensor":
@@ -345,3 +372,87 @@ def test_sensor_noise_floor_averaged_over_seeds(scn):
         p.append(abs(line_amplitudes(r.tail_e[-nw:], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
         pred.append(4 * r.rms_uncontrolled_m_s2 ** 2 / 100.0 / nw)
     assert abs(10 * np.log10(np.mean(p) / np.mean(pred))) < 2.0
+
+
+# ---------------------------------------------------------------- saturation and run-up on the rotor
+
+def test_force_limit_below_the_required_force_saturates_without_nan(scn):
+    """c4, 300 Hz needs ~0.80 N; with a 0.4 N limit the run saturates (verdict names the force limit),
+    stays finite, |F(t)| <= 0.4 N, and the steady line amplitude is at most that of a square wave of
+    the limit, 4/pi x 0.4 N (the clipped fundamental can exceed the limit itself)."""
+    from avc.cli_fxlms import fxlms_case
+
+    js0 = fxlms_case(scn, "c4", 300.0, duration_s=0.6)
+    assert js0["force_n"][0] > 0.6 and not js0["saturated"]
+    js, r = fxlms_case(scn, "c4", 300.0, duration_s=0.6, force_limit_n=0.4, keep_result=True)
+    assert js["saturated"] and js["saturation"] == ["force"] and "force limit" in js["verdict"]
+    assert not js["diverged"] and not js["within_limits"]
+    assert np.all(np.isfinite(r.tail_e)) and np.all(np.isfinite(r.tail_f))
+    assert np.max(np.abs(r.f_dec)) <= 0.4 + 1e-12 and np.max(np.abs(r.tail_f)) <= 0.4 + 1e-12
+    assert js["force_n"][0] <= 4 / np.pi * 0.4 * (1 + 1e-6)
+    assert js["attenuation_db"][0] < js0["attenuation_db"][0]
+
+
+def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
+    """c4, 300 Hz needs ~394 V of dynamic stack voltage; with --voltage-limit 100 V the per-sample
+    clamp keeps V(t) = (F + K_p x_r)/(K_p d33) within +-100 V over the whole recorded run."""
+    from avc.cli_fxlms import fxlms_case
+
+    js, r = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=100.0, keep_result=True)
+    assert js["saturation"] == ["voltage"] and "voltage window" in js["verdict"] and not js["diverged"]
+    kp, d33 = scn.piezo.stiffness_n_per_m, scn.piezo.d33_m_per_v
+    for f, x in ((r.tail_f, r.tail_x), (r.f_dec, r.x_dec)):
+        v = (f + kp * x) / (kp * d33)
+        assert np.all(np.isfinite(v)) and np.max(np.abs(v)) <= 100.0 * (1 + 1e-9)
+        assert np.max(np.abs(v)) > 99.0   # the clamp is what holds it, not a small demand
+    js500 = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=500.0)
+    assert not js500["saturated"] and 380 < js500["voltage_v"][0] < 410
+    with pytest.raises(InputError, match="voltage-limit"):
+        fxlms_case(scn, "c1_force", 300.0, duration_s=0.1, voltage_limit_v=100.0)
+
+
+def test_runup_model_tracking_the_instantaneous_frequency(scn):
+    """c4, 250 -> 350 Hz in 2 s at the default mu: with the model tracking the instantaneous mesh
+    frequency the line attenuation at the end is > 35 dB (measured 40.8 dB); with the final
+    frequency's gain throughout the model's phase error passes 90 deg on the ramp and the loop
+    diverges (no default mu exists; run at the tracking run's mu without the check)."""
+    from avc.cli_fxlms import fxlms_case
+
+    js = fxlms_case(scn, "c4", 250.0, mesh_hz_end=350.0, duration_s=2.0)
+    assert js["model_tracking"] == "instantaneous" and js["mesh_hz_end"] == 350.0 and not js["diverged"]
+    assert js["attenuation_db"][0] > 35.0
+    with pytest.raises(StabilityError):
+        fxlms_case(scn, "c4", 250.0, mesh_hz_end=350.0, duration_s=2.0, track_model=False)
+    jf = fxlms_case(scn, "c4", 250.0, mesh_hz_end=350.0, duration_s=2.0, track_model=False, mu=js["mu"],
+                    check_stability=False)
+    assert jf["model_tracking"] == "final" and (jf["diverged"] or jf["attenuation_db"][0] < 0.0)
+    assert all(math.isfinite(x) for x in jf["residual_db"])
+
+
+def test_sensor_noise_line_residual_pinned_to_the_closed_loop_closed_form(scn):
+    """c4, 300 Hz, SNR_e = 20 dB: the physical line residual power, averaged over 20 seeds, equals the
+    converged loop's closed form E|X|^2 = sigma^2 (4/N^2)[N R(0) + 2 sum (N-m) R(m) cos(w m)]
+    (line_noise_power, R from the Lyapunov equation of the LTI notch loop) within 2 dB (the mean of 20
+    exponential variables has a 1-sigma spread of 0.9 dB; measured 0.1 dB with 24 seeds). The closed
+    form sits below the white DFT-bin floor 4 sigma^2/N_w by the notch's finite bandwidth (0.5 dB
+    for this 0.12 s tail), and a 180 deg model error flips the sign of the loop, so the closed form
+    refuses it."""
+    from avc.cli_fxlms import _setup, fxlms_case
+
+    dur, fm = 0.6, 300.0
+    p = []
+    for seed in range(20):
+        js, r = fxlms_case(scn, "c4", fm, duration_s=dur, snr_err_db=20.0, seed=seed, keep_result=True)
+        nw = CL._tail_window(len(r.tail_e), r.fs_hz, fm)
+        p.append(abs(CL.line_amplitudes(r.tail_e[-nw:], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
+    _, dpl, _, _ = _setup(scn, "c4", fm, dur, None)
+    lp = CL.loop_plant(dpl)
+    om = np.array([2 * np.pi * fm / dpl.fs_hz])
+    s = CL.secondary_path(dpl, [fm], 1)
+    sigma2 = r.rms_uncontrolled_m_s2 ** 2 / 100.0
+    pred = sigma2 * CL.line_noise_power(lp, om, s, r.mu, 1, nw, "sensor")
+    assert abs(10 * np.log10(np.mean(p) / pred)) < 2.0
+    floor = 4 * sigma2 / nw
+    assert -3.0 < 10 * np.log10(pred / floor) < 0.0
+    with pytest.raises(StabilityError):
+        CL.line_noise_power(lp, om, -s, r.mu, 1, nw, "sensor")

@@ -1,0 +1,98 @@
+"""`avc fxlms` and `avc noise` as the user runs them: subprocesses, JSON keys, determinism, exit codes."""
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+BASE = ["fxlms", "--concept", "c4", "--duration-s", "0.3"]
+KEYS = ("concept", "mesh_hz", "fs_hz", "attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v",
+        "current_a", "power_va", "converged_s", "diverged", "within_limits")
+
+
+def _run(args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "avc", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def _no_nan(obj):
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    if isinstance(obj, dict):
+        return all(_no_nan(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_no_nan(v) for v in obj)
+    return True
+
+
+def test_json_keys_and_byte_identical_with_the_same_seed():
+    a = _run(BASE + ["--snr-err-db", "30", "--seed", "5", "--json"])
+    b = _run(BASE + ["--snr-err-db", "30", "--seed", "5", "--json"])
+    assert a.returncode == 0 and b.returncode == 0, a.stderr
+    assert a.stdout == b.stdout
+    js = json.loads(a.stdout)
+    for k in KEYS:
+        assert k in js, k
+    assert js["concept"] == "c4" and js["voltage_v"][0] > 0 and js["power_va"][0] > 0
+    assert js["attenuation_db"][0] > 20.0 and not js["diverged"]
+    c = _run(BASE + ["--snr-err-db", "30", "--seed", "6", "--json"])
+    assert c.stdout != a.stdout          # the seed does matter
+    d = json.loads(_run(["fxlms", "--concept", "c1_force", "--duration-s", "0.3", "--json"]).stdout)
+    assert d["voltage_v"] is None and d["current_a"] is None and d["power_va"] is None
+
+
+def test_mu_above_the_bound_exits_2_naming_the_bound():
+    js = json.loads(_run(BASE + ["--json"]).stdout)
+    p = _run(BASE + ["--mu", repr(2.0 * js["mu_max"])])
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.count("\n") == 1 and "mu_max" in p.stderr and f"{js['mu_max']:.4g}" in p.stderr
+
+
+@pytest.mark.parametrize("bad", [["--concept", "c9"], ["--form", "iir"], ["--model", "magic"], ["--mesh-hz", "nan"],
+                                 ["--form", "fir", "--taps", "0"], ["--leak", "-0.1"], ["--force-limit-n", "0"],
+                                 ["--voltage-limit", "-5"], ["--mesh-hz-end", "20000"]])
+def test_bad_input_exits_2_with_one_stderr_line(bad):
+    argv = ["fxlms", "--concept", "c4", "--duration-s", "0.05"] + bad
+    p = _run(argv)
+    assert p.returncode == 2, (bad, p.stderr)
+    assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, p.stderr
+    assert p.stdout == ""
+
+
+def test_diverging_run_reports_diverged_without_nan():
+    p = _run(BASE + ["--model-phase-error-deg", "120", "--mu", "3", "--no-stability-check", "--json"])
+    assert p.returncode == 0, p.stderr
+    js = json.loads(p.stdout)
+    assert js["diverged"] is True and "diverged" in js["verdict"] and js["within_limits"] is False
+    assert _no_nan(js)
+    q = _run(BASE + ["--model-phase-error-deg", "120", "--mu", "3"])   # without the bypass: refused
+    assert q.returncode == 2 and q.stderr.count("\n") == 1
+
+
+def test_out_dir_has_every_file_whole_and_no_staging_left(tmp_path):
+    out = tmp_path / "run"
+    p = _run(BASE + ["--voltage-limit", "100", "--out", str(out), "--json"])
+    assert p.returncode == 0, p.stderr
+    names = sorted(f.name for f in out.iterdir())
+    assert names == ["fxlms.json", "fxlms.npz", "learning_curve.png", "signals.png", "spectra.png"]
+    js = json.loads((out / "fxlms.json").read_text())
+    assert js == json.loads(p.stdout) and js["saturation"] == ["voltage"] and js["saturated"]
+    import numpy as np
+
+    with np.load(out / "fxlms.npz") as z:
+        assert "tail_f" in z and "tail_x" in z
+    assert [f.name for f in tmp_path.iterdir()] == ["run"]      # the staging folder is gone
+    p2 = _run(BASE + ["--out", str(out)])                        # into an existing folder: files replaced
+    assert p2.returncode == 0 and sorted(f.name for f in out.iterdir()) == names
+    assert [f.name for f in tmp_path.iterdir()] == ["run"]
+
+
+def test_noise_json_rows():
+    p = _run(["noise", "--concept", "c4", "--duration-s", "0.3", "--snrs-db", "20", "--seeds", "2", "--json"])
+    assert p.returncode == 0, p.stderr
+    js = json.loads(p.stdout)
+    assert [r["noise"] for r in js["rows"]] == ["reference", "sensor"] and js["seeds"] == 2
+    for r in js["rows"]:
+        assert r["eq21_db"] is not None and r["loop_db"] is not None and r["residual_db"] is not None
+        assert abs(r["difference_db"]) < 8.0
+    assert _run(["noise", "--concept", "c4", "--seeds", "0"]).returncode == 2
