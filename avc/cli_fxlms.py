@@ -210,41 +210,12 @@ def fxlms_case(scn, concept: str, mesh_hz: float = 300.0, harmonics: int = 1, du
     return (out, r) if keep_result else out
 
 
-def _staged_dir(outdir):
-    """A fresh staging folder beside ``outdir`` (same file system, so the final moves are renames)."""
-    import tempfile
-
-    final = Path(outdir)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    return final, Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
-
-
-def _publish_dir(final: Path, stage: Path) -> None:
-    """Move the staged files into ``final``: one rename of the folder if it does not exist yet, else
-    one os.replace per file (each file appears whole or not at all)."""
-    import os
-    import shutil
-
-    try:
-        if not final.exists():
-            os.rename(stage, final)
-            return
-        for f in sorted(stage.iterdir()):
-            os.replace(f, final / f.name)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
-
-
 def _write_out(outdir, js, r):
-    import shutil
+    """All of --out's files appear whole, or none of them (avc.io.atomic_dir)."""
+    from avc.io import atomic_dir
 
-    final, stage = _staged_dir(outdir)
-    try:
+    with atomic_dir(outdir) as stage:
         _write_files(stage, js, r)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    _publish_dir(final, stage)
 
 
 def _write_files(d: Path, js, r):

@@ -81,10 +81,12 @@ def to_jsonable(obj):
 
 
 class atomic_dir:
-    """Build a folder in a temporary sibling and move it into place on success.
+    """Build a folder's files in a temporary sibling and move them into place on success.
 
     ``with atomic_dir(out) as tmp: write files into tmp``. On an exception the temporary folder is
-    removed and ``out`` is left as it was; on success an existing ``out`` is replaced whole.
+    removed and ``out`` is left as it was. On success a new ``out`` appears with one rename; an
+    existing ``out`` gets each file by one ``os.replace`` (whole or not at all) and keeps any other
+    files it holds: a user's folder passed as ``--out`` is never wiped.
     """
 
     def __init__(self, path):
@@ -98,16 +100,14 @@ class atomic_dir:
     def __exit__(self, exc_type, exc, tb):
         import shutil
 
-        if exc_type is not None:
+        try:
+            if exc_type is None:
+                if not self.path.exists():
+                    os.chmod(self.tmp, 0o777 & ~_UMASK)
+                    os.rename(self.tmp, self.path)
+                    return False
+                for f in sorted(self.tmp.iterdir()):
+                    os.replace(f, self.path / f.name)
+        finally:
             shutil.rmtree(self.tmp, ignore_errors=True)
-            return False
-        os.chmod(self.tmp, 0o777 & ~_UMASK)
-        old = None
-        if self.path.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.old.", dir=self.path.parent))
-            os.rmdir(old)
-            os.replace(self.path, old)
-        os.replace(self.tmp, self.path)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
         return False

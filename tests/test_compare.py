@@ -80,8 +80,15 @@ def test_atomic_dir_keeps_the_old_folder_on_failure(tmp_path):
     assert (out / "a.txt").read_text() == "first"
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
     with atomic_dir(out) as d:
-        (d / "b.txt").write_text("second")
-    assert sorted(p.name for p in out.iterdir()) == ["b.txt"]
+        (d / "a.txt").write_text("second")
+        (d / "b.txt").write_text("new")
+    # an existing folder gets each file replaced whole and keeps what else it holds
+    (out / "mine.txt").write_text("user file")
+    with atomic_dir(out) as d:
+        (d / "b.txt").write_text("third")
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.txt", "mine.txt"]
+    assert (out / "a.txt").read_text() == "second" and (out / "b.txt").read_text() == "third"
+    assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 
 def test_python_dash_m_and_help(cli):
