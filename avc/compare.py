@@ -127,9 +127,11 @@ def verdicts(cmp: Comparison) -> list:
         out.append(s)
     cp = cmp.band.crosspoint_hz
     if cp is not None:
+        f3 = cmp.band.force_n("c3")
+        f_peak = float(cmp.band.f_hz[int(np.argmax(f3))])
         out.append(f"concept 3 needs less force than concept 4 above {cp:.0f} Hz and more below it "
-                   f"(frequency-domain cross-point, {cmp.band.variant}-coordinate variant): the bearing actuator "
-                   "is weak where the shaft bending modes below ~320 Hz make the bearing a poor path")
+                   f"(frequency-domain cross-point, {cmp.band.variant}-coordinate variant); concept 3's force "
+                   f"peaks at {f_peak:.0f} Hz ({f3.max():.3g} N), just above the shaft bending modes")
     F = {c: cmp.band.force_n(c) for c in CONCEPTS}
     small = np.minimum(F["c3"], F["c4"])
     for c in TORQUE_CONCEPTS:
