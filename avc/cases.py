@@ -30,11 +30,9 @@ PER_HARMONIC = ("attenuation_db", "residual_db", "uncontrolled_db", "force_n", "
                 "power_va", "voltage_fd_v", "td_vs_fd_db")
 
 
-def scenario_for(case: dict, base: Scenario | None = None, scenario_path=None) -> Scenario:
+def scenario_for(case: dict, scenario_path=None) -> Scenario:
     """The scenario of a case: the file (or built-in baseline) plus the case's dotted keys."""
     overrides = [f"{k}={_toml_literal(v)}" for k, v in case.items() if "." in k]
-    if base is not None and not overrides:
-        return base
     return load_scenario(scenario_path, overrides)
 
 

@@ -64,11 +64,9 @@ def main(argv=None) -> int:
     except FileNotFoundError as exc:
         sys.stderr.write(f"avc {args.command}: error: file not found: {exc.filename}\n")
         return 2
-    except BrokenPipeError:
-        try:
-            sys.stdout = None
-        finally:
-            return 0
+    except BrokenPipeError:          # the reader went away (e.g. `avc concepts --json | head`)
+        sys.stdout = None
+        return 0
     except KeyboardInterrupt:
         sys.stderr.write("avc: interrupted\n")
         return 130

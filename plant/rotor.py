@@ -5,7 +5,7 @@ load theta_y, housing u_z (and, for concept 2, the gear-body theta_y). SI units 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -275,14 +275,6 @@ def modal_plant(params: RotorParams, concept: str, variant: str = "single") -> M
     return ModalPlant(omega_rad_s=ms.omega_rad_s, zeta=ms.zeta, b_modal=b, c_disp=c,
                       input_names=("te", concept), output_names=("housing", "actuator"),
                       labels=tuple(mode_labels(model, ms)))
-
-
-def with_params(params: RotorParams, **changes) -> RotorParams:
-    return replace(params, **changes)
-
-
-def param_names() -> tuple:
-    return tuple(f.name for f in fields(RotorParams))
 
 
 # ---------------------------------------------------------------- mode labels
