@@ -124,7 +124,8 @@ def _setup(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end=None):
     variant = variant or getattr(scn.study, "variant", "single")
     try:
         plant = modal_plant(scn.rotor, concept, variant)
-        dp = discretize(plant, fs)
+        cut = scn.time.truncate_above_hz
+        dp = discretize(plant, fs, cutoff_hz=cut if cut > 0 else None)
         te = tuple(scn.time.te_harmonics_m)
         ph = tuple(np.deg2rad(scn.time.te_phases_deg)) if len(scn.time.te_phases_deg) == len(te) else None
         speed = mesh_hz if mesh_hz_end is None or mesh_hz_end == mesh_hz else (mesh_hz, mesh_hz_end)

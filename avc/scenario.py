@@ -44,6 +44,7 @@ class TimeParams:
     te_harmonics_m: tuple = (10e-6,)       # e_h, h = 1, 2, ...
     te_phases_deg: tuple = (0.0,)          # phi_h
     delay_samples: int = 1                 # computational delay in the loop
+    truncate_above_hz: float = 0.0         # drop modes above this (static correction kept); 0 = keep all
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,7 @@ CONSTRAINTS = {
     "time.pinion_teeth": (1, 10000, False, False),
     "time.gear_teeth": (1, 10000, False, False),
     "time.delay_samples": (0, 1000, False, False),
+    "time.truncate_above_hz": _NONNEG,
     "absorber_on_rotor.mass_kg": _NONNEG,
     "absorber_on_rotor.damping_ratio": _NONNEG,
     "absorber_on_rotor.target_mode": ("mesh", "torsion"),

@@ -96,3 +96,16 @@ def test_noise_json_rows():
         assert r["eq21_db"] is not None and r["loop_db"] is not None and r["residual_db"] is not None
         assert abs(r["difference_db"]) < 8.0
     assert _run(["noise", "--concept", "c4", "--seeds", "0"]).returncode == 2
+
+
+def test_truncated_plant_agrees_with_the_full_plant():
+    """time.truncate_above_hz: modes above 10 kHz dropped (static correction kept) changes the c4 line
+    at 500 Hz by < 0.1 dB uncontrolled and the converged force by < 1 %; fewer modes are stepped."""
+    from avc.cli_fxlms import fxlms_case
+    from avc.scenario import load_scenario
+
+    full = fxlms_case(load_scenario(), "c4", 500.0, duration_s=0.6)
+    cut = fxlms_case(load_scenario(overrides=["time.truncate_above_hz=10000"]), "c4", 500.0, duration_s=0.6)
+    assert abs(cut["uncontrolled_db"][0] - full["uncontrolled_db"][0]) < 0.1
+    assert cut["force_n"][0] == pytest.approx(full["force_n"][0], rel=0.01)
+    assert cut["force_n"][0] != full["force_n"][0]
