@@ -182,6 +182,7 @@ def fxlms_case(scn, concept: str, mesh_hz: float = 300.0, harmonics: int = 1, du
     mesh_hz = r.mesh_hz
     scale = 1.0 / scn.rotor.gear_base_radius_m if concept in TORQUE else 1.0
     out = dict(concept=concept, variant=variant, mesh_hz=float(mesh_hz), fs_hz=dp.fs_hz,
+               modes_kept=dp.n_modes, modes_dropped=dp.n_dropped,
                mesh_hz_start=r.mesh_hz_start, mesh_hz_end=None if exc.constant_speed else float(mesh_hz_end),
                model_tracking=r.model_tracking, force_limit_n=force_limit_n, voltage_limit_v=voltage_limit_v,
                saturation=r.saturation, force_clamped_samples=r.force_clamped_samples,

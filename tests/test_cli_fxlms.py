@@ -109,3 +109,5 @@ def test_truncated_plant_agrees_with_the_full_plant():
     assert abs(cut["uncontrolled_db"][0] - full["uncontrolled_db"][0]) < 0.1
     assert cut["force_n"][0] == pytest.approx(full["force_n"][0], rel=0.01)
     assert cut["force_n"][0] != full["force_n"][0]
+    assert full["modes_dropped"] == 0 and cut["modes_dropped"] > 0
+    assert cut["modes_kept"] + cut["modes_dropped"] == full["modes_kept"] == 75
