@@ -23,7 +23,8 @@ from plant.rotor import CONCEPT_TITLES, CONCEPTS, TORQUE_CONCEPTS
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
 SHORT = {"c1_torque": "1 torque", "c1_force": "1 force", "c2": "2 coupling", "c3": "3 bearing",
          "c4": "4 shaft", "absorber": "absorber"}
-COLUMNS = ("concept", "mesh_hz", "attenuation_db", "residual_db", "uncontrolled_db", "force_n", "force_fd_n",
+COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
+           "force_n", "force_fd_n",
            "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "within_limits", "why")
 
 
@@ -71,9 +72,13 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
             rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[i])))
             tick(f"FxLMS {c} at {f:g} Hz")
     ab = absorber_rotor_study(scn, None, mesh_hz, progress=lambda: tick("absorber"))
-    for p in ab["points"]:
-        rows.append({"concept": "absorber", "mesh_hz": p["mesh_hz"], "attenuation_db": p["attenuation_db"],
-                     "residual_db": p["housing_with_db"], "uncontrolled_db": p["housing_without_db"],
+    bare_db = 20 * np.log10(np.abs(at_mesh.housing_accel_te["baseline"]))
+    for p, bare in zip(ab["points"], bare_db):
+        # attenuation against the bare rotor (what fitting the absorber does, its mass included);
+        # against the locked absorber (its dynamics alone) as attenuation_vs_locked_db
+        rows.append({"concept": "absorber", "mesh_hz": p["mesh_hz"], "attenuation_db": float(bare - p["housing_with_db"]),
+                     "attenuation_vs_locked_db": p["attenuation_db"],
+                     "residual_db": p["housing_with_db"], "uncontrolled_db": float(bare),
                      "force_n": 0.0, "force_fd_n": 0.0, "voltage_v": None, "voltage_fd_v": None,
                      "current_ma": None, "power_va": 0.0, "converged_s": None, "within_limits": True,
                      "why": f"passive, no actuator; stroke {p['absorber_stroke_max_m'] * 1e6:.3g} um"})
@@ -147,14 +152,16 @@ def verdicts(cmp: Comparison) -> list:
                    f"({min(a):.0f}-{max(a):.0f} dB at {cmp.settings['snr_err_db']:g} dB sensor SNR): the spread "
                    "between concepts at one frequency is the noise floor and the convergence time, not the concept; "
                    "force and power are what tell them apart")
-    att = [r["attenuation_db"] for r in rows if r["concept"] == "absorber"]
+    ab_rows = [r for r in rows if r["concept"] == "absorber"]
     act = [r["attenuation_db"] for r in ok]
-    if att:
+    if ab_rows:
+        dyn = max(abs(r["attenuation_vs_locked_db"]) for r in ab_rows)
+        net = ", ".join(f"{r['attenuation_db']:+.1f} dB at {r['mesh_hz']:g} Hz" for r in ab_rows)
         out.append(f"the absorber (tuned to the {cmp.absorber['target_label']} at {cmp.absorber['target_f_hz']:.0f} Hz) "
-                   f"changes the steady housing line by at most {max(abs(a) for a in att):.3g} dB, against "
-                   f"{min(act):.0f}-{max(act):.0f} dB for the active concepts: a passive internal-resonance "
-                   "absorber acts on free vibration near its tuning, not on a forced line far from it; it needs "
-                   "no force or power")
+                   f"changes the steady housing line by at most {dyn:.3g} dB through its dynamics (against the same "
+                   f"mass locked); fitted to the bare rotor its mass alone gives {net}, against "
+                   f"{min(act):.0f}-{max(act):.0f} dB for the active concepts: a passive internal-resonance absorber "
+                   "acts on free vibration near its tuning, not on a forced line far from it; it needs no force or power")
     td = [r for r in ok if r["voltage_v"] and r["voltage_fd_v"]]
     if td:
         ratio = max(20 * np.log10(r["voltage_v"] / r["voltage_fd_v"]) for r in td)
@@ -200,7 +207,7 @@ def summary_csv(cmp: Comparison) -> str:
     w = csv.writer(buf)
     w.writerow(COLUMNS)
     for r in to_jsonable(cmp.rows):
-        w.writerow(["" if r[c] is None else r[c] for c in COLUMNS])
+        w.writerow(["" if r.get(c) is None else r[c] for c in COLUMNS])
     return buf.getvalue()
 
 
@@ -240,7 +247,10 @@ def report_md(cmp: Comparison, plots: list, command: str) -> str:
                      f"{_fmt(r['voltage_v'], '.4g')} | {_fmt(r['voltage_fd_v'], '.4g')} | {_fmt(r['current_ma'], '.3g')} | "
                      f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | {lim} |")
     lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
-              "their actuators are ideal.", "", "## Plots", ""]
+              "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
+              "included in the change); against the same mass locked it is "
+              + ", ".join(f"{r['attenuation_vs_locked_db']:.2g} dB" for r in cmp.rows if r["concept"] == "absorber")
+              + ".", "", "## Plots", ""]
     for name, caption in plots:
         lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
     lines += ["## Repeat this run", "", "```bash", command, "```", ""]

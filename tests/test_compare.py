@@ -38,6 +38,11 @@ def test_fxlms_force_equals_frequency_domain_force(report):
     for row in js["rows"]:
         if row["concept"] == "absorber":
             assert row["force_n"] == 0.0 and row["power_va"] == 0.0
+            # against the bare rotor: the same uncontrolled level as the active concepts of the baseline plant
+            c4 = next(r for r in js["rows"] if r["concept"] == "c4" and r["mesh_hz"] == row["mesh_hz"])
+            assert row["uncontrolled_db"] == pytest.approx(c4["uncontrolled_db"], abs=1e-6)
+            assert row["attenuation_db"] == pytest.approx(row["uncontrolled_db"] - row["residual_db"], abs=1e-9)
+            assert abs(row["attenuation_vs_locked_db"]) < 0.01      # tuned to 6.8 kHz: no effect at the line
             continue
         assert row["within_limits"] is True and row["converged_s"] is not None
         assert row["force_n"] == pytest.approx(row["force_fd_n"], rel=0.01), row
