@@ -56,6 +56,7 @@ ME = 25       # equivalent LOA mass Ip Ig*/D, kg
 MBAR = 26     # Mbar = Ip Rg^2 / D
 OMG = 27      # nominal gear speed Ω of the paper model, rad/s
 NPAR = 28
+RESYNC = 1024  # RK4: exact phasor every RESYNC steps
 
 
 @njit(cache=True)
@@ -75,8 +76,25 @@ def _prescribed(t, p):
 
 
 @njit(cache=True)
+def _forcing(t, p):
+    """Mesh stiffness km(t) [N/m], transmission error e(t) [m] and its rate e'(t) [m/s]."""
+    arg_m = p[WM] * t
+    km = p[K0] + p[K1] * np.cos(arg_m + p[PHIK])
+    e = p[E0] + p[E1] * np.sin(arg_m + p[PHIE])
+    ed = p[E1] * p[WM] * np.cos(arg_m + p[PHIE])
+    return km, e, ed
+
+
+@njit(cache=True)
 def rhs_eq2(t, y, p, dy):
     """Right-hand side of Eq. (2) (free or prescribed pinion, absorber free or locked), in place."""
+    km, e, ed = _forcing(t, p)
+    _rhs_eq2(t, y, p, km, e, ed, dy)
+
+
+@njit(cache=True)
+def _rhs_eq2(t, y, p, km, e, ed, dy):
+    """Eq. (2) with the time-varying mesh terms given (the RK4 gets them from rotating phasors)."""
     php = y[0]
     phg = y[1]
     x = y[2]
@@ -89,10 +107,6 @@ def rhs_eq2(t, y, p, dy):
     if p[LOCK] == 1.0:
         x = 0.0
         xd = 0.0
-    arg_m = p[WM] * t
-    km = p[K0] + p[K1] * np.cos(arg_m + p[PHIK])
-    e = p[E0] + p[E1] * np.sin(arg_m + p[PHIE])
-    ed = p[E1] * p[WM] * np.cos(arg_m + p[PHIE])
     delta = p[RP] * php - p[RG] * phg
     deltad = p[RP] * phpd - p[RG] * phgd
     f = km * (delta - e) + p[CM] * (deltad - ed)
@@ -120,6 +134,12 @@ def rhs_eq2(t, y, p, dy):
 @njit(cache=True)
 def rhs_paper(t, y, p, dy):
     """Right-hand side of the paper's reduced Eqs. (12)-(13) with signs restored, in place."""
+    km, e, ed = _forcing(t, p)
+    _rhs_paper(t, y, p, km, e, ed, dy)
+
+
+@njit(cache=True)
+def _rhs_paper(t, y, p, km, e, ed, dy):
     y2 = y[0]
     x = y[1]
     y2d = y[2]
@@ -127,10 +147,6 @@ def rhs_paper(t, y, p, dy):
     if p[LOCK] == 1.0:
         x = 0.0
         xd = 0.0
-    arg_m = p[WM] * t
-    km = p[K0] + p[K1] * np.cos(arg_m + p[PHIK])
-    e = p[E0] + p[E1] * np.sin(arg_m + p[PHIE])
-    ed = p[E1] * p[WM] * np.cos(arg_m + p[PHIE])
     mbar = p[MBAR]
     igs = p[IG] + p[MA] * p[RA] * p[RA]
     y2e = -(mbar / p[RG]) * e
@@ -188,29 +204,62 @@ def rk4(y0, t0, h, n_steps, save_every, p, model):
     lo = 1e300
     hi = -1e300
     ib = 0
+    # km(t), e(t), e'(t) from two unit phasors at the mesh frequency, rotated by w_m h/2 per half
+    # step instead of 12 cos/sin calls per step; re-synchronised from the exact time every RESYNC
+    # steps, so the round-off of the recurrence stays ~1e-15 (the kernel equals the plain-Python
+    # reference, which calls cos/sin, to < 1e-12)
+    wm = p[WM]
+    rc = np.cos(0.5 * wm * h)
+    rs = np.sin(0.5 * wm * h)
+    k0 = p[K0]
+    k1a = p[K1]
+    e0 = p[E0]
+    e1a = p[E1]
+    kc = 1.0
+    ks = 0.0
+    ec = 1.0
+    es = 0.0
     for i in range(n_out * save_every):
+        if i % RESYNC == 0:
+            kc = np.cos(wm * t + p[PHIK])
+            ks = np.sin(wm * t + p[PHIK])
+            ec = np.cos(wm * t + p[PHIE])
+            es = np.sin(wm * t + p[PHIE])
+        km1 = k0 + k1a * kc
+        e1v = e0 + e1a * es
+        ed1 = e1a * wm * ec
+        kc, ks = kc * rc - ks * rs, ks * rc + kc * rs
+        ec, es = ec * rc - es * rs, es * rc + ec * rs
+        kmh = k0 + k1a * kc
+        eh = e0 + e1a * es
+        edh = e1a * wm * ec
+        kc, ks = kc * rc - ks * rs, ks * rc + kc * rs
+        ec, es = ec * rc - es * rs, es * rc + ec * rs
+        km4 = k0 + k1a * kc
+        e4 = e0 + e1a * es
+        ed4 = e1a * wm * ec
         if model == 0:
-            rhs_eq2(t, y, p, k1)
+            _rhs_eq2(t, y, p, km1, e1v, ed1, k1)
         else:
-            rhs_paper(t, y, p, k1)
+            _rhs_paper(t, y, p, km1, e1v, ed1, k1)
         for j in range(n):
             tmp[j] = y[j] + 0.5 * h * k1[j]
         if model == 0:
-            rhs_eq2(t + 0.5 * h, tmp, p, k2)
+            _rhs_eq2(t + 0.5 * h, tmp, p, kmh, eh, edh, k2)
         else:
-            rhs_paper(t + 0.5 * h, tmp, p, k2)
+            _rhs_paper(t + 0.5 * h, tmp, p, kmh, eh, edh, k2)
         for j in range(n):
             tmp[j] = y[j] + 0.5 * h * k2[j]
         if model == 0:
-            rhs_eq2(t + 0.5 * h, tmp, p, k3)
+            _rhs_eq2(t + 0.5 * h, tmp, p, kmh, eh, edh, k3)
         else:
-            rhs_paper(t + 0.5 * h, tmp, p, k3)
+            _rhs_paper(t + 0.5 * h, tmp, p, kmh, eh, edh, k3)
         for j in range(n):
             tmp[j] = y[j] + h * k3[j]
         if model == 0:
-            rhs_eq2(t + h, tmp, p, k4)
+            _rhs_eq2(t + h, tmp, p, km4, e4, ed4, k4)
         else:
-            rhs_paper(t + h, tmp, p, k4)
+            _rhs_paper(t + h, tmp, p, km4, e4, ed4, k4)
         for j in range(n):
             y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         t = t0 + (i + 1) * h
