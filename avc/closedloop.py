@@ -29,7 +29,7 @@ from numba import njit
 
 from avc.errors import InputError, StabilityError
 from controllers import _kernels as K
-from controllers.fxlms import (ControllerInputError, FxLMSConfig, SecondaryPathModel, fir_matching,
+from controllers.fxlms import (ControllerInputError, FxLMSConfig, fir_matching,
                                fir_response, phasor_a_max)
 from plant.discrete import DiscreteModalPlant
 from plant.excitation import MeshExcitation, noise_rms_for_snr

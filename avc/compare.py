@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 
 from avc.errors import InputError
 from avc.scenario import Scenario, to_toml
-from plant.rotor import CONCEPT_TITLES, CONCEPTS, TORQUE_CONCEPTS
+from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
 SHORT = {"c1_torque": "1 torque", "c1_force": "1 force", "c2": "2 coupling", "c3": "3 bearing",

@@ -10,8 +10,6 @@ rigid-mode angular momentum L stays constant in the long run (Tp = Tg Rp/Rg).
 """
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
 
@@ -71,24 +69,19 @@ def run(quick: bool = False) -> list:
     }]
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--quick", action="store_true", help="1 s instead of 8 s, shorter baseline")
-    a = ap.parse_args(argv)
-    rows = run(quick=a.quick)
-    if a.json:
-        sys.stdout.write(json.dumps(rows, indent=2) + "\n")
-    else:
-        for r in rows:
-            print(f"{r['name']}: {r['n_steps']:.3g} steps in {r['wall_s']:.2f} s "
-                  f"({r['samples_per_s']:.3g} steps/s, compile {r['compile_s']:.2f} s)")
-            print(f"  baseline {r['baseline']}: {r['baseline_samples_per_s']:.3g} equivalent steps/s "
-                  f"({r['baseline_simulated_s_per_wall_s']:.3g} simulated s per wall s)")
-            print(f"  ratio {r['ratio']:.0f}x; max rel diff {r['max_rel_diff_vs_baseline']:.2e}; "
-                  f"L drift {r['angular_momentum_rel_drift']:.2e}; ok={r['ok']}")
-    return 0 if all(r["ok"] for r in rows) else 1
+def _describe(r) -> str:
+    return (f"{r['name']}: {r['n_steps']:.3g} steps in {r['wall_s']:.2f} s "
+            f"({r['samples_per_s']:.3g} steps/s, compile {r['compile_s']:.2f} s)\n"
+            f"  baseline {r['baseline']}: {r['baseline_samples_per_s']:.3g} equivalent steps/s "
+            f"({r['baseline_simulated_s_per_wall_s']:.3g} simulated s per wall s)\n"
+            f"  ratio {r['ratio']:.0f}x; max rel diff {r['max_rel_diff_vs_baseline']:.2e}; "
+            f"L drift {r['angular_momentum_rel_drift']:.2e}; ok={r['ok']}")
 
+
+def main(argv=None) -> int:
+    from benchmarks._common import bench_main
+
+    return bench_main(run, _describe, __doc__, argv, quick_help="1 s instead of 8 s, shorter baseline")
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -9,8 +9,6 @@ L = 32 with a 64-tap FIR Shat >= 2e6 samples/s; both >= 50x the numpy loop.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import time
 
@@ -50,7 +48,7 @@ def macs_per_sample(n_modes: int, form: str, taps: int = 32, m: int = 64, n_h: i
 def _args(lp, exc, form, n_h=1, taps=32, m=64, mu=None, dp=None):
     """Kernel arguments for a run with exact Shat (gain, or 64-tap FIR)."""
     from avc import closedloop as CL
-    from controllers.fxlms import FxLMSConfig, fir_matching
+    from controllers.fxlms import fir_matching
 
     N = exc.n_samples
     harm = np.arange(1, n_h + 1, dtype=float)
@@ -246,23 +244,18 @@ def run(quick: bool = False) -> list:
     return rows
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args(argv)
-    res = run(quick=a.quick)
-    if a.json:
-        print(json.dumps(res, indent=2))
-    else:
-        for r in res:
-            print(f"{r['name']}\n    {r['samples_per_s']:.3g} samples/s ({r['realtime_factor']:.0f}x real time), "
-                  f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} samples/s, ratio {r['ratio']:.0f}x, "
-                  f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
-                  f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
-                  + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else ""))
-    return 0 if all(r["ok"] for r in res) else 1
+def _describe(r) -> str:
+    return (f"{r['name']}\n    {r['samples_per_s']:.3g} samples/s ({r['realtime_factor']:.0f}x real time), "
+            f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} samples/s, ratio {r['ratio']:.0f}x, "
+            f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
+            f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
+            + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else ""))
 
+
+def main(argv=None) -> int:
+    from benchmarks._common import bench_main
+
+    return bench_main(run, _describe, __doc__, argv)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -5,8 +5,6 @@ python-control's frequency_response and a direct damped solve per frequency, in 
 """
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
 import numpy as np
@@ -83,21 +81,15 @@ def run(quick: bool = False) -> list:
     ]
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args(argv)
-    res = run(quick=a.quick)
-    if a.json:
-        print(json.dumps(res, indent=2))
-        return 0
-    for r in res:
-        print(f"{r['name']}: {r['wall_s'] * 1e3:.1f} ms per sweep ({r['samples_per_s']:.3g} points/s), "
-              f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} points/s, ratio {r['ratio']:.1f}x, "
-              f"ok={r['ok']}")
-    return 0 if all(r["ok"] for r in res) else 1
+def _describe(r) -> str:
+    return (f"{r['name']}: {r['wall_s'] * 1e3:.1f} ms per sweep ({r['samples_per_s']:.3g} points/s), "
+            f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} points/s, ratio {r['ratio']:.1f}x, ok={r['ok']}")
 
+
+def main(argv=None) -> int:
+    from benchmarks._common import bench_main
+
+    return bench_main(run, _describe, __doc__, argv)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -12,8 +12,6 @@ includes it.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -101,21 +99,16 @@ def run(quick: bool = False) -> list:
     return out
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--quick", action="store_true", help="8 cases at refinement 12")
-    a = ap.parse_args(argv)
-    res = run(quick=a.quick)
-    if a.json:
-        print(json.dumps(res, indent=2))
-    else:
-        for r in res:
-            print(f"{r['name']}: {r['samples_per_s']:.3g} cases/s vs serial {r['baseline_samples_per_s']:.3g} "
-                  f"cases/s, ratio {r['ratio']:.2f}, parallel efficiency {100 * r['parallel_efficiency']:.0f} %, "
-                  f"start-up {r['compile_s']:.2f} s (ratio with start-up {r['ratio_cold']:.2f}), ok={r['ok']}")
-    return 0 if all(r["ok"] for r in res) else 1
+def _describe(r) -> str:
+    return (f"{r['name']}: {r['samples_per_s']:.3g} cases/s vs serial {r['baseline_samples_per_s']:.3g} "
+            f"cases/s, ratio {r['ratio']:.2f}, parallel efficiency {100 * r['parallel_efficiency']:.0f} %, "
+            f"start-up {r['compile_s']:.2f} s (ratio with start-up {r['ratio_cold']:.2f}), ok={r['ok']}")
 
+
+def main(argv=None) -> int:
+    from benchmarks._common import bench_main
+
+    return bench_main(run, _describe, __doc__, argv, quick_help="8 cases at refinement 12")
 
 if __name__ == "__main__":
     raise SystemExit(main())

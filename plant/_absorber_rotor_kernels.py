@@ -90,7 +90,7 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
     t = 0.0
     for step in range(n_steps + 1):
         if step % save_every == 0:
-            xdd = _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k, c, locked,
+            _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k, c, locked,
                          k1q, k1v, out)
             s_y = 0.0
             s_a = 0.0

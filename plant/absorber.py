@@ -410,7 +410,7 @@ def _prescribed_py(t, pv):
 def rhs_paper_reference(t: float, y: np.ndarray, pv: np.ndarray) -> np.ndarray:
     """Plain-Python RHS of Eqs. (12)-(13) written in modal form (ω1(t)^2 = km(t)/me, ξ1 from cm)."""
     K = _k
-    ip, ig, m, r, rg = pv[K.IP], pv[K.IG], pv[K.MA], pv[K.RA], pv[K.RG]
+    ig, m, r, rg = pv[K.IG], pv[K.MA], pv[K.RA], pv[K.RG]
     igs = ig + m * r * r
     me, mbar, omg = pv[K.ME], pv[K.MBAR], pv[K.OMG]
     y2, x, y2d, xd = [float(v) for v in y]

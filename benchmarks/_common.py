@@ -1,0 +1,21 @@
+"""The command line every benchmark module shares: ``python benchmarks/bench_X.py [--json] [--quick]``."""
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def bench_main(run, describe, doc: str, argv=None, quick_help: str = "shorter runs (a smoke test)") -> int:
+    """Parse --json/--quick, call ``run(quick)``, print the rows as JSON or ``describe(row)`` each;
+    exit status 1 when any benchmark's answer check failed."""
+    ap = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print the result rows as JSON")
+    ap.add_argument("--quick", action="store_true", help=quick_help)
+    a = ap.parse_args(argv)
+    rows = run(quick=a.quick)
+    if a.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        for r in rows:
+            print(describe(r))
+    return 0 if all(r["ok"] for r in rows) else 1
