@@ -63,14 +63,16 @@ def run(quick: bool = False) -> list:
         res = run_sweep(spec, Path(tmp) / "local", executor=pool, progress=False)
         t_cold = time.perf_counter() - t0
         pool.shutdown()
-        ratio = t_serial / res.wall_s
-        out.append({
-            "name": f"sweep, {n} frequency cases (refinement {spec.fixed['rotor.element_refinement']}), "
-                    f"local pool x{WORKERS}",
-            "samples_per_s": n / res.wall_s, "wall_s": res.wall_s, "workers": WORKERS,
-            "baseline": "serial", "baseline_samples_per_s": n / t_serial, "ratio": ratio,
-            "parallel_efficiency": ratio / WORKERS, "ratio_cold": t_serial / t_cold, "compile_s": t_start,
-            "ok": bool(serial_ok and res.n_failed == 0 and res.rows == serial_rows)})
+        def row(label, res, t_start, t_cold):
+            ratio = t_serial / res.wall_s
+            return {
+                "name": f"sweep, {n} frequency cases (refinement {spec.fixed['rotor.element_refinement']}), {label}",
+                "samples_per_s": n / res.wall_s, "wall_s": res.wall_s, "workers": WORKERS,
+                "baseline": "serial", "baseline_samples_per_s": n / t_serial, "ratio": ratio,
+                "parallel_efficiency": ratio / WORKERS, "ratio_cold": t_serial / t_cold, "compile_s": t_start,
+                "ok": bool(serial_ok and res.n_failed == 0 and res.rows == serial_rows)}
+
+        out.append(row(f"local pool x{WORKERS}", res, t_start, t_cold))
 
         # Dask LocalCluster, 2 worker processes x 1 thread
         t0 = time.perf_counter()
@@ -87,15 +89,7 @@ def run(quick: bool = False) -> list:
                             progress=False)
         finally:
             cluster.close()
-        t_cold = res.wall_s + t_start
-        ratio = t_serial / res.wall_s
-        out.append({
-            "name": f"sweep, {n} frequency cases (refinement {spec.fixed['rotor.element_refinement']}), "
-                    f"Dask LocalCluster {WORKERS}x1",
-            "samples_per_s": n / res.wall_s, "wall_s": res.wall_s, "workers": WORKERS,
-            "baseline": "serial", "baseline_samples_per_s": n / t_serial, "ratio": ratio,
-            "parallel_efficiency": ratio / WORKERS, "ratio_cold": t_serial / t_cold, "compile_s": t_start,
-            "ok": bool(serial_ok and res.n_failed == 0 and res.rows == serial_rows)})
+        out.append(row(f"Dask LocalCluster {WORKERS}x1", res, t_start, res.wall_s + t_start))
     return out
 
 
