@@ -158,13 +158,17 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
             add(K, idx, Ke)
             add(M, idx, Me)
 
-    # motor and load stubs: end 1 at the coupling node, end 2 clamped laterally, theta_y = motor/load DOF
+    # motor and load stubs (gear_rotor.md §3): the stub lies outboard of its coupling, on
+    # x in [-L_stub, 0]. With the element axis along +x, end 1 is the motor/load end (u_z, theta_x
+    # clamped, theta_y = the motor/load DOF) and end 2 is the coupling node, so the coupling node
+    # takes the end-2 block (K_{u_z theta_x} = -6EI/L^2, opposite in sign to the shaft element
+    # that starts there). Local DOFs: (u1, tx1, ty1, u2, tx2, ty2).
     Ks, Ms = elements.beam_matrices(p.stub_length_m, p.stub_radius_m, p.youngs_modulus_pa,
                                     p.shear_modulus_pa, p.density_kg_m3)
-    keep = [0, 1, 2, 5] if p.conn_lateral == "clamped" else [2, 5]
+    keep = [2, 3, 4, 5] if p.conn_lateral == "clamped" else [2, 5]
     for coupling_node, far in ((0, motor), (n_per, load)):
         u, tx, ty = node_dofs(coupling_node)
-        idx = [u, tx, ty, far] if p.conn_lateral == "clamped" else [ty, far]
+        idx = [far, u, tx, ty] if p.conn_lateral == "clamped" else [far, ty]
         add(K, idx, Ks[np.ix_(keep, keep)])
         add(M, idx, Ms[np.ix_(keep, keep)])
 

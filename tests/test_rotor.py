@@ -114,9 +114,52 @@ def test_paper_modal_statements():
     # mesh mode 6-8 kHz with most strain energy in the mesh
     mesh = [i for i in range(len(f)) if fr["mesh strain"][i] > 0.5]
     assert len(mesh) == 1 and 6000 <= f[mesh[0]] <= 8000
-    assert f[mesh[0]] == pytest.approx(6920, rel=0.005)  # gear_rotor.md: 6.92 kHz with the [T] I_y
-    # the second bending mode near 319 Hz and the housing bounce near 28.5 Hz (gear_rotor.md §2)
-    assert np.min(np.abs(f - 319.0)) < 1.0 and np.min(np.abs(f - 28.5)) < 0.2
+    # gear_rotor.md: 6.93 kHz with the [T] I_y (paper: ~7 kHz); ROSS golden values below
+    assert f[mesh[0]] == pytest.approx(6927.0, rel=1e-4)
+
+
+def test_stub_lies_outboard_assembled_coupling_entry():
+    """gear_rotor.md §3: the stub is on x in [-L_stub, 0] with end 2 at the coupling node, so the
+    assembled K(coupling u_z, coupling theta_x) = 6EI_s/L_s^2 (shaft element, end 1) - 6EI_stub/L_stub^2
+    (stub element, end 2). Folding the stub over the shaft gives + instead of - (+4.146e6 N)."""
+    m = build_rotor()
+    p = m.params
+    E = p.youngs_modulus_pa
+    L_s = m.node_x_m["driving"][1] - m.node_x_m["driving"][0]
+    I_s = np.pi * p.shaft_radius_m ** 4 / 4
+    I_st = np.pi * p.stub_radius_m ** 4 / 4
+    expected = 6 * E * I_s / L_s ** 2 - 6 * E * I_st / p.stub_length_m ** 2
+    assert expected == pytest.approx(-2.012e6, rel=1e-3)        # the issue's figure
+    for node in (0, 12):   # drv1 (C1, motor stub) and dvn1 (C2, load stub)
+        u, tx = 3 * node, 3 * node + 1
+        assert m.K[u, tx] == pytest.approx(expected, rel=1e-12)
+        assert m.K[tx, u] == m.K[u, tx]
+    # the consistent mass: the stub adds its end-2 term -22 L m/420
+    L_st = p.stub_length_m
+    m_st = p.density_kg_m3 * np.pi * p.stub_radius_m ** 2 * L_st
+    m_s = p.density_kg_m3 * np.pi * p.shaft_radius_m ** 2 * L_s
+    assert m.M[0, 1] == pytest.approx(22 * L_s * m_s / 420 - 22 * L_st * m_st / 420, rel=1e-12)
+
+
+# Golden values from an independent FE code: ROSS 3.1.0 (petrobras/ross) built to gear_rotor.md with
+# the outboard stubs (issue 8, "Physics corrections"; gear_rotor.md §3). Hz, baseline scenario.
+ROSS_MODES_HZ = {"housing bounce": 25.35, "drive-line torsion": 40.62, "gear-pair torsion": 192.30,
+                 "shaft bending 1": 284.35, "shaft bending 2": 317.60, "mesh": 6927.0}
+
+
+def test_baseline_modes_equal_ross_golden():
+    m = build_rotor()
+    ms = modal_solution(m.M, m.K, 0.05)
+    f = ms.f_hz[ms.f_hz > 0]
+    ours = {"housing bounce": f[0], "drive-line torsion": f[1], "gear-pair torsion": f[2],
+            "shaft bending 1": f[3], "shaft bending 2": f[4], "mesh": ms.f_hz[np.argmin(np.abs(ms.f_hz - 6927))]}
+    labels = mode_labels(m, ms)
+    nz = [lab for lab, w in zip(labels, ms.omega_rad_s) if w > 0]
+    assert nz[0] == "housing bounce" and nz[1] == "torsion, drive line" and nz[2].startswith("torsion, gear pair")
+    for k, ref in ROSS_MODES_HZ.items():
+        # ROSS printed to 4-5 significant figures: agree within half a unit of its last digit
+        tol = 0.05 if ref > 1000 else 0.005
+        assert abs(ours[k] - ref) <= tol, (k, ours[k], ref)
 
 
 def test_element_refinement_leaves_low_modes_unchanged():
@@ -135,7 +178,8 @@ def test_element_refinement_leaves_low_modes_unchanged():
 def test_concept2_modes():
     m = build_rotor(concept2=True)
     f = modal_solution(m.M, m.K).f_hz
-    # new modes near 14.5 and 142 Hz (gear_rotor.md §2)
-    assert np.min(np.abs(f - 14.5)) < 0.2 and np.min(np.abs(f - 142.2)) < 0.5
+    # the isolator's new modes, 14.51 and 142.18 Hz (gear_rotor.md §2: "near 14.5 and 142 Hz"); they are
+    # torsional, so the outboard-stub correction leaves them unchanged
+    assert np.min(np.abs(f - 14.507)) < 0.002 and np.min(np.abs(f - 142.179)) < 0.002
     kt = m.params.concept2_kt_nm_per_rad
     assert kt == pytest.approx(31.9, rel=2e-3)
