@@ -104,7 +104,7 @@ def _concepts_csv(js) -> str:
 
 
 def cmd_concepts(args) -> int:
-    from avc.frequency import band_summary, concept_study, study_json
+    from avc.frequency import band_summary, concept_study, housing_level_origin, study_json
 
     _check_variant(args.variant)
     scn = _scenario(args)
@@ -118,6 +118,7 @@ def cmd_concepts(args) -> int:
     js = to_jsonable(study_json(study))
     js["scenario"] = scn.name
     js["summary"] = band_summary(study)
+    js["housing_level"] = to_jsonable(housing_level_origin(scn, study))
     if args.out:
         from avc.plots import study_plots
 
@@ -159,6 +160,18 @@ def _print_concepts(study, js, scn):
               f"of the band; concept 2 over {100 * s['frac_c2_above_c3_c4']:.0f} %")
     if "median_db_c1_force_minus_c4" in s:
         print(f"median of 20 log10(F_c1_force / F_c4): {s['median_db_c1_force_minus_c4']:+.2f} dB")
+    hl = js["housing_level"]
+    diff_mm = abs(hl["driven_shaft_length_m"] - hl["driving_shaft_length_m"]) * 1e3
+    if diff_mm == 0:
+        print("housing level: the shaft lengths are equal, so the TE -> housing response is at round-off and "
+              "the absolute forces, voltages and powers mean nothing; only ratios of concepts do")
+    else:
+        cp_eq = hl.get("equal_lengths_crosspoint_hz")
+        print(f"housing level set by {hl['set_by']}: with equal shaft lengths ({hl['equal_lengths_m'] * 1e3:g} mm) "
+              f"the TE -> housing response falls {hl['equal_lengths_housing_drop_db_min']:.0f} dB or more "
+              f"(median {hl['equal_lengths_housing_drop_db_median']:.0f} dB), so SI, forces, voltages and powers "
+              f"are set by the {diff_mm:g} mm length difference; ratios of concepts are not"
+              + (f" (cross-point {cp_eq:.1f} Hz with equal lengths)" if cp_eq else ""))
     F = {c: study.force_n(c) for c in study.force}
     best = np.array(list(F))[np.argmin(np.vstack(list(F.values())), axis=0)]
     for c in F:

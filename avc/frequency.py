@@ -204,6 +204,39 @@ def band_summary(study: ConceptStudy) -> dict:
     return out
 
 
+def housing_level_origin(scn: Scenario, study: ConceptStudy) -> dict:
+    """What sets the housing level: the counterfactual with equal shaft lengths (gear_rotor.md §5).
+
+    The mesh force pair is equal and opposite and the 1-DOF housing sees only the net bearing force,
+    so with equal shaft lengths (the driving shaft given the driven shaft's length; the actuated driven
+    shaft unchanged) the TE -> housing response falls to round-off. SI, every required force, voltage
+    and power (and the absorber's mass effect) are then set by the length difference, while ratios of
+    concepts (the 3/4 cross-point, F_c1_force/F_c4) are set by the actuated shaft and barely move.
+    Returns a dict (dB, Hz, m) computed on the same band and variant as ``study``.
+    """
+    r = scn.rotor
+    sym = with_rotor(scn, driving_shaft_length_m=r.driven_shaft_length_m)
+    concepts = tuple(c for c in study.force if c != "c2")
+    eq = study_on_grid(sym, study.f_hz, study.variant, concepts)
+    drop = db(eq.housing_accel_te["baseline"]) - db(study.housing_accel_te["baseline"])
+    out = {
+        "set_by": "the shaft-length difference (the housing sees only the net bearing force of the "
+                  "equal and opposite mesh force pair)",
+        "driving_shaft_length_m": r.driving_shaft_length_m,
+        "driven_shaft_length_m": r.driven_shaft_length_m,
+        "equal_lengths_m": r.driven_shaft_length_m,
+        "equal_lengths_housing_drop_db_min": float(-np.max(drop)),
+        "equal_lengths_housing_drop_db_median": float(-np.median(drop)),
+        "crosspoint_hz": study.crosspoint_hz,
+        "equal_lengths_crosspoint_hz": eq.crosspoint_hz,
+    }
+    s0, s1 = band_summary(study), band_summary(eq)
+    if "median_db_c1_force_minus_c4" in s0:
+        out["median_db_c1_force_minus_c4"] = s0["median_db_c1_force_minus_c4"]
+        out["equal_lengths_median_db_c1_force_minus_c4"] = s1["median_db_c1_force_minus_c4"]
+    return out
+
+
 def with_rotor(scn: Scenario, **changes) -> Scenario:
     return replace(scn, rotor=replace(scn.rotor, **changes))
 
