@@ -14,46 +14,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-# Compiler flags, in one place. fastmath without 'nnan'/'ninf': divergence checks rely on NaN/inf
-# comparisons behaving as IEEE says. 'reassoc' lets LLVM vectorise the dot products.
-FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
-JIT = dict(cache=True, fastmath=FASTMATH, nogil=True)
-
-
-@njit(inline="always", **JIT)
-def push(buf, pos, length, x):
-    """Insert x as the newest sample; returns the new pos."""
-    pos -= 1
-    if pos < 0:
-        pos = length - 1
-    buf[pos] = x
-    buf[pos + length] = x
-    return pos
-
-
-@njit(inline="always", **JIT)
-def dot_buf(w, buf, pos, n):
-    """sum_k w[k] * buf[pos + k], k < n."""
-    acc = 0.0
-    for k in range(n):
-        acc += w[k] * buf[pos + k]
-    return acc
-
-
-@njit(inline="always", **JIT)
-def energy_buf(buf, pos, n):
-    acc = 0.0
-    for k in range(n):
-        v = buf[pos + k]
-        acc += v * v
-    return acc
-
-
-@njit(inline="always", **JIT)
-def lms_update(w, buf, pos, n, leak, g):
-    """w[k] <- leak * w[k] - g * buf[pos + k]."""
-    for k in range(n):
-        w[k] = leak * w[k] - g * buf[pos + k]
+# the per-sample steps are the single source of every update (controllers/steps.py)
+from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_output,  # noqa: F401
+                               nb_update, nlms_update, push, step_size)
 
 
 @njit(**JIT)
@@ -90,9 +53,7 @@ def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):
             en += m2[n]
         e[n] = en
         pr = push(rb, pr, L, dot_buf(shat, xb, px, mh))
-        g = mu
-        if normalized:
-            g = mu / (eps + energy_buf(rb, pr, L))
+        g = step_size(mu, normalized, eps, energy_buf(rb, pr, L) if normalized else 0.0)
         lms_update(w, rb, pr, L, leak, g * en)
     return e, u, w
 
@@ -109,8 +70,9 @@ def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
     n_s = c.shape[1]
     ms = s.shape[0]
     ub = np.zeros(2 * ms)
-    a = np.zeros(nh)
-    b = np.zeros(nh)
+    w = np.zeros(2 * nh)
+    cn = np.zeros(nh)
+    snn = np.zeros(nh)
     rc = np.zeros(nh)
     rs = np.zeros(nh)
     e = np.zeros(n_s)
@@ -119,9 +81,10 @@ def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
     leak = 1.0 - mu * beta
     has_m2 = m2.shape[0] > 0
     for n in range(n_s):
-        un = 0.0
         for h in range(nh):
-            un += a[h] * c[h, n] + b[h] * sn[h, n]
+            cn[h] = c[h, n]
+            snn[h] = sn[h, n]
+        un = nb_output(w, nh, cn, snn)
         u[n] = un
         pu = push(ub, pu, ms, un)
         en = d[n] + dot_buf(s, ub, pu, ms)
@@ -130,16 +93,11 @@ def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
         e[n] = en
         nrm = 0.0
         for h in range(nh):
-            rc[h] = g_re[h] * c[h, n] - g_im[h] * sn[h, n]
-            rs[h] = g_im[h] * c[h, n] + g_re[h] * sn[h, n]
+            rc[h], rs[h] = nb_filter(g_re[h], g_im[h], cn[h], snn[h])
             nrm += rc[h] * rc[h] + rs[h] * rs[h]
-        g = mu
-        if normalized:
-            g = mu / (eps + nrm)
-        for h in range(nh):
-            a[h] = leak * a[h] - g * en * rc[h]
-            b[h] = leak * b[h] - g * en * rs[h]
-    return e, u, a, b
+        g = step_size(mu, normalized, eps, nrm)
+        nb_update(w, nh, rc, rs, leak, g * en)
+    return e, u, w[:nh].copy(), w[nh:].copy()
 
 
 @njit(**JIT)
@@ -181,6 +139,5 @@ def nlms_identify(v, y, m, mu_bar, eps):
         pv = push(vb, pv, m, v[n])
         fn = y[n] - dot_buf(sh, vb, pv, m)
         f[n] = fn
-        g = mu_bar * fn / (eps + energy_buf(vb, pv, m))
-        lms_update(sh, vb, pv, m, 1.0, -g)
+        nlms_update(sh, vb, pv, m, mu_bar * fn / (eps + energy_buf(vb, pv, m)))
     return sh, f
