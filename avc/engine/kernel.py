@@ -1,0 +1,468 @@
+"""The fused closed loop: plant step + delay line + multichannel FxLMS, one numba loop.
+
+J actuators, K error sensors, H harmonics (narrowband) or L taps (FIR). The adaptive updates are the
+steps of :mod:`controllers.steps` (inlined); this loop adds only the plant step, the delay line,
+saturation and the records. Its plain-Python twin is :func:`avc.engine.reference.loop_reference`.
+
+Per sample n (the order defines the delays):
+
+1. each actuator's force f_j(n) comes out of its computational-delay line (D_c >= 1 samples: the
+   command computed at sample n acts from sample n + D_c), clamped to +-f_sat_j and, for a stack,
+   to the voltage window K_p (d33 V_lo - x_r) <= f <= K_p (d33 V_hi - x_r) (at both ends of the hold);
+2. outputs at the sample instant: errors y_k(n) (physical) and e_k(n) = y_k(n) + m2_k(n) (measured),
+   actuator-coordinate displacements x_j(n);
+3. the plant state advances exactly over the sample: actuators and held disturbance inputs by their
+   ZOH gains, tone inputs by their exact one-sample increments Re(G e^{j r phi(n)});
+4. identification (offline before n_on, or online throughout): the FIR path models Shat_kj adapt
+   on the probe noise v_j by NLMS;
+5. the controller reads the reference and gives u_j(n); the weights update with e(n) (from n_on on):
+   w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj;
+6. u_j(n) + v_j(n) enters the delay line.
+
+Array layouts (all float64, C-contiguous; see :class:`LoopPlantArrays`, :class:`LoopSignals`,
+:class:`LoopModel`, :class:`LoopSettings`). Units: SI (the plant's input and output units).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nlms_update, push,
+                               step_size)
+
+FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
+ID_NONE, ID_OFFLINE, ID_ONLINE = 0, 1, 2
+
+
+class LoopPlantArrays(NamedTuple):
+    """The plant as the loop steps it: nb real 2x2 blocks, s_i(n+1) = A_i s_i(n) + increments."""
+
+    a: np.ndarray          # (4, nb): a11, a12, a21, a22
+    bu: np.ndarray         # (J, 2, nb): ZOH gains of the actuator inputs
+    bd: np.ndarray         # (nd, 2, nb): ZOH gains of the held disturbance inputs (0 for tone inputs)
+    ce: np.ndarray         # (K, 2, nb): error outputs
+    deu: np.ndarray        # (K, J): error feedthrough of the actuators
+    ded: np.ndarray        # (K, nd): error feedthrough of the disturbance samples
+    cx: np.ndarray         # (J, 2, nb): actuator-coordinate displacement outputs
+    dxu: np.ndarray        # (J, J)
+    dxd: np.ndarray        # (J, nd)
+    tone: np.ndarray       # (nt, 4, nb): Re G_0, Im G_0, Re G_1, Im G_1 of each exact tone (fixed speed)
+    tone_order: np.ndarray  # (nt,): tone t is Re(G e^{j order_t phi(n)})
+
+
+class LoopSignals(NamedTuple):
+    d: np.ndarray          # (N, nd): disturbance samples (feedthrough; state input where held)
+    phase: np.ndarray      # (N,): reference phase phi(n) [rad] (tachometer: teeth x shaft angle)
+    harm: np.ndarray       # (H,): harmonic orders of the narrowband references (FIR: of sum cos)
+    xref: np.ndarray       # (N,) FIR reference samples, or (0,): sum_h cos(harm_h phi(n))
+    m1: np.ndarray         # (R, N) reference noise (R = 1 FIR, 2H narrowband) or (R, 0)
+    m2: np.ndarray         # (N, K) sensor noise or (0, K)
+    v: np.ndarray          # (N, J) probe / auxiliary noise added to the commands, or (0, J)
+
+
+class LoopModel(NamedTuple):
+    g_re: np.ndarray       # (K, J, H, Ng): narrowband model gains Shat_kj(h w); Ng = 1 fixed, N per sample
+    g_im: np.ndarray
+    shat: np.ndarray       # (K, J, M): FIR models (FIR form; narrowband with shat_fir; identification)
+    w0: np.ndarray         # (J, nw): initial weights, nw = L (FIR) or 2H (narrowband: cos block, sin block)
+
+
+class LoopSettings(NamedTuple):
+    form: int              # FORM_OFF (open loop), FORM_FIR, FORM_NB
+    taps: int              # L (FIR form)
+    normalized: bool
+    shat_fir: bool         # narrowband: filter the references through the FIR models instead of gains
+    id_mode: int           # ID_NONE, ID_OFFLINE (before n_on), ID_ONLINE (throughout)
+    n_on: int              # control starts at this sample
+    n_tail: int            # tail records start at this sample
+    dec: int               # decimation of the e/f/x histories
+    lc_block: int          # samples per learning-curve block
+    w_dec: int             # decimation of the weight history (0: none)
+    delay: int             # computational delay D_c >= 1 [samples]
+    mu: float
+    leak: np.ndarray       # (J,): 1 - mu beta_j
+    eps: float
+    mu_id: float
+    f_sat: np.ndarray      # (J,): force limit [N] (inf: none)
+    e_lim: float           # divergence: |e_k| above this
+    u_lim: float           # divergence: |u_j| above this
+    v_lim: bool            # any stack-voltage window
+    kp: np.ndarray         # (J,): stack stiffness [N/m] (0: not a stack)
+    s_lo: np.ndarray       # (J,): d33 V_lo [m] (-inf: none)
+    s_hi: np.ndarray       # (J,): d33 V_hi [m] (+inf: none)
+
+
+@njit(**JIT)
+def loop_kernel(P, S, Mo, St):
+    """Run the loop. Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_y, w, shat,
+    n_done, diverged, n_sat, w_hist): lc (N // lc_block + 1,) sums of sum_k e_k^2 per block; e_dec
+    (., K), f_dec, x_dec (., J) every ``dec`` samples; tails (N - n_tail, K or J) from n_tail; the
+    final weights (J, nw) and models (K, J, M); n_sat (2,) samples at which a force / voltage clamp
+    changed a command; w_hist (., J, nw) every ``w_dec`` samples."""
+    a11 = P.a[0]
+    a12 = P.a[1]
+    a21 = P.a[2]
+    a22 = P.a[3]
+    nbk = a11.shape[0]
+    J = P.bu.shape[0]
+    K = P.ce.shape[0]
+    nd = P.bd.shape[0]
+    nt = P.tone.shape[0]
+    N = S.phase.shape[0]
+    nh = S.harm.shape[0]
+    form = St.form
+    L = St.taps
+    M = Mo.shat.shape[2]
+    dc = St.delay
+    n_on = St.n_on
+    n_tail = St.n_tail
+    dec = St.dec
+    has_d = S.d.shape[0] > 0
+    has_x = S.xref.shape[0] > 0
+    has_m1 = S.m1.shape[1] > 0
+    has_m2 = S.m2.shape[0] > 0
+    has_v = S.v.shape[0] > 0
+    g_ps = Mo.g_re.shape[3] > 1
+    nw = Mo.w0.shape[1]
+
+    # one-sample displacement response of each stack to its own force (end-of-hold window)
+    b1 = np.zeros(J)
+    kx = np.ones(J)
+    kb = np.ones(J)
+    for j in range(J):
+        acc = 0.0
+        for i in range(nbk):
+            acc += P.cx[j, 0, i] * P.bu[j, 0, i] + P.cx[j, 1, i] * P.bu[j, 1, i]
+        b1[j] = acc
+        kx[j] = 1.0 + St.kp[j] * P.dxu[j, j]
+        kb[j] = 1.0 + St.kp[j] * acc
+
+    held = np.zeros(nd, dtype=np.bool_)     # disturbance inputs with a state input (tone inputs have none)
+    for dd in range(nd):
+        for i in range(nbk):
+            if P.bd[dd, 0, i] != 0.0 or P.bd[dd, 1, i] != 0.0:
+                held[dd] = True
+    s0 = np.zeros(nbk)
+    s1 = np.zeros(nbk)
+    ce00 = np.ascontiguousarray(P.ce[0, 0])   # C-layout rows, so the single-channel pass vectorises
+    ce01 = np.ascontiguousarray(P.ce[0, 1])
+    cx00 = np.ascontiguousarray(P.cx[0, 0])
+    cx01 = np.ascontiguousarray(P.cx[0, 1])
+    bu00 = np.ascontiguousarray(P.bu[0, 0])
+    bu01 = np.ascontiguousarray(P.bu[0, 1])
+    tone = np.ascontiguousarray(P.tone.reshape(nt * 4, nbk))
+    ring = np.zeros((J, dc))
+    f = np.zeros(J)
+    u = np.zeros(J)
+    y = np.zeros(K)
+    e = np.zeros(K)
+    ge = np.zeros(K)
+    xr = np.zeros(J)
+    vn = np.zeros(J)
+    tc = np.zeros(nt)
+    ts = np.zeros(nt)
+    w = Mo.w0.copy()
+    sh = Mo.shat.copy()
+    lx = max(L, M)
+    xb = np.zeros(2 * lx)
+    rb = np.zeros((K, J, 2 * L))
+    vb = np.zeros((J, 2 * M))
+    cb = np.zeros((nh, 2, 2 * M))
+    cn = np.zeros(nh)
+    sn = np.zeros(nh)
+    rc = np.zeros((K, J, nh))
+    rs = np.zeros((K, J, nh))
+    px = 0
+    pr = 0
+    pv = 0
+    pc = 0
+    lc = np.zeros(N // St.lc_block + 1)
+    ndc = N // dec + 1
+    e_dec = np.zeros((ndc, K))
+    f_dec = np.zeros((ndc, J))
+    x_dec = np.zeros((ndc, J))
+    ntl = max(N - n_tail, 0)
+    tail_e = np.zeros((ntl, K))
+    tail_f = np.zeros((ntl, J))
+    tail_x = np.zeros((ntl, J))
+    tail_y = np.zeros((ntl, K))
+    nwh = N // St.w_dec + 1 if St.w_dec > 0 else 0
+    w_hist = np.zeros((nwh, J, nw))
+    n_sat = np.zeros(2, dtype=np.int64)
+    diverged = False
+    n_done = N
+    for n in range(N):
+        slot = n % dc
+        # 1. forces out of the delay lines, force clamp, start-of-hold voltage window
+        for j in range(J):
+            fj = ring[j, slot]
+            if fj > St.f_sat[j]:
+                fj = St.f_sat[j]
+                n_sat[0] += 1
+            elif fj < -St.f_sat[j]:
+                fj = -St.f_sat[j]
+                n_sat[0] += 1
+            f[j] = fj
+        if St.v_lim:
+            for j in range(J):
+                if St.kp[j] == 0.0:
+                    continue
+                x0 = 0.0
+                for dd in range(nd):
+                    if has_d:
+                        x0 += P.dxd[j, dd] * S.d[n, dd]
+                for jj in range(J):
+                    if jj != j:
+                        x0 += P.dxu[j, jj] * f[jj]
+                for i in range(nbk):
+                    x0 += P.cx[j, 0, i] * s0[i] + P.cx[j, 1, i] * s1[i]
+                flo = St.kp[j] * (St.s_lo[j] - x0) / kx[j]
+                fhi = St.kp[j] * (St.s_hi[j] - x0) / kx[j]
+                if f[j] > fhi:
+                    f[j] = fhi
+                    n_sat[1] += 1
+                elif f[j] < flo:
+                    f[j] = flo
+                    n_sat[1] += 1
+        for t in range(nt):
+            ph = P.tone_order[t] * S.phase[n]
+            tc[t] = math.cos(ph)
+            ts[t] = math.sin(ph)
+        # 2.-3. outputs at the sample instant and the exact one-sample state update, fused over blocks
+        for k in range(K):
+            acc = 0.0
+            for dd in range(nd):
+                if has_d:
+                    acc += P.ded[k, dd] * S.d[n, dd]
+            for j in range(J):
+                acc += P.deu[k, j] * f[j]
+            y[k] = acc
+        for j in range(J):
+            acc = 0.0
+            for dd in range(nd):
+                if has_d:
+                    acc += P.dxd[j, dd] * S.d[n, dd]
+            for jj in range(J):
+                acc += P.dxu[j, jj] * f[jj]
+            xr[j] = acc
+        if J == 1 and K == 1:      # the single-channel case: one pass, as vectorisable as it gets
+            f0 = f[0]
+            yk = y[0]
+            xk = xr[0]
+            for i in range(nbk):
+                q0 = s0[i]
+                q1 = s1[i]
+                yk += ce00[i] * q0 + ce01[i] * q1
+                xk += cx00[i] * q0 + cx01[i] * q1
+                s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
+                s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+            y[0] = yk
+            xr[0] = xk
+        else:
+            for i in range(nbk):
+                q0 = s0[i]
+                q1 = s1[i]
+                for k in range(K):
+                    y[k] += P.ce[k, 0, i] * q0 + P.ce[k, 1, i] * q1
+                i0 = 0.0
+                i1 = 0.0
+                for j in range(J):
+                    xr[j] += P.cx[j, 0, i] * q0 + P.cx[j, 1, i] * q1
+                    i0 += P.bu[j, 0, i] * f[j]
+                    i1 += P.bu[j, 1, i] * f[j]
+                s0[i] = a11[i] * q0 + a12[i] * q1 + i0
+                s1[i] = a21[i] * q0 + a22[i] * q1 + i1
+        if has_d:
+            for dd in range(nd):
+                if not held[dd]:
+                    continue
+                dn = S.d[n, dd]
+                for i in range(nbk):
+                    s0[i] += P.bd[dd, 0, i] * dn
+                    s1[i] += P.bd[dd, 1, i] * dn
+        for t in range(nt):   # exact increments of the continuous tones (own pass: keeps SIMD)
+            ct = tc[t]
+            st_ = ts[t]
+            gqr = tone[4 * t]
+            gqi = tone[4 * t + 1]
+            gdr = tone[4 * t + 2]
+            gdi = tone[4 * t + 3]
+            for i in range(nbk):
+                s0[i] += gqr[i] * ct - gqi[i] * st_
+                s1[i] += gdr[i] * ct - gdi[i] * st_
+        if St.v_lim:   # the same window at the end of the hold: x_j(n+1) = X1 + b1 (f' - f), implicit in f'
+            for j in range(J):
+                if St.kp[j] == 0.0:
+                    continue
+                x1 = 0.0
+                for i in range(nbk):
+                    x1 += P.cx[j, 0, i] * s0[i] + P.cx[j, 1, i] * s1[i]
+                fj = f[j]
+                f2 = fj
+                hi2 = St.kp[j] * (St.s_hi[j] - x1 + b1[j] * fj) / kb[j]
+                lo2 = St.kp[j] * (St.s_lo[j] - x1 + b1[j] * fj) / kb[j]
+                if fj > hi2:
+                    f2 = hi2
+                elif fj < lo2:
+                    f2 = lo2
+                df = f2 - fj
+                if df != 0.0:
+                    n_sat[1] += 1
+                    for i in range(nbk):
+                        s0[i] += P.bu[j, 0, i] * df
+                        s1[i] += P.bu[j, 1, i] * df
+                    for k in range(K):
+                        y[k] += P.deu[k, j] * df
+                    for jj in range(J):
+                        xr[jj] += P.dxu[jj, j] * df
+                    f[j] = f2
+        bad = False
+        for k in range(K):
+            ek = y[k]
+            if has_m2:
+                ek += S.m2[n, k]
+            e[k] = ek
+            if not (abs(ek) <= St.e_lim):
+                bad = True
+        if bad:
+            diverged = True
+            n_done = n
+            break
+        # 4. path identification (NLMS on the probe noise)
+        for j in range(J):
+            vn[j] = S.v[n, j] if has_v else 0.0
+        if St.id_mode > 0:
+            pvj = pv
+            for j in range(J):
+                pvj = push(vb[j], pv, M, vn[j])
+            pv = pvj
+            if St.id_mode == ID_ONLINE or n < n_on:
+                ven = St.eps
+                for j in range(J):
+                    ven += energy_buf(vb[j], pv, M)
+                for k in range(K):
+                    fk = e[k]
+                    for j in range(J):
+                        fk -= dot_buf(sh[k, j], vb[j], pv, M)
+                    gk = St.mu_id * fk / ven
+                    for j in range(J):
+                        nlms_update(sh[k, j], vb[j], pv, M, gk)
+        # 5. controller
+        for j in range(J):
+            u[j] = 0.0
+        if form == FORM_FIR:
+            if has_x:
+                xn = S.xref[n]
+            else:
+                xn = 0.0
+                for h in range(nh):
+                    xn += math.cos(S.harm[h] * S.phase[n])
+            if has_m1:
+                xn += S.m1[0, n]
+            px = push(xb, px, lx, xn)
+            nrm = 0.0
+            prk = pr
+            for k in range(K):
+                for j in range(J):
+                    prk = push(rb[k, j], pr, L, dot_buf(sh[k, j], xb, px, M))
+                    if St.normalized:
+                        nrm += energy_buf(rb[k, j], prk, L)
+            pr = prk
+            if n >= n_on:
+                g = step_size(St.mu, St.normalized, St.eps, nrm)
+                for k in range(K):
+                    ge[k] = g * e[k]
+                for j in range(J):
+                    u[j] = dot_buf(w[j], xb, px, L)
+                    for k in range(K):
+                        lms_update(w[j], rb[k, j], pr, L, St.leak[j] if k == 0 else 1.0, ge[k])
+        elif form == FORM_NB:
+            if St.shat_fir:
+                pc -= 1
+                if pc < 0:
+                    pc = M - 1
+            nrm = 0.0
+            for h in range(nh):
+                ph = S.harm[h] * S.phase[n]
+                c_ = math.cos(ph)
+                s_ = math.sin(ph)
+                if has_m1:
+                    c_ += S.m1[2 * h, n]
+                    s_ += S.m1[2 * h + 1, n]
+                cn[h] = c_
+                sn[h] = s_
+                for j in range(J):
+                    u[j] += w[j, h] * c_ + w[j, nh + h] * s_
+                if St.shat_fir:
+                    cb[h, 0, pc] = c_
+                    cb[h, 0, pc + M] = c_
+                    cb[h, 1, pc] = s_
+                    cb[h, 1, pc + M] = s_
+                for k in range(K):
+                    for j in range(J):
+                        if St.shat_fir:
+                            rck = dot_buf(sh[k, j], cb[h, 0], pc, M)
+                            rsk = dot_buf(sh[k, j], cb[h, 1], pc, M)
+                        else:
+                            gk = n if g_ps else 0
+                            rck, rsk = nb_filter(Mo.g_re[k, j, h, gk], Mo.g_im[k, j, h, gk], c_, s_)
+                        rc[k, j, h] = rck
+                        rs[k, j, h] = rsk
+                        nrm += rck * rck + rsk * rsk
+            if n >= n_on:
+                g = step_size(St.mu, St.normalized, St.eps, nrm)
+                for k in range(K):
+                    ge[k] = g * e[k]
+                for j in range(J):
+                    lk = St.leak[j]
+                    for h in range(nh):
+                        ac = ge[0] * rc[0, j, h]
+                        as_ = ge[0] * rs[0, j, h]
+                        for k in range(1, K):
+                            ac += ge[k] * rc[k, j, h]
+                            as_ += ge[k] * rs[k, j, h]
+                        w[j, h] = lk * w[j, h] - ac
+                        w[j, nh + h] = lk * w[j, nh + h] - as_
+            else:
+                for j in range(J):
+                    u[j] = 0.0
+        bad = False
+        for j in range(J):
+            if not (abs(u[j]) <= St.u_lim):
+                bad = True
+        if bad:
+            diverged = True
+            n_done = n
+            break
+        # 6. commands (+ probe) into the delay lines; records
+        esq = 0.0
+        for j in range(J):
+            ring[j, slot] = u[j] + vn[j]
+        for k in range(K):
+            esq += e[k] * e[k]
+        lc[n // St.lc_block] += esq
+        if n % dec == 0:
+            kd = n // dec
+            for k in range(K):
+                e_dec[kd, k] = e[k]
+            for j in range(J):
+                f_dec[kd, j] = f[j]
+                x_dec[kd, j] = xr[j]
+        if n >= n_tail:
+            kt = n - n_tail
+            for k in range(K):
+                tail_e[kt, k] = e[k]
+                tail_y[kt, k] = y[k]
+            for j in range(J):
+                tail_f[kt, j] = f[j]
+                tail_x[kt, j] = xr[j]
+        if nwh > 0 and n % St.w_dec == 0:
+            kw = n // St.w_dec
+            for j in range(J):
+                for m in range(nw):
+                    w_hist[kw, j, m] = w[j, m]
+    return (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_y, w, sh, n_done, diverged, n_sat,
+            w_hist)
