@@ -51,6 +51,9 @@ class LoopPlantArrays(NamedTuple):
     dxd: np.ndarray        # (J, nd)
     tone: np.ndarray       # (nt, 4, nb): Re G_0, Im G_0, Re G_1, Im G_1 of each exact tone (fixed speed)
     tone_order: np.ndarray  # (nt,): tone t is Re(G e^{j order_t phi(n)})
+    tone_grid: np.ndarray  # (nt, ng, 4, nb): the same gains on a frequency grid (run-up), or ng = 0
+    grid_u0: float         # grid position u(n) = grid_u0 + n grid_du of the instantaneous frequency
+    grid_du: float         # (node k at u = k; cubic Lagrange on the 4 nodes around u)
 
 
 class LoopSignals(NamedTuple):
@@ -154,6 +157,8 @@ def loop_kernel(P, S, Mo, St):
     bu00 = np.ascontiguousarray(P.bu[0, 0])
     bu01 = np.ascontiguousarray(P.bu[0, 1])
     tone = np.ascontiguousarray(P.tone.reshape(nt * 4, nbk))
+    ng = P.tone_grid.shape[1]
+    tgrid = np.ascontiguousarray(P.tone_grid.reshape(nt * ng * 4, nbk))
     ring = np.zeros((J, dc))
     f = np.zeros(J)
     u = np.zeros(J)
@@ -283,7 +288,30 @@ def loop_kernel(P, S, Mo, St):
                 for i in range(nbk):
                     s0[i] += P.bd[dd, 0, i] * dn
                     s1[i] += P.bd[dd, 1, i] * dn
-        for t in range(nt):   # exact increments of the continuous tones (own pass: keeps SIMD)
+        if ng > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
+            ug = P.grid_u0 + n * P.grid_du
+            k0 = int(math.floor(ug)) - 1
+            if k0 < 0:
+                k0 = 0
+            elif k0 > ng - 4:
+                k0 = ng - 4
+            xg = ug - (k0 + 1)
+            wa = -xg * (xg - 1.0) * (xg - 2.0) / 6.0
+            wb = (xg + 1.0) * (xg - 1.0) * (xg - 2.0) / 2.0
+            wc = -(xg + 1.0) * xg * (xg - 2.0) / 2.0
+            wd = (xg + 1.0) * xg * (xg - 1.0) / 6.0
+            for t in range(nt):
+                r0 = 4 * (t * ng + k0)
+                ct = tc[t]
+                st_ = ts[t]
+                for i in range(nbk):
+                    gqr = wa * tgrid[r0, i] + wb * tgrid[r0 + 4, i] + wc * tgrid[r0 + 8, i] + wd * tgrid[r0 + 12, i]
+                    gqi = wa * tgrid[r0 + 1, i] + wb * tgrid[r0 + 5, i] + wc * tgrid[r0 + 9, i] + wd * tgrid[r0 + 13, i]
+                    gdr = wa * tgrid[r0 + 2, i] + wb * tgrid[r0 + 6, i] + wc * tgrid[r0 + 10, i] + wd * tgrid[r0 + 14, i]
+                    gdi = wa * tgrid[r0 + 3, i] + wb * tgrid[r0 + 7, i] + wc * tgrid[r0 + 11, i] + wd * tgrid[r0 + 15, i]
+                    s0[i] += gqr * ct - gqi * st_
+                    s1[i] += gdr * ct - gdi * st_
+        for t in range(nt if ng == 0 else 0):   # exact increments of the continuous tones (own pass: keeps SIMD)
             ct = tc[t]
             st_ = ts[t]
             gqr = tone[4 * t]

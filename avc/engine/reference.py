@@ -13,6 +13,19 @@ import numpy as np
 from avc.engine.kernel import FORM_FIR, FORM_NB, ID_ONLINE
 
 
+def lagrange_grid(table, u):
+    """Cubic Lagrange interpolation of ``table`` (n_grid, ...) at grid position u (node k at u = k)
+    from the 4 nodes k0 .. k0 + 3 around it, k0 = floor(u) - 1 clipped to the table."""
+    n = table.shape[0]
+    k0 = min(max(int(math.floor(u)) - 1, 0), n - 4)
+    x = u - (k0 + 1)
+    wa = -x * (x - 1.0) * (x - 2.0) / 6.0
+    wb = (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0
+    wc = -(x + 1.0) * x * (x - 2.0) / 2.0
+    wd = (x + 1.0) * x * (x - 1.0) / 6.0
+    return wa * table[k0] + wb * table[k0 + 1] + wc * table[k0 + 2] + wd * table[k0 + 3]
+
+
 def _hist(seq, length):
     """[x(n), x(n-1), ..., x(n-length+1)] of a list whose last element is x(n), zeros before."""
     return np.array([seq[-1 - k] if k < len(seq) else 0.0 for k in range(length)])
@@ -74,7 +87,8 @@ def loop_reference(P, S, Mo, St):
         s = np.einsum("rcb,cb->rb", A, s) + np.einsum("jrb,j->rb", P.bu, f) + np.einsum("drb,d->rb", P.bd, dn)
         for t in range(nt):
             c_, s_ = math.cos(P.tone_order[t] * S.phase[n]), math.sin(P.tone_order[t] * S.phase[n])
-            s = s + np.array([P.tone[t, 0] * c_ - P.tone[t, 1] * s_, P.tone[t, 2] * c_ - P.tone[t, 3] * s_])
+            g = lagrange_grid(P.tone_grid[t], P.grid_u0 + n * P.grid_du) if P.tone_grid.shape[1] else P.tone[t]
+            s = s + np.array([g[0] * c_ - g[1] * s_, g[2] * c_ - g[3] * s_])
         if St.v_lim:
             for j in range(J):
                 if St.kp[j] == 0.0:
