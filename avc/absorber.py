@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from avc.absorber_scenario import AbsorberScenario
+from avc.scenario import AbsorberScenario
 from avc.errors import InputError
 from avc.io import atomic_savefig, atomic_savez
 from plant import absorber as A

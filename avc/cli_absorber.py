@@ -6,7 +6,7 @@ import math
 import sys
 from pathlib import Path
 
-from avc.absorber_scenario import load_absorber_scenario
+from avc.scenario import load_absorber_scenario
 from avc.errors import InputError
 from avc.io import atomic_write_json, to_jsonable
 

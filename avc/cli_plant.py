@@ -11,7 +11,7 @@ import numpy as np
 from avc.cli import add_scenario_args
 from avc.errors import InputError
 from avc.io import atomic_write_json, atomic_write_text, to_jsonable
-from avc.scenario import all_keys, load_scenario
+from avc.scenario import key_table, load_scenario
 from plant.rotor import CONCEPTS, CONCEPT_TITLES, VARIANTS
 
 
@@ -23,7 +23,7 @@ def register(sub) -> None:
     p.add_argument("--concept2", action="store_true", help="the 76-DOF model of concept 2 (gear body on k_t)")
     p.add_argument("--max-hz", type=float, default=None, help="list only modes up to this frequency [Hz]")
     p.add_argument("--json", action="store_true", help="print JSON {n_dof, modes: [{f_hz, label}]}")
-    p.add_argument("--list-keys", action="store_true", help="list every scenario key with its baseline value")
+    p.add_argument("--list-keys", action="store_true", help="list every scenario key with its value, unit and allowed range (JSON with --json)")
     p.set_defaults(func=cmd_modes)
 
     p = sub.add_parser("concepts", help="required force, piezo drive and SI of the four concepts over a band",
@@ -66,9 +66,13 @@ def cmd_modes(args) -> int:
 
     scn = _scenario(args)
     if args.list_keys:
-        for key in all_keys():
-            section, name = key.split(".")
-            print(f"{key} = {getattr(getattr(scn, section), name)!r}")
+        rows = key_table(scn)
+        if args.json:
+            print(json.dumps({"scenario": scn.name, "keys": rows}, allow_nan=False))
+            return 0
+        for r in rows:
+            value = tuple(r["value"]) if isinstance(r["value"], list) else r["value"]
+            print(f"{r['key']} = {value!r}  [{r['unit']}, {r['range']}]")
         return 0
     pl = RotorFRF.build(scn.rotor, concept2=args.concept2)
     labels = mode_labels(pl.model, pl.modes)

@@ -158,7 +158,8 @@ def discretize(plant: ModalPlant, fs_hz: float = DEFAULT_FS_HZ, cutoff_hz: float
                static_correction: bool = True) -> DiscreteModalPlant:
     """ZOH-discretise ``plant`` at ``fs_hz`` [Hz].
 
-    ``cutoff_hz`` [Hz]: keep only the modes with natural frequency below it (None = keep all);
+    ``cutoff_hz`` [Hz]: keep only the modes with natural frequency below it (None = keep all; at
+    least two modes must stay, else ValueError);
     with ``static_correction`` the dropped modes' residual flexibility becomes a displacement
     feedthrough (see :class:`DiscreteModalPlant`).
     """
@@ -185,8 +186,11 @@ def discretize(plant: ModalPlant, fs_hz: float = DEFAULT_FS_HZ, cutoff_hz: float
         if not cut > 0:
             raise ValueError(f"cutoff_hz must be > 0, got {cutoff_hz}")
         keep = omega < 2.0 * np.pi * cut
-        if not keep.any():
-            raise ValueError(f"cutoff_hz={cut} Hz keeps no mode (lowest is {omega.min() / 2 / np.pi:.3g} Hz)")
+        need = min(2, n)                    # a truncated plant keeps at least two modes
+        if keep.sum() < need:
+            f_need = np.sort(omega)[need - 1] / 2 / np.pi
+            raise ValueError(f"cutoff_hz={cut:g} Hz keeps {int(keep.sum())} mode(s), fewer than {need}; "
+                             f"it must exceed {f_need:.4g} Hz")
     drop = ~keep
     d_disp = np.zeros((c.shape[0], b.shape[1]))
     if static_correction and drop.any():
