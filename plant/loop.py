@@ -753,7 +753,7 @@ class Plant:
         n_in, n_out = B.shape[1], C.shape[0]
         inames = tuple(input_names) if input_names is not None else inames0
         onames = tuple(output_names) if output_names is not None else onames0
-        blk, bb, cc, kind, lam = _block_form(A, B, C)
+        blk, bb, cc, kind, lam = _block_form(A, B, C, discrete=dt != 0)
         nb = blk.shape[1]
         T = 1.0 / fs
         dist, act = _default_actuators(disturbance_inputs, actuator_inputs, inames, n_in)
@@ -968,12 +968,13 @@ def _realise_tf(num, den):
     return block_diag(*As), np.vstack(Bs), np.hstack(Cs), D
 
 
-def _block_form(A, B, C):
+def _block_form(A, B, C, discrete=False):
     """Real 2x2 block-diagonal form of (A, B, C).
 
     Returns (blk (4, nb), bb (n_in, 2, nb), cc (n_out, 2, nb), kind (nb,) 0 complex pair / 1 two real
     eigenvalues / 2 one real eigenvalue and a padding state, lam (nb,) complex: the block's
-    eigenvalue with positive imaginary part, or its first real one)."""
+    eigenvalue with positive imaginary part, or its first real one). Complex pairs are ordered by
+    natural frequency (|lam|, or |log lam| when ``discrete``), real eigenvalues by value."""
     n = A.shape[0]
     n_in, n_out = B.shape[1], C.shape[0]
     if n == 0:
@@ -986,7 +987,8 @@ def _block_form(A, B, C):
     real = np.nonzero(lam.imag == 0)[0]
     if 2 * cpx.size + real.size != n:  # pragma: no cover - LAPACK returns exact conjugate pairs
         raise ValueError("sys: the eigenvalues of A do not come in conjugate pairs")
-    cpx = cpx[np.lexsort((lam[cpx].imag, np.abs(lam[cpx])))]
+    wn = np.abs(np.log(lam[cpx])) if discrete else np.abs(lam[cpx])
+    cpx = cpx[np.lexsort((lam[cpx].imag, wn))]
     real = real[np.argsort(lam[real].real, kind="stable")]
     cols, blocks, kinds, lams = [], [], [], []
     for i in cpx:
