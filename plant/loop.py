@@ -973,8 +973,9 @@ def _block_form(A, B, C, discrete=False):
 
     Returns (blk (4, nb), bb (n_in, 2, nb), cc (n_out, 2, nb), kind (nb,) 0 complex pair / 1 two real
     eigenvalues / 2 one real eigenvalue and a padding state, lam (nb,) complex: the block's
-    eigenvalue with positive imaginary part, or its first real one). Complex pairs are ordered by
-    natural frequency (|lam|, or |log lam| when ``discrete``), real eigenvalues by value."""
+    eigenvalue with positive imaginary part, or its first real one). Complex pairs come first, ordered
+    by natural frequency (|lam|, or |log lam| when ``discrete``), then the real eigenvalues by value;
+    the padding state, if any, is the last state."""
     n = A.shape[0]
     n_in, n_out = B.shape[1], C.shape[0]
     if n == 0:
@@ -982,7 +983,7 @@ def _block_form(A, B, C, discrete=False):
     from scipy.linalg import eig, inv
 
     Ab, (scale, _) = matrix_balance(A, permute=False, separate=True)  # Ab = D^-1 A D, D = diag(scale)
-    lam, V = eig(Ab)
+    lam, V = eig(Ab, check_finite=False)
     cpx = np.nonzero(lam.imag > 0)[0]
     real = np.nonzero(lam.imag == 0)[0]
     if 2 * cpx.size + real.size != n:  # pragma: no cover - LAPACK returns exact conjugate pairs
@@ -990,47 +991,37 @@ def _block_form(A, B, C, discrete=False):
     wn = np.abs(np.log(lam[cpx])) if discrete else np.abs(lam[cpx])
     cpx = cpx[np.lexsort((lam[cpx].imag, wn))]
     real = real[np.argsort(lam[real].real, kind="stable")]
-    cols, blocks, kinds, lams = [], [], [], []
-    for i in cpx:
-        v = V[:, i] / np.linalg.norm(V[:, i])
-        cols += [v.real, v.imag]
-        s, w = lam[i].real, lam[i].imag
-        blocks.append((s, w, -w, s))
-        kinds.append(0)
-        lams.append(lam[i])
-    for j in range(0, real.size, 2):
-        i1 = real[j]
-        if j + 1 < real.size:
-            i2 = real[j + 1]
-            cols += [V[:, i1].real, V[:, i2].real]
-            blocks.append((lam[i1].real, 0.0, 0.0, lam[i2].real))
-            kinds.append(1)
-        else:
-            cols.append(V[:, i1].real)
-            blocks.append((lam[i1].real, 0.0, 0.0, 0.0))
-            kinds.append(2)
-        lams.append(lam[i1])
-    Tb = np.column_stack(cols)  # n x n, basis of the block states (padding state excluded)
-    with warnings.catch_warnings():
+    m, r = cpx.size, real.size
+    nb = m + (r + 1) // 2
+    # the basis of the block states: [vr_1, vi_1, ..., vr_m, vi_m, v_real_1, ..., v_real_r]; the
+    # padding state (r odd) is state 2 nb - 1 = n, outside the basis
+    Vc = V[:, cpx] / np.linalg.norm(V[:, cpx], axis=0)
+    Tb = np.empty((n, n))
+    Tb[:, 0:2 * m:2], Tb[:, 1:2 * m:2] = Vc.real, Vc.imag
+    Tb[:, 2 * m:] = V[:, real].real
+    sig_, w_, lr = lam[cpx].real, lam[cpx].imag, lam[real].real
+    lr_pad = np.concatenate([lr, [0.0]]) if r % 2 else lr
+    blk = np.zeros((4, nb))
+    blk[0, :m], blk[1, :m], blk[2, :m], blk[3, :m] = sig_, w_, -w_, sig_
+    blk[0, m:], blk[3, m:] = lr_pad[0::2], lr_pad[1::2]
+    kind = np.zeros(nb, dtype=int)
+    kind[m:] = 1
+    if r % 2:
+        kind[-1] = 2
+    lams = np.concatenate([lam[cpx], lam[real][0::2]])
+    # Tb J (J the block-diagonal matrix of the blocks), column by column
+    TJ = np.empty_like(Tb)
+    TJ[:, 0:2 * m:2] = sig_ * Vc.real - w_ * Vc.imag
+    TJ[:, 1:2 * m:2] = w_ * Vc.real + sig_ * Vc.imag
+    TJ[:, 2 * m:] = Tb[:, 2 * m:] * lr
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")  # an ill-conditioned basis is reported below as defective
         try:
-            Tinv = inv(Tb)
+            Tinv = inv(Tb, check_finite=False)
         except np.linalg.LinAlgError:
             Tinv = np.full_like(Tb, np.inf)
         cond = np.linalg.norm(Tb, 1) * np.linalg.norm(Tinv, 1)
-    nb = len(blocks)
-    blk = np.array(blocks, dtype=float).T  # (4, nb)
-    # the state index of each column of Tb in the 2*nb block state
-    pos = []
-    for i, kd in enumerate(kinds):
-        pos += [2 * i] if kd == 2 else [2 * i, 2 * i + 1]
-    pos = np.array(pos)
-    full = np.zeros((2 * nb, 2 * nb))
-    for i in range(nb):
-        full[2 * i:2 * i + 2, 2 * i:2 * i + 2] = blk[:, i].reshape(2, 2)
-    J = full[np.ix_(pos, pos)]
-    with np.errstate(all="ignore"):
-        resid = np.linalg.norm(Tb @ J @ Tinv - Ab) / max(np.linalg.norm(Ab), np.finfo(float).tiny)
+        resid = np.linalg.norm(TJ @ Tinv - Ab) / max(np.linalg.norm(Ab), np.finfo(float).tiny)
     if not (cond <= DEFECTIVE_COND) or not (resid <= DEFECTIVE_RESIDUAL):
         raise ValueError(
             "sys: the state matrix A is defective (a repeated eigenvalue without a full set of independent "
@@ -1040,9 +1031,9 @@ def _block_form(A, B, C, discrete=False):
             "modal data with Plant.from_modal (omega_rad_s = 0); otherwise realise the plant without the "
             "repeated (Jordan) pole.")
     bs = np.zeros((2 * nb, n_in))
-    bs[pos] = Tinv @ (B / scale[:, None])
+    bs[:n] = Tinv @ (B / scale[:, None])
     cs = np.zeros((n_out, 2 * nb))
-    cs[:, pos] = (C * scale[None, :]) @ Tb
+    cs[:, :n] = (C * scale[None, :]) @ Tb
     bb = np.ascontiguousarray(bs.reshape(nb, 2, n_in).transpose(2, 1, 0))
     cc = np.ascontiguousarray(cs.reshape(n_out, nb, 2).transpose(0, 2, 1))
-    return blk, bb, cc, np.array(kinds), np.array(lams, dtype=complex)
+    return blk, bb, cc, kind, lams
