@@ -93,8 +93,10 @@ class Plant:
     -----
     An unstable plant is a legitimate LTI plant and is accepted; an adaptive loop around it is not
     meaningful, and it is the loop's stability check that refuses it.
-    A padding block state (from an odd number of real poles) has b = c = 0 and a = 0: it can
-    never change an output.
+    A padding block state (from an odd number of real poles, always the last state) has
+    a = b = c = 0 (no coupling, no input, no output, discrete pole 0) and bc = 0; its continuous
+    entry ac[3] is a placeholder pole at -1000 fs rad/s (exp(-1000) == 0.0), so that
+    j nu I - Ac is never singular for it. It can never change an output.
 
     Examples
     --------
