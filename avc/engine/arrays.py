@@ -1,0 +1,130 @@
+"""From a :class:`plant.loop.Plant` (and what drives it) to the arrays the fused loop steps.
+
+* :func:`loop_arrays`: the plant's blocks, actuator/disturbance gains, error and displacement rows;
+* :class:`Tone`: a continuous tone on a disturbance input, entered exactly (not held): over each
+  sample the state moves by Re(G(order w) A e^{j order phi(n)}) with the exact one-sample gains
+  :meth:`plant.loop.Plant.tone_gains`; a held (ZOH) tone would alias its images at fs -+ f back onto
+  the line (the stiff mesh path of the rotor: -15 % at 800 Hz);
+* during a run-up the same gains at the instantaneous frequency, tabulated on a uniform grid and
+  interpolated per sample by cubic Lagrange (:func:`tone_grid_step_hz` for the error bound).
+
+Units: SI; frequencies in Hz at this edge, rad/s inside the gains.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from avc.engine.kernel import LoopPlantArrays
+from avc.errors import InputError
+
+#: interpolation error bound of the run-up tone gains, relative to T^2/2 (row 0) and T (row 1)
+TONE_GRID_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Tone:
+    """A continuous tone Re(amplitude e^{j order phi(t)}) on one disturbance input.
+
+    ``input``: the plant input (name or index; must be a disturbance input); ``order``: multiple of
+    the reference phase phi (harmonic number); ``amplitude``: complex amplitude in the input's unit
+    (|A| e^{j phase})."""
+
+    input: object
+    order: float
+    amplitude: complex
+
+
+def tone_grid_step_hz(fs_hz: float, order_max: float, tol: float = TONE_GRID_TOL) -> float:
+    """Largest base-frequency step [Hz] of the run-up tone-gain grid for an error bound ``tol``.
+
+    The one-sample tone gain G(nu) = int_0^T e^{A_c (T - s)} B e^{j nu s} ds is an entire function of
+    nu (the resonance sits in the state recursion, not in the gain), varying on the scale 1/T whatever
+    the damping, so the grid need not resolve half-power widths. With |G^(k)| <= T^k I,
+    I = int_0^T |e^{A_c s} B| ds <= T^2/2 (row 0) and <= T/sqrt(1 - zeta^2) (row 1), cubic Lagrange on
+    a uniform grid of step dnu errs by at most (3/128) (dnu T)^4 I. A base step df serves order h at
+    dnu = 2 pi h df; the step returned makes (3/128) (2 pi h_max df T)^4 = tol (1e-10: df = 25.7 Hz /
+    h_max at fs = 20 kHz). Measured on the 75-mode rotor: the error is 0.2 of the bound."""
+    return (128.0 * tol / 3.0) ** 0.25 * fs_hz / (2.0 * math.pi * order_max)
+
+
+def _dist_index(plant, inp) -> int:
+    k = plant.index_in(inp)
+    if k not in plant.disturbance_inputs:
+        names = [plant.input_names[i] for i in plant.disturbance_inputs]
+        raise InputError(f"tone input {inp!r} is not a disturbance input of the plant (those are {names})")
+    return plant.disturbance_inputs.index(k)
+
+
+def loop_arrays(plant, displacement_outputs=None, tones=(), base_hz=None) -> LoopPlantArrays:
+    """The arrays of :func:`avc.engine.kernel.loop_kernel` for ``plant``'s roles.
+
+    Parameters
+    ----------
+    plant : plant.loop.Plant
+        Disturbance inputs, actuator inputs (J) and error outputs (K) as the plant's roles say.
+    displacement_outputs : sequence of str or int, optional
+        One output per actuator: the displacement at the actuator's coordinate (for a piezo stack's
+        voltage window and the stroke record). None: zero rows.
+    tones : sequence of :class:`Tone`
+        Continuous tones entered exactly; an input that carries a tone gets no ZOH state input (its
+        samples, if given, still enter the direct feedthrough).
+    base_hz : float or (N,) array, optional
+        The reference's base frequency [Hz] (the tone at ``order`` has order * base_hz): a float at
+        constant speed; an array (linear in n) for a run-up (gains on a grid, cubic Lagrange).
+
+    Returns
+    -------
+    LoopPlantArrays
+    """
+    err, act, dist = list(plant.error_outputs), list(plant.actuator_inputs), list(plant.disturbance_inputs)
+    J, nb = len(act), plant.n_blocks
+    if displacement_outputs is None:
+        cx, dxu, dxd = np.zeros((J, 2, nb)), np.zeros((J, J)), np.zeros((J, len(dist)))
+    else:
+        xo = [plant.index_out(o) for o in displacement_outputs]
+        if len(xo) != J:
+            raise InputError(f"displacement_outputs: one per actuator ({J}), got {len(xo)}")
+        cx, dxu, dxd = plant.c[xo], plant.d[np.ix_(xo, act)], plant.d[np.ix_(xo, dist)]
+    bd = plant.b[dist].copy()
+    tone_rows, orders, grid, u0, du = _tone_arrays(plant, tones, base_hz)
+    for t in tones:
+        bd[_dist_index(plant, t.input)] = 0.0
+    c = np.ascontiguousarray
+    return LoopPlantArrays(a=c(plant.a), bu=c(plant.b[act]), bd=c(bd), ce=c(plant.c[err]),
+                           deu=c(plant.d[np.ix_(err, act)]), ded=c(plant.d[np.ix_(err, dist)]),
+                           cx=c(cx), dxu=c(dxu), dxd=c(dxd), tone=c(tone_rows), tone_order=c(orders),
+                           tone_grid=c(grid), grid_u0=float(u0), grid_du=float(du))
+
+
+def _rows(plant, t: Tone, f_hz: float) -> np.ndarray:
+    g = plant.tone_gains(2.0 * np.pi * t.order * f_hz, plant.index_in(t.input)) * complex(t.amplitude)
+    return np.stack([g[:, 0].real, g[:, 0].imag, g[:, 1].real, g[:, 1].imag])
+
+
+def _tone_arrays(plant, tones, base_hz):
+    nb, nt = plant.n_blocks, len(tones)
+    orders = np.array([float(t.order) for t in tones])
+    if nt == 0:
+        return np.zeros((0, 4, nb)), orders, np.zeros((0, 0, 4, nb)), 0.0, 0.0
+    if base_hz is None:
+        raise InputError("tones need the reference's base frequency base_hz [Hz]")
+    fm = np.atleast_1d(np.asarray(base_hz, dtype=float))
+    if fm.size == 1 or np.all(fm == fm[0]):
+        rows = np.stack([_rows(plant, t, float(fm[0])) for t in tones])
+        return rows, orders, np.zeros((nt, 0, 4, nb)), 0.0, 0.0
+    N = fm.shape[0]
+    f_a, f_b = float(fm[0]), float(fm[-1])
+    slope = (f_b - f_a) / (N - 1)
+    dev = float(np.max(np.abs(fm - (f_a + slope * np.arange(N)))))
+    if not dev <= 1e-9 * float(np.max(np.abs(fm))):
+        raise InputError(f"base_hz must ramp linearly in a run-up (deviation {dev:.3g} Hz from a line)")
+    f_lo, f_hi = min(f_a, f_b), max(f_a, f_b)
+    step = tone_grid_step_hz(plant.fs_hz, float(np.max(orders)))
+    n_int = max(int(math.ceil((f_hi - f_lo) / step)), 1)
+    step = (f_hi - f_lo) / n_int          # nodes 1 .. n_int + 1 span the ramp exactly
+    ng = n_int + 3
+    grid = np.stack([np.stack([_rows(plant, t, f_lo + (k - 1) * step) for k in range(ng)]) for t in tones])
+    return np.zeros((nt, 4, nb)), orders, grid, 1.0 + (f_a - f_lo) / step, slope / step
