@@ -33,8 +33,8 @@ def register(sub) -> None:
     p = sub.add_parser("fxlms", help="FxLMS closed loop on a concept's rotor plant (time domain, numba)",
                        description="Sample-by-sample FxLMS on the discrete modal rotor plant. The actuator "
                                    "command is zero-order held (a DAC); the transmission error enters as the "
-                                   "exact continuous tones it is at constant speed (held sample by sample "
-                                   "during a run-up, --mesh-hz-end). Housing acceleration is the error; one "
+                                   "exact continuous tones it is (during a run-up, --mesh-hz-end, at the "
+                                   "instantaneous frequency). Housing acceleration is the error; one "
                                    "sample of computational delay. Prints attenuation per harmonic, force, "
                                    "piezo drive (c3, c4), and which actuator limit bit, if any.")
     add_scenario_args(p)

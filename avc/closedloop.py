@@ -7,8 +7,9 @@ Per sample n (the order matters; it defines the delays):
 2. plant outputs at the sample instant: error e(n) = housing acceleration + m2(n) [m/s^2], and the
    total actuator-coordinate displacement x_r(n) [m or rad];
 3. the plant state advances exactly over the sample: f(n) held (ZOH: the DAC holds the command) and,
-   at constant speed, the TE as the continuous tones it physically is (:func:`exact_te_plant`; a ZOH
-   TE would alias its images through the stiff mesh path, -15 % at 800 Hz); for a run-up, te(n) held;
+   the TE as the continuous tones it physically is (:func:`exact_te_plant`; a ZOH TE would alias its
+   images through the stiff mesh path, -15 % at 800 Hz), at constant speed with the exact tone gains,
+   during a run-up with the same gains at the instantaneous frequency (interpolated on a grid);
 4. the controller reads the reference (tachometer phase, + m1) and gives u(n) = w(n) . x(n);
 5. the weights update with e(n): w(n+1) = (1 - mu beta) w(n) - mu_eff e(n) r_hat(n);
 6. u_tot(n) = u(n) + v(n) (probe / auxiliary noise) enters the delay line.
@@ -47,6 +48,10 @@ FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
 def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, v, ip, fp):
     """The loop. P (11, n_modes): a11, a12, a21, a22, g1, g2, b_te, b_act, hq, hqd, cx;
     dsc (4,): housing-acc feedthrough of te and f, actuator-displacement feedthrough of te and f.
+    The exact TE (:func:`exact_te_plant`): dsc[4] = n_te tones, dsc[5:5+n_te] their orders; at constant
+    speed P has 4 rows per tone (11 + 4h ..); in a run-up dsc[5+n_te:8+n_te] = (n_grid, u0, du) and P
+    has 4 rows per tone and grid node (11 + 4 (h n_grid + k) ..), cubic-Lagrange-interpolated at the
+    grid position u(n) = u0 + n du of the instantaneous mesh frequency (:func:`te_gain_table`).
     te, phase (N,); harm (H,); g_re, g_im (H,) the narrowband model gains, or (H*N,) per-sample gains
     (index h*N + n: a run-up's model at the instantaneous frequency); shat0 (M,); w0 (L or 2H,);
     m1 (R, N or 0); m2, v (N or 0).
@@ -117,6 +122,14 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
     nte = 0
     if dsc.shape[0] > 4:
         nte = int(dsc[4])
+    ngrid = 0                      # run-up exact TE: grid nodes per tone (0 = constant-speed rows)
+    u0 = 0.0
+    du = 0.0
+    if dsc.shape[0] > 5 + nte:
+        ngrid = int(dsc[5 + nte])
+        u0 = dsc[6 + nte]
+        du = dsc[7 + nte]
+    nte_cs = nte if ngrid == 0 else 0   # tones entered with the constant-speed rows
     tc = np.zeros(nte)
     tsn = np.zeros(nte)
     has_m1 = m1.shape[1] > 0
@@ -189,7 +202,30 @@ def _closed_loop_kernel(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2, 
             um = bte[i] * ten + bac[i] * f
             q[i] = a11[i] * q0 + a12[i] * q1 + g1[i] * um
             qd[i] = a21[i] * q0 + a22[i] * q1 + g2[i] * um
-        for h in range(nte):   # exact increments of the continuous TE tones (separate loop: keeps SIMD)
+        if ngrid > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
+            u = u0 + n * du
+            k0 = int(math.floor(u)) - 1
+            if k0 < 0:
+                k0 = 0
+            elif k0 > ngrid - 4:
+                k0 = ngrid - 4
+            x = u - (k0 + 1)
+            wa = -x * (x - 1.0) * (x - 2.0) / 6.0
+            wb = (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0
+            wc = -(x + 1.0) * x * (x - 2.0) / 2.0
+            wd = (x + 1.0) * x * (x - 1.0) / 6.0
+            for h in range(nte):
+                r0 = 11 + 4 * (h * ngrid + k0)
+                ch = tc[h]
+                sh_ = tsn[h]
+                for i in range(nm):
+                    gqr = wa * P[r0, i] + wb * P[r0 + 4, i] + wc * P[r0 + 8, i] + wd * P[r0 + 12, i]
+                    gqi = wa * P[r0 + 1, i] + wb * P[r0 + 5, i] + wc * P[r0 + 9, i] + wd * P[r0 + 13, i]
+                    gdr = wa * P[r0 + 2, i] + wb * P[r0 + 6, i] + wc * P[r0 + 10, i] + wd * P[r0 + 14, i]
+                    gdi = wa * P[r0 + 3, i] + wb * P[r0 + 7, i] + wc * P[r0 + 11, i] + wd * P[r0 + 15, i]
+                    q[i] += gqr * ch - gqi * sh_
+                    qd[i] += gdr * ch - gdi * sh_
+        for h in range(nte_cs):   # exact increments of the continuous TE tones (separate loop: keeps SIMD)
             gqr = P[11 + 4 * h]
             gqi = P[12 + 4 * h]
             gdr = P[13 + 4 * h]
@@ -317,6 +353,8 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
     d_te, d_f, x_te, x_f = [float(x) for x in dsc[:4]]
     nte = int(dsc[4]) if len(dsc) > 4 else 0
     hte = [float(x) for x in dsc[5:5 + nte]]
+    ngrid = int(dsc[5 + nte]) if len(dsc) > 5 + nte else 0     # run-up exact TE grid (see the kernel)
+    u0, du = (float(dsc[6 + nte]), float(dsc[7 + nte])) if ngrid else (0.0, 0.0)
     form, L, norm, shmode, idmode, n_on, n_tail, dec, nb, dc, M = [int(x) for x in ip]
     mu, beta, eps, mu_id, fsat, elim, ulim = [float(x) for x in fp[:7]]
     kp, s_lo, s_hi = [float(x) for x in fp[7:10]] if len(fp) > 9 else (0.0, -math.inf, math.inf)
@@ -357,8 +395,13 @@ def closed_loop_reference(P, dsc, te, phase, harm, g_re, g_im, shat0, w0, m1, m2
         q, qd = a11 * q + a12 * qd + g1 * um, a21 * q + a22 * qd + g2 * um
         for h in range(nte):   # exact response to the continuous tonal TE (see exact_te_plant)
             c, s_ = math.cos(hte[h] * phase[n]), math.sin(hte[h] * phase[n])
-            q = q + np.asarray(P[11 + 4 * h]) * c - np.asarray(P[12 + 4 * h]) * s_
-            qd = qd + np.asarray(P[13 + 4 * h]) * c - np.asarray(P[14 + 4 * h]) * s_
+            if ngrid:          # run-up: the tone gains at the instantaneous frequency
+                rows = np.asarray(P[11 + 4 * h * ngrid:11 + 4 * (h + 1) * ngrid]).reshape(ngrid, 4, -1)
+                gqr, gqi, gdr, gdi = lagrange_grid(rows, u0 + n * du)
+            else:
+                gqr, gqi, gdr, gdi = [np.asarray(P[11 + 4 * h + r]) for r in range(4)]
+            q = q + gqr * c - gqi * s_
+            qd = qd + gdr * c - gdi * s_
         if vlim:
             x1 = sum(float(c) * float(qq) for c, qq in zip(cx, q))
             hi2 = kp * (s_hi - x1 + b1 * f) / (1.0 + kp * b1)
@@ -442,17 +485,96 @@ class LoopPlant:
     n_modes: int
 
 
-def exact_te_plant(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation):
-    """(P, dsc) of the loop with the TE entered exactly as a continuous sum of tones (constant speed).
+# ----------------------------------------------------------------------------- exact TE in a run-up
+
+TE_GAIN_TOL = 1e-10   # interpolation error bound of the run-up TE gains, relative to T^2/2 (G_q), T (G_qd)
+
+
+def te_gain_step_hz(fs_hz: float, h_max: float, tol: float = TE_GAIN_TOL) -> float:
+    """Largest mesh-frequency step [Hz] of the run-up TE gain grid for a given error bound.
+
+    The one-sample tone gain G(nu) = int_0^T e^{A_c (T - s)} B e^{j nu s} ds of a mode
+    (:func:`plant.discrete.sinusoid_input_gains`) is an ENTIRE function of nu: the resonance sits in the
+    state recursion A_d, not in the gain (the 1/det of the closed form cancels against
+    e^{j nu T} - A_d), so it varies on the scale 1/T whatever the damping: the grid need not resolve
+    the half-power width 2 zeta omega. Its derivatives are bounded by |G^(k)| <= T^k I with
+    I = int_0^T |e^{A_c s} B| ds <= T^2/2 (q row: |e^{-zeta w s} sin(w_d s)/w_d| <= s) and
+    <= T/sqrt(1 - zeta^2) (q' row; <= T for zeta >= 1). Cubic Lagrange interpolation on a uniform grid
+    of step dnu (4 nodes around the point) errs by at most (3/128) (dnu T)^4 max|G^(4)|
+    (the node polynomial |(x+1) x (x-1) (x-2)| <= 9/16 on [0, 1], divided by 4!), so
+        |G_interp - G| <= (3/128) (dnu T)^4 I.
+    A mesh step df serves tone h at dnu = 2 pi h df; the step returned makes (3/128)(2 pi h_max df T)^4
+    = ``tol`` (1e-10: df = 25.7 Hz / h_max at fs = 20 kHz). For nu T, w T << 1 the bound is relative:
+    |G_q| ~ T^2/2, |G_qd| ~ T."""
+    return (128.0 * tol / 3.0) ** 0.25 * fs_hz / (2.0 * math.pi * h_max)
+
+
+def te_gain_error_bound(dp: DiscreteModalPlant, harmonic: float, step_hz: float) -> tuple:
+    """Per-mode bounds (q row, q' row) on the interpolation error of the run-up TE gains of one tone
+    order on a mesh-frequency grid of step ``step_hz`` (see :func:`te_gain_step_hz`), per unit modal
+    force [the units of G_q, G_qd]."""
+    T = dp.dt_s
+    c = (3.0 / 128.0) * (2.0 * math.pi * float(harmonic) * step_hz * T) ** 4
+    z = np.asarray(dp.zeta, dtype=float)
+    kq = np.where(z < 1.0, 1.0 / np.sqrt(np.maximum(1.0 - z * z, 1e-300)), 1.0)
+    return c * T * T / 2.0 * np.ones_like(z), c * T * kq
+
+
+def te_gain_table(dp: DiscreteModalPlant, harmonics, f_lo_hz: float, step_hz: float, n_grid: int):
+    """Exact tone gains (G_q, G_qd), complex (H, n_grid, n_modes), at nu = 2 pi h f_k, f_k = f_lo +
+    (k - 1) step [Hz] (node 1 is f_lo: the grid position of f is u = 1 + (f - f_lo)/step)."""
+    from plant.discrete import sinusoid_input_gains
+
+    gq = np.empty((len(harmonics), n_grid, dp.n_modes), complex)
+    gqd = np.empty_like(gq)
+    for a, h in enumerate(harmonics):
+        for k in range(n_grid):
+            gq[a, k], gqd[a, k] = sinusoid_input_gains(dp, h * (2 * np.pi * (f_lo_hz + (k - 1) * step_hz)))
+    return gq, gqd
+
+
+def lagrange_grid(table: np.ndarray, u: float):
+    """Cubic Lagrange interpolation of ``table`` (n_grid, ...) at the grid position u (node k at u = k),
+    from the 4 nodes k0 .. k0 + 3 around it (k0 = floor(u) - 1, clipped to the table): the kernel's
+    formula, in the same order of operations."""
+    n = table.shape[0]
+    k0 = min(max(int(math.floor(u)) - 1, 0), n - 4)
+    x = u - (k0 + 1)
+    wa = -x * (x - 1.0) * (x - 2.0) / 6.0
+    wb = (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0
+    wc = -(x + 1.0) * x * (x - 2.0) / 2.0
+    wd = (x + 1.0) * x * (x - 1.0) / 6.0
+    return wa * table[k0] + wb * table[k0 + 1] + wc * table[k0 + 2] + wd * table[k0 + 3]
+
+
+def exact_te_plant(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation, runup: bool | None = None):
+    """(P, dsc) of the loop with the TE entered exactly as a continuous sum of tones.
 
     The ZOH gains stay for the actuator (a DAC holds its command); the TE is a physical continuous
     signal, so its modal increment over each sample is Re(sum_h G(h w_m) E_h e^{j h phi_m(n)}) with the
-    exact gains of :func:`plant.discrete.sinusoid_input_gains`. The rows 11 + 4h .. 14 + 4h of P hold
-    Re/Im of G_q E_h b_te and G_qd E_h b_te; dsc[4] is the number of tones and dsc[5:] their orders.
-    For a run-up (varying speed) the ZOH arrays are returned unchanged."""
-    if not exc.constant_speed:
-        return lp.P, lp.dsc
+    exact gains of :func:`plant.discrete.sinusoid_input_gains`, and P's ZOH TE row b_te is zeroed.
+
+    * Constant speed: the rows 11 + 4h .. 14 + 4h of P hold Re/Im of G_q E_h b_te and G_qd E_h b_te;
+      dsc[4] is the number of tones and dsc[5:] their orders.
+    * Run-up (varying speed, or ``runup=True``): the same gains at the instantaneous frequency
+      h f_m(n), G(2 pi h f_m(n)) E_h b_te e^{j h phi(n)} with phi(n) = teeth * shaft phase (the integral
+      of the instantaneous frequency). The gains are tabulated on a uniform grid of mesh frequencies
+      covering the ramp (step <= :func:`te_gain_step_hz`, at least 4 nodes: f_lo - step .. f_hi + step)
+      and interpolated per sample by cubic Lagrange (:func:`lagrange_grid`); error <= (3/128)
+      (2 pi h step T)^4 T^2/2 (G_q), ... T/sqrt(1-zeta^2) (G_qd), i.e. <= 1e-10 relative
+      (:func:`te_gain_error_bound`). Over a sample the tone is taken at the frequency of the sample's
+      start; the chirp within the sample adds a relative error <= h |d w_m/dt| T^2/2 (4e-7 for 250 ->
+      350 Hz in 2 s). P holds 4 rows per tone and node, 11 + 4 (h n_grid + k) + (0..3), and dsc[5 + n_te:]
+      = (n_grid, u0, du): the grid position u(n) = u0 + n du of the mesh frequency, which must be linear
+      in n (mesh_excitation's linear ramp; anything else raises InputError).
+      Memory per run (independent of the run length): 8 (11 + 4 n_te n_grid) n_modes bytes for P, e.g.
+      4 nodes for a 0.001 % ramp: 8 * 27 * 75 = 16 200 bytes; 250 -> 350 Hz, one tone: 7 nodes, 25 800 bytes.
+    """
     from plant.discrete import sinusoid_input_gains
+
+    runup = (not exc.constant_speed) if runup is None else bool(runup)
+    if runup:
+        return _exact_te_plant_runup(lp, dp, exc)
 
     wm = 2 * np.pi * float(exc.mesh_hz[0])
     bte = lp.P[6]
@@ -463,6 +585,36 @@ def exact_te_plant(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation):
         rows.append(np.vstack([(gq * E).real, (gq * E).imag, (gqd * E).real, (gqd * E).imag]))
     P = np.ascontiguousarray(np.vstack(rows))
     dsc = np.concatenate([lp.dsc[:4], [float(len(exc.harmonics))], np.asarray(exc.harmonics, dtype=float)])
+    return P, dsc
+
+
+def _exact_te_plant_runup(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation):
+    """The run-up layout of :func:`exact_te_plant` (gain table + grid position)."""
+    fm = np.asarray(exc.mesh_hz, dtype=float)
+    N = fm.shape[0]
+    f_a, f_b = float(fm[0]), float(fm[-1])
+    slope = (f_b - f_a) / (N - 1) if N > 1 else 0.0
+    dev = float(np.max(np.abs(fm - (f_a + slope * np.arange(N))))) if N else 0.0
+    if not dev <= 1e-9 * max(float(np.max(np.abs(fm))), 1e-300):
+        raise InputError(f"exc.mesh_hz must ramp linearly for the exact run-up TE (deviation {dev:.3g} Hz)")
+    f_lo, f_hi = min(f_a, f_b), max(f_a, f_b)
+    harm = np.asarray(exc.harmonics, dtype=float)
+    step = te_gain_step_hz(dp.fs_hz, float(np.max(harm)))
+    n_int = max(int(math.ceil((f_hi - f_lo) / step)), 1)
+    if f_hi > f_lo:
+        step = (f_hi - f_lo) / n_int           # nodes 1 .. n_int + 1 span the ramp exactly
+    n_grid = n_int + 3
+    gq, gqd = te_gain_table(dp, harm, f_lo, step, n_grid)
+    bte = lp.P[6]
+    rows = [lp.P[:6], np.zeros((1, lp.P.shape[1])), lp.P[7:11]]
+    for a, (amp, ph) in enumerate(zip(exc.te_amp_m, exc.te_phase_rad)):
+        E = amp * np.exp(1j * ph) * bte
+        for k in range(n_grid):
+            q_, d_ = gq[a, k] * E, gqd[a, k] * E
+            rows.append(np.vstack([q_.real, q_.imag, d_.real, d_.imag]))
+    P = np.ascontiguousarray(np.vstack(rows))
+    u0 = 1.0 + (f_a - f_lo) / step
+    dsc = np.concatenate([lp.dsc[:4], [float(len(harm))], harm, [float(n_grid), u0, slope / step]])
     return P, dsc
 
 
@@ -502,7 +654,8 @@ def secondary_path(dp: DiscreteModalPlant, f_hz, delay_samples: int = 1, actuato
 def primary_path(dp: DiscreteModalPlant, f_hz, error_output="housing", te_input="te") -> np.ndarray:
     """H_hTE: sampled housing acceleration per metre of TE [m/s^2 / m]. The TE is a continuous tone (not
     held), so this is the exact tone response (:func:`plant.discrete.tone_response`), which the loop
-    reproduces at constant speed (see :func:`exact_te_plant`)."""
+    reproduces at constant speed and, at the instantaneous frequency, during a run-up (see
+    :func:`exact_te_plant`)."""
     from plant.discrete import tone_response
 
     ti, ei = dp.index_in(te_input), dp.index_out(error_output)
