@@ -505,7 +505,10 @@ def te_gain_step_hz(fs_hz: float, h_max: float, tol: float = TE_GAIN_TOL) -> flo
         |G_interp - G| <= (3/128) (dnu T)^4 I.
     A mesh step df serves tone h at dnu = 2 pi h df; the step returned makes (3/128)(2 pi h_max df T)^4
     = ``tol`` (1e-10: df = 25.7 Hz / h_max at fs = 20 kHz). For nu T, w T << 1 the bound is relative:
-    |G_q| ~ T^2/2, |G_qd| ~ T."""
+    |G_q| ~ T^2/2, |G_qd| ~ T; modes far above fs have smaller gains, so there it is an absolute bound.
+    Measured on the 75-mode c4 rotor (modes to 346 kHz), random frequencies, tones 1..3: the error is
+    0.2 of the bound (the 4th derivative is ~ T^4 I/5), and the TE -> housing tone response built
+    from the interpolated gains is within 3e-11 (tone 1) and 2e-9 (tone 3, up to 9 kHz) of the exact one."""
     return (128.0 * tol / 3.0) ** 0.25 * fs_hz / (2.0 * math.pi * h_max)
 
 
@@ -568,7 +571,8 @@ def exact_te_plant(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation, r
       = (n_grid, u0, du): the grid position u(n) = u0 + n du of the mesh frequency, which must be linear
       in n (mesh_excitation's linear ramp; anything else raises InputError).
       Memory per run (independent of the run length): 8 (11 + 4 n_te n_grid) n_modes bytes for P, e.g.
-      4 nodes for a 0.001 % ramp: 8 * 27 * 75 = 16 200 bytes; 250 -> 350 Hz, one tone: 7 nodes, 25 800 bytes.
+      4 nodes for a 0.001 % ramp: 8 * 27 * 75 = 16 200 bytes; 250 -> 350 Hz, one tone: 7 nodes, 23 400 bytes
+      (the ZOH/constant-speed P: 8 * 12 * 75 = 7 200 bytes).
     """
     from plant.discrete import sinusoid_input_gains
 
