@@ -508,7 +508,8 @@ def te_gain_step_hz(fs_hz: float, h_max: float, tol: float = TE_GAIN_TOL) -> flo
     |G_q| ~ T^2/2, |G_qd| ~ T; modes far above fs have smaller gains, so there it is an absolute bound.
     Measured on the 75-mode c4 rotor (modes to 346 kHz), random frequencies, tones 1..3: the error is
     0.2 of the bound (the 4th derivative is ~ T^4 I/5), and the TE -> housing tone response built
-    from the interpolated gains is within 3e-11 (tone 1) and 2e-9 (tone 3, up to 9 kHz) of the exact one."""
+    from the interpolated gains (the step for h_max = 3, 8.6 Hz) is within 3e-11 (tone 1) and 2e-9
+    (tone 3, up to 9 kHz) of the exact one."""
     return (128.0 * tol / 3.0) ** 0.25 * fs_hz / (2.0 * math.pi * h_max)
 
 
