@@ -573,7 +573,7 @@ def exact_te_plant(lp: LoopPlant, dp: DiscreteModalPlant, exc: MeshExcitation, r
       in n (mesh_excitation's linear ramp; anything else raises InputError).
       Memory per run (independent of the run length): 8 (11 + 4 n_te n_grid) n_modes bytes for P, e.g.
       4 nodes for a 0.001 % ramp: 8 * 27 * 75 = 16 200 bytes; 250 -> 350 Hz, one tone: 7 nodes, 23 400 bytes
-      (the ZOH/constant-speed P: 8 * 12 * 75 = 7 200 bytes).
+      (constant speed: 8 (11 + 4 n_te) n_modes, 9 000 bytes for one tone).
     """
     from plant.discrete import sinusoid_input_gains
 
