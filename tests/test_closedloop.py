@@ -347,16 +347,40 @@ def test_cli_fxlms_json_out_and_errors(tmp_path, capsys):
         assert err.count("\n") == 1 and "error" in err
 
 
-def test_noise_sweep_sensor_rows_follow_eq21_reference_rows_beat_it(scn):
+def test_noise_sweep_rows_follow_the_loop_theory_two_sided(scn):
+    """c3, 300 Hz, 24 seeds, SNR 0 and 40 dB, against the converged loop's closed form (line_noise_power,
+    fxlms.md Eq. 21 with the loop's notch):
+
+    * sensor rows: exact theory (the loop is LTI in m2), so simulated - loop is only the sampling
+      spread of a mean of 24 exponential bin powers: inside its 99.9 % interval (-3.1 .. +2.4 dB;
+      measured +0.66 dB). The same draws give the realised bin of m2 itself, and T = 1 at the line
+      with a notch wider than the bin (loop - eq21 = -0.03 dB) passes that bin to the residual:
+      (simulated - loop) - (realised - eq21) within 0.5 dB (measured -0.08 dB). The residual is noise,
+      not an unconverged tone: 40 dB more SNR gives 40.00 +- 0.05 dB less residual (same normalised draws).
+    * reference rows: at 40 dB the m1 terms of the weight update that loop_db neglects are 1e-4 of
+      the rest, so simulated - loop lies in the same 99.9 % interval (measured -0.16 dB); at 0 dB they
+      are first order and add power: simulated > loop (measured +18.8 dB), yet never worse than the
+      coherence limit eq21 + 1.5 dB (measured +0.22 dB).
+    Switching the noise off fails every two-sided check (the residual drops by > 50 dB)."""
+    from scipy.stats import gamma
+
     from avc.cli_fxlms import noise_sweep
 
-    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 20.0), duration_s=0.8, seed=1, seeds=2)
-    for r in js["rows"]:
-        assert not r["diverged"]
-        if r["noise"] == "sensor":
-            assert r["difference_db"] < 6.0  # at (not above) the sensor-noise floor, one realisation
-        else:
-            assert r["residual_db"] < r["eq21_db"] + 1.5  # never worse than the coherence limit
+    K = 24
+    lo, hi = 10 * np.log10(gamma.ppf([0.0005, 0.9995], K, scale=1.0 / K))
+    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 40.0), duration_s=0.8, seed=1, seeds=K)
+    rows = {(r["noise"], r["snr_db"]): r for r in js["rows"]}
+    assert len(rows) == 4 and not any(r["diverged"] for r in rows.values())
+    for snr in (0.0, 40.0):
+        r = rows["sensor", snr]
+        assert lo < r["difference_db"] < hi, r
+        realised_offset = r["realised_noise_db"] - r["eq21_db"]
+        assert abs(r["difference_db"] - realised_offset) < 0.5, r
+        assert lo < realised_offset < hi
+    assert abs(rows["sensor", 0.0]["residual_db"] - rows["sensor", 40.0]["residual_db"] - 40.0) < 0.05
+    r40, r0 = rows["reference", 40.0], rows["reference", 0.0]
+    assert lo < r40["difference_db"] < hi, r40
+    assert r0["loop_db"] < r0["residual_db"] < r0["eq21_db"] + 1.5, r0
 
 
 def test_sensor_noise_floor_averaged_over_seeds(scn):
