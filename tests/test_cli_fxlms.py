@@ -4,6 +4,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 BASE = ["fxlms", "--concept", "c4", "--duration-s", "0.3"]
@@ -88,13 +89,23 @@ def test_out_dir_has_every_file_whole_and_no_staging_left(tmp_path):
 
 
 def test_noise_json_rows():
-    p = _run(["noise", "--concept", "c4", "--duration-s", "0.3", "--snrs-db", "20", "--seeds", "2", "--json"])
+    """c4, 300 Hz, SNR 20 dB, 48 seeds: the simulated line residual equals the loop theory (loop_db)
+    within the 99.9 % sampling interval of a mean of 48 exponential DFT-bin powers (-2.3 .. +1.9 dB).
+    That spread is all the physics leaves: the sensor row's theory is exact (the loop is LTI in m2),
+    and the reference row's neglected m1 terms of the weight update are 1 % (SNR 20 dB) of the rest.
+    Measured: reference +0.24 dB, sensor -0.05 dB (it was |diff| < 8 dB with 2 seeds)."""
+    from scipy.stats import gamma
+
+    K = 48
+    lo, hi = 10 * np.log10(gamma.ppf([0.0005, 0.9995], K, scale=1.0 / K))
+    p = _run(["noise", "--concept", "c4", "--duration-s", "0.3", "--snrs-db", "20", "--seeds", str(K), "--json"])
     assert p.returncode == 0, p.stderr
     js = json.loads(p.stdout)
-    assert [r["noise"] for r in js["rows"]] == ["reference", "sensor"] and js["seeds"] == 2
+    assert [r["noise"] for r in js["rows"]] == ["reference", "sensor"] and js["seeds"] == K
     for r in js["rows"]:
         assert r["eq21_db"] is not None and r["loop_db"] is not None and r["residual_db"] is not None
-        assert abs(r["difference_db"]) < 8.0
+        assert r["difference_db"] == pytest.approx(r["residual_db"] - r["loop_db"], abs=1e-9)
+        assert lo < r["difference_db"] < hi, r
     assert _run(["noise", "--concept", "c4", "--seeds", "0"]).returncode == 2
 
 
