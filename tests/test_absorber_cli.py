@@ -5,6 +5,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from plant import absorber as A
@@ -81,11 +82,38 @@ def test_simulate_json_keys_and_consistency(tmp_path):
 
 
 def test_simulate_paper_model_fig5_short():
+    """The CLI's fig5 amplitudes (numba RK4, 128 steps a period, extrema at step resolution) against an
+    independent integration of the same equations: scipy DOP853 (rtol 1e-11) of the plain-Python RHS
+    of Eqs. (12)-(13), delta sampled at 256 points a period of the highest frequency over the same
+    window (0.01, 0.03] s. Tolerance 3e-4 relative: sampling the extrema at the RK4 steps can miss a
+    peak by up to 1 - cos(pi/128) = 3.0e-4 (RK4's own error at this step is ~1e-8). Measured 6.7e-5
+    (with, 284.902 um) and 1.7e-5 (without, 286.121 um). The absorber already takes 1.2 um off."""
+    from scipy.integrate import solve_ivp
+
+    from avc.absorber import _runs
+    from avc.absorber_scenario import load_absorber_scenario
+
     r = run("simulate", "--case", "fig5", "--model", "paper", "--t-end", "0.03", "--json")
     assert r.returncode == 0, r.stderr
     js = json.loads(r.stdout)
     assert js["model"] == "paper" and js["paper_without_um"] is None
-    assert js["amplitude_with_um"] > 0 and js["amplitude_without_um"] > 0
+    assert js["t_eval_s"] == 0.03 and js["window_s"] == 0.02
+    group = js["primary"].rsplit(", with", 1)[0]
+    runs = [x for x in _runs(load_absorber_scenario(), "fig5", "paper") if x["group"] == group]
+    assert len(runs) == 2
+    t_end, window = 0.03, 0.02
+    for x in runs:
+        p = x["params"]
+        pv = A.param_vector(p, model="paper", locked=x["locked"])
+        sol = solve_ivp(A.rhs_paper_reference, (0.0, t_end), x["y0"], method="DOP853", rtol=1e-11,
+                        atol=1e-16, args=(pv,), dense_output=True)
+        w_max = A.step_size(p, 128, "paper")[1]
+        tt = np.linspace(t_end - window, t_end, int(window * w_max / (2 * math.pi) * 256) + 1)
+        delta = -(p.rg_m / p.mbar) * sol.sol(tt)[0]
+        ref_um = 0.5e6 * (delta.max() - delta.min())
+        key = "amplitude_without_um" if x["locked"] else "amplitude_with_um"
+        assert js[key] == pytest.approx(ref_um, rel=3e-4), (key, js[key], ref_um)
+    assert js["amplitude_with_um"] < js["amplitude_without_um"] - 0.5
 
 
 @pytest.mark.parametrize("args", [
