@@ -30,7 +30,9 @@ def test_concepts_json_and_out_folder(cli, tmp_path):
     for c in ("c3", "c4"):
         assert {"current_a", "power_va"} <= set(js["concepts"][c])
     assert len(js["housing_accel_te_db"]) == 181 and set(js["si_db"]) == set(js["concepts"])
-    assert 400 < js["crosspoint_hz"] < 700 and js["variant"] == "single"
+    # regression pin of THIS (corrected) model within 1 %, not a paper number: regenerate with
+    # `python -m avc concepts --json --points 181` (measured 493.18 Hz; 493.16 Hz at the default 901 points)
+    assert js["crosspoint_hz"] == pytest.approx(493.2, rel=0.01) and js["variant"] == "single"
     assert json.loads((out / "concepts.json").read_text()) == js
     csv_lines = (out / "concepts.csv").read_text().splitlines()
     assert len(csv_lines) == 182 and csv_lines[0].startswith("f_hz,")
@@ -67,6 +69,17 @@ def test_parametric_json(cli):
     for c in cases:
         if c["bearing_stiffness_scale"] != 1.0:
             assert abs(c["crosspoint_hz"] / base - 1) < 0.02
+    # each case pinned within 1 % to THIS (corrected) model's value, regression pins (model values, not
+    # the paper's), regenerated with `python -m avc parametric --json`:
+    pins = {(9.52, 1.0): 493.2, (6.35, 1.0): 248.4, (12.7, 1.0): 796.0, (9.52, 0.5): 496.7, (9.52, 2.0): 491.4}
+    for c in cases:
+        key = (c["shaft_diameter_mm"], c["bearing_stiffness_scale"])
+        assert c["crosspoint_hz"] == pytest.approx(pins[key], rel=0.01), (key, c["crosspoint_hz"])
+    # 1 % does not tell the bearing cases from the base case apart: pin their (small) shifts too, within
+    # 20 % of the shift (measured +0.708 % for x0.5 and -0.348 % for x2; softer bearings raise it)
+    shift = {c["bearing_stiffness_scale"]: c["crosspoint_hz"] / base - 1 for c in cases
+             if c["shaft_diameter_mm"] == 9.52}
+    assert shift[0.5] == pytest.approx(0.00708, rel=0.2) and shift[2.0] == pytest.approx(-0.00348, rel=0.2)
 
 
 @pytest.mark.parametrize("args, needle", [

@@ -109,8 +109,11 @@ def test_paper_comparative_statements(study):
     s = band_summary(study)
     # concepts 1 (torque) and 2 need more force than 3 and 4 over >= 90 % of the band
     assert s["frac_c1_torque_above_c3_c4"] >= 0.9 and s["frac_c2_above_c3_c4"] >= 0.9
-    # one 3/4 cross-point in 400-700 Hz (single-coordinate variant)
-    assert len(study.crosspoints_hz) == 1 and 400 <= study.crosspoint_hz <= 700
+    # one 3/4 cross-point (single-coordinate variant), pinned within 1 % to THIS model's value: a
+    # regression pin of the corrected rotor (stubs outboard of the couplings, gear_rotor.md §3), not a
+    # paper number (the paper's 400-700 Hz band passed the old model's 509.1 Hz too). Regenerate with
+    # `python -m avc concepts --json` (key crosspoint_hz; 493.16 Hz on the 901-point default grid).
+    assert len(study.crosspoints_hz) == 1 and study.crosspoint_hz == pytest.approx(493.2, rel=0.01)
     # concept-1 force and concept 4 within 3 dB at the median
     assert abs(s["median_db_c1_force_minus_c4"]) < 3.0
     # concept 3 needs less than concept 4 above the cross-point, more below it
@@ -121,10 +124,20 @@ def test_paper_comparative_statements(study):
     assert np.mean(study.force_n("c3")[below] > study.force_n("c4")[below]) > 0.95
 
 
+# The parametric cross-points of THIS (corrected) model, recorded as regression pins (model values, not
+# the paper's): regenerate with `python -m avc parametric --json` (or avc.frequency.parametric_study);
+# measured 493.16 / 248.36 / 796.04 / 496.65 / 491.45 Hz. Keyed by (shaft diameter mm, bearing scale).
+CROSSPOINT_PINS_HZ = {(9.52, 1.0): 493.2, (6.35, 1.0): 248.4, (12.7, 1.0): 796.0, (9.52, 0.5): 496.7,
+                      (9.52, 2.0): 491.4}
+
+
 def test_crosspoint_rises_with_shaft_diameter(baseline):
+    """Pinned within 1 % (the 451-point grid moves them by < 0.01 %)."""
     rows = parametric_study(baseline, cases=[c for c in PARAMETRIC_CASES if c[1] == 1.0], points=451)
     by_d = {r["shaft_diameter_mm"]: r["crosspoint_hz"] for r in rows}
     assert by_d[6.35] < by_d[9.52] < by_d[12.7]
+    for d, f in by_d.items():
+        assert f == pytest.approx(CROSSPOINT_PINS_HZ[d, 1.0], rel=0.01), (d, f)
     for r in rows:
         assert abs(r["median_db_c1_force_minus_c4"]) < 3.0
 
