@@ -216,11 +216,10 @@ def test_bad_config_becomes_input_error(dp):
         CL.run_closed_loop(dp, exc, FxLMSConfig(mu=-1.0))
 
 
-@pytest.mark.parametrize("kind,tol", [("identified", 0.1), ("online", 0.7)])
+@pytest.mark.parametrize("kind,tol", [("identified", 0.1)])
 def test_identified_models_converge(kind, tol):
     """Offline NLMS identification (probe 20 dB above the disturbance, 0.2 s) gives Shat within
-    10 % of S at the line; the online (Eriksson) model drifts during the control transient (the
-    tonal error biases the LMS at the line) but keeps its phase well inside 90 deg."""
+    10 % of S at the line (measured 4 %). The online model: test_online_model_is_biased_by_the_loops_notch."""
     dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
     exc = mesh_excitation(FS, 0.6, mesh_hz=1500.0)
     cfg = FxLMSConfig(form="narrowband", model=SecondaryPathModel(kind=kind, fir_taps=128, id_duration_s=0.2))
@@ -231,6 +230,41 @@ def test_identified_models_converge(kind, tol):
     g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
     assert abs(g / s - 1) < tol
     assert abs(np.angle(g / s)) < np.deg2rad(30.0)
+
+
+def _online_gain(mu_scale, duration_s):
+    dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
+    model = SecondaryPathModel(kind="online", fir_taps=128, id_duration_s=0.2)
+    exc = mesh_excitation(FS, duration_s, mesh_hz=1500.0)
+    mu = None
+    if mu_scale != 1.0:
+        mu = mu_scale * CL.run_closed_loop(dp, mesh_excitation(FS, 0.3, mesh_hz=1500.0),
+                                           FxLMSConfig(form="narrowband", model=model)).mu
+    r = CL.run_closed_loop(dp, exc, FxLMSConfig(form="narrowband", mu=mu, model=model))
+    from controllers.fxlms import fir_response
+    g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
+    return r, g / CL.secondary_path(dp, [1500.0], 1)[0]
+
+
+def test_online_model_is_biased_by_the_loops_notch():
+    """Why the online (Eriksson) model is ~60 % off at the line: the control update uses the full error
+    e, which contains the auxiliary noise's response S v, so the converged narrowband loop (a feedback
+    notch at the line) cancels v's own line component: the path the online LMS identifies is S times
+    the loop's sensitivity, zero at the line, and the 128-tap FIR (resolution fs/128 = 156 Hz) fits a
+    notch of the loop's bandwidth as a dip of depth ~ 1 - exp(-128 a) (a = the loop's decay per sample).
+    That is the method (Eriksson & Allie 1989), not drift or a bug: it does not go away with a long
+    run (|Shat/S| = 0.418 / 0.390 / 0.445 / 0.427 after 0.6 / 1.2 / 2.4 / 4.8 s; the 0.2 s pre-
+    identification alone gives 0.967), and it shrinks with the loop's bandwidth (0.84 at 0.1 mu,
+    0.67 at 0.3 mu). Asserted: at the default mu, 0.6 s, |Shat/S| in 0.30 .. 0.55 (measured 0.418;
+    was |Shat/S - 1| < 0.7) with the phase within 15 deg (measured -5.3 deg; it wanders, up to 30 deg on
+    longer runs) and > 30 dB attenuation; at 0.1 mu within 0.2 of S (measured 0.159) and > 0.3 closer
+    to 1 than at the default mu."""
+    r, x = _online_gain(1.0, 0.6)
+    assert not r.diverged and r.attenuation_db[0] > 30.0
+    assert 0.30 < abs(x) < 0.55 and abs(np.angle(x)) < np.deg2rad(15.0), x
+    r_slow, x_slow = _online_gain(0.1, 0.6)
+    assert not r_slow.diverged and r_slow.attenuation_db[0] > 30.0
+    assert abs(x_slow - 1) < 0.2 and abs(x_slow) > abs(x) + 0.3, x_slow
 
 
 # ---------------------------------------------------------------- piezo in the time domain
