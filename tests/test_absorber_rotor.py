@@ -21,8 +21,14 @@ def ra_torsion():
 
 
 def test_tuning_and_targets(ra_mesh, ra_torsion):
-    assert 6000 < ra_mesh.target_f_hz < 8000 and ra_mesh.target_label.startswith("mesh")
-    assert 150 < ra_torsion.target_f_hz < 260 and ra_torsion.target_label.startswith("torsion, gear pair")
+    """The 20 g at 30 mm lowers the bare rotor's mesh (6927.0 Hz) and gear-pair torsion (192.30 Hz)
+    modes (added mass cannot raise an eigenfrequency: Rayleigh); pinned within 1e-4 to THIS corrected
+    model's values, regression pins (regenerate: plant.absorber_rotor.build_rotor_absorber(RotorParams(),
+    0.02, 0.03, 0.007, target).target_f_hz): 6853.75 Hz and 189.763 Hz."""
+    assert ra_mesh.target_label.startswith("mesh")
+    assert ra_torsion.target_label.startswith("torsion, gear pair")
+    assert ra_mesh.target_f_hz == pytest.approx(6853.75, rel=1e-4) and ra_mesh.target_f_hz < 6927.0
+    assert ra_torsion.target_f_hz == pytest.approx(189.763, rel=1e-4) and ra_torsion.target_f_hz < 192.30
     for ra in (ra_mesh, ra_torsion):
         wt = 2 * np.pi * ra.target_f_hz
         assert np.sqrt(ra.k_n_per_m / ra.mass_kg) == pytest.approx(wt, rel=1e-12)
@@ -125,7 +131,7 @@ def test_cli_absorber_rotor(cli, tmp_path):
     js = json.loads(r.stdout)
     assert [p["mesh_hz"] for p in js["points"]] == [300.0, 800.0]
     assert js["force_n"] == 0.0 and js["power_va"] == 0.0 and "passive" in js["note"]
-    assert 6000 < js["target_f_hz"] < 8000
+    assert js["target_f_hz"] == pytest.approx(6853.75, rel=1e-4)     # see test_tuning_and_targets
     # tuned far above the mesh frequencies, the absorber cannot change the steady residual (< 0.01 dB)
     assert all(abs(p["attenuation_db"]) < 0.01 for p in js["points"])
     assert json.loads((tmp_path / "absorber_rotor.json").read_text()) == js

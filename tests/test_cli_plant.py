@@ -12,7 +12,11 @@ def test_modes_json(cli):
     assert js["n_dof"] == 75 and len(js["modes"]) == 75
     f = [m["f_hz"] for m in js["modes"]]
     assert f == sorted(f) and f[0] == 0.0 and js["modes"][0]["label"] == "rigid-body roll"
-    assert any(150 < m["f_hz"] < 260 and m["label"].startswith("torsion, gear pair") for m in js["modes"])
+    # the corrected model's ROSS-verified modes (tests/test_rotor.py golden values), as the CLI prints them
+    tors = [m["f_hz"] for m in js["modes"] if m["label"].startswith("torsion, gear pair")]
+    assert tors[0] == pytest.approx(192.30, rel=1e-4)
+    assert [m["f_hz"] for m in js["modes"][1:6]] == pytest.approx([25.35, 40.62, 192.30, 284.35, 317.60], rel=2e-4)
+    assert [m["f_hz"] for m in js["modes"] if m["label"].startswith("mesh")][0] == pytest.approx(6927.0, rel=1e-4)
     r2 = cli("modes", "--json", "--concept2")
     assert json.loads(r2.stdout)["n_dof"] == 76
 

@@ -435,7 +435,7 @@ def test_sensor_noise_floor_averaged_over_seeds(scn):
 # ---------------------------------------------------------------- saturation and run-up on the rotor
 
 def test_force_limit_below_the_required_force_saturates_without_nan(scn):
-    """c4, 300 Hz needs ~0.80 N; with a 0.4 N limit the run saturates (verdict names the force limit),
+    """c4, 300 Hz needs 0.775 N; with a 0.4 N limit the run saturates (verdict names the force limit),
     stays finite, |F(t)| <= 0.4 N, and the steady line amplitude is at most that of a square wave of
     the limit, 4/pi x 0.4 N (the clipped fundamental can exceed the limit itself)."""
     from avc.cli_fxlms import fxlms_case
@@ -452,8 +452,11 @@ def test_force_limit_below_the_required_force_saturates_without_nan(scn):
 
 
 def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
-    """c4, 300 Hz needs ~394 V of dynamic stack voltage; with --voltage-limit 100 V the per-sample
-    clamp keeps V(t) = (F + K_p x_r)/(K_p d33) within +-100 V over the whole recorded run."""
+    """c4, 300 Hz needs 382 V of dynamic stack voltage; with --voltage-limit 100 V the per-sample
+    clamp keeps V(t) = (F + K_p x_r)/(K_p d33) within +-100 V over the whole recorded run. The 382 V
+    (x_r the total actuator displacement, TE part included) is a regression pin of THIS corrected
+    rotor model within 1 % (the old model gave ~394 V; the band 380-410 V passed both); regenerate
+    with `python -m avc fxlms --concept c4 --mesh-hz 300 --duration-s 0.6 --voltage-limit 500 --json`."""
     from avc.cli_fxlms import fxlms_case
 
     js, r = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=100.0, keep_result=True)
@@ -464,7 +467,7 @@ def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
         assert np.all(np.isfinite(v)) and np.max(np.abs(v)) <= 100.0 * (1 + 1e-9)
         assert np.max(np.abs(v)) > 99.0   # the clamp is what holds it, not a small demand
     js500 = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=500.0)
-    assert not js500["saturated"] and 380 < js500["voltage_v"][0] < 410
+    assert not js500["saturated"] and js500["voltage_v"][0] == pytest.approx(382.0, rel=0.01)
     with pytest.raises(InputError, match="voltage-limit"):
         fxlms_case(scn, "c1_force", 300.0, duration_s=0.1, voltage_limit_v=100.0)
 

@@ -8,7 +8,7 @@ from plant.modal import damping_matrix, state_space
 from plant.piezo import PiezoParams, piezo_drive
 from plant.rotor import CONCEPTS, RotorParams, concept_vector, modal_plant
 
-F_CHECK = np.array([100.0, 192.3, 287.0, 509.0, 1000.0, 6917.0])
+F_CHECK = np.array([100.0, 192.3, 284.35, 493.2, 1000.0, 6927.0])   # near the modes and the 3/4 cross-point
 
 
 @pytest.fixture(scope="module")
