@@ -216,11 +216,10 @@ def test_bad_config_becomes_input_error(dp):
         CL.run_closed_loop(dp, exc, FxLMSConfig(mu=-1.0))
 
 
-@pytest.mark.parametrize("kind,tol", [("identified", 0.1), ("online", 0.7)])
+@pytest.mark.parametrize("kind,tol", [("identified", 0.1)])
 def test_identified_models_converge(kind, tol):
     """Offline NLMS identification (probe 20 dB above the disturbance, 0.2 s) gives Shat within
-    10 % of S at the line; the online (Eriksson) model drifts during the control transient (the
-    tonal error biases the LMS at the line) but keeps its phase well inside 90 deg."""
+    10 % of S at the line (measured 4 %). The online model: test_online_model_is_biased_by_the_loops_notch."""
     dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
     exc = mesh_excitation(FS, 0.6, mesh_hz=1500.0)
     cfg = FxLMSConfig(form="narrowband", model=SecondaryPathModel(kind=kind, fir_taps=128, id_duration_s=0.2))
@@ -231,6 +230,41 @@ def test_identified_models_converge(kind, tol):
     g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
     assert abs(g / s - 1) < tol
     assert abs(np.angle(g / s)) < np.deg2rad(30.0)
+
+
+def _online_gain(mu_scale, duration_s):
+    dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
+    model = SecondaryPathModel(kind="online", fir_taps=128, id_duration_s=0.2)
+    exc = mesh_excitation(FS, duration_s, mesh_hz=1500.0)
+    mu = None
+    if mu_scale != 1.0:
+        mu = mu_scale * CL.run_closed_loop(dp, mesh_excitation(FS, 0.3, mesh_hz=1500.0),
+                                           FxLMSConfig(form="narrowband", model=model)).mu
+    r = CL.run_closed_loop(dp, exc, FxLMSConfig(form="narrowband", mu=mu, model=model))
+    from controllers.fxlms import fir_response
+    g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
+    return r, g / CL.secondary_path(dp, [1500.0], 1)[0]
+
+
+def test_online_model_is_biased_by_the_loops_notch():
+    """Why the online (Eriksson) model is ~60 % off at the line: the control update uses the full error
+    e, which contains the auxiliary noise's response S v, so the converged narrowband loop (a feedback
+    notch at the line) cancels v's own line component: the path the online LMS identifies is S times
+    the loop's sensitivity, zero at the line, and the 128-tap FIR (resolution fs/128 = 156 Hz) fits a
+    notch of the loop's bandwidth as a dip of depth ~ 1 - exp(-128 a) (a = the loop's decay per sample).
+    That is the method (Eriksson & Allie 1989), not drift or a bug: it does not go away with a long
+    run (|Shat/S| = 0.418 / 0.390 / 0.445 / 0.427 after 0.6 / 1.2 / 2.4 / 4.8 s; the 0.2 s pre-
+    identification alone gives 0.967), and it shrinks with the loop's bandwidth (0.84 at 0.1 mu,
+    0.67 at 0.3 mu). Asserted: at the default mu, 0.6 s, |Shat/S| in 0.30 .. 0.55 (measured 0.418;
+    was |Shat/S - 1| < 0.7) with the phase within 15 deg (measured -5.3 deg; it wanders, up to 30 deg on
+    longer runs) and > 30 dB attenuation; at 0.1 mu within 0.2 of S (measured 0.159) and > 0.3 closer
+    to 1 than at the default mu."""
+    r, x = _online_gain(1.0, 0.6)
+    assert not r.diverged and r.attenuation_db[0] > 30.0
+    assert 0.30 < abs(x) < 0.55 and abs(np.angle(x)) < np.deg2rad(15.0), x
+    r_slow, x_slow = _online_gain(0.1, 0.6)
+    assert not r_slow.diverged and r_slow.attenuation_db[0] > 30.0
+    assert abs(x_slow - 1) < 0.2 and abs(x_slow) > abs(x) + 0.3, x_slow
 
 
 # ---------------------------------------------------------------- piezo in the time domain
@@ -347,16 +381,40 @@ def test_cli_fxlms_json_out_and_errors(tmp_path, capsys):
         assert err.count("\n") == 1 and "error" in err
 
 
-def test_noise_sweep_sensor_rows_follow_eq21_reference_rows_beat_it(scn):
+def test_noise_sweep_rows_follow_the_loop_theory_two_sided(scn):
+    """c3, 300 Hz, 24 seeds, SNR 0 and 40 dB, against the converged loop's closed form (line_noise_power,
+    fxlms.md Eq. 21 with the loop's notch):
+
+    * sensor rows: exact theory (the loop is LTI in m2), so simulated - loop is only the sampling
+      spread of a mean of 24 exponential bin powers: inside its 99.9 % interval (-3.1 .. +2.4 dB;
+      measured +0.66 dB). The same draws give the realised bin of m2 itself, and T = 1 at the line
+      with a notch wider than the bin (loop - eq21 = -0.03 dB) passes that bin to the residual:
+      (simulated - loop) - (realised - eq21) within 0.5 dB (measured -0.08 dB). The residual is noise,
+      not an unconverged tone: 40 dB more SNR gives 40.00 +- 0.05 dB less residual (same normalised draws).
+    * reference rows: at 40 dB the m1 terms of the weight update that loop_db neglects are 1e-4 of
+      the rest, so simulated - loop lies in the same 99.9 % interval (measured -0.16 dB); at 0 dB they
+      are first order and add power: simulated > loop (measured +18.8 dB), yet never worse than the
+      coherence limit eq21 + 1.5 dB (measured +0.22 dB).
+    Switching the noise off fails every two-sided check (the residual drops by > 50 dB)."""
+    from scipy.stats import gamma
+
     from avc.cli_fxlms import noise_sweep
 
-    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 20.0), duration_s=0.8, seed=1, seeds=2)
-    for r in js["rows"]:
-        assert not r["diverged"]
-        if r["noise"] == "sensor":
-            assert r["difference_db"] < 6.0  # at (not above) the sensor-noise floor, one realisation
-        else:
-            assert r["residual_db"] < r["eq21_db"] + 1.5  # never worse than the coherence limit
+    K = 24
+    lo, hi = 10 * np.log10(gamma.ppf([0.0005, 0.9995], K, scale=1.0 / K))
+    js = noise_sweep(scn, "c3", 300.0, snrs_db=(0.0, 40.0), duration_s=0.8, seed=1, seeds=K)
+    rows = {(r["noise"], r["snr_db"]): r for r in js["rows"]}
+    assert len(rows) == 4 and not any(r["diverged"] for r in rows.values())
+    for snr in (0.0, 40.0):
+        r = rows["sensor", snr]
+        assert lo < r["difference_db"] < hi, r
+        realised_offset = r["realised_noise_db"] - r["eq21_db"]
+        assert abs(r["difference_db"] - realised_offset) < 0.5, r
+        assert lo < realised_offset < hi
+    assert abs(rows["sensor", 0.0]["residual_db"] - rows["sensor", 40.0]["residual_db"] - 40.0) < 0.05
+    r40, r0 = rows["reference", 40.0], rows["reference", 0.0]
+    assert lo < r40["difference_db"] < hi, r40
+    assert r0["loop_db"] < r0["residual_db"] < r0["eq21_db"] + 1.5, r0
 
 
 def test_sensor_noise_floor_averaged_over_seeds(scn):
@@ -377,7 +435,7 @@ def test_sensor_noise_floor_averaged_over_seeds(scn):
 # ---------------------------------------------------------------- saturation and run-up on the rotor
 
 def test_force_limit_below_the_required_force_saturates_without_nan(scn):
-    """c4, 300 Hz needs ~0.80 N; with a 0.4 N limit the run saturates (verdict names the force limit),
+    """c4, 300 Hz needs 0.775 N; with a 0.4 N limit the run saturates (verdict names the force limit),
     stays finite, |F(t)| <= 0.4 N, and the steady line amplitude is at most that of a square wave of
     the limit, 4/pi x 0.4 N (the clipped fundamental can exceed the limit itself)."""
     from avc.cli_fxlms import fxlms_case
@@ -394,8 +452,11 @@ def test_force_limit_below_the_required_force_saturates_without_nan(scn):
 
 
 def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
-    """c4, 300 Hz needs ~394 V of dynamic stack voltage; with --voltage-limit 100 V the per-sample
-    clamp keeps V(t) = (F + K_p x_r)/(K_p d33) within +-100 V over the whole recorded run."""
+    """c4, 300 Hz needs 382 V of dynamic stack voltage; with --voltage-limit 100 V the per-sample
+    clamp keeps V(t) = (F + K_p x_r)/(K_p d33) within +-100 V over the whole recorded run. The 382 V
+    (x_r the total actuator displacement, TE part included) is a regression pin of THIS corrected
+    rotor model within 1 % (the old model gave ~394 V; the band 380-410 V passed both); regenerate
+    with `python -m avc fxlms --concept c4 --mesh-hz 300 --duration-s 0.6 --voltage-limit 500 --json`."""
     from avc.cli_fxlms import fxlms_case
 
     js, r = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=100.0, keep_result=True)
@@ -406,7 +467,7 @@ def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
         assert np.all(np.isfinite(v)) and np.max(np.abs(v)) <= 100.0 * (1 + 1e-9)
         assert np.max(np.abs(v)) > 99.0   # the clamp is what holds it, not a small demand
     js500 = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=500.0)
-    assert not js500["saturated"] and 380 < js500["voltage_v"][0] < 410
+    assert not js500["saturated"] and js500["voltage_v"][0] == pytest.approx(382.0, rel=0.01)
     with pytest.raises(InputError, match="voltage-limit"):
         fxlms_case(scn, "c1_force", 300.0, duration_s=0.1, voltage_limit_v=100.0)
 
