@@ -88,7 +88,8 @@ class LoopSettings(NamedTuple):
     mu: float
     leak: np.ndarray       # (J,): 1 - mu beta_j
     eps: float
-    mu_id: float
+    mu_id: float           # NLMS step of the identification before n_on
+    mu_online: float       # NLMS step from n_on on (online identification during control)
     f_sat: np.ndarray      # (J,): force limit [N] (inf: none)
     e_lim: float           # divergence: |e_k| above this
     u_lim: float           # divergence: |u_j| above this
@@ -375,7 +376,7 @@ def loop_kernel(P, S, Mo, St):
                     fk = e[k]
                     for j in range(J):
                         fk -= dot_buf(sh[k, j], vb[j], pv, M)
-                    gk = St.mu_id * fk / ven
+                    gk = (St.mu_id if n < n_on else St.mu_online) * fk / ven
                     for j in range(J):
                         nlms_update(sh[k, j], vb[j], pv, M, gk)
         # 5. controller

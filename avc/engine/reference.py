@@ -118,7 +118,8 @@ def loop_reference(P, S, Mo, St):
                 for k in range(K):
                     fk = e[k] - sum(float(sh[k, j] @ vv[j]) for j in range(J))
                     for j in range(J):
-                        sh[k, j] = sh[k, j] + St.mu_id * fk / en * vv[j]
+                        mu_i = St.mu_id if n < St.n_on else St.mu_online
+                        sh[k, j] = sh[k, j] + mu_i * fk / en * vv[j]
         u = np.zeros(J)
         if St.form == FORM_FIR:
             xn = float(S.xref[n]) if has_x else sum(math.cos(S.harm[h] * S.phase[n]) for h in range(nh))
