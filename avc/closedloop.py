@@ -604,33 +604,19 @@ def _spectral_radius(A) -> float:
 
 def exact_mu_max_narrowband(lp: LoopPlant, omegas_rad, shat_gains, delay_samples: int = 1,
                             mu_guess: float = 1.0) -> float:
-    """Largest mu of the real two-weight form for which :func:`narrowband_loop_matrix` is stable
-    (bisection to 0.1 %; 0 if no mu > 0 is stable, e.g. model phase error beyond 90 deg)."""
-    def stable(mu):
-        return _spectral_radius(narrowband_loop_matrix(lp, omegas_rad, shat_gains, mu, delay_samples)) < 1.0 - 1e-12
+    """Largest mu of the real two-weight form for which :func:`narrowband_loop_matrix` is stable,
+    exact (0 if no mu > 0 is stable, e.g. model phase error beyond 90 deg; inf if every mu is):
+    the first mu at which a closed-loop root crosses the unit circle, from the crossing condition on
+    z = e^{j theta} (:func:`controllers.stability.narrowband_mu_max`; no dense eigenvalues).
+    ``mu_guess`` is ignored (kept for callers of the former bisection)."""
+    from controllers.stability import StabilityInputError, narrowband_mu_max
 
-    lo, hi = 0.0, float(mu_guess)
-    while stable(hi):
-        lo, hi = hi, hi * 4.0
-        if hi > 1e30:
-            return math.inf
-    if lo == 0.0:
-        tiny = hi
-        for _ in range(60):
-            tiny *= 0.25
-            if stable(tiny):
-                lo = tiny
-                break
-        else:
-            return 0.0
-        hi = lo * 4.0
-    while hi / lo > 1.001:
-        mid = math.sqrt(lo * hi)
-        if stable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    a11, a12, a21, a22, g1, g2, _, bac, hq, hqd, _ = lp.P[:11]
+    try:
+        return narrowband_mu_max(a11, a12, a21, a22, g1, g2, bac, hq, hqd, float(lp.dsc[1]), int(delay_samples),
+                                 omegas_rad, shat_gains)
+    except StabilityInputError as exc:
+        raise InputError(str(exc)) from exc
 
 
 def stability_bound(dp: DiscreteModalPlant, config: FxLMSConfig, mesh_hz: float, delay_samples: int = 1,

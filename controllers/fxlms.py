@@ -149,10 +149,17 @@ class FxLMSConfig:
 
 def phasor_a_max(delay: int, phase_error_rad: float = 0.0) -> float:
     """Largest a = mu |S||Shat| A^2 for which z^{D+1} - z^D + a e^{j phi} = 0 has all roots inside
-    the unit circle (the phasor tonal loop, fxlms.md result 3).
+    the unit circle (the phasor tonal loop, fxlms.md result 3), in closed form:
 
-    phi = 0: the closed form 2 sin(pi / (2 (2D + 1))). Otherwise by bisection on the root radius
-    (0 for |phi| >= 90 deg: the loop diverges at any step size).
+        a_max(D, phi) = 2 sin((pi/2 - |phi|)/(2D + 1)),  0 for |phi| >= 90 deg.
+
+    Derivation: at a = 0 the roots are z = 1 and D roots at 0; for small a the root near 1 is
+    z = 1 - a e^{j phi}, inside iff |phi| < 90 deg (else no a > 0 is stable). A root on z = e^{j theta}
+    needs z^D (z - 1) = -a e^{j phi}; with z - 1 = 2j sin(theta/2) e^{j theta/2}, the modulus gives
+    a = 2 |sin(theta/2)| and the phase (D + 1/2) theta + sign(theta) pi/2 = phi + pi (mod 2 pi). The
+    crossing with the smallest |theta|, hence the smallest a, is |theta| = (pi/2 - |phi|)/(D + 1/2)
+    (theta < 0 for phi >= 0). phi = 0: 2 sin(pi/(2(2D + 1))). Checked against the root-radius
+    bisection in tests/naive.py.
     """
     D = int(delay)
     if D < 0:
@@ -162,15 +169,7 @@ def phasor_a_max(delay: int, phase_error_rad: float = 0.0) -> float:
         return 0.0
     if phi == 0.0:
         return 2.0 * math.sin(math.pi / (2.0 * (2 * D + 1)))
-    lo, hi = 0.0, 2.0 * math.sin(math.pi / (2.0 * (2 * D + 1))) * 1.0001 + 1e-12
-    hi = max(hi, 2.0)
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        if phasor_root_radius(D, mid, phi) < 1.0:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return 2.0 * math.sin((0.5 * math.pi - abs(phi)) / (2 * D + 1))
 
 
 def phasor_root_radius(delay: int, a: float, phase_error_rad: float = 0.0) -> float:
