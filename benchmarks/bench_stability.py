@@ -1,0 +1,115 @@
+"""Benchmark: ``avc.closedloop.stability_bound`` (method exact) for the ``avc compare`` cases on the rotor
+(every concept at 150/300/500/800 Hz, 1 harmonic, the scenario's delay, exact model): the unit-circle
+crossing bound with the closed-form phasor rule, against the former dense-eigenvalue bisection with
+the root-based phasor bisection (tests/naive.py) in the same run. The answers are checked: the new
+mu_max lies within the former bisection's 0.1 % (it converged from below), the phasor values agree.
+
+    python benchmarks/bench_stability.py [--json] [--quick]
+
+Target: <= 20 ms per call on the 75-mode rotor.
+"""
+from __future__ import annotations
+
+import math
+import time
+from contextlib import contextmanager
+
+import numpy as np
+
+MESH_HZ = (150.0, 300.0, 500.0, 800.0)
+TARGET_MS = 20.0
+
+
+@contextmanager
+def _former_bound():
+    """stability_bound with the former dense bisection and root-based phasor bisection patched in."""
+    from avc import closedloop as CL
+    from tests.naive import exact_mu_max_dense, phasor_a_max_bisect
+
+    saved = CL.exact_mu_max_narrowband, CL.phasor_a_max
+    CL.exact_mu_max_narrowband, CL.phasor_a_max = exact_mu_max_dense, phasor_a_max_bisect
+    try:
+        yield
+    finally:
+        CL.exact_mu_max_narrowband, CL.phasor_a_max = saved
+
+
+def _best_ms(fn, repeat, number):
+    best = math.inf
+    out = None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            out = fn()
+        best = min(best, (time.perf_counter() - t) / number)
+    return 1e3 * best, out
+
+
+def run(quick: bool = False) -> list:
+    from avc import closedloop as CL
+    from avc.scenario import load_scenario
+    from controllers.fxlms import FxLMSConfig
+    from plant.discrete import discretize
+    from plant.rotor import CONCEPTS, modal_plant
+
+    scn = load_scenario()
+    fs, dc = scn.time.fs_hz, scn.time.delay_samples
+    cut = scn.time.truncate_above_hz
+    concepts = ("c3", "c4") if quick else CONCEPTS
+    cfg = FxLMSConfig()
+    cases = []
+    for c in concepts:
+        dp = discretize(modal_plant(scn.rotor, c, scn.study.variant), fs, cutoff_hz=cut if cut > 0 else None)
+        lp = CL.loop_plant(dp)
+        for f in MESH_HZ:
+            def new():
+                return CL.stability_bound(dp, cfg, f, dc, lp=lp)
+
+            t_new, b_new = _best_ms(new, 3, 3 if quick else 5)
+            with _former_bound():
+                t_old, b_old = _best_ms(new, 1, 1)
+            cases.append(dict(concept=c, mesh_hz=f, n_modes=dp.n_modes, new_ms=t_new, old_ms=t_old,
+                              mu_max=b_new.mu_max, mu_max_old=b_old.mu_max,
+                              rel_vs_old=b_new.mu_max / b_old.mu_max - 1.0,
+                              mu_max_phasor=b_new.mu_max_phasor, mu_max_phasor_old=b_old.mu_max_phasor,
+                              d_eff=int(b_new.effective_delay_samples[0])))
+    new_ms = np.array([x["new_ms"] for x in cases])
+    old_ms = np.array([x["old_ms"] for x in cases])
+    rel = np.array([x["rel_vs_old"] for x in cases])
+    rel_ph = np.array([abs(x["mu_max_phasor"] / x["mu_max_phasor_old"] - 1) for x in cases])
+    # the former bisection stops <= 0.1 % below the bound; the root-based phasor bisection is good to
+    # ~1e-5 at D_eff ~ 200 (np.roots near the circle)
+    ok = bool(np.all((rel >= -1e-9) & (rel <= 1.001 * (1 + 1e-9) - 1)) and np.all(rel_ph < 1e-4))
+    calls_s, calls_s_old = 1e3 / new_ms.mean(), 1e3 / old_ms.mean()
+    return [dict(
+        name=f"stability_bound exact, {len(cases)} compare cases ({len(concepts)} concepts x {len(MESH_HZ)} mesh Hz), "
+             f"{cases[0]['n_modes']}-mode rotor",
+        samples_per_s=calls_s, baseline="dense-eigvals bisection + np.roots phasor bisection (calls/s)",
+        baseline_samples_per_s=calls_s_old, ratio=calls_s / calls_s_old, compile_s=0.0, ok=ok,
+        ms_per_call_mean=float(new_ms.mean()), ms_per_call_max=float(new_ms.max()),
+        baseline_ms_per_call_mean=float(old_ms.mean()), baseline_ms_per_call_max=float(old_ms.max()),
+        target_ms=TARGET_MS, meets_target=bool(new_ms.max() <= TARGET_MS),
+        max_rel_vs_baseline=float(np.max(np.abs(rel))), max_rel_phasor_vs_baseline=float(rel_ph.max()),
+        cases=cases)]
+
+
+def _describe(r) -> str:
+    lines = [f"{r['name']}\n    {r['ms_per_call_mean']:.2f} ms/call mean, {r['ms_per_call_max']:.2f} max "
+             f"(target {r['target_ms']:g}); baseline {r['baseline_ms_per_call_mean']:.0f} ms mean, "
+             f"{r['baseline_ms_per_call_max']:.0f} max; ratio {r['ratio']:.0f}x; mu_max within "
+             f"{100 * r['max_rel_vs_baseline']:.3f} % of the former bisection; ok={r['ok']}, "
+             f"meets target={r['meets_target']}"]
+    for c in r["cases"]:
+        lines.append(f"      {c['concept']:<9} {c['mesh_hz']:5.0f} Hz  new {c['new_ms']:6.2f} ms  old {c['old_ms']:7.0f} ms  "
+                     f"mu_max {c['mu_max']:.6g} (old {c['mu_max_old']:.6g})  D_eff {c['d_eff']}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    from benchmarks._common import bench_main
+
+    return bench_main(run, _describe, __doc__, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
