@@ -32,11 +32,13 @@ Im k(theta) = 0, with mu = R/Re k; theta = 0 and pi (real roots at z = +-1) alwa
   theta_i|) about each plant pole of radius 1 - sigma_i at angle theta_i, at most c/(D + H + 2)
   elsewhere), every sign change refined by a vectorised Illinois (regula falsi) iteration, and every
   local dip of |Im k| that a parabola through three points says might hide two close zeros resampled
-  64x. mu_max = the smallest positive mu = R/Re k over the crossings and theta = 0, pi; inf if none
-  (e.g. S = 0 at every theta: no plant in the loop).
+  64x. mu_max = the smallest positive mu = R/Re k over the crossings and theta = 0, pi. inf ("no
+  crossing") is only a guard: with S != 0 somewhere, deg b < deg a sends roots to infinity as mu
+  grows, so they cross the circle at some finite mu; with S = 0 at the notches the branches do not
+  move and mu_max = 0.
 
-Cost: O(n_grid n_modes) with n_grid ~ 2 sum_i log(cell_i/sigma_i)/log(1 + c) + (D + H + 2) pi/c
-(about 5000 points on the 75-mode rotor).
+Cost: O(n_grid n_modes) with n_grid ~ 2 sum_i log(cell_i/sigma_i)/log(1 + c) + (D + H + 2) pi/c over
+the plant poles not shadowed by a closer one (about 500 points on the 75-mode rotor: ~3 ms).
 """
 from __future__ import annotations
 
