@@ -38,6 +38,13 @@ def register(sub) -> None:
     p.add_argument("--variant", default=None, help="single (paper, default) or reaction (force pair on housing)")
     p.add_argument("--concepts", default=",".join(CONCEPTS),
                    help=f"comma-separated subset of {','.join(CONCEPTS)} (default: all)")
+    p.add_argument("--combine", default=None, metavar="CONCEPTS",
+                   help="two or three of c1_torque, c1_force, c3, c4 acting together, e.g. c3+c4: the "
+                        "least-effort cancelling forces with each stack's voltage, current and power "
+                        "(replaces the per-concept table; --out writes combine.json, combine.csv, combine.png)")
+    p.add_argument("--effort", default=None, metavar="force|power",
+                   help="with --combine: minimise the sum of |F_j|^2 (force, default) or of the stacks' "
+                        "apparent power per N^2 times |F_j|^2 (power)")
     p.add_argument("--out", metavar="DIR", default=None, help="write concepts.json, concepts.csv and the plots")
     p.add_argument("--json", action="store_true", help="print the JSON result")
     p.set_defaults(func=cmd_concepts)
@@ -111,6 +118,8 @@ def cmd_concepts(args) -> int:
     from avc.frequency import band_summary, concept_study, housing_level_origin, study_json
 
     _check_variant(args.variant)
+    if args.combine is not None or args.effort is not None:
+        return cmd_combine(args)
     scn = _scenario(args)
     concepts = tuple(c.strip() for c in args.concepts.split(",") if c.strip())
     for c in concepts:
@@ -182,6 +191,104 @@ def _print_concepts(study, js, scn):
         frac = np.mean(best == c)
         if frac > 0:
             print(f"lowest force: {CONCEPT_TITLES[c]} over {100 * frac:.0f} % of the band")
+
+
+def cmd_combine(args) -> int:
+    from avc.combine import COMBINABLE, check_effort, combine_study, parse_combine
+
+    if args.combine is None:
+        raise InputError(f"--effort needs --combine (two or three of {', '.join(COMBINABLE)}, e.g. c3+c4)")
+    concepts = parse_combine(args.combine)
+    effort = check_effort("force" if args.effort is None else args.effort)
+    if args.concepts != ",".join(CONCEPTS):
+        raise InputError("--combine and --concepts: give one of them (--combine names its own concepts)")
+    scn = _scenario(args)
+    res = combine_study(scn, concepts, effort, variant=args.variant, f_min_hz=args.f_min_hz,
+                        f_max_hz=args.f_max_hz, points=args.points)
+    js = {"scenario": scn.name, "variant": res.variant, "te_amplitude_m": res.te_m, "combine": res.to_json()}
+    if args.out:
+        from avc.plots import combine_plot
+
+        out = Path(args.out)
+        combine_plot(res, out / "combine.png")
+        atomic_write_text(out / "combine.csv", _combine_csv(js["combine"]))
+        atomic_write_json(out / "combine.json", js)
+    if args.json:
+        print(json.dumps(js, allow_nan=False))
+        return 0
+    _print_combine(res, js["combine"], scn)
+    if args.out:
+        print(f"\nwrote {args.out}/combine.json, combine.csv and combine.png")
+    return 0
+
+
+def _combine_csv(cj) -> str:
+    buf = io.StringIO()
+    wr = csv.writer(buf)
+    cols = [("f_hz", cj["f_hz"])]
+    for c, d in cj["forces"].items():
+        cols += [(f"{c}_force_n", d["force_n"]), (f"{c}_phase_deg", d["phase_deg"]),
+                 (f"{c}_weight", d["weight"]), (f"{c}_alone_force_n", d["alone_force_n"])]
+    for c, d in cj["stacks"].items():
+        cols += [(f"{c}_{k}", d[k]) for k in ("voltage_v", "current_a", "power_va", "stroke_m",
+                                              "power_own_va", "alone_power_va")]
+    cols += [(k, v) for k, v in cj["totals"].items()]
+    cols += [(f"best_single_{k}", v) for k, v in cj["best_single"].items()]
+    cols += [(f"ratio_{k}", v) for k, v in cj["ratios_db"].items()]
+    wr.writerow([n for n, _ in cols])
+    for row in zip(*[v for _, v in cols]):
+        wr.writerow([x if isinstance(x, str) else ("" if x is None else f"{x:.9g}") for x in row])
+    return buf.getvalue()
+
+
+def _print_combine(res, cj, scn):
+    f = res.f_hz
+    names = res.concepts
+    print(f"{'+'.join(names)} together cancelling the housing response to {res.te_m * 1e6:g} um TE "
+          f"({res.variant}-coordinate variant, scenario {scn.name}); effort {res.weights_rule}")
+    print("forces in N peak (torques as T/R_g); powers in VA (Eq. 19, peak amplitudes) with every force "
+          "moving each stack; 'best' = best single concept of the combination acting alone; dB = "
+          "combination / best (20 log10 force, 10 log10 power)")
+    marks = np.unique(np.clip(np.searchsorted(f, np.linspace(f[0], f[-1], 10)), 0, len(f) - 1))
+    st = res.stack_names
+    hdr = f"{'f [Hz]':>8} " + " ".join(f"{'F_' + c:>11}" for c in names)
+    hdr += f" {'sum|F|':>9} {'best F':>9} {'(by)':>9} {'dB':>6}"
+    if st:
+        hdr += " " + " ".join(f"{'V_' + c + ' [V]':>10}" for c in st)
+        hdr += " " + " ".join(f"{'W_' + c:>9}" for c in st)
+        hdr += f" {'sum W':>9} {'best W':>9} {'(by)':>5} {'dB':>6}"
+    print(hdr)
+    r = res.ratios_db()
+    bc = res.best_single_force_concept
+    for i in marks:
+        row = f"{f[i]:>8.1f} " + " ".join(f"{abs(res.force_n[i, j]):>11.4g}" for j in range(len(names)))
+        row += f" {res.sum_force_n[i]:>9.4g} {res.best_single_force_n[i]:>9.4g} {bc[i]:>9} "
+        row += f"{r['sum_force_db'][i]:>+6.2f}"
+        if st:
+            row += " " + " ".join(f"{abs(res.stacks[c]['voltage_v'][i]):>10.3g}" for c in st)
+            row += " " + " ".join(f"{res.stacks[c]['power_va'][i]:>9.3g}" for c in st)
+            row += (f" {res.sum_power_va[i]:>9.3g} {res.best_single_power_va[i]:>9.3g} "
+                    f"{res.best_single_power_concept[i]:>5} {r['power_db'][i]:>+6.2f}")
+        print(row)
+    s = cj["summary"]
+    labels = {"sum_force_db": "total force sum|F_j|", "norm2_force_db": "force 2-norm |F|_2",
+              "max_force_db": "largest actuator force max|F_j|", "power_db": "total stack power sum W_j",
+              "power_own_db": "total stack power, paper-style (own displacement only)"}
+    print("over the band, against the best single concept:")
+    for k, lab in labels.items():
+        if k not in s:
+            continue
+        d = s[k]
+        rng = ", ".join(f"{a:g}-{b:g}" for a, b in d["ranges_hz"][:6]) or "nowhere"
+        if len(d["ranges_hz"]) > 6:
+            rng += f", ... ({len(d['ranges_hz'])} ranges)"
+        print(f"  {lab}: lower over {100 * d['frac_beats']:.0f} % of the band ({rng} Hz); "
+              f"median {d['median_db']:+.2f} dB, best {d['best_db']:+.2f} dB, worst {d['worst_db']:+.2f} dB")
+    share = ", ".join(f"{c} {100 * v:.0f} %" for c, v in s["force_share_median"].items())
+    print(f"  work split (median share of sum|F_j|): {share}")
+    if "power_share_median" in s:
+        share = ", ".join(f"{c} {100 * v:.0f} %" for c, v in s["power_share_median"].items())
+        print(f"  power split (median share of sum W_j): {share}")
 
 
 def cmd_parametric(args) -> int:

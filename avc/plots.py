@@ -127,3 +127,39 @@ def parametric_plot(rows, out_dir) -> Path:
     atomic_savefig(fig, p, dpi=110)
     plt.close(fig)
     return p
+
+
+def combine_plot(res, path) -> Path:
+    """Forces of a combination, their sum and the best single concept; stack powers (avc.combine)."""
+    plt = _fig()
+    f = res.f_hz
+    st = res.stack_names
+    n_ax = 2 if st else 1
+    fig, axes = plt.subplots(n_ax, 1, figsize=(9, 3.6 * n_ax), sharex=True, squeeze=False)
+    ax = axes[0, 0]
+    for j, c in enumerate(res.concepts):
+        col, ls, lab = STYLE[c]
+        ax.semilogy(f, np.abs(res.force_n[:, j]), color=col, ls=ls, label=f"{lab}, combined")
+    ax.semilogy(f, res.sum_force_n, "k-", lw=1.6, label="sum |F_j|, combined")
+    ax.semilogy(f, res.best_single_force_n, color="grey", ls="--", lw=1.6, label="best single concept alone")
+    ax.set_ylabel("force amplitude, peak [N]")
+    ax.set_title(f"{'+'.join(res.concepts)} cancelling the housing response ({res.te_m * 1e6:g} um TE); "
+                 f"effort: {res.effort}", fontsize=10)
+    if st:
+        ax = axes[1, 0]
+        for c in st:
+            col, ls, lab = STYLE[c]
+            ax.semilogy(f, res.stacks[c]["power_va"], color=col, ls=ls, label=f"{lab}, combined")
+        ax.semilogy(f, res.sum_power_va, "k-", lw=1.6, label="sum W_j, combined")
+        ax.semilogy(f, res.best_single_power_va, color="grey", ls="--", lw=1.6,
+                    label="best single stack alone")
+        ax.set_ylabel("apparent power (Eq. 19, peak amplitudes) [VA]")
+    axes[-1, 0].set_xlabel("mesh frequency [Hz]")
+    for a in axes[:, 0]:
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    fig.tight_layout()
+    path = Path(path)
+    atomic_savefig(fig, path, dpi=120)
+    plt.close(fig)
+    return path
