@@ -247,8 +247,8 @@ def _print_combine(res, cj, scn):
     print(f"{'+'.join(names)} together cancelling the housing response to {res.te_m * 1e6:g} um TE "
           f"({res.variant}-coordinate variant, scenario {scn.name}); effort {res.weights_rule}")
     print("forces in N peak (torques as T/R_g); powers in VA (Eq. 19, peak amplitudes) with every force "
-          "moving each stack; 'best' = best single concept of the combination acting alone; dB = "
-          "combination / best (20 log10 force, 10 log10 power)")
+          "moving each stack; 'best' = best single concept of the combination acting alone (the others "
+          "absent); dB = combination / best (20 log10 force, 10 log10 power)")
     marks = np.unique(np.clip(np.searchsorted(f, np.linspace(f[0], f[-1], 10)), 0, len(f) - 1))
     st = res.stack_names
     hdr = f"{'f [Hz]':>8} " + " ".join(f"{'F_' + c:>11}" for c in names)

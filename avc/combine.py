@@ -28,7 +28,8 @@ Q_j = C0 (1 - k^2) V_j + (C0 k^2 / d33) x_r,j:
     V_j = (F_j + K_p x_r,j) / (K_p d33),   I_j = s [C0 (1 - k^2) V_j + (C0 k^2/d33) x_r,j],
     W_j = |V_j| |I_j| / 2.
 
-With the other forces zero these are gear_rotor.md §7's V = F_r(1 + K_p H_rr)/(K_p d33), I = Y V and
+As in gear_rotor.md §7 (Eq. 16), x_r holds the motion the actuator forces cause, not the TE-induced
+motion of the actuator coordinate, which is reported beside (``te_stroke_m``) and is larger. With the other forces zero these are gear_rotor.md §7's V = F_r(1 + K_p H_rr)/(K_p d33), I = Y V and
 W_A = |V|^2 |Y|/2. The paper-style single-actuator figure (its own displacement only) is kept beside.
 
 One sensor facts (what the summary shows): the minimum-norm |F|_2 = |y|/sqrt(sum |H_k|^2) never
@@ -233,7 +234,7 @@ class CombineResult:
                            "power_va": s["power_va"], "stroke_m": np.abs(s["x_r_m"]),
                            "own_voltage_v": np.abs(s["voltage_own_v"]),
                            "own_current_a": np.abs(s["current_own_a"]), "power_own_va": s["power_own_va"],
-                           "alone_power_va": s["alone_power_va"]}
+                           "alone_power_va": s["alone_power_va"], "te_stroke_m": s["te_stroke_m"]}
                        for c, s in self.stacks.items()},
             "totals": {"sum_force_n": self.sum_force_n, "norm2_force_n": self.norm2_force_n,
                        "max_force_n": self.max_force_n, "effort": self.effort_value},
@@ -245,7 +246,12 @@ class CombineResult:
                                "displacement of all forces; power_own_va: the paper-style figure with the "
                                "stack's own displacement only",
                       "ratios": "combination / best single concept of the combination at each point; "
-                                "20 log10 for forces, 10 log10 for powers; negative = combination wins"},
+                                "20 log10 for forces, 10 log10 for powers; negative = combination wins",
+                      "best_single": "each concept alone with the other actuators absent (Eq. 13, Eq. 19); in "
+                                     "the combination a stack with a small force still draws power to follow "
+                                     "the motion the other forces cause at its coordinate",
+                      "te_stroke_m": "the TE-induced motion at each stack coordinate (|H_r,TE| e); like "
+                                     "gear_rotor.md §7 (Eq. 16), V, I and W leave it out"},
         }
         if self.stacks:
             js["totals"].update(sum_power_va=self.sum_power_va, sum_power_own_va=self.sum_power_own_va)
@@ -337,7 +343,8 @@ def combine_study(scn: Scenario, concepts, effort="force", weights=None, f_hz=No
         own = piezo_drive(w, F[:, j], h_self[:, j], scn.piezo)
         stacks[c] = {"voltage_v": v, "current_a": i, "power_va": p, "x_r_m": x_r[:, j],
                      "voltage_own_v": own.voltage_v, "current_own_a": own.current_a,
-                     "power_own_va": own.power_va, "alone_power_va": alone.piezo[c].power_va}
+                     "power_own_va": own.power_va, "alone_power_va": alone.piezo[c].power_va,
+                     "te_stroke_m": np.abs(pl.frf(w, vecs[j], pl.model.te_force, g)) * alone.te_m}
     return CombineResult(concepts=concepts, effort="custom" if weights is not None else effort,
                          weights_rule=rule, variant=variant, f_hz=f, te_m=alone.te_m, y_te_m=y,
                          h_m_per_n=h, h_rr_m_per_n=hrr, weights=wt, force_n=F, x_r_m=x_r,

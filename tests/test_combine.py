@@ -53,6 +53,9 @@ def test_cancellation_by_a_direct_damped_solve(baseline):
         # the actuator-coordinate displacement of the forces alone (no TE), from the same solve
         x_f = np.linalg.solve(Z, load - pl.model.te_force * r.te_m)
         np.testing.assert_allclose([v @ x_f for v in vecs], r.x_r_m[i], rtol=1e-6)
+        for j, c in enumerate(r.concepts):
+            if c in r.stacks:
+                np.testing.assert_allclose(r.stacks[c]["te_stroke_m"][i], abs(vecs[j] @ x_te), rtol=1e-6)
 
 
 def test_receptances_and_alone_forces_match_the_concept_study(baseline):
