@@ -1,0 +1,207 @@
+"""Step-size bounds of the loop: the exact narrowband bound (one actuator, one sensor: the unit-circle
+crossing of :mod:`controllers.stability`; several: the poles of the multichannel notch loop), the
+phasor rule beside it, the FIR form's conservative bound, and the classical model-error condition
+(every eigenvalue of Shat^H S with a positive real part) of a multichannel loop.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from avc.engine.paths import secondary_path, siso_arrays
+from avc.errors import InputError, StabilityError
+from controllers.fxlms import phasor_a_max
+from controllers.stability import StabilityInputError, narrowband_mu_max
+
+
+@dataclass(frozen=True)
+class StabilityBound:
+    """mu_max and the default mu for one controller on one plant (see :func:`stability_bound`).
+
+    ``mu_max`` is the bound used (``method``); ``mu_max_phasor`` the phasor-rule value beside it;
+    ``model_eigs`` per harmonic the eigenvalues of Shat^H S (multichannel: all must have Re > 0);
+    ``radius_at_default`` the spectral radius of the loop at the default mu (multichannel, exact)."""
+
+    mu_max: float
+    mu_default: float
+    mu_max_phasor: float
+    method: str
+    a_max: tuple
+    delay_samples: int
+    effective_delay_samples: tuple
+    phase_error_deg: tuple
+    rule: str
+    model_eigs: tuple = ()
+    radius_at_default: float | None = None
+
+
+def _group_delay_samples(plant, f_hz) -> np.ndarray:
+    """(K, J, n_f) group delay [samples] of each secondary path H_kj (without D_c) at f_hz."""
+    df = 1e-3 * np.maximum(f_hz, 1.0)
+    h1 = secondary_path(plant, f_hz - df, 0)
+    h2 = secondary_path(plant, f_hz + df, 0)
+    dphi = np.angle(h2 / h1)
+    return np.moveaxis(-dphi / (2 * np.pi * 2 * df[:, None, None]) * plant.fs_hz, 0, -1)
+
+
+def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples: int = 1) -> np.ndarray:
+    """State matrix of the J x K narrowband loop: plant blocks, one delay line per actuator, two notch
+    states per (sensor, harmonic); u_j = -mu sum_{k,h} [Re(conj(Shat_kjh) p_h) xi_kh1 - Re(Shat_kjh) xi_kh2].
+    For J = K = 1 it equals :func:`avc.engine.paths.notch_loop_matrix`."""
+    a, bu, ce, deu = arrays.a, arrays.bu, arrays.ce, arrays.deu
+    J, K = bu.shape[0], ce.shape[0]
+    seen = np.any(ce != 0, axis=(0, 1))
+    driven = np.any(bu != 0, axis=(0, 1))
+    keep = seen & driven
+    n = int(keep.sum())
+    D = int(delay_samples)
+    om = np.atleast_1d(omegas_rad)
+    nh = len(om)
+    ns = 2 * n + J * D + 2 * K * nh
+    A = np.zeros((ns, ns))
+    idx = np.arange(n)
+    A[idx, idx], A[idx, n + idx] = a[0][keep], a[1][keep]
+    A[n + idx, idx], A[n + idx, n + idx] = a[2][keep], a[3][keep]
+    iz = 2 * n
+    for j in range(J):
+        zj = iz + j * D                      # delay line of actuator j: z_1..z_D, f_j = z_D
+        A[idx, zj + D - 1] = bu[j, 0][keep]
+        A[n + idx, zj + D - 1] = bu[j, 1][keep]
+        for m in range(1, D):
+            A[zj + m, zj + m - 1] = 1.0
+    ig = iz + J * D
+    for k in range(K):
+        C = np.concatenate([ce[k, 0][keep], ce[k, 1][keep]])
+        for h in range(nh):
+            p = np.exp(1j * om[h])
+            r = ig + 2 * (k * nh + h)
+            A[r, r], A[r, r + 1], A[r + 1, r] = 2 * np.cos(om[h]), -1.0, 1.0
+            A[r, :2 * n] += C
+            for j in range(J):
+                A[r, iz + j * D + D - 1] += deu[k, j]
+                A[iz + j * D, r] = -mu * np.real(np.conj(shat[k, j, h]) * p)
+                A[iz + j * D, r + 1] = mu * np.real(shat[k, j, h])
+    return A
+
+
+def _radius(A) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
+def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -> float:
+    """Bisection of the multichannel loop's spectral radius on mu (to ``rel``)."""
+    def stable(mu):
+        return _radius(multichannel_loop_matrix(arrays, om, shat, mu, delay)) < 1.0 - 1e-12
+
+    lo, hi = 0.0, float(mu_guess)
+    while stable(hi):
+        lo, hi = hi, hi * 4.0
+        if hi > 1e30:
+            return math.inf
+    if lo == 0.0:
+        tiny = hi
+        for _ in range(60):
+            tiny *= 0.25
+            if stable(tiny):
+                lo = tiny
+                break
+        else:
+            return 0.0
+        hi = lo * 4.0
+    while hi / lo > 1.0 + rel:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,
+                    method: str = "exact", ref_noise_power: float = 0.0) -> StabilityBound:
+    """Step-size bound from the secondary paths at the controlled harmonics of base frequency ``f_hz``.
+
+    * ``method="phasor"`` (fxlms.md result 3): a = mu |S||Shat| A^2 < a_max(D, phi), a_max closed form,
+      D = D_c + the path's group delay at the line (a resonance's slow envelope acts as delay); the
+      real two-weight form adapts at half the phasor rate: mu_max = 2 a_max/(|S||Shat|). It treats S
+      as gain plus delay, so on a resonant plant it can be an order of magnitude optimistic.
+    * ``method="exact"`` (default): the two-weight form with a tonal reference is exactly an LTI notch
+      filter, so the loop's poles give mu_max: for one actuator and one sensor by the unit-circle
+      crossing condition (:func:`controllers.stability.narrowband_mu_max`, exact), for several by the
+      poles of :func:`multichannel_loop_matrix` (bisection to 0.1 %).
+    * FIR form (a stated conservative bound): L taps act like the two-weight form with mu_nb = mu L/2;
+      we take half: mu_max_fir = 0.5 (2/L) mu_max_nb, and at most 2/trR_hat,
+      trR_hat = L (sum |Shat|^2/2 + m1 power sum |Shat|^2).
+    * normalised: the same bound on mu_bar = mu (eps + ||r_hat||^2).
+    * multichannel: the classical condition on the model error, every eigenvalue of Shat_h^H S_h
+      (J x J) with a positive real part, is checked first (StabilityError naming the harmonic).
+    Default mu = ``config.mu_fraction`` * mu_max.
+    """
+    if method not in ("exact", "phasor"):
+        raise InputError(f"method must be 'exact' or 'phasor', got {method!r}")
+    J, K = arrays.bu.shape[0], arrays.ce.shape[0]
+    harm = np.asarray(config.harmonics, dtype=float)
+    f = harm * float(f_hz)
+    om = 2 * np.pi * f / plant.fs_hz
+    s = np.moveaxis(secondary_path(plant, f, delay_samples), 0, -1)           # (K, J, H)
+    model = config.model
+    sh = s * model.perturbation * np.exp(-1j * om * model.extra_delay) if shat_gains is None \
+        else np.asarray(shat_gains, dtype=complex).reshape(K, J, len(harm))
+    gd = np.maximum(0, np.round(_group_delay_samples(plant, f))).astype(int)  # (K, J, H)
+    d_eff = delay_samples + gd
+    phi = np.angle(s / sh)
+    a_max = np.vectorize(lambda d, p: phasor_a_max(int(d), float(p)))(d_eff, phi)
+    eigs = []
+    if J * K > 1:
+        for h in range(len(harm)):
+            ev = np.linalg.eigvals(sh[:, :, h].conj().T @ s[:, :, h])
+            eigs.append(tuple(complex(x) for x in ev))
+            if np.any(ev.real <= 0):
+                raise StabilityError(f"harmonic {int(harm[h])}: an eigenvalue of Shat^H S has Re <= 0 "
+                                     f"({ev[np.argmin(ev.real)]:.3g}); the multichannel loop diverges at any mu "
+                                     "(the model error is too large)")
+    elif np.any(a_max <= 0):
+        bad = np.rad2deg(phi[a_max <= 0])
+        raise StabilityError(f"model phase error {bad[0]:.1f} deg at harmonic {int(harm[a_max.ravel() <= 0][0])}: "
+                             "|phi| >= 90 deg diverges at any mu")
+    # phasor rule per path, the most restrictive path and harmonic (one actuator per path, no coupling)
+    with np.errstate(divide="ignore"):
+        mu_path = np.where(a_max > 0, 2.0 * a_max / (np.abs(s) * np.abs(sh)), np.inf)
+    mu_nb_phasor = float(np.min(mu_path)) / (J * K if J * K > 1 else 1)
+    radius = None
+    if method == "exact":
+        if J * K == 1:
+            try:
+                mu_nb = narrowband_mu_max(*siso_arrays(arrays), int(delay_samples), om, sh[0, 0])
+            except StabilityInputError as exc:
+                raise InputError(str(exc)) from exc
+        else:
+            mu_nb = _dense_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor)
+            radius = _radius(multichannel_loop_matrix(arrays, om, sh, config.mu_fraction * mu_nb, delay_samples))
+        if mu_nb <= 0:
+            raise StabilityError("no mu > 0 keeps the loop stable (the model's phase error, or the path's "
+                                 "phase at the line, puts a notch branch outside the unit circle)")
+    else:
+        mu_nb = mu_nb_phasor
+    norm_sh = float(np.sum(np.abs(sh) ** 2))
+    if config.form == "narrowband":
+        mu_max, mu_ph = mu_nb, mu_nb_phasor
+        norm = norm_sh
+        rule = f"narrowband, {method}: " + ("closed-loop poles of the LTI notch-filter equivalent"
+                                             if method == "exact" else "mu_max = 2 a_max(D_eff, phi)/(|S||Shat|)")
+    else:
+        tr = config.taps * (norm_sh / 2.0 + ref_noise_power * norm_sh)
+        mu_max = min(0.5 * 2.0 / config.taps * mu_nb, 2.0 / tr)
+        mu_ph = min(0.5 * 2.0 / config.taps * mu_nb_phasor, 2.0 / tr)
+        norm = tr
+        rule = f"fir, {method}: mu_max = min(0.5 (2/L) mu_max_nb, 2/trR_hat) (conservative)"
+    if config.normalized:
+        mu_max *= config.eps + norm
+        mu_ph *= config.eps + norm
+        rule += "; normalised: on mu_bar"
+    return StabilityBound(mu_max=float(mu_max), mu_default=config.mu_fraction * float(mu_max),
+                          mu_max_phasor=float(mu_ph), method=method, a_max=tuple(a_max.ravel().tolist()),
+                          delay_samples=int(delay_samples),
+                          effective_delay_samples=tuple(int(x) for x in d_eff.ravel()),
+                          phase_error_deg=tuple(np.rad2deg(phi).ravel().tolist()), rule=rule,
+                          model_eigs=tuple(eigs), radius_at_default=radius)
+

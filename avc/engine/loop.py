@@ -1,0 +1,316 @@
+"""The runner of the one closed-loop engine: validate, build the arrays, step, assemble a result.
+
+:func:`run_closed_loop` runs the FxLMS loop (J actuators, K error sensors) of
+:func:`avc.engine.kernel.loop_kernel` on any :class:`plant.loop.Plant` driven by a
+:class:`avc.engine.drive.Drive` (the gear mesh TE, or user arrays). The sign and update conventions
+are those of :mod:`controllers.steps`: e = d + S u, w <- (1 - mu beta_j) w - mu_eff sum_k e_k r_hat_kj.
+
+What it does, in order: an open-loop pass (the uncontrolled error, same drive); the secondary paths
+S_kj at the controlled lines (ZOH, with the computational delay D_c); the controller's models Shat
+(exact, perturbed, FIR-matched, identified offline or online by NLMS on seeded probe noise); seeded
+reference and sensor noise at the requested SNRs; the stability bound and the default step size; the
+loop itself; metrics of the physical error (:mod:`avc.engine.metrics`).
+
+Units: SI (s, the plant's input and output units: N or N m, m, m/s^2); Hz and dB only in the result.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from avc.engine import metrics
+from avc.engine.arrays import loop_arrays
+from avc.engine.bounds import stability_bound
+from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
+from avc.engine.paths import impulse_responses, secondary_path
+from avc.errors import InputError, StabilityError
+from controllers.fxlms import ControllerInputError, FxLMSConfig, fir_matching, fir_response
+from plant.excitation import noise_rms_for_snr
+
+ID_KINDS = {"identified": 1, "online": 2}
+
+
+def _to_input_error(fn, *a, **k):
+    try:
+        return fn(*a, **k)
+    except ControllerInputError as exc:
+        if "bound" in str(exc):
+            raise StabilityError(str(exc)) from exc
+        raise InputError(str(exc)) from exc
+
+
+def _per_actuator(name, v, J, default):
+    """A scalar or one value per actuator, as a float array (J,)."""
+    if v is None:
+        return np.full(J, float(default))
+    arr = np.atleast_1d(np.asarray(v, dtype=float))
+    if arr.size == 1:
+        arr = np.full(J, float(arr[0]))
+    if arr.shape != (J,):
+        raise InputError(f"{name}: give one value or one per actuator ({J}), got {np.shape(v)}")
+    return arr
+
+
+def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
+    """Per actuator (kp, s_lo, s_hi) of the stack-voltage windows (kp = 0: none)."""
+    kp, lo, hi = np.zeros(J), np.full(J, -math.inf), np.full(J, math.inf)
+    if v_window_v is None:
+        return kp, lo, hi, [None] * J
+    wins = [v_window_v] if J == 1 or (len(v_window_v) == 2 and not hasattr(v_window_v[0], "__len__")) \
+        else list(v_window_v)
+    if len(wins) == 1 and J > 1:
+        wins = wins * J
+    if len(wins) != J:
+        raise InputError(f"v_window_v: one (V_lo, V_hi) pair or None per actuator ({J}), got {len(wins)}")
+    kps = _per_actuator("k_p_n_per_m", 0.0 if k_p_n_per_m is None else k_p_n_per_m, J, 0.0)
+    d33 = _per_actuator("d33_m_per_v", 0.0 if d33_m_per_v is None else d33_m_per_v, J, 0.0)
+    out = []
+    for j, w in enumerate(wins):
+        if w is None:
+            out.append(None)
+            continue
+        vw = tuple(float(x) for x in w)
+        if len(vw) != 2 or any(math.isnan(x) for x in vw) or not vw[0] < vw[1]:
+            raise InputError(f"v_window_v must be a pair (V_lo, V_hi) with V_lo < V_hi [V], got {w}")
+        for nm_, val in (("k_p_n_per_m", kps[j]), ("d33_m_per_v", d33[j])):
+            if not (math.isfinite(val) and val > 0):
+                raise InputError(f"{nm_} must be a positive finite number with v_window_v, got {val}")
+        kp[j], lo[j], hi[j] = kps[j], d33[j] * vw[0], d33[j] * vw[1]
+        out.append(vw)
+    return kp, lo, hi, out
+
+
+def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=None, delay_samples: int = 1,
+                    snr_ref_db: float = math.inf, snr_err_db: float = math.inf, seed: int = 0,
+                    f_sat_n=math.inf, v_window_v=None, k_p_n_per_m=None, d33_m_per_v=None, leaks=None,
+                    track_model: bool = True, tail_s: float | None = None, max_history: int = 20000,
+                    weight_history: int = 0, initial_weights=None, check_stability: bool = True,
+                    bound_method: str = "exact", kernel=None, full_records: bool = False):
+    """Run the FxLMS loop on ``plant`` driven by ``drive``; returns :class:`avc.engine.result.ClosedLoopResult`.
+
+    Parameters
+    ----------
+    plant : plant.loop.Plant
+        Its roles give the disturbance inputs, the J actuator inputs and the K error outputs.
+    drive : avc.engine.drive.Drive
+        Disturbance samples and exact tones, reference phase (and FIR reference samples).
+    config : controllers.fxlms.FxLMSConfig
+        Form ("narrowband", "fir"), controlled harmonics (orders of the drive's phase), taps, mu
+        (None: ``mu_fraction`` of the bound), normalisation, leakage beta, the model of Shat.
+    displacement_outputs : sequence, optional
+        One plant output per actuator: the displacement at its coordinate (stroke, voltage windows).
+    delay_samples : int
+        Computational delay D_c >= 1 [samples], part of the secondary path.
+    snr_ref_db, snr_err_db : float
+        Reference SNR (per channel) and error-sensor SNR re the uncontrolled error power; inf: none.
+    seed : int
+        Seeds every random signal (noise, probes, perturbations).
+    f_sat_n : float or (J,)
+        Force limit per actuator [N or N m]; inf: ideal.
+    v_window_v : (V_lo, V_hi), or one pair (or None) per actuator
+        Stack-voltage window [V] with ``k_p_n_per_m`` and ``d33_m_per_v``: the force is clamped so that
+        V = (F + K_p x_r)/(K_p d33) stays inside, at both ends of each hold (x_r the total displacement).
+    leaks : (J,), optional
+        Leakage beta_j per actuator (default: ``config.leak`` for all): the converged split minimises
+        sum_k |e_k|^2 + sum_j beta_j |w_j|^2 (an effort weight per actuator).
+    track_model : bool
+        Run-up: the narrowband model follows the instantaneous frequency (else: the final one).
+    tail_s : float, optional
+        Steady tail for the metrics (default the last 20 %, at least 0.05 s).
+    max_history : int
+        Length of the decimated histories (ignored with ``full_records``).
+    weight_history : int
+        Record the weights every this many samples (0: no weight history).
+    initial_weights : array (J, nw), optional
+        Start weights (nw = taps for FIR, 2 H for narrowband: cos block then sin block).
+    check_stability : bool
+        Refuse a mu beyond the bound (StabilityError naming mu_max).
+    bound_method : {"exact", "phasor"}
+    full_records : bool
+        Keep every sample of error, command and displacement (the library's run.error / run.command).
+    """
+    from avc.engine.result import ClosedLoopResult  # noqa: F401  (type of the return value)
+
+    _to_input_error(config.validate)
+    if int(delay_samples) != delay_samples or delay_samples < 1:
+        raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}")
+    for nm, v in (("snr_ref_db", snr_ref_db), ("snr_err_db", snr_err_db)):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            raise InputError(f"{nm} must be a number or inf, got {v}")
+    if abs(drive.fs_hz - plant.fs_hz) > 1e-9 * plant.fs_hz:
+        raise InputError(f"the drive's fs_hz {drive.fs_hz} differs from the plant's {plant.fs_hz}")
+    if drive.d.shape[1] != len(plant.disturbance_inputs):
+        raise InputError(f"the drive has {drive.d.shape[1]} disturbance channel(s), the plant "
+                         f"{len(plant.disturbance_inputs)} disturbance input(s)")
+    harm = np.asarray(config.harmonics, dtype=float)
+    drive.check_lines(harm)
+    J, K = len(plant.actuator_inputs), len(plant.error_outputs)
+    f_sat = _per_actuator("f_sat_n", f_sat_n, J, math.inf)
+    if not np.all(f_sat > 0):
+        raise InputError(f"f_sat_n must be > 0 (inf = no saturation), got {f_sat_n}")
+    betas = _per_actuator("leaks", leaks, J, config.leak)
+    if not np.all(np.isfinite(betas) & (betas >= 0)):
+        raise InputError(f"leaks: every beta_j must be finite and >= 0, got {leaks}")
+    kp_, s_lo, s_hi, vwins = _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v)
+    kernel = kernel or loop_kernel
+    fs = plant.fs_hz
+    N = drive.n_samples
+    base = drive.base_hz
+    f_end = float(base[-1])
+    nh = len(harm)
+    model = config.model
+    dc = int(delay_samples)
+    arr = loop_arrays(plant, displacement_outputs, drive.tones, base if not drive.constant_speed else float(base[0]))
+    if not np.all(1.0 + kp_ * np.diag(arr.dxu) > 0):
+        raise InputError("the stack stiffness and the plant's displacement feedthrough give 1 + K_p x_f <= 0")
+    tail_n = int(round((tail_s if tail_s is not None else max(0.2 * (N - 1) / fs, 0.05)) * fs))
+    tail_n = min(max(tail_n, 1), N)
+    n_tail = N - tail_n
+    nb = max(int(round(fs * 0.005)), 1)
+    dec = 1 if full_records else max(int(math.ceil(N / max_history)), 1)
+    phase = np.ascontiguousarray(drive.phase_rad)
+    xref = np.zeros(0) if drive.xref is None else np.ascontiguousarray(drive.xref)
+    empty_j = np.zeros((0, J))
+
+    def settings(**kw):
+        base_kw = dict(form=FORM_OFF, taps=1, normalized=False, shat_fir=False, id_mode=0, n_on=N, n_tail=n_tail,
+                       dec=dec, lc_block=nb, w_dec=0, delay=dc, mu=0.0, leak=np.ones(J), eps=1.0, mu_id=0.0,
+                       mu_online=0.0, f_sat=np.full(J, math.inf), e_lim=math.inf, u_lim=math.inf, v_lim=False,
+                       kp=np.zeros(J), s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+        base_kw.update(kw)
+        return LoopSettings(**base_kw)
+
+    def signals(m1, m2, v):
+        return LoopSignals(d=drive.d, phase=phase, harm=harm, xref=xref, m1=m1, m2=m2, v=v)
+
+    # ---- open-loop pass: the uncontrolled error
+    no_model = LoopModel(g_re=np.zeros((K, J, nh, 1)), g_im=np.zeros((K, J, nh, 1)), shat=np.zeros((K, J, 1)),
+                         w0=np.zeros((J, 1)))
+    out0 = kernel(arr, signals(np.zeros((1, 0)), np.zeros((0, K)), empty_j), no_model, settings())
+    tail_d = out0[7]                                          # physical tail (K columns)
+    d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
+    d_peak = max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
+                 float(np.max(np.abs(tail_d))) if tail_n else 0.0, 1e-30)
+
+    # ---- the secondary paths and the controller's models
+    ss = np.random.SeedSequence([int(seed), 7])
+    s_m1, s_m2, s_v = [np.random.default_rng(s) for s in ss.spawn(3)]
+    f_lines = harm * f_end
+    om = 2 * np.pi * f_lines / fs
+    s_true = np.moveaxis(secondary_path(plant, f_lines, dc), 0, -1)       # (K, J, H)
+    M = int(model.fir_taps)
+    ir = impulse_responses(plant, max(M, 4096), dc)                       # (K, J, n)
+    pert = model.perturbation * np.exp(-1j * om * model.extra_delay)      # (H,)
+    g = s_true * pert
+    n_on, id_mode, shat_fir = 0, 0, False
+    v = empty_j
+    shat0 = np.zeros((K, J, M))
+    if model.kind in ID_KINDS:
+        id_mode, shat_fir = ID_KINDS[model.kind], True
+        n_on = int(round(model.id_duration_s * fs))
+        if n_on >= N - tail_n:
+            raise InputError(f"model id_duration_s={model.id_duration_s} leaves no time for control before the tail")
+        probe = model.probe_rms
+        if probe is None:   # probe response at the sensors probe_snr_db above the disturbance
+            probe = math.sqrt(float(np.max(d_power)) * 10 ** (model.probe_snr_db / 10)) / max(
+                float(np.max(np.linalg.norm(ir, axis=2))), 1e-300)
+        v = probe * s_v.standard_normal((N, J))
+        if model.kind == "identified":
+            v[n_on:] = 0.0
+        else:
+            v[n_on:] *= 0.1   # auxiliary noise during control: -20 dB of the probe
+    elif config.form == "fir":
+        shat_fir = True
+        for k in range(K):
+            for j in range(J):
+                ir_m = np.concatenate([np.zeros(model.extra_delay), ir[k, j]])[:M] * (1 + model.gain_error)
+                shat0[k, j] = fir_matching(ir_m, M, om, g[k, j])
+    if config.form == "fir" and model.kind not in ID_KINDS:
+        g_est = np.stack([np.stack([fir_response(shat0[k, j], om) for j in range(J)]) for k in range(K)])
+    else:
+        g_est = g   # identified models are judged by the exact model's bound (they approximate it)
+    g_run = g_est[..., None]                                               # (K, J, H, 1)
+    runup = not drive.constant_speed
+    bound_f = [f_end]
+    tracking = "constant speed"
+    if runup:
+        bound_f = list(np.linspace(float(base.min()), float(base.max()), 5))
+        tracking = "final"
+        if track_model and config.form == "narrowband" and model.kind in ("exact", "perturbed"):
+            grid = np.linspace(float(base.min()), float(base.max()), 2001)
+            g_run = np.empty((K, J, nh, N), complex)
+            for hi_, hk in enumerate(harm):
+                sg = np.moveaxis(secondary_path(plant, hk * grid, dc), 0, -1)   # (K, J, n_grid)
+                sg = sg * model.perturbation * np.exp(-2j * np.pi * hk * grid / fs * model.extra_delay)
+                for k in range(K):
+                    for j in range(J):
+                        g_run[k, j, hi_] = (np.interp(base, grid, sg[k, j].real)
+                                            + 1j * np.interp(base, grid, sg[k, j].imag))
+            tracking = "instantaneous"
+
+    # ---- noise
+    ref_ch = 1 if config.form == "fir" else 2 * nh
+    ref_power = nh / 2.0 if config.form == "fir" else 0.5
+    if drive.xref is not None:
+        ref_power = float(np.mean(xref ** 2))
+    m1_rms = noise_rms_for_snr(ref_power, snr_ref_db)
+    m1 = m1_rms * s_m1.standard_normal((ref_ch, N)) if m1_rms > 0 else np.zeros((1, 0))
+    m2_rms = np.array([noise_rms_for_snr(float(p), snr_err_db) for p in d_power])
+    m2 = (s_m2.standard_normal((N, K)) * m2_rms[None, :]) if np.any(m2_rms > 0) else np.zeros((0, K))
+
+    # ---- step size (a run-up: the smallest bound over 5 frequencies of the ramp)
+    bound = None
+    try:
+        for fb in bound_f:
+            gb = g_est
+            if g_run.shape[3] > 1:
+                k_n = int(np.argmin(np.abs(base - fb)))
+                gb = g_run[..., k_n]
+            b = stability_bound(plant, arr, config, fb, dc, shat_gains=gb, method=bound_method,
+                                ref_noise_power=(m1_rms ** 2 if config.form == "fir" else 0.0))
+            if bound is None or b.mu_max < bound.mu_max:
+                bound = b
+    except StabilityError:
+        bound = None
+        if check_stability:
+            raise
+    mu = config.mu
+    if mu is None:
+        if bound is None:
+            raise StabilityError("no stable default mu: the model phase error is >= 90 deg")
+        mu = bound.mu_default
+    elif check_stability and bound is not None and mu > bound.mu_max:
+        raise StabilityError(f"mu={mu:.4g} exceeds the stability bound mu_max={bound.mu_max:.4g} ({bound.rule})")
+
+    form = FORM_FIR if config.form == "fir" else FORM_NB
+    L = int(config.taps) if form == FORM_FIR else 1
+    nw = L if form == FORM_FIR else 2 * nh
+    w0 = np.zeros((J, nw))
+    if initial_weights is not None:
+        w0 = np.asarray(initial_weights, dtype=float)
+        if w0.ndim == 1 and J == 1:
+            w0 = w0[None, :]
+        if w0.shape != (J, nw) or not np.all(np.isfinite(w0)):
+            raise InputError(f"initial_weights: expected finite ({J}, {nw}) (actuators x "
+                             f"{'taps' if form == FORM_FIR else '2 x harmonics'}), got {np.shape(initial_weights)}")
+        w0 = np.ascontiguousarray(w0)
+    # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it
+    f_req = d_peak / max(float(np.min(np.abs(s_true))), 1e-300)
+    if np.any(kp_ > 0):   # a clamped stack can demand |F| up to K_p (|x_r| + d33 |V|)
+        f_req = max(f_req, float(np.max(kp_ * (1e3 * np.maximum(np.abs(np.where(kp_ > 0, s_lo, 0.0)),
+                                                               np.abs(np.where(kp_ > 0, s_hi, 0.0)))) + 1e-3)))
+    st = settings(form=form, taps=L, normalized=bool(config.normalized), shat_fir=shat_fir, id_mode=id_mode,
+                  n_on=n_on, w_dec=int(weight_history), mu=float(mu), leak=1.0 - float(mu) * betas,
+                  eps=float(config.eps), mu_id=float(model.id_mu),
+                  mu_online=float(model.online_mu if model.kind == "online" else model.id_mu),
+                  f_sat=f_sat, e_lim=1e3 * d_peak + 10 * (float(np.max(m2_rms)) * 6), u_lim=1e6 * f_req + 1e-300,
+                  v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo, s_hi=s_hi)
+    mo = LoopModel(g_re=np.ascontiguousarray(g_run.real), g_im=np.ascontiguousarray(g_run.imag),
+                   shat=np.ascontiguousarray(shat0), w0=w0)
+    out = kernel(arr, signals(m1, m2, v), mo, st)
+    return metrics.assemble(
+        plant=plant, arrays=arr, drive=drive, config=config, out=out, out0=out0, mu=float(mu), bound=bound,
+        n_on=n_on, n_tail=n_tail, tail_n=tail_n, dec=dec, nb=nb, delay=dc, f_sat=f_sat, windows=vwins,
+        kp=kp_, s_lo=s_lo, s_hi=s_hi, m1_rms=m1_rms, m2_rms=m2_rms, m2=m2, g_est=g_est, tracking=tracking,
+        betas=betas)

@@ -1,0 +1,110 @@
+"""Path responses of a loop plant (:class:`plant.loop.Plant`), as the controller sees them.
+
+* secondary path S_kj(e^{jwT}) = e^{-j w T D_c} H_kj(e^{jwT}): actuator command j (held) -> error k,
+  with the computational delay D_c; [error unit per actuator unit];
+* primary path: disturbance tone -> error (the exact continuous-tone response);
+* impulse responses of S (FIR models);
+* the dense state matrix of the narrowband loop (plant + delay + two-weight notch), the reference of
+  the fast crossing bound in :mod:`controllers.stability` and the base of the noise theory.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def secondary_path(plant, f_hz, delay_samples: int = 1) -> np.ndarray:
+    """S (n_f, K, J), complex: the ZOH response of the error outputs to the actuator inputs, delayed."""
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    h = plant.frequency_response(f, inputs=list(plant.actuator_inputs), outputs=list(plant.error_outputs))
+    return h * np.exp(-2j * np.pi * f / plant.fs_hz * delay_samples)[:, None, None]
+
+
+def primary_path(plant, f_hz) -> np.ndarray:
+    """(n_f, K, nd), complex: the sampled error response to a continuous tone on each disturbance input."""
+    return plant.tone_response(np.atleast_1d(f_hz), inputs=list(plant.disturbance_inputs),
+                               outputs=list(plant.error_outputs))
+
+
+def impulse_responses(plant, n_taps: int, delay_samples: int = 1) -> np.ndarray:
+    """(K, J, n_taps): impulse response of each secondary path S_kj = z^{-D_c} H_kj."""
+    K, J = len(plant.error_outputs), len(plant.actuator_inputs)
+    out = np.zeros((K, J, int(n_taps)))
+    for k, o in enumerate(plant.error_outputs):
+        for j, i in enumerate(plant.actuator_inputs):
+            out[k, j] = plant.impulse_response(int(n_taps), i, o, delay_samples)
+    return out
+
+
+def siso_arrays(arrays, k: int = 0, j: int = 0):
+    """The plain arrays of the path j -> k for :mod:`controllers.stability`: (a11, a12, a21, a22,
+    g1, g2, b_act, hq, hqd, d_f) with the block input written as (g1, g2) = the ZOH gains and b_act a
+    0/1 mask of the blocks the actuator drives."""
+    a = arrays.a
+    b0, b1 = arrays.bu[j, 0], arrays.bu[j, 1]
+    mask = ((b0 != 0) | (b1 != 0)).astype(float)
+    return (a[0], a[1], a[2], a[3], b0, b1, mask, arrays.ce[k, 0], arrays.ce[k, 1], float(arrays.deu[k, j]))
+
+
+def notch_loop_matrix(arrays, omegas_rad, shat_gains, mu: float, delay_samples: int = 1, k: int = 0,
+                      j: int = 0) -> np.ndarray:
+    """State matrix of "plant + delay + real two-weight narrowband FxLMS" on the path j -> k.
+
+    With a tonal reference the two-weight controller is exactly the LTI filter (adaptive notch)
+    G(z) = U/E = -mu [Re(conj(Shat) p) z - Re(Shat)] / (z^2 - 2 cos(w) z + 1), p = e^{jw}, per
+    harmonic; the loop is LTI and stable iff this matrix has spectral radius < 1. Blocks the error
+    cannot see or the actuator cannot drive are left out. State order: block states (first
+    components, then second), the delay line z_1..z_D (f = z_D), two notch states per harmonic."""
+    a = arrays.a
+    b0, b1 = arrays.bu[j, 0], arrays.bu[j, 1]
+    c0, c1 = arrays.ce[k, 0], arrays.ce[k, 1]
+    keep = ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0))
+    n = int(keep.sum())
+    D = int(delay_samples)
+    om = np.atleast_1d(omegas_rad)
+    shg = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
+    nh = len(om)
+    ns = 2 * n + D + 2 * nh
+    A = np.zeros((ns, ns))
+    idx = np.arange(n)
+    A[idx, idx] = a[0][keep]
+    A[idx, n + idx] = a[1][keep]
+    A[n + idx, idx] = a[2][keep]
+    A[n + idx, n + idx] = a[3][keep]
+    iz = 2 * n
+    A[idx, iz + D - 1] = b0[keep]
+    A[n + idx, iz + D - 1] = b1[keep]
+    for m in range(1, D):
+        A[iz + m, iz + m - 1] = 1.0
+    C = np.concatenate([c0[keep], c1[keep]])
+    dfe = float(arrays.deu[k, j])
+    ig = iz + D
+    for h in range(nh):
+        p = np.exp(1j * om[h])
+        r = ig + 2 * h
+        A[r, r] = 2 * np.cos(om[h])
+        A[r, r + 1] = -1.0
+        A[r + 1, r] = 1.0
+        A[r, :2 * n] += C
+        A[r, iz + D - 1] += dfe
+        A[iz, r] = -mu * np.real(np.conj(shg[h]) * p)
+        A[iz, r + 1] = mu * np.real(shg[h])
+    return A
+
+
+def notch_output_rows(arrays, n_harm: int, delay_samples: int = 1, k: int = 0, j: int = 0):
+    """(c_y, b_sensor, b_command) of :func:`notch_loop_matrix`'s state: the physical error output row,
+    and the input columns of sensor noise (into every notch) and of command noise (into the delay line)."""
+    b0, b1 = arrays.bu[j, 0], arrays.bu[j, 1]
+    c0, c1 = arrays.ce[k, 0], arrays.ce[k, 1]
+    keep = ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0))
+    n = int(keep.sum())
+    D = int(delay_samples)
+    ns = 2 * n + D + 2 * n_harm
+    cy = np.zeros(ns)
+    cy[:n], cy[n:2 * n] = c0[keep], c1[keep]
+    cy[2 * n + D - 1] += float(arrays.deu[k, j])
+    bs = np.zeros(ns)
+    bs[2 * n + D + 2 * np.arange(n_harm)] = 1.0
+    bc = np.zeros(ns)
+    bc[2 * n] = 1.0
+    return cy, bs, bc
