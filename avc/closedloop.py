@@ -725,7 +725,7 @@ class ClosedLoopResult:
     attenuation_db: list
     rms_uncontrolled_m_s2: float
     rms_residual_m_s2: float
-    converged_s: float | None
+    converged_s: float | None           # max over the controlled lines of converged_s_per_harmonic (None if any is)
     force_amp_n: list
     force_phase_rad: list
     force_peak_n: float
@@ -740,6 +740,14 @@ class ClosedLoopResult:
     saturation: list = field(default_factory=list)   # which limits bit: "force", "voltage"
     model_tracking: str = "constant speed"            # run-up model: "instantaneous" or "final"
     mesh_hz_start: float | None = None                # first mesh frequency [Hz] (run-up: != mesh_hz)
+    converged_s_per_harmonic: list = field(default_factory=list)   # [s] from control on, None = not converged
+    convergence_rule: str = ""                        # how converged_s was decided (see _line_convergence)
+    not_converged_why: list = field(default_factory=list)   # per harmonic: None or the reason
+    saturated_at_end: list = field(default_factory=list)    # limits that still clamp in the final segment
+    residual_before_stop_db: list | None = None       # diverged: line levels of the samples before the stop
+    line_floor_db: list = field(default_factory=list) # expected noise level of one envelope window per line
+    residual_floor: str = ""                          # "sensor noise" or "numerical (no sensor noise)"
+    residual_floor_db: list = field(default_factory=list)   # predicted noise floor of residual_db (same window)
     # histories
     t_dec_s: np.ndarray = field(repr=False, default=None)
     e_dec: np.ndarray = field(repr=False, default=None)
@@ -754,6 +762,8 @@ class ClosedLoopResult:
     tail_phase_rad: np.ndarray = field(repr=False, default=None)
     tail_e_uncontrolled: np.ndarray = field(repr=False, default=None)
     tail_e_measured: np.ndarray = field(repr=False, default=None)
+    line_t_s: np.ndarray = field(repr=False, default=None)     # envelope window centres [s]
+    line_db: np.ndarray = field(repr=False, default=None)      # (H, K) physical line level per window [dB re 1 m/s^2]
     weights: np.ndarray = field(repr=False, default=None)
     shat: np.ndarray = field(repr=False, default=None)
 
@@ -794,24 +804,208 @@ def _db(a):
     return 20.0 * np.log10(np.maximum(np.abs(a), 1e-300))
 
 
-def _convergence_time(lc_db: np.ndarray, t: np.ndarray, t_on: float, n_final: int, k: int = 5):
-    """Time (from control on) at which the smoothed learning curve (moving mean of the block mean
-    squares over ``k`` blocks) first comes within 1 dB of the final residual (its mean over the
-    last ``n_final`` blocks). None if the end is not flat (the last two ``n_final`` windows differ by
-    more than 1 dB) or the curve never gets there."""
-    if len(lc_db) < 2 * n_final + k:
-        return None
-    pw = 10 ** (lc_db / 10)
-    sm = 10 * np.log10(np.convolve(pw, np.ones(k) / k, mode="valid"))
-    ts = t[k - 1:]
-    final = 10 * np.log10(np.mean(pw[-n_final:]))
-    prev = 10 * np.log10(np.mean(pw[-2 * n_final:-n_final]))
-    if abs(final - prev) > 1.0:
-        return None
-    ok = np.nonzero((sm <= final + 1.0) & (ts >= t_on))[0]
-    if len(ok) == 0:
-        return None
-    return float(max(ts[ok[0]] - t_on, 0.0))
+CONV_TOL_DB = 1.0        # a converged line stays within this of its final level
+FLOOR_MARGIN_DB = 10.0   # one DFT bin of noise exceeds its mean by 10 dB with probability e^-10
+AT_FLOOR_DB = 3.0        # a final level within 3 dB of the expected noise level is "at the floor"
+RESOLUTION_DB = 100.0    # noise-free: a line 100 dB below its uncontrolled level counts as settled
+CONVERGENCE_RULE = (
+    "per controlled line: the physical housing line amplitude over consecutive windows of whole mesh periods "
+    f"(single-bin DFT of the decimated record); converged at the first window centre after which every window "
+    f"stays within {CONV_TOL_DB:g} dB of the final level (power mean of the last 10 % of the windows, >= 3), or, "
+    f"when the final level is at the floor (within {AT_FLOOR_DB:g} dB of the expected noise level of one window, "
+    f"or {RESOLUTION_DB:g} dB below the uncontrolled line without noise), below that floor + {FLOOR_MARGIN_DB:g} dB "
+    f"(resp. {RESOLUTION_DB:g} dB below the uncontrolled line); the settled stretch "
+    f"must start before the final 10 %; and only if the line attenuation exceeds {CONV_TOL_DB:g} dB and no "
+    "actuator limit clamps in the final 10 % of the run")
+
+
+def _check_controlled_lines(exc: MeshExcitation, harmonics, fs_hz: float) -> None:
+    """Refuse a controlled harmonic that carries no disturbance: zero TE there, or at/above fs/2."""
+    te = {int(h): float(a) for h, a in zip(exc.harmonics, exc.te_amp_m)}
+    f_top = float(np.max(exc.mesh_hz))
+    for h in harmonics:
+        h = int(h)
+        if h * f_top >= fs_hz / 2:
+            raise InputError(f"harmonic {h}: {h} x mesh = {h * f_top:.6g} Hz is at or above fs/2 = {fs_hz / 2:.6g} Hz; "
+                             "the sampled loop cannot see that line (lower --harmonics or --mesh-hz)")
+        if te.get(h, 0.0) == 0.0:
+            raise InputError(f"harmonic {h}: the transmission error has no component there (time.te_harmonics_m "
+                             f"gives {te.get(h, 0.0):g} m), so the line carries no disturbance to control; "
+                             "control only harmonics the TE excites")
+
+
+def line_envelope(x: np.ndarray, phase: np.ndarray, harmonics, periods: int):
+    """Complex line amplitudes of ``x`` over consecutive windows of ``periods`` whole mesh periods.
+
+    ``phase`` is the mesh phase at each sample of ``x`` (harmonic h at h * phase). Window m holds the
+    samples whose phase lies in [2 pi periods m, 2 pi periods (m + 1)) from the first sample (a run-up's
+    windows shrink with its period). Returns (start, stop) sample indices (K,) each and X (H, K),
+    X_h = (2/n) sum x e^{-j h phase} over the window."""
+    x = np.asarray(x, dtype=float)
+    phase = np.asarray(phase, dtype=float)
+    cyc = (phase - phase[0]) / (2 * np.pi * int(periods))
+    n_win = int(np.floor(cyc[-1] + 1e-12)) if len(cyc) else 0
+    if n_win < 1:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros((len(harmonics), 0), complex)
+    b = np.searchsorted(cyc, np.arange(n_win + 1) - 1e-9)
+    b[-1] = min(b[-1], len(x))
+    start, stop = b[:-1], b[1:]
+    keep = stop > start
+    start, stop = start[keep], stop[keep]
+    h = np.asarray(harmonics, dtype=float)[:, None]
+    z = x[None, :] * np.exp(-1j * h * phase[None, :])
+    X = np.add.reduceat(z, start, axis=1)
+    # reduceat sums to the next start; the last window ends at stop[-1], not at len(x)
+    X[:, -1] = z[:, start[-1]:stop[-1]].sum(axis=1)
+    return start, stop, 2.0 * X / (stop - start)[None, :]
+
+
+def _line_convergence(t_c, lvl_db, floor_db, unc_db, att_db, t_on: float, clamped_at_end: list,
+                      tol_db: float = CONV_TOL_DB, final_frac: float = 0.1, settle_db=None):
+    """Per line: (converged_s or None, None or the reason), by :data:`CONVERGENCE_RULE`.
+
+    t_c (K,) window centres [s]; lvl_db (H, K) line level per window; floor_db (H,) the settled-at-floor
+    test per line (final level <= floor_db: at the floor); settle_db (H,) the level below which a window
+    then counts as settled (default floor_db); unc_db, att_db (H,)."""
+    settle_db = floor_db if settle_db is None else settle_db
+    t_c = np.asarray(t_c, dtype=float)
+    lvl_db = np.atleast_2d(np.asarray(lvl_db, dtype=float))
+    K = lvl_db.shape[1]
+    out = []
+    n_f = max(int(round(final_frac * K)), 3)
+    for h in range(lvl_db.shape[0]):
+        if clamped_at_end:
+            out.append((None, f"held by the {' and '.join(clamped_at_end)} limit (it still clamps at the end)"))
+            continue
+        if not att_db[h] > tol_db:
+            out.append((None, f"line attenuation {att_db[h]:.1f} dB (<= {tol_db:g} dB): nothing to converge to"))
+            continue
+        if K < n_f + 2:
+            out.append((None, f"run too short for the envelope ({K} windows)"))
+            continue
+        lv = lvl_db[h]
+        final = 10 * np.log10(np.mean(10 ** (lv[-n_f:] / 10)))
+        at_floor = final <= floor_db[h]
+        settled = np.abs(lv - final) <= tol_db
+        if at_floor:
+            settled |= lv <= settle_db[h]
+        bad = np.flatnonzero(~settled)
+        first = 0 if len(bad) == 0 else int(bad[-1]) + 1
+        if first > K - n_f:
+            out.append((None, f"still moving at the end (line level {final:.1f} dB, not within {tol_db:g} dB of it "
+                              "over the final 10 % of the run)"))
+            continue
+        out.append((float(max(t_c[first] - t_on, 0.0)), None))
+    return out
+
+
+def _clamps_in(tail_f, tail_x, te_next, dsc, f_sat_n, vwin, n_from: int) -> list:
+    """Which limits clamp at any sample from ``n_from`` of the tail (force, voltage), reconstructed from
+    the recorded force and actuator displacement (the kernel's clamp conditions, to 1e-9)."""
+    out = []
+    f = np.asarray(tail_f[n_from:])
+    if math.isfinite(f_sat_n) and len(f) and np.any(np.abs(f) >= f_sat_n * (1 - 1e-9)):
+        out.append("force")
+    kp, s_lo, s_hi = vwin
+    if kp > 0 and len(f):
+        x = np.asarray(tail_x[n_from:])
+        # window on x_r(n) (start of the hold) and on the modal part of x_r(n+1) (end of the hold)
+        x_next = np.empty_like(x)
+        x_next[:-1] = x[1:] - dsc[2] * te_next[n_from + 1:n_from + len(x)] - dsc[3] * f[1:]
+        x_next[-1] = x[-1]
+        span = kp * max(abs(s_lo), abs(s_hi))
+        hit = np.zeros(len(f), bool)
+        for xx in (x, x_next):
+            g = f + kp * xx
+            hit |= (g >= kp * s_hi - 1e-9 * span) | (g <= kp * s_lo + 1e-9 * span)
+        if np.any(hit):
+            out.append("voltage")
+    return out
+
+
+def _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est, m1_rms, m2_rms, f_sat_n, vwin):
+    """Per-harmonic convergence from the line envelopes of the physical housing acceleration (the
+    recorded measured error minus the drawn sensor noise), the verdict, and the floor labels."""
+    fs = res.fs_hz
+    nh = len(harm)
+    res.convergence_rule = CONVERGENCE_RULE
+    res.residual_floor = "sensor noise" if m2_rms > 0 else "numerical (no sensor noise)"
+    if m1_rms > 0:
+        res.residual_floor = ("sensor and reference noise" if m2_rms > 0 else "reference noise")
+    if res.diverged:
+        res.converged_s, res.converged_s_per_harmonic = None, [None] * nh
+        res.not_converged_why = ["diverged"] * nh
+        res.line_t_s, res.line_db = np.zeros(0), np.zeros((nh, 0))
+        res.verdict = (f"diverged at t = {res.diverged_at_s:.4f} s (the error or the command left the guard band); "
+                       "no residual or attenuation figure")
+        return
+    n_dec = len(res.e_dec)
+    idx = np.arange(n_dec) * dec
+    y = np.asarray(e_dec[:n_dec], dtype=float) - (m2[idx] if len(m2) else 0.0)
+    ph = phase[idx]
+    f_mesh = res.mesh_hz
+    T_w = min(max(res.duration_s / 200.0, 2e-3), 20e-3)
+    periods = max(int(round(T_w * f_mesh)), 1, int(math.ceil(8 * dec * f_mesh / fs)))
+    start, stop, X = line_envelope(y, ph, harm, periods)
+    lvl = _db(X)
+    t_c = (start + stop - 1) / 2.0 * dec / fs
+    n_w = float(np.mean(stop - start)) if len(start) else 1.0
+    # expected noise power of one window's bin of the physical line (per unit: (m/s^2)^2)
+    floor_p = np.zeros(nh)
+    tail_p = np.zeros(nh)
+    n_tw = _tail_window(len(res.tail_e), fs, f_mesh)
+    if m2_rms > 0 or m1_rms > 0:
+        exact = config.form == "narrowband" and exc.constant_speed and config.model.kind in ("exact", "perturbed")
+        om = 2 * np.pi * harm * f_mesh / fs
+        for h in range(nh):
+            p = None
+            if exact:
+                try:
+                    p = [0.0, 0.0]
+                    for j, (nn, st) in enumerate(((int(round(n_w)), dec), (n_tw, 1))):
+                        if m2_rms > 0:
+                            p[j] += m2_rms ** 2 * line_noise_power(lp, om, g_est, res.mu, res.delay_samples, nn,
+                                                                   "sensor", h, stride=st)
+                        if m1_rms > 0:
+                            p[j] += (m1_rms ** 2 * float(np.sum(np.asarray(res.weights) ** 2))
+                                     * line_noise_power(lp, om, g_est, res.mu, res.delay_samples, nn, "command", h,
+                                                        stride=st))
+                except StabilityError:
+                    p = None
+            if p is None:   # the white bound: all the off-line power of the physical tail in the bin
+                yt = np.asarray(res.tail_e) - sum(
+                    (line_amplitudes(res.tail_e, res.tail_phase_rad, [k])[0] * np.exp(1j * k * res.tail_phase_rad)).real
+                    for k in exc.harmonics)
+                p = [4.0 * float(np.mean(yt ** 2)) / n_w, 4.0 * float(np.mean(yt ** 2)) / n_tw]
+            floor_p[h], tail_p[h] = p
+    unc = np.asarray(res.uncontrolled_db)
+    floor_db = 10 * np.log10(np.maximum(floor_p, 1e-300))
+    at_floor = np.maximum(floor_db + AT_FLOOR_DB, unc - RESOLUTION_DB)
+    settle = np.maximum(floor_db + FLOOR_MARGIN_DB, unc - RESOLUTION_DB)
+    n_tail0 = int(round(res.tail_t_s[0] * fs)) if len(res.tail_t_s) else 0
+    final_n = max(int(round(0.1 * res.duration_s * fs)), 1)
+    n_from = max(len(res.tail_f) - final_n, 0)
+    te = np.asarray(exc.te_m)
+    te_next = te[n_tail0:] if n_tail0 < len(te) else np.zeros(len(res.tail_f))
+    clamped = _clamps_in(res.tail_f, res.tail_x, te_next, lp.dsc, f_sat_n, vwin, n_from)
+    res.saturated_at_end = clamped
+    per = _line_convergence(t_c, lvl, at_floor, unc, res.attenuation_db, res.control_on_s, clamped,
+                            settle_db=settle)
+    res.converged_s_per_harmonic = [c for c, _ in per]
+    res.not_converged_why = [w for _, w in per]
+    res.converged_s = (max(res.converged_s_per_harmonic) if all(c is not None for c in res.converged_s_per_harmonic)
+                       else None)
+    res.line_t_s, res.line_db = t_c, lvl
+    res.line_floor_db = [float(d) if p > 0 else None for d, p in zip(floor_db, floor_p)]
+    res.residual_floor_db = [10 * math.log10(p) if p > 0 else None for p in tail_p]
+    hk = [int(h) for h in harm]
+    if res.converged_s is not None:
+        each = ", ".join(f"h{k} {c:.4f} s" for k, c in zip(hk, res.converged_s_per_harmonic)) if nh > 1 else ""
+        res.verdict = (f"converged in {res.converged_s:.4f} s" + (f" ({each})" if each else "")
+                       + f" (line within {CONV_TOL_DB:g} dB of its final level or at the {res.residual_floor} floor)")
+    else:
+        why = "; ".join(f"h{k}: {w}" if nh > 1 else w for k, w in zip(hk, res.not_converged_why) if w)
+        res.verdict = f"not converged: {why}"
 
 
 # ----------------------------------------------------------------------------- public runner
@@ -872,6 +1066,7 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
         v_window_v = vw
     if abs(exc.fs_hz - dp.fs_hz) > 1e-9 * dp.fs_hz:
         raise InputError(f"excitation fs_hz {exc.fs_hz} differs from the plant's {dp.fs_hz}")
+    _check_controlled_lines(exc, config.harmonics, dp.fs_hz)
     kernel = kernel or _closed_loop_kernel
     lp = loop_plant(dp, te_input, actuator_input, error_output, actuator_output)
     fs = dp.fs_hz
@@ -1014,6 +1209,8 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
     res.voltage_clamped_samples = int(n_sat[1])
     res.saturated = bool(res.saturated or n_sat[0] > 0 or n_sat[1] > 0)
     res.saturation = [nm_ for nm_, c in (("force", n_sat[0]), ("voltage", n_sat[1])) if c > 0]
+    _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est, m1_rms, m2_rms, f_sat_n,
+                  (kp_, s_lo, s_hi))
     if res.saturation:
         lim = []
         if n_sat[0] > 0:
@@ -1058,6 +1255,7 @@ def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm,
             rms_res = float(np.sqrt(np.mean(seg ** 2))) if n_dec else rms_unc
             res_amp = np.abs(unc) * rms_res / max(rms_unc, 1e-300)
         res_db = _db(res_amp)
+        before_stop_db = res_db.tolist()
         fa = np.zeros(len(harm), complex)
         xa = np.zeros(len(harm), complex)
         stroke = float(np.max(np.abs(x_dec[:n_dec]))) if n_dec else 0.0
@@ -1074,20 +1272,22 @@ def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm,
         xd = tail_x - np.polyval(np.polyfit(tt, tail_x, 1), tt) if len(tail_x) > 2 else tail_x
         stroke = float(np.max(np.abs(xd))) if len(xd) else 0.0
         f_peak = float(np.max(np.abs(tail_f))) if len(tail_f) else 0.0
-        n_final = max(int(0.1 * len(lc_db)), 3)
-        conv = _convergence_time(lc_db, lc_t, t_on, n_final, k=5)
-        if conv is None:
-            verdict = "not converged within the run (learning curve still moving at the end)"
-        else:
-            verdict = f"converged in {conv:.4f} s"
+        conv = None
+        verdict = ""   # set from the line envelopes by _line_verdict
+        before_stop_db = None
     unc_db = _db(unc)
-    att = unc_db - res_db
+    att = (unc_db - res_db).tolist()
+    res_list = res_db.tolist()
+    if diverged:   # a diverged run has no residual or attenuation figure (the levels before it stopped aside)
+        att = [None] * len(harm)
+        res_list = [None] * len(harm)
     saturated = bool(math.isfinite(f_sat_n) and f_peak >= f_sat_n * (1 - 1e-12))
     return ClosedLoopResult(
         fs_hz=fs, delay_samples=dc, duration_s=N / fs, mesh_hz=mesh_hz, harmonics=tuple(int(h) for h in harm),
         form=config.form, model=config.model.kind, mu=float(mu), mu_max=None if bound is None else bound.mu_max,
         diverged=diverged, diverged_at_s=(n_done / fs) if diverged else None, verdict=verdict,
-        uncontrolled_db=unc_db.tolist(), residual_db=res_db.tolist(), attenuation_db=att.tolist(),
+        uncontrolled_db=unc_db.tolist(), residual_db=res_list, attenuation_db=att,
+        residual_before_stop_db=before_stop_db,
         rms_uncontrolled_m_s2=rms_unc, rms_residual_m_s2=rms_res, converged_s=conv,
         force_amp_n=np.abs(fa).tolist(), force_phase_rad=np.angle(fa).tolist(), force_peak_n=f_peak,
         stroke_m=stroke, stroke_amp_m=np.abs(xa).tolist(), xr_amp_m=np.abs(xa).tolist(),
@@ -1100,7 +1300,7 @@ def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm,
 # ----------------------------------------------------------------------------- noise at the line
 
 def line_noise_power(lp: LoopPlant, omegas_rad, shat_gains, mu: float, delay_samples: int, n_window: int,
-                     inject: str = "sensor", harmonic_index: int = 0) -> float:
+                     inject: str = "sensor", harmonic_index: int = 0, stride: int = 1) -> float:
     """Expected single-bin DFT power E|X_h|^2, X_h = (2/N) sum_n y(n) e^{-j w_h n} over ``n_window`` = N
     samples, of the PHYSICAL housing acceleration y [m/s^2] when unit-variance white noise drives the
     converged narrowband loop (the exact LTI notch-filter model of :func:`narrowband_loop_matrix`):
@@ -1113,7 +1313,8 @@ def line_noise_power(lp: LoopPlant, omegas_rad, shat_gains, mu: float, delay_sam
       through S AND is then suppressed by the loop's own sensitivity at the line.
 
     Exact for the sensor case (the loop is LTI); for the command case the m1 terms of the weight
-    update are neglected (second order in the noise). E|X|^2 = (4/N^2) [N R(0) + 2 sum_{m=1}^{N-1}
+    update are neglected (second order in the noise). ``stride`` > 1: the DFT of the record kept every
+    ``stride``-th sample (n_window of those), R(m stride) and cos(w_h stride m) in the sum. E|X|^2 = (4/N^2) [N R(0) + 2 sum_{m=1}^{N-1}
     (N - m) R(m) cos(w_h m)] with R the output autocovariance from the discrete Lyapunov equation.
     Units: (m/s^2)^2 per unit noise variance ((m/s^2)^2 for m2, N^2 or (N m)^2 for the command)."""
     from scipy.linalg import solve_discrete_lyapunov
@@ -1140,11 +1341,13 @@ def line_noise_power(lp: LoopPlant, omegas_rad, shat_gains, mu: float, delay_sam
         b[iz] = 1.0
     Pss = solve_discrete_lyapunov(A, np.outer(b, b))
     N = int(n_window)
+    st = int(stride)
+    As = A if st == 1 else np.linalg.matrix_power(A, st)
     v = Pss @ cy
     r0 = float(cy @ v)
     acc = N * r0
-    w0 = float(om[harmonic_index])
+    w0 = float(om[harmonic_index]) * st
     for m in range(1, N):
-        v = A @ v
+        v = As @ v
         acc += 2.0 * (N - m) * float(cy @ v) * math.cos(w0 * m)
     return 4.0 * acc / (N * N)
