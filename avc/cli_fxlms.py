@@ -20,6 +20,7 @@ CONCEPTS = ("c1_torque", "c1_force", "c2", "c3", "c4")
 TORQUE = ("c1_torque", "c2")
 STACK = ("c3", "c4")
 MODEL_KINDS = ("exact", "identified", "online")
+DEFAULT_SNR_ERR_DB = 40.0     # error-sensor SNR of a default `avc fxlms` run, the same as `avc compare`
 
 
 def _float_arg(text):
@@ -62,9 +63,10 @@ def register(sub) -> None:
                         "instead of refusing it (default off: refuse with exit 2)")
     p.add_argument("--snr-ref-db", type=_float_arg, default=math.inf,
                    help="reference SNR [dB]: tonal reference power / white noise power (default inf = none)")
-    p.add_argument("--snr-err-db", type=_float_arg, default=math.inf,
-                   help="error-sensor SNR [dB]: uncontrolled disturbance power / white noise power "
-                        "(default inf = none)")
+    p.add_argument("--snr-err-db", type=_float_arg, default=DEFAULT_SNR_ERR_DB,
+                   help="error-sensor SNR [dB]: uncontrolled disturbance power / white noise power (default "
+                        f"{DEFAULT_SNR_ERR_DB:g}, as avc compare; inf = no sensor noise, the residual is then the "
+                        "numerical floor)")
     p.add_argument("--force-limit-n", type=_float_arg, default=math.inf,
                    help="actuator saturation: |F_r| <= limit [N; for c1_torque and c2 the limit is on the "
                         "torque, in N m] (default inf = ideal actuator)")
@@ -146,7 +148,12 @@ def fxlms_case(scn, concept: str, mesh_hz: float = 300.0, harmonics: int = 1, du
     form, model, delay_samples, mu, mu_max, attenuation_db, residual_db, uncontrolled_db (lists per
     harmonic, dB re 1 m/s^2 peak), force_n (steady amplitude per harmonic; torque as T/R_g),
     force_phase_deg, stroke_m, voltage_v, current_a, power_va, voltage_fd_v, td_vs_fd_db (null
-    without a stack), converged_s, diverged, diverged_at_s, verdict, within_limits, saturated,
+    without a stack), converged_s (overall: the last line to converge; None if any line did not),
+    converged_s_per_harmonic, not_converged_why (per harmonic), convergence_rule, saturated_at_end (limits
+    still clamping in the final 10 %), residual_floor ("sensor noise", or "numerical (no sensor noise)" when
+    snr_err_db is inf), residual_floor_db (the predicted noise floor of residual_db, per harmonic),
+    diverged, diverged_at_s (a diverged run has null residual_db and attenuation_db;
+    residual_before_stop_db holds the levels of the samples before the stop), verdict, within_limits, saturated,
     saturation (which limits bit), force_limit_n, voltage_limit_v, mesh_hz_end, model_tracking.
 
     ``force_limit_n`` [N, or N m for c1_torque/c2]: force clamp. ``voltage_limit_v`` [V] (c3, c4 only):
@@ -195,7 +202,11 @@ def fxlms_case(scn, concept: str, mesh_hz: float = 300.0, harmonics: int = 1, du
                force_reported_as="torque / R_g" if concept in TORQUE else "force",
                force_peak_n=r.force_peak_n * scale, stroke_m=r.stroke_m,
                voltage_v=None, current_a=None, power_va=None, voltage_fd_v=None, td_vs_fd_db=None,
-               converged_s=r.converged_s, diverged=r.diverged, diverged_at_s=r.diverged_at_s, verdict=r.verdict,
+               converged_s=r.converged_s, converged_s_per_harmonic=r.converged_s_per_harmonic,
+               not_converged_why=r.not_converged_why, convergence_rule=r.convergence_rule,
+               saturated_at_end=r.saturated_at_end, residual_floor=r.residual_floor,
+               residual_floor_db=r.residual_floor_db, residual_before_stop_db=r.residual_before_stop_db,
+               diverged=r.diverged, diverged_at_s=r.diverged_at_s, verdict=r.verdict,
                saturated=r.saturated, within_limits=bool(not r.diverged and not r.saturated))
     if concept in STACK and not r.diverged:
         hrr = plant.receptance(np.array(cfg.harmonics) * mesh_hz)[:, 1, 1]
@@ -229,8 +240,11 @@ def _write_files(d: Path, js, r):
     atomic_write_json(d / "fxlms.json", js)
     atomic_savez(d / "fxlms.npz", **r.histories())
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(r.lc_t_s, r.lc_db)
-    ax.set(xlabel="t [s]", ylabel="mean square error [dB re 1 (m/s^2)^2]", title=f"learning curve ({r.verdict})")
+    ax.plot(r.lc_t_s, r.lc_db_uncontrolled, color="grey", label="uncontrolled (same sensor noise)")
+    ax.plot(r.lc_t_s, r.lc_db, label="controlled")
+    ax.set(xlabel="t [s]", ylabel="measured error, mean square [dB re 1 (m/s^2)^2]")
+    ax.set_title(f"learning curve ({r.verdict[:80]})", fontsize=8)
+    ax.legend(fontsize=8)
     ax.grid(True)
     atomic_savefig(fig, d / "learning_curve.png", dpi=110)
     plt.close(fig)
@@ -245,11 +259,12 @@ def _write_files(d: Path, js, r):
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(7, 4))
     n = min(len(r.tail_e), 4096)
-    f, p0 = welch(r.tail_e_uncontrolled, fs=r.fs_hz, nperseg=n)
-    _, p1 = welch(r.tail_e, fs=r.fs_hz, nperseg=n)
-    ax.semilogy(f, p0, label="uncontrolled")
-    ax.semilogy(f, np.maximum(p1, 1e-300), label="controlled")
-    ax.set(xlabel="f [Hz]", ylabel="PSD [(m/s^2)^2/Hz]", title="housing acceleration (steady tail)")
+    f, p0 = welch(r.tail_e_uncontrolled_measured, fs=r.fs_hz, nperseg=n)
+    _, p1 = welch(r.tail_e_measured, fs=r.fs_hz, nperseg=n)
+    ax.plot(f, 10 * np.log10(np.maximum(p0, 1e-300)), label="uncontrolled (same sensor noise)")
+    ax.plot(f, 10 * np.log10(np.maximum(p1, 1e-300)), label="controlled")
+    ax.set(xlabel="f [Hz]", ylabel="PSD [dB re 1 (m/s^2)^2/Hz]",
+           title="measured housing acceleration (steady tail, " + r.residual_floor + " floor)")
     ax.legend()
     ax.grid(True)
     atomic_savefig(fig, d / "spectra.png", dpi=110)
@@ -275,11 +290,19 @@ def cmd_fxlms(args) -> int:
         h = js["harmonics"]
         print(f"{js['concept']} ({js['variant']}), mesh {js['mesh_hz']:.1f} Hz, fs {js['fs_hz']:.0f} Hz, "
               f"{js['form']} FxLMS, model {js['model']}, delay {js['delay_samples']} sample(s), mu {js['mu']:.3g}"
-              f" (bound {js['mu_max']:.3g})" if js["mu_max"] is not None else "")
+              + (f" (bound {js['mu_max']:.3g})" if js["mu_max"] is not None else " (no stable bound)"))
         print(f"  {js['verdict']}")
         for i, k in enumerate(h):
+            if js["diverged"]:
+                print(f"  h{k}: uncontrolled {js['uncontrolled_db'][i]:7.1f} dB re 1 m/s^2; diverged at "
+                      f"t = {js['diverged_at_s']:.4f} s: no residual or attenuation figure")
+                continue
+            fl = js["residual_floor_db"][i] if js["residual_floor_db"] else None
+            floor = ("numerical floor: no sensor noise" if js["residual_floor"].startswith("numerical")
+                     else f"{js['residual_floor']} floor predicted at {fl:.1f} dB" if fl is not None
+                     else f"{js['residual_floor']}")
             line = (f"  h{k}: {js['uncontrolled_db'][i]:7.1f} -> {js['residual_db'][i]:7.1f} dB re 1 m/s^2 "
-                    f"(attenuation {js['attenuation_db'][i]:.1f} dB), force {js['force_n'][i]:.4g} N")
+                    f"(attenuation {js['attenuation_db'][i]:.1f} dB, {floor}), force {js['force_n'][i]:.4g} N")
             if js["voltage_v"] is not None:
                 line += (f", V {js['voltage_v'][i]:.4g} V (paper's x_r=H_rr F_r: {js['voltage_fd_v'][i]:.4g} V), "
                          f"I {js['current_a'][i]:.4g} A, {js['power_va'][i]:.4g} VA")

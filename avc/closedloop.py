@@ -762,6 +762,8 @@ class ClosedLoopResult:
     tail_phase_rad: np.ndarray = field(repr=False, default=None)
     tail_e_uncontrolled: np.ndarray = field(repr=False, default=None)
     tail_e_measured: np.ndarray = field(repr=False, default=None)
+    tail_e_uncontrolled_measured: np.ndarray = field(repr=False, default=None)   # + the same sensor noise
+    lc_db_uncontrolled: np.ndarray = field(repr=False, default=None)   # uncontrolled learning curve, same noise
     line_t_s: np.ndarray = field(repr=False, default=None)     # envelope window centres [s]
     line_db: np.ndarray = field(repr=False, default=None)      # (H, K) physical line level per window [dB re 1 m/s^2]
     weights: np.ndarray = field(repr=False, default=None)
@@ -1205,6 +1207,18 @@ def run_closed_loop(dp: DiscreteModalPlant, exc: MeshExcitation, config: FxLMSCo
     res = _assemble(exc, fs, N, n_done, bool(diverged), n_on, n_tail, tail_n, dec, nb, harm, mesh_hz, dc, config,
                     mu, bound, lc, e_dec, f_dec, x_dec, tail_y, tail_f, tail_x, tail_d, phase, w, sh, f_sat_n, out0)
     res.tail_e_measured = tail_e
+    # the uncontrolled run with the same sensor noise (same draw): like-with-like spectra and learning curves
+    m2_tail = m2[n_tail:] if len(m2) else 0.0
+    res.tail_e_uncontrolled_measured = np.asarray(tail_d) + m2_tail
+    d_dec = np.asarray(out0[1][:(N - 1) // dec + 1], dtype=float)
+    i_dec = np.arange(len(d_dec)) * dec
+    meas0 = d_dec + (m2[i_dec] if len(m2) else 0.0)
+    n_lc = len(res.lc_t_s)
+    blk = i_dec // nb
+    sel = blk < n_lc
+    cnt = np.bincount(blk[sel], minlength=n_lc)
+    ms0 = np.bincount(blk[sel], weights=meas0[sel] ** 2, minlength=n_lc) / np.maximum(cnt, 1)
+    res.lc_db_uncontrolled = 10 * np.log10(np.maximum(ms0, 1e-300))
     res.force_clamped_samples = int(n_sat[0])
     res.voltage_clamped_samples = int(n_sat[1])
     res.saturated = bool(res.saturated or n_sat[0] > 0 or n_sat[1] > 0)
