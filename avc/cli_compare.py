@@ -19,6 +19,11 @@ def register(sub) -> None:
     p.add_argument("--mesh-hz", default="150,300,500,800",
                    help="comma-separated mesh frequencies [Hz] (default 150,300,500,800)")
     p.add_argument("--duration-s", type=float, default=2.0, help="simulated time per FxLMS run [s] (default 2)")
+    p.add_argument("--absorber-target", default="torsion", choices=("torsion", "mesh"),
+                   help="the rotor mode the absorber is tuned to: torsion (the gear-pair torsion mode, ~190 Hz "
+                        "with its mass) or mesh (the mesh mode, ~6.9 kHz). A mesh frequency on that mode joins "
+                        "--mesh-hz, so the table shows the absorber where it can work beside the forced lines "
+                        "where it cannot (default torsion)")
     p.add_argument("--snr-err-db", type=float, default=40.0,
                    help="error-sensor SNR [dB] re the uncontrolled housing level (default 40; inf = no noise)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
@@ -33,13 +38,15 @@ def register(sub) -> None:
 
 def cmd_compare(args) -> int:
     from avc.cli_absorber import parse_hz_list
-    from avc.compare import _check_settings, reproduce_command, run_compare, summary_json, table_lines, write_report
+    from avc.compare import (_check_settings, compare_mesh_hz, reproduce_command, run_compare, summary_json,
+                             table_lines, write_report)
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
     mesh = parse_hz_list(args.mesh_hz)
     _check_settings(mesh, args.duration_s, args.snr_err_db)
-    n_units = 1 + 5 * len(mesh) + 2 * len(mesh) + 2
+    n_pts = len(compare_mesh_hz(scn, mesh, args.absorber_target)[0])
+    n_units = 1 + 5 * n_pts + 2 * n_pts + 2
     from tqdm import tqdm
 
     t0 = time.perf_counter()
@@ -49,7 +56,8 @@ def cmd_compare(args) -> int:
             bar.set_postfix_str(label, refresh=False)
             bar.update()
 
-        cmp = run_compare(scn, mesh, args.duration_s, args.snr_err_db, args.seed, args.form, progress=tick)
+        cmp = run_compare(scn, mesh, args.duration_s, args.snr_err_db, args.seed, args.form, progress=tick,
+                          absorber_target=args.absorber_target)
     command = reproduce_command(cmp.settings, args.out)
     files = write_report(cmp, scn, args.out, command)
     wall = time.perf_counter() - t0
@@ -59,6 +67,8 @@ def cmd_compare(args) -> int:
     s = cmp.settings
     print(f"avc compare: scenario {s['scenario']}, FxLMS {s['form']} (exact model), fs {s['fs_hz']:g} Hz, "
           f"delay {s['delay_samples']} sample, sensor SNR {s['snr_err_db']:g} dB, {s['duration_s']:g} s per run")
+    print(f"absorber tuned to the {cmp.absorber['target_label']} ({s['absorber_target_f_hz']:.1f} Hz); the "
+          f"{s['absorber_point_hz']:.1f} Hz rows sit on that mode; floor+ = line residual - predicted noise floor [dB]")
     print("levels: housing acceleration at the mesh line, dB re 1 m/s^2; force in N (torque as T/R_g)")
     print()
     for line in table_lines(cmp):

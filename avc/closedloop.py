@@ -814,8 +814,10 @@ CONVERGENCE_RULE = (
     "per controlled line: the physical housing line amplitude over consecutive windows of whole mesh periods "
     f"(single-bin DFT of the decimated record); converged at the first window centre after which every window "
     f"stays within {CONV_TOL_DB:g} dB of the final level (power mean of the last 10 % of the windows, >= 3), or, "
-    f"when the final level is at the floor (within {AT_FLOOR_DB:g} dB of the expected noise level of one window, "
-    f"or {RESOLUTION_DB:g} dB below the uncontrolled line without noise), below that floor + {FLOOR_MARGIN_DB:g} dB "
+    f"when the line is at the floor (its final level, or its residual over the steady tail, within "
+    f"{AT_FLOOR_DB:g} dB of the predicted noise floor of that window, or below it; without noise: its final level "
+    f"{RESOLUTION_DB:g} dB below the uncontrolled line), below the expected noise level of one window + "
+    f"{FLOOR_MARGIN_DB:g} dB "
     f"(resp. {RESOLUTION_DB:g} dB below the uncontrolled line); the settled stretch "
     f"must start before the final 10 %; and only if the line attenuation exceeds {CONV_TOL_DB:g} dB and no "
     "actuator limit clamps in the final 10 % of the run")
@@ -863,12 +865,13 @@ def line_envelope(x: np.ndarray, phase: np.ndarray, harmonics, periods: int):
 
 
 def _line_convergence(t_c, lvl_db, floor_db, unc_db, att_db, t_on: float, clamped_at_end: list,
-                      tol_db: float = CONV_TOL_DB, final_frac: float = 0.1, settle_db=None):
+                      tol_db: float = CONV_TOL_DB, final_frac: float = 0.1, settle_db=None, at_floor=None):
     """Per line: (converged_s or None, None or the reason), by :data:`CONVERGENCE_RULE`.
 
     t_c (K,) window centres [s]; lvl_db (H, K) line level per window; floor_db (H,) the settled-at-floor
     test per line (final level <= floor_db: at the floor); settle_db (H,) the level below which a window
-    then counts as settled (default floor_db); unc_db, att_db (H,)."""
+    then counts as settled (default floor_db); unc_db, att_db (H,); at_floor (H,) True marks a line at the
+    floor whatever its final envelope level (its tail residual is)."""
     settle_db = floor_db if settle_db is None else settle_db
     t_c = np.asarray(t_c, dtype=float)
     lvl_db = np.atleast_2d(np.asarray(lvl_db, dtype=float))
@@ -887,9 +890,9 @@ def _line_convergence(t_c, lvl_db, floor_db, unc_db, att_db, t_on: float, clampe
             continue
         lv = lvl_db[h]
         final = 10 * np.log10(np.mean(10 ** (lv[-n_f:] / 10)))
-        at_floor = final <= floor_db[h]
+        on_floor = bool(final <= floor_db[h] or (at_floor is not None and at_floor[h]))
         settled = np.abs(lv - final) <= tol_db
-        if at_floor:
+        if on_floor:
             settled |= lv <= settle_db[h]
         bad = np.flatnonzero(~settled)
         first = 0 if len(bad) == 0 else int(bad[-1]) + 1
@@ -964,7 +967,9 @@ def _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est
             if exact:
                 try:
                     p = [0.0, 0.0]
-                    for j, (nn, st) in enumerate(((int(round(n_w)), dec), (n_tw, 1))):
+                    # the window of the decimated record spans n_w dec samples; the loop's noise at the line is
+                    # narrowband (the notch's bandwidth), so its bin is that of the full-rate record of that span
+                    for j, (nn, st) in enumerate(((int(round(n_w * dec)), 1), (n_tw, 1))):
                         if m2_rms > 0:
                             p[j] += m2_rms ** 2 * line_noise_power(lp, om, g_est, res.mu, res.delay_samples, nn,
                                                                    "sensor", h, stride=st)
@@ -972,6 +977,8 @@ def _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est
                             p[j] += (m1_rms ** 2 * float(np.sum(np.asarray(res.weights) ** 2))
                                      * line_noise_power(lp, om, g_est, res.mu, res.delay_samples, nn, "command", h,
                                                         stride=st))
+                    if not min(p) > 0:   # a Lyapunov solution too ill-conditioned to trust
+                        p = None
                 except StabilityError:
                     p = None
             if p is None:   # the white bound: all the off-line power of the physical tail in the bin
@@ -991,15 +998,19 @@ def _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est
     te_next = te[n_tail0:] if n_tail0 < len(te) else np.zeros(len(res.tail_f))
     clamped = _clamps_in(res.tail_f, res.tail_x, te_next, lp.dsc, f_sat_n, vwin, n_from)
     res.saturated_at_end = clamped
+    # at the floor: the reported residual within AT_FLOOR_DB of its predicted floor (same tail window); one
+    # DFT bin of noise exceeds its mean by 3 dB with probability e^-2 = 14 %, so this errs on "above"
+    res.residual_floor_db = [10 * math.log10(p) if p > 0 else None for p in tail_p]
+    flag = [None if fl is None else bool(r_ <= fl + AT_FLOOR_DB)
+            for r_, fl in zip(res.residual_db, res.residual_floor_db)]
     per = _line_convergence(t_c, lvl, at_floor, unc, res.attenuation_db, res.control_on_s, clamped,
-                            settle_db=settle)
+                            settle_db=settle, at_floor=flag)
     res.converged_s_per_harmonic = [c for c, _ in per]
     res.not_converged_why = [w for _, w in per]
     res.converged_s = (max(res.converged_s_per_harmonic) if all(c is not None for c in res.converged_s_per_harmonic)
                        else None)
     res.line_t_s, res.line_db = t_c, lvl
     res.line_floor_db = [float(d) if p > 0 else None for d, p in zip(floor_db, floor_p)]
-    res.residual_floor_db = [10 * math.log10(p) if p > 0 else None for p in tail_p]
     hk = [int(h) for h in harm]
     if res.converged_s is not None:
         each = ", ".join(f"h{k} {c:.4f} s" for k, c in zip(hk, res.converged_s_per_harmonic)) if nh > 1 else ""

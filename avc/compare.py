@@ -24,7 +24,8 @@ SHORT = {"c1_torque": "1 torque", "c1_force": "1 force", "c2": "2 coupling", "c3
          "c4": "4 shaft", "absorber": "absorber"}
 COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
            "force_n", "force_fd_n",
-           "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "within_limits", "why")
+           "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "residual_floor_db", "above_floor_db",
+           "at_floor", "on_absorber_tuning", "within_limits", "why")
 
 
 @dataclass
@@ -49,15 +50,47 @@ def _check_settings(mesh_hz, duration_s, snr_err_db):
         raise InputError("--snr-err-db must be a number in dB or inf, got nan")
 
 
+ABSORBER_TARGETS = ("torsion", "mesh")
+DEFAULT_ABSORBER_TARGET = "torsion"
+AT_FLOOR_DB = 3.0     # "down to the noise floor" only within this of the predicted floor
+
+
+def absorber_point_hz(scn: Scenario, target: str) -> float:
+    """Mesh frequency at which the absorber can work: its tuning, the target mode of the rotor that
+    carries its mass (plant.absorber_rotor.build_rotor_absorber; the torsion mode: 189.8 Hz with the
+    20 g absorber, 192.3 Hz without)."""
+    from avc.absorber_rotor import _builder
+
+    if target not in ABSORBER_TARGETS:
+        raise InputError(f"--absorber-target must be one of {', '.join(ABSORBER_TARGETS)}, got {target!r}")
+    return float(_builder(scn, target).target_f_hz)
+
+
+def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
+    """(mesh frequencies, tuning point): the fixed mesh frequencies plus the absorber's tuning point (if not
+    already within 0.1 Hz of one), in ascending order."""
+    mesh = [float(f) for f in mesh_hz]
+    f_t = absorber_point_hz(scn, target)
+    if f_t >= scn.time.fs_hz / 2:
+        raise InputError(f"--absorber-target {target}: its mode ({f_t:.0f} Hz) lies above fs/2 = "
+                         f"{scn.time.fs_hz / 2:.0f} Hz, no mesh frequency can sit on it")
+    if all(abs(f - f_t) > 0.1 for f in mesh):
+        mesh.append(f_t)
+    return sorted(mesh), f_t
+
+
 def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
-                seed: int = 0, form: str = "narrowband", progress=None) -> Comparison:
-    """Run everything; ``progress(label)`` is called after each unit of work."""
+                seed: int = 0, form: str = "narrowband", progress=None,
+                absorber_target: str = DEFAULT_ABSORBER_TARGET) -> Comparison:
+    """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
+    ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
+    that mode joins ``mesh_hz`` (all concepts run there too)."""
     from avc.absorber_rotor import absorber_rotor_study
     from avc.cli_fxlms import fxlms_case
     from avc.frequency import concept_study, study_on_grid
 
-    mesh_hz = [float(f) for f in mesh_hz]
-    _check_settings(mesh_hz, duration_s, snr_err_db)
+    _check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
+    mesh_hz, f_target = compare_mesh_hz(scn, mesh_hz, absorber_target)
     tick = progress or (lambda label: None)
     band = concept_study(scn)
     at_mesh = study_on_grid(scn, mesh_hz, scn.study.variant)
@@ -69,8 +102,9 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                                keep_result=True)
             results[(c, f)] = r
             rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[i])))
+            rows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
             tick(f"FxLMS {c} at {f:g} Hz")
-    ab = absorber_rotor_study(scn, None, mesh_hz, progress=lambda: tick("absorber"))
+    ab = absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: tick("absorber"))
     bare_db = 20 * np.log10(np.abs(at_mesh.housing_accel_te["baseline"]))
     for p, bare in zip(ab["points"], bare_db):
         # attenuation against the bare rotor (what fitting the absorber does, its mass included);
@@ -80,12 +114,16 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                      "residual_db": p["housing_with_db"], "uncontrolled_db": float(bare),
                      "force_n": 0.0, "force_fd_n": 0.0, "voltage_v": None, "voltage_fd_v": None,
                      "current_ma": None, "power_va": 0.0, "converged_s": None, "within_limits": True,
+                     "residual_floor_db": None, "above_floor_db": None, "at_floor": None, "converged": None,
+                     "on_absorber_tuning": bool(abs(p["mesh_hz"] - f_target) <= 0.1),
                      "why": f"passive, no actuator; stroke {p['absorber_stroke_max_m'] * 1e6:.3g} um"})
     settings = {"scenario": scn.name, "mesh_hz": mesh_hz, "duration_s": duration_s, "snr_err_db": snr_err_db,
                 "snr_ref_db": math.inf, "seed": seed, "form": form, "model": "exact",
                 "fs_hz": scn.time.fs_hz, "delay_samples": scn.time.delay_samples, "variant": scn.study.variant,
                 "te_harmonics_m": list(scn.time.te_harmonics_m), "absorber_target": ab["target_mode"],
-                "absorber_target_f_hz": ab["target_f_hz"]}
+                "absorber_target_f_hz": ab["target_f_hz"], "absorber_point_hz": f_target,
+                "fixed_mesh_hz": [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})],
+                "at_floor_db": AT_FLOOR_DB}
     cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results)
     cmp.verdicts = verdicts(cmp)
     return cmp
@@ -100,7 +138,14 @@ def _active_row(c, f, js, force_fd):
     if js["saturated"]:
         why += "; saturated"
     cur = js["current_a"][0] * 1e3 if js.get("current_a") else None
+    fl = js["residual_floor_db"][0] if js.get("residual_floor_db") else None
+    res = js["residual_db"][0]
+    above = None if (fl is None or res is None) else res - fl
     return {"concept": c, "mesh_hz": f, "attenuation_db": js["attenuation_db"][0],
+            "residual_floor_db": fl, "above_floor_db": above,
+            "at_floor": None if above is None else bool(above <= AT_FLOOR_DB),
+            "converged": js["converged_s"] is not None, "not_converged_why": js["not_converged_why"][0],
+            "on_absorber_tuning": False,
             "residual_db": js["residual_db"][0], "uncontrolled_db": js["uncontrolled_db"][0],
             "force_n": js["force_n"][0], "force_fd_n": force_fd,
             "voltage_v": js["voltage_v"][0] if js.get("voltage_v") else None,
@@ -109,25 +154,46 @@ def _active_row(c, f, js, force_fd):
             "converged_s": js["converged_s"], "within_limits": bool(js["within_limits"]), "why": why}
 
 
+def _state(r) -> str:
+    """What an active row's line residual is, in words (never "noise floor" unless within AT_FLOOR_DB)."""
+    if r["attenuation_db"] is None:
+        return r["why"].split(";")[0]
+    if r["at_floor"]:
+        s = "at the sensor-noise floor"
+        return s if r["converged"] else s + f" but not converged: {r['not_converged_why']}"
+    if r["above_floor_db"] is not None:
+        s = f"{r['above_floor_db']:.0f} dB above the predicted noise floor"
+    else:
+        s = "no sensor noise: numerical floor"
+    if not r["converged"]:
+        s += f", not converged: {r['not_converged_why']}"
+    return s
+
+
 def verdicts(cmp: Comparison) -> list:
     """Plain statements of which concept wins where, and why, from the numbers."""
     out = []
     rows = cmp.rows
     mesh = cmp.settings["mesh_hz"]
-    ok = [r for r in rows if r["concept"] != "absorber" and r["within_limits"]]
+    active = [r for r in rows if r["concept"] != "absorber"]
+    ok = [r for r in active if r["within_limits"] and r["converged"]]
     for f in mesh:
         here = [r for r in ok if r["mesh_hz"] == f]
         if not here:
-            out.append(f"{f:g} Hz: no active concept converged within its limits")
+            out.append(f"{f:.4g} Hz: no active concept converged within its limits")
             continue
         lo = min(here, key=lambda r: r["force_n"])
         stacks = [r for r in here if r["power_va"] is not None]
         best = max(here, key=lambda r: r["attenuation_db"])
-        s = f"{f:g} Hz: lowest force {SHORT[lo['concept']]} ({lo['force_n']:.3g} N)"
+        s = f"{f:.4g} Hz: lowest force {SHORT[lo['concept']]} ({lo['force_n']:.3g} N)"
         if stacks:
             pw = min(stacks, key=lambda r: r["power_va"])
             s += f", lowest piezo power {SHORT[pw['concept']]} ({pw['power_va']:.3g} VA)"
         s += f", best attenuation {SHORT[best['concept']]} ({best['attenuation_db']:.1f} dB)"
+        off = [r for r in active if r["mesh_hz"] == f and r not in here]
+        if off:
+            s += "; not counted (not converged or outside its limits): " + ", ".join(
+                f"{SHORT[r['concept']]} ({_state(r)})" for r in off)
         out.append(s)
     cp = cmp.band.crosspoint_hz
     if cp is not None:
@@ -145,22 +211,42 @@ def verdicts(cmp: Comparison) -> list:
     med = float(np.median(20 * np.log10(F["c1_force"] / F["c4"])))
     out.append(f"concept 1 (force) and concept 4 need about the same force (median {med:+.1f} dB apart): "
                "both push the driven shaft near the gear")
-    if ok:
-        a = [r["attenuation_db"] for r in ok]
-        out.append(f"every active concept that converged cancels the mesh line down to the sensor-noise floor "
-                   f"({min(a):.0f}-{max(a):.0f} dB at {cmp.settings['snr_err_db']:g} dB sensor SNR): the spread "
-                   "between concepts at one frequency is the noise floor and the convergence time, not the concept; "
+    floor = [r for r in active if r["at_floor"]]
+    rest = [r for r in active if not r["at_floor"]]
+    snr = cmp.settings["snr_err_db"]
+    if floor:
+        a = [r["attenuation_db"] for r in floor]
+        out.append(f"{len(floor)} of {len(active)} active runs cancel the mesh line down to the sensor-noise floor "
+                   f"(residual within {AT_FLOOR_DB:g} dB of the predicted floor, or below it: {min(a):.0f}-{max(a):.0f} dB "
+                   f"at {snr:g} dB sensor SNR); there the spread between concepts is the noise, not the concept; "
                    "force and power are what tell them apart")
+    for r in rest:
+        if r["attenuation_db"] is None:
+            out.append(f"{SHORT[r['concept']]} at {r['mesh_hz']:.4g} Hz: {_state(r)}")
+        else:
+            out.append(f"{SHORT[r['concept']]} at {r['mesh_hz']:.4g} Hz: {r['attenuation_db']:.0f} dB in "
+                       f"{cmp.settings['duration_s']:g} s, {_state(r)}")
     ab_rows = [r for r in rows if r["concept"] == "absorber"]
-    act = [r["attenuation_db"] for r in ok]
     if ab_rows:
-        dyn = max(abs(r["attenuation_vs_locked_db"]) for r in ab_rows)
-        net = ", ".join(f"{r['attenuation_db']:+.1f} dB at {r['mesh_hz']:g} Hz" for r in ab_rows)
-        out.append(f"the absorber (tuned to the {cmp.absorber['target_label']} at {cmp.absorber['target_f_hz']:.0f} Hz) "
-                   f"changes the steady housing line by at most {dyn:.3g} dB through its dynamics (against the same "
-                   f"mass locked); fitted to the bare rotor its mass alone gives {net}, against "
-                   f"{min(act):.0f}-{max(act):.0f} dB for the active concepts: a passive internal-resonance absorber "
-                   "acts on free vibration near its tuning, not on a forced line far from it; it needs no force or power")
+        tuned = [r for r in ab_rows if r["on_absorber_tuning"]]
+        forced = [r for r in ab_rows if not r["on_absorber_tuning"]]
+        s = (f"the absorber, tuned to the {cmp.absorber['target_label']} at {cmp.absorber['target_f_hz']:.1f} Hz "
+             "(the rotor with its mass)")
+        if tuned:
+            t = tuned[0]
+            act_t = [r["attenuation_db"] for r in ok if r["mesh_hz"] == t["mesh_hz"]]
+            s += (f": at a mesh frequency on that mode ({t['mesh_hz']:.1f} Hz, where it can work) it changes the "
+                  f"housing line by {t['attenuation_vs_locked_db']:+.2f} dB through its dynamics (against the same "
+                  f"mass locked), {t['attenuation_db']:+.1f} dB against the bare rotor")
+            if act_t:
+                s += f", against {min(act_t):.0f}-{max(act_t):.0f} dB for the converged active concepts there"
+        if forced:
+            dyn = max(abs(r["attenuation_vs_locked_db"]) for r in forced)
+            net = ", ".join(f"{r['attenuation_db']:+.1f} dB at {r['mesh_hz']:g} Hz" for r in forced)
+            s += (f"; on the forced lines away from its tuning it changes the line by at most {dyn:.2g} dB through "
+                  f"its dynamics, and its mass alone gives {net} against the bare rotor")
+        s += "; it needs no force or power"
+        out.append(s)
     td = [r for r in ok if r["voltage_v"] and r["voltage_fd_v"]]
     if td:
         ratio = max(20 * np.log10(r["voltage_v"] / r["voltage_fd_v"]) for r in td)
@@ -180,14 +266,16 @@ def _fmt(v, spec):
 
 def table_lines(cmp: Comparison) -> list:
     hdr = (f"{'concept':<11} {'f [Hz]':>6} {'atten [dB]':>10} {'resid [dB]':>10} {'force [N]':>10} "
-           f"{'V [V]':>8} {'I [mA]':>8} {'W [VA]':>9} {'conv [s]':>8}  limits")
+           f"{'V [V]':>8} {'I [mA]':>8} {'W [VA]':>9} {'conv [s]':>8} {'floor+':>6}  limits")
     lines = [hdr]
     for r in cmp.rows:
         lim = "yes" if r["within_limits"] else "no: " + r["why"]
-        lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.0f} {_fmt(r['attenuation_db'], '10.1f')} "
+        if r["concept"] != "absorber" and r["within_limits"] and not r["converged"]:
+            lim += "; not converged: " + str(r["not_converged_why"])
+        lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.1f} {_fmt(r['attenuation_db'], '10.1f')} "
                      f"{_fmt(r['residual_db'], '10.1f')} {_fmt(r['force_n'], '10.3g')} {_fmt(r['voltage_v'], '8.3g')} "
-                     f"{_fmt(r['current_ma'], '8.3g')} {_fmt(r['power_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')}  "
-                     f"{lim}")
+                     f"{_fmt(r['current_ma'], '8.3g')} {_fmt(r['power_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')} "
+                     f"{_fmt(r.get('above_floor_db'), '6.1f')}  {lim}")
     return lines
 
 
@@ -237,14 +325,15 @@ def report_md(cmp: Comparison, plots: list, command: str) -> str:
     lines += [f"* {v}" for v in cmp.verdicts]
     lines += ["", "## Table", "",
               "| concept | f [Hz] | attenuation [dB] | residual [dB] | force [N] | force, Eq. 13 [N] | V [V] | "
-              "V, Eq. 16 [V] | I [mA] | W [VA] | converged [s] | within limits |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "V, Eq. 16 [V] | I [mA] | W [VA] | converged [s] | above the noise floor [dB] | within limits |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in cmp.rows:
         lim = "yes" if r["within_limits"] else f"no ({r['why']})"
         lines.append(f"| {SHORT[r['concept']]} | {r['mesh_hz']:g} | {_fmt(r['attenuation_db'], '.1f')} | "
                      f"{_fmt(r['residual_db'], '.1f')} | {_fmt(r['force_n'], '.4g')} | {_fmt(r['force_fd_n'], '.4g')} | "
                      f"{_fmt(r['voltage_v'], '.4g')} | {_fmt(r['voltage_fd_v'], '.4g')} | {_fmt(r['current_ma'], '.3g')} | "
-                     f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | {lim} |")
+                     f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | "
+                     f"{_fmt(r.get('above_floor_db'), '.1f')} | {lim} |")
     lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
               "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
               "included in the change); against the same mass locked it is "
@@ -258,6 +347,6 @@ def report_md(cmp: Comparison, plots: list, command: str) -> str:
 
 def reproduce_command(settings: dict, out_dir) -> str:
     return (f"avc compare --scenario {Path(out_dir) / 'scenario.toml'} --mesh-hz "
-            f"{','.join(f'{f:g}' for f in settings['mesh_hz'])} --duration-s {settings['duration_s']:g} "
+            f"{','.join(f'{f:g}' for f in settings['fixed_mesh_hz'])} --duration-s {settings['duration_s']:g} "
             f"--snr-err-db {settings['snr_err_db']:g} --seed {settings['seed']} --form {settings['form']} "
-            f"--out {out_dir}")
+            f"--absorber-target {settings['absorber_target']} --out {out_dir}")
