@@ -818,8 +818,9 @@ CONVERGENCE_RULE = (
     f"{AT_FLOOR_DB:g} dB of the predicted noise floor of that window, or below it; without noise: its final level "
     f"{RESOLUTION_DB:g} dB below the uncontrolled line), below the expected noise level of one window + "
     f"{FLOOR_MARGIN_DB:g} dB "
-    f"(resp. {RESOLUTION_DB:g} dB below the uncontrolled line); the settled stretch "
-    f"must start before the final 10 %; and only if the line attenuation exceeds {CONV_TOL_DB:g} dB and no "
+    f"(resp. {RESOLUTION_DB:g} dB below the uncontrolled line); the settled stretch must cover the final 20 % of "
+    f"the run, over which a line not at its floor may not drift (linear trend) by more than {CONV_TOL_DB:g} dB; "
+    f"and only if the line attenuation exceeds {CONV_TOL_DB:g} dB and no "
     "actuator limit clamps in the final 10 % of the run")
 
 
@@ -885,7 +886,7 @@ def _line_convergence(t_c, lvl_db, floor_db, unc_db, att_db, t_on: float, clampe
         if not att_db[h] > tol_db:
             out.append((None, f"line attenuation {att_db[h]:.1f} dB (<= {tol_db:g} dB): nothing to converge to"))
             continue
-        if K < n_f + 2:
+        if K < 2 * n_f + 2:
             out.append((None, f"run too short for the envelope ({K} windows)"))
             continue
         lv = lvl_db[h]
@@ -896,9 +897,13 @@ def _line_convergence(t_c, lvl_db, floor_db, unc_db, att_db, t_on: float, clampe
             settled |= lv <= settle_db[h]
         bad = np.flatnonzero(~settled)
         first = 0 if len(bad) == 0 else int(bad[-1]) + 1
-        if first > K - n_f:
-            out.append((None, f"still moving at the end (line level {final:.1f} dB, not within {tol_db:g} dB of it "
-                              "over the final 10 % of the run)"))
+        drift = 0.0
+        if not on_floor:   # a slow drift fits inside +-tol: the trend over the last 20 % must stay within tol too
+            tt = t_c[-2 * n_f:]
+            drift = abs(np.polyfit(tt - tt[0], lv[-2 * n_f:], 1)[0]) * (tt[-1] - tt[0])
+        if first > K - 2 * n_f or drift > tol_db:
+            out.append((None, f"still moving at the end (line level {final:.1f} dB; not within {tol_db:g} dB of it "
+                              f"over the final 20 % of the run, or drifting {drift:.1f} dB over it)"))
             continue
         out.append((float(max(t_c[first] - t_on, 0.0)), None))
     return out

@@ -26,12 +26,15 @@ def compare_plots(cmp, out_dir) -> list:
             r = cmp.results[(c, f)]
             col, ls, lab = STYLE[c]
             ax.plot(r.lc_t_s, r.lc_db, color=col, ls=ls, label=lab)
-        ax.set_ylabel("MSE [dB]")
+            if r.lc_db_uncontrolled is not None:
+                ax.plot(r.lc_t_s, r.lc_db_uncontrolled, color=col, ls=":", lw=0.7)
+        ax.set_ylabel("MSE [dB re 1 (m/s^2)^2]")
         ax.set_title(f"mesh {f:g} Hz", fontsize=9)
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=2)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle("Convergence: mean-square housing acceleration [dB re 1 (m/s^2)^2]", fontsize=10)
+    fig.suptitle("Convergence: mean-square measured housing acceleration [dB re 1 (m/s^2)^2]; dotted: "
+                 "uncontrolled with the same sensor noise", fontsize=9)
     fig.tight_layout()
     atomic_savefig(fig, out / "convergence.png", dpi=110)
     plt.close(fig)
@@ -42,8 +45,9 @@ def compare_plots(cmp, out_dir) -> list:
     for c in concepts:
         col, ls, lab = STYLE[c]
         ax.semilogy(band.f_hz, band.force_n(c), color=col, ls=ls, label=f"{lab}, Eq. 13")
-        pts = [(r["mesh_hz"], r["force_n"]) for r in cmp.rows if r["concept"] == c]
-        ax.semilogy(*zip(*pts), "o", color=col, ms=6, mfc="none")
+        pts = [(r["mesh_hz"], r["force_n"]) for r in cmp.rows if r["concept"] == c and r.get("converged", True)]
+        if pts:
+            ax.semilogy(*zip(*pts), "o", color=col, ms=6, mfc="none")
     ax.set_xlabel("mesh frequency [Hz]")
     ax.set_ylabel("actuator force [N] (torque as T/R_g)")
     ax.set_title("Force against frequency (Fig. 10 analogue); circles: converged FxLMS", fontsize=10)
@@ -79,22 +83,24 @@ def compare_plots(cmp, out_dir) -> list:
     plt.close(fig)
     made.append(("piezo_vs_frequency.png", "Piezo voltage, current and power of concepts 3 and 4"))
 
-    f_sp = mesh[min(1, len(mesh) - 1)]
+    fixed = cmp.settings.get("fixed_mesh_hz") or mesh
+    f_sp = fixed[min(1, len(fixed) - 1)]
     fig, axes = plt.subplots(len(concepts), 1, figsize=(7, 2.0 * len(concepts)), sharex=True, squeeze=False)
     for ax, c in zip(axes[:, 0], concepts):
         r = cmp.results[(c, f_sp)]
         n = min(len(r.tail_e), 4096)
-        fq, p0 = welch(r.tail_e_uncontrolled, fs=r.fs_hz, nperseg=n)
-        _, p1 = welch(r.tail_e, fs=r.fs_hz, nperseg=n)
-        ax.semilogy(fq, np.maximum(p0, 1e-300), color="grey", label="uncontrolled")
-        ax.semilogy(fq, np.maximum(p1, 1e-300), color=STYLE[c][0], label="controlled")
+        fq, p0 = welch(r.tail_e_uncontrolled_measured, fs=r.fs_hz, nperseg=n)
+        _, p1 = welch(r.tail_e_measured, fs=r.fs_hz, nperseg=n)
+        ax.plot(fq, 10 * np.log10(np.maximum(p0, 1e-300)), color="grey", label="uncontrolled (same sensor noise)")
+        ax.plot(fq, 10 * np.log10(np.maximum(p1, 1e-300)), color=STYLE[c][0], label="controlled")
         ax.set_xlim(0, min(4 * f_sp, r.fs_hz / 2))
-        ax.set_ylabel("PSD")
+        ax.set_ylabel("PSD [dB re 1 (m/s^2)^2/Hz]", fontsize=7)
         ax.set_title(STYLE[c][2], fontsize=8)
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     axes[-1, 0].set_xlabel("frequency [Hz]")
-    fig.suptitle(f"Housing acceleration spectra at mesh {f_sp:g} Hz [(m/s^2)^2/Hz], steady tail", fontsize=10)
+    fig.suptitle(f"Measured housing acceleration spectra at mesh {f_sp:g} Hz [dB re 1 (m/s^2)^2/Hz], steady tail",
+                 fontsize=10)
     fig.tight_layout()
     atomic_savefig(fig, out / "residual_spectra.png", dpi=110)
     plt.close(fig)
@@ -106,10 +112,11 @@ def compare_plots(cmp, out_dir) -> list:
     x = np.arange(len(mesh))
     for k, c in enumerate(names):
         vals = [next(r["attenuation_db"] for r in cmp.rows if r["concept"] == c and r["mesh_hz"] == f) for f in mesh]
+        vals = [np.nan if v is None else v for v in vals]   # a diverged run has no attenuation figure
         col = STYLE[c][0] if c in STYLE else "k"
         ax.bar(x + (k - len(names) / 2 + 0.5) * width, vals, width, color=col,
                label=STYLE[c][2] if c in STYLE else "passive absorber")
-    ax.set_xticks(x, [f"{f:g} Hz" for f in mesh])
+    ax.set_xticks(x, [f"{f:.4g} Hz" for f in mesh])
     ax.set_ylabel("attenuation at the mesh line [dB]")
     ax.set_title("Active concepts and the passive absorber", fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)

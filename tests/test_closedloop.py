@@ -426,7 +426,8 @@ def test_runup_model_tracking_the_instantaneous_frequency(scn):
     jf = fxlms_case(scn, "c4", 250.0, mesh_hz_end=350.0, duration_s=2.0, track_model=False, mu=js["mu"],
                     check_stability=False)
     assert jf["model_tracking"] == "final" and (jf["diverged"] or jf["attenuation_db"][0] < 0.0)
-    assert all(math.isfinite(x) for x in jf["residual_db"])
+    # a diverged run reports no residual (None), a finished one a finite level
+    assert all((x is None) if jf["diverged"] else math.isfinite(x) for x in jf["residual_db"])
 
 
 def test_sensor_noise_line_residual_pinned_to_the_closed_loop_closed_form(scn):

@@ -23,12 +23,12 @@ def test_report_folder_and_table(report):
             "piezo_vs_frequency.png", "residual_spectra.png", "absorber_vs_active.png"} <= names
     assert not [n for n in names if n.startswith(".")]
     js = json.loads((out / "summary.json").read_text())
-    assert len(js["rows"]) == 6 * 2
+    assert len(js["rows"]) == 6 * 3          # 300, 800 Hz and the absorber's tuning point (torsion mode)
     assert {r_["concept"] for r_ in js["rows"]} == {"c1_torque", "c1_force", "c2", "c3", "c4", "absorber"}
     md = (out / "report.md").read_text()
     for png in ("convergence.png", "force_vs_frequency.png", "absorber_vs_active.png"):
         assert f"]({png})" in md
-    assert len((out / "summary.csv").read_text().splitlines()) == 13
+    assert len((out / "summary.csv").read_text().splitlines()) == 19
     assert "verdicts:" in r.stdout and "lowest force" in r.stdout and "4 shaft" in r.stdout
 
 
@@ -40,9 +40,18 @@ def test_fxlms_force_equals_frequency_domain_force(report):
             assert row["force_n"] == 0.0 and row["power_va"] == 0.0
             # against the bare rotor: the same uncontrolled level as the active concepts of the baseline plant
             c4 = next(r for r in js["rows"] if r["concept"] == "c4" and r["mesh_hz"] == row["mesh_hz"])
-            assert row["uncontrolled_db"] == pytest.approx(c4["uncontrolled_db"], abs=1e-6)
+            # (on the lightly damped torsion mode the 0.6 s FxLMS run's start-up transient is not quite gone)
+            tol = 0.01 if row["on_absorber_tuning"] else 1e-6
+            assert row["uncontrolled_db"] == pytest.approx(c4["uncontrolled_db"], abs=tol)
             assert row["attenuation_db"] == pytest.approx(row["uncontrolled_db"] - row["residual_db"], abs=1e-9)
-            assert abs(row["attenuation_vs_locked_db"]) < 0.01      # tuned to 6.8 kHz: no effect at the line
+            if not row["on_absorber_tuning"]:
+                assert abs(row["attenuation_vs_locked_db"]) < 0.01  # tuned to ~190 Hz: no effect on a forced line
+            continue
+        if row["converged_s"] is None:
+            # still converging after 0.6 s: the torque concepts (slow at 800 Hz) and the torsion-mode point;
+            # said so, and never "at the floor" (test_honest_verdicts)
+            assert row["concept"] in ("c1_torque", "c2") or row["on_absorber_tuning"], row
+            assert row["at_floor"] is False and row["not_converged_why"].startswith("still moving"), row
             continue
         assert row["within_limits"] is True and row["converged_s"] is not None
         assert row["force_n"] == pytest.approx(row["force_fd_n"], rel=0.01), row
