@@ -706,7 +706,8 @@ class ClosedLoopResult:
     single-bin DFT over an integer number of mesh periods of the steady tail of the PHYSICAL housing
     acceleration (``tail_e``; the measured error with sensor noise is ``tail_e_measured``: at the line
     the adaptive notch drives the measured error below the noise, so the physical residual sits at
-    the noise floor). ``e_dec`` and the learning curve are the measured error."""
+    the noise floor). ``e_dec`` and the learning curve are the measured error. ``converged_s`` and the
+    verdict come from the controlled lines' envelopes (``line_t_s``, ``line_db``; CONVERGENCE_RULE)."""
 
     fs_hz: float
     delay_samples: int
@@ -1260,8 +1261,8 @@ def _assemble(exc, fs, N, n_done, diverged, n_on, n_tail, tail_n, dec, nb, harm,
     n_lc = max(n_done // nb, 1)
     lc_mean = lc[:n_lc] / nb
     lc_t = (np.arange(n_lc) + 0.5) * nb / fs
-    # learning-curve floor: 100 dB below the uncontrolled mean square (a noise-free run reaches
-    # machine precision; "converged" then means within 1 dB of this floor)
+    # learning-curve plotting floor: 100 dB below the uncontrolled mean square (a noise-free run reaches
+    # machine precision); convergence is judged on the line envelopes instead (_line_verdict)
     floor = max(float(np.mean(tail_d ** 2)), 1e-300) * 1e-10
     lc_db = 10 * np.log10(np.maximum(lc_mean, floor))
     n_dec = max((n_done - 1) // dec + 1, 1) if n_done > 0 else 0
