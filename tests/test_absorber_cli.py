@@ -91,7 +91,7 @@ def test_simulate_paper_model_fig5_short():
     from scipy.integrate import solve_ivp
 
     from avc.absorber import _runs
-    from avc.absorber_scenario import load_absorber_scenario
+    from avc.scenario import load_absorber_scenario
 
     r = run("simulate", "--case", "fig5", "--model", "paper", "--t-end", "0.03", "--json")
     assert r.returncode == 0, r.stderr
