@@ -964,6 +964,7 @@ def _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est
     # expected noise power of one window's bin of the physical line (per unit: (m/s^2)^2)
     floor_p = np.zeros(nh)
     tail_p = np.zeros(nh)
+    exact_w = np.zeros(nh, bool)     # the per-window floor is the exact figure, not the white upper bound
     n_tw = _tail_window(len(res.tail_e), fs, f_mesh)
     if m2_rms > 0 or m1_rms > 0:
         exact = config.form == "narrowband" and exc.constant_speed and config.model.kind in ("exact", "perturbed")
@@ -985,17 +986,24 @@ def _line_verdict(res, lp, exc, phase, e_dec, m2, dec, n_on, harm, config, g_est
                                                         stride=st))
                     if not min(p) > 0:   # a Lyapunov solution too ill-conditioned to trust
                         p = None
+                    else:
+                        exact_w[h] = True
                 except StabilityError:
                     p = None
-            if p is None:   # the white bound: all the off-line power of the physical tail in the bin
-                yt = np.asarray(res.tail_e) - sum(
-                    (line_amplitudes(res.tail_e, res.tail_phase_rad, [k])[0] * np.exp(1j * k * res.tail_phase_rad)).real
-                    for k in exc.harmonics)
-                p = [4.0 * float(np.mean(yt ** 2)) / n_w, 4.0 * float(np.mean(yt ** 2)) / n_tw]
+            if p is None:   # the white bound: the sensor noise's bin (|T| <= 1 at the line), plus, with
+                # reference noise, all the off-line power of the physical tail (S w m1 is broadband)
+                pw = m2_rms ** 2
+                if m1_rms > 0:
+                    yt = np.asarray(res.tail_e) - sum(
+                        (line_amplitudes(res.tail_e, res.tail_phase_rad, [k])[0]
+                         * np.exp(1j * k * res.tail_phase_rad)).real for k in exc.harmonics)
+                    pw += float(np.mean(yt ** 2))
+                p = [4.0 * pw / n_w, 4.0 * pw / n_tw]
             floor_p[h], tail_p[h] = p
     unc = np.asarray(res.uncontrolled_db)
     floor_db = 10 * np.log10(np.maximum(floor_p, 1e-300))
-    at_floor = np.maximum(floor_db + AT_FLOOR_DB, unc - RESOLUTION_DB)
+    # an upper-bound window floor may not declare a line at the floor (a slow loop's noise is far below it)
+    at_floor = np.maximum(np.where(exact_w, floor_db + AT_FLOOR_DB, -np.inf), unc - RESOLUTION_DB)
     settle = np.maximum(floor_db + FLOOR_MARGIN_DB, unc - RESOLUTION_DB)
     n_tail0 = int(round(res.tail_t_s[0] * fs)) if len(res.tail_t_s) else 0
     final_n = max(int(round(0.1 * res.duration_s * fs)), 1)
