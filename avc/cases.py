@@ -82,7 +82,7 @@ def _frequency_case(case: dict, scn: Scenario) -> dict:
 
 
 def _fxlms_case(case: dict, scn: Scenario) -> dict:
-    from avc.cli_fxlms import fxlms_case
+    from avc.studies.fxlms import fxlms_case
 
     concept = case.get("concept")
     if concept not in CONCEPTS:

@@ -86,7 +86,7 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
     that mode joins ``mesh_hz`` (all concepts run there too)."""
     from avc.absorber_rotor import absorber_rotor_study
-    from avc.cli_fxlms import fxlms_case
+    from avc.studies.fxlms import fxlms_case
     from avc.frequency import concept_study, study_on_grid
 
     _check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)

@@ -89,8 +89,8 @@ def compare_plots(cmp, out_dir) -> list:
     for ax, c in zip(axes[:, 0], concepts):
         r = cmp.results[(c, f_sp)]
         n = min(len(r.tail_e), 4096)
-        fq, p0 = welch(r.tail_e_uncontrolled_measured, fs=r.fs_hz, nperseg=n)
-        _, p1 = welch(r.tail_e_measured, fs=r.fs_hz, nperseg=n)
+        fq, p0 = welch(r.tail_e_uncontrolled_measured[:, 0], fs=r.fs_hz, nperseg=n)
+        _, p1 = welch(r.tail_e_measured[:, 0], fs=r.fs_hz, nperseg=n)
         ax.plot(fq, 10 * np.log10(np.maximum(p0, 1e-300)), color="grey", label="uncontrolled (same sensor noise)")
         ax.plot(fq, 10 * np.log10(np.maximum(p1, 1e-300)), color=STYLE[c][0], label="controlled")
         ax.set_xlim(0, min(4 * f_sp, r.fs_hz / 2))

@@ -261,23 +261,42 @@ def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> 
     return f
 
 
-def modal_plant(params: RotorParams, concept: str, variant: str = "single") -> ModalPlant:
-    """The rotor as a ModalPlant with inputs ("te", concept) and outputs ("housing", "actuator").
+def modal_plant(params: RotorParams, concept, variant: str = "single", extra_outputs=()) -> ModalPlant:
+    """The rotor as a ModalPlant with inputs ("te", *concepts) and outputs ("housing", actuator(s), extras).
 
-    Input "te": transmission error in metres (b = Phi^T K_m c); input ``concept``: actuator force
-    in N (torque in N m for c1_torque and c2) along the concept's unit vector f.
-    Output "housing": housing u_z in m; "actuator": f^T x, the displacement (or rotation, or
-    relative rotation) conjugate to the actuator input.
+    ``concept``: one concept name, or a tuple of concepts actuated together (c2 only alone: it has its
+    own 76-DOF model). Input "te": transmission error in metres (b = Phi^T K_m c); input per concept:
+    actuator force in N (torque in N m for c1_torque and c2) along the concept's unit vector f.
+    Output "housing": housing u_z in m; then, for a single concept, "actuator": f^T x, the displacement
+    (or rotation, or relative rotation) conjugate to the actuator input, or for several "actuator:<c>"
+    per concept; then each ``extra_outputs`` DOF by name (``RotorModel.dof_names``, e.g. "dvn4.uz",
+    the driven shaft's outboard bearing), as further sensors.
     """
-    model = build_rotor(params, concept2=(concept == "c2"))
-    f = concept_vector(model, concept, variant)
+    concepts = (concept,) if isinstance(concept, str) else tuple(concept)
+    if not concepts:
+        raise ValueError("give at least one concept")
+    if len(set(concepts)) != len(concepts):
+        raise ValueError(f"concepts must be distinct, got {concepts}")
+    if "c2" in concepts and len(concepts) > 1:
+        raise ValueError("c2 has its own 76-DOF plant and cannot be combined with other concepts")
+    model = build_rotor(params, concept2=(concepts[0] == "c2"))
+    fv = [concept_vector(model, c, variant) for c in concepts]
     ms = modal_solution(model.M, model.K, params.modal_damping)
     h = np.zeros(model.n_dof)
     h[model.dof["housing"]] = 1.0
-    b = np.column_stack([ms.phi.T @ model.te_force, ms.phi.T @ f])
-    c = np.vstack([h @ ms.phi, f @ ms.phi])
-    return ModalPlant(omega_rad_s=ms.omega_rad_s, zeta=ms.zeta, b_modal=b, c_disp=c,
-                      input_names=("te", concept), output_names=("housing", "actuator"),
+    rows, names = [h @ ms.phi], ["housing"]
+    for c, f in zip(concepts, fv):
+        rows.append(f @ ms.phi)
+        names.append("actuator" if len(concepts) == 1 else f"actuator:{c}")
+    for nm in extra_outputs:
+        if nm not in model.dof_names:
+            raise ValueError(f"unknown output DOF {nm!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
+                             "(driven-shaft outboard bearing), dvn9.uz (the concept-4 node)")
+        rows.append(ms.phi[model.dof_names.index(nm)])
+        names.append(nm)
+    b = np.column_stack([ms.phi.T @ model.te_force] + [ms.phi.T @ f for f in fv])
+    return ModalPlant(omega_rad_s=ms.omega_rad_s, zeta=ms.zeta, b_modal=b, c_disp=np.vstack(rows),
+                      input_names=("te",) + concepts, output_names=tuple(names),
                       labels=tuple(mode_labels(model, ms)))
 
 

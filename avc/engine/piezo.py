@@ -133,13 +133,14 @@ def piezo_time(force_n: np.ndarray, x_r_m: np.ndarray, phase_rad: np.ndarray, ha
                  if okv and oks else "; ".join(msgs)))
 
 
-def piezo_from_result(result, h_rr_m_per_n, **constants) -> PiezoTimeResult:
-    """:func:`piezo_time` on the steady tail of an ``avc.closedloop.ClosedLoopResult`` (whole mesh
-    periods at the end of the tail)."""
-    from avc.closedloop import _tail_window
+def piezo_from_result(result, h_rr_m_per_n, actuator: int = 0, **constants) -> PiezoTimeResult:
+    """:func:`piezo_time` of one actuator on the steady tail of an
+    :class:`avc.engine.result.ClosedLoopResult` (whole base periods at the end of the tail)."""
+    from avc.engine.metrics import tail_window
 
     if result.diverged:
         raise InputError(f"the run {result.verdict}: no steady signals for the piezo figures")
-    nw = _tail_window(len(result.tail_f), result.fs_hz, result.mesh_hz)
-    return piezo_time(result.tail_f[-nw:], result.tail_x[-nw:], result.tail_phase_rad[-nw:], result.harmonics,
+    nw = tail_window(len(result.tail_f), result.fs_hz, result.mesh_hz)
+    j = int(actuator)
+    return piezo_time(result.tail_f[-nw:, j], result.tail_x[-nw:, j], result.tail_phase_rad[-nw:], result.harmonics,
                       result.mesh_hz, h_rr_m_per_n, **constants)

@@ -1,0 +1,125 @@
+"""The geared rotor as a loop plant: concepts as actuators, the housing (and further DOFs) as sensors,
+the gear mesh TE as the drive.
+
+:func:`rotor_loop` builds everything one run on the rotor needs (the modal plant, its exact ZOH
+discretisation, the :class:`plant.loop.Plant` with its roles, the mesh excitation and the drive);
+:func:`rotor_plant` returns only the Plant (the library's entry point for the rotor).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from avc.engine.drive import Drive, mesh_drive
+from avc.errors import InputError
+from plant.rotor import CONCEPTS
+
+STACK = ("c3", "c4")
+TORQUE = ("c1_torque", "c2")
+
+
+@dataclass(frozen=True, eq=False)
+class RotorLoop:
+    """One rotor set-up: ``concepts`` (the actuators, in order), ``modal`` (plant.modal.ModalPlant),
+    ``discrete`` (its ZOH discretisation), ``plant`` (plant.loop.Plant: errors = the accelerations of
+    ``sensors``), ``displacement_outputs`` (one per actuator), ``exc`` (the mesh excitation) and
+    ``drive`` (the TE as exact tones at the tachometer phase)."""
+
+    concepts: tuple
+    sensors: tuple
+    variant: str
+    modal: object
+    discrete: object
+    plant: object
+    displacement_outputs: tuple
+    exc: object
+    drive: Drive
+
+    def self_receptance(self, f_hz) -> np.ndarray:
+        """(n_f, J): each actuator's receptance at its own coordinate [m/N or rad/(N m)]."""
+        J = len(self.concepts)
+        H = self.modal.receptance(np.atleast_1d(f_hz))
+        return np.stack([H[:, 1 + j, 1 + j] for j in range(J)], axis=1)
+
+    def receptance_matrix(self, f_hz) -> np.ndarray:
+        """(n_f, J, J): actuator-coordinate displacement j per actuator force k (cross receptances)."""
+        J = len(self.concepts)
+        return self.modal.receptance(np.atleast_1d(f_hz))[:, 1:1 + J, 1:1 + J]
+
+
+def parse_concepts(concept) -> tuple:
+    """'c3' -> ('c3',); 'c3+c4' or ('c3', 'c4') -> ('c3', 'c4'); validated (names, distinct, c2 alone)."""
+    cs = tuple(c.strip() for c in concept.split("+")) if isinstance(concept, str) else tuple(concept)
+    for c in cs:
+        if c not in CONCEPTS:
+            raise InputError(f"--concept must be one of {', '.join(CONCEPTS)} or a combination like c3+c4, "
+                             f"got {c!r}")
+    if len(set(cs)) != len(cs):
+        raise InputError(f"--concept: a combination needs distinct concepts, got {'+'.join(cs)}")
+    if "c2" in cs and len(cs) > 1:
+        raise InputError("--concept: c2 has its own 76-DOF plant and cannot be combined; combine c1_force, "
+                         "c1_torque, c3 and c4")
+    return cs
+
+
+def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, mesh_hz_end=None,
+               sensors=("housing",)) -> RotorLoop:
+    """Validate a rotor case and build its loop plant and drive (see :class:`RotorLoop`).
+
+    ``concept``: a concept or a combination ("c3+c4"); ``sensors``: "housing" and further rotor DOF
+    names (e.g. "dvn4.uz"), their accelerations being the error signals; ``mesh_hz`` [Hz] (and
+    ``mesh_hz_end`` for a linear run-up), ``duration_s`` [s]."""
+    from plant.discrete import discretize
+    from plant.excitation import mesh_excitation
+    from plant.loop import Plant
+    from plant.rotor import modal_plant
+
+    concepts = parse_concepts(concept)
+    if not (isinstance(mesh_hz, (int, float)) and math.isfinite(mesh_hz) and mesh_hz > 0):
+        raise InputError(f"--mesh-hz must be > 0, got {mesh_hz}")
+    fs = scn.time.fs_hz
+    if mesh_hz >= fs / 2:
+        raise InputError(f"--mesh-hz must be below fs/2 = {fs / 2:.0f} Hz, got {mesh_hz}")
+    if mesh_hz_end is not None and not (math.isfinite(mesh_hz_end) and 0 < mesh_hz_end < fs / 2):
+        raise InputError(f"--mesh-hz-end must be in (0, fs/2 = {fs / 2:.0f}) Hz, got {mesh_hz_end}")
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise InputError(f"--duration-s must be > 0, got {duration_s}")
+    sensors = tuple(sensors)
+    if not sensors or sensors[0] != "housing" or len(set(sensors)) != len(sensors):
+        raise InputError(f"--sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}")
+    variant = variant or getattr(scn.study, "variant", "single")
+    try:
+        modal = modal_plant(scn.rotor, concepts, variant, extra_outputs=sensors[1:])
+        cut = scn.time.truncate_above_hz
+        dp = discretize(modal, fs, cutoff_hz=cut if cut > 0 else None)
+        te = tuple(scn.time.te_harmonics_m)
+        ph = tuple(np.deg2rad(scn.time.te_phases_deg)) if len(scn.time.te_phases_deg) == len(te) else None
+        speed = mesh_hz if mesh_hz_end is None or mesh_hz_end == mesh_hz else (mesh_hz, mesh_hz_end)
+        exc = mesh_excitation(fs, duration_s, mesh_hz=speed, teeth=scn.time.gear_teeth, te_amp_m=te,
+                              te_phase_rad=ph)
+    except ValueError as exc_:
+        msg = str(exc_).replace("cutoff_hz", "time.truncate_above_hz")
+        raise InputError(msg) from exc_
+    act_out = ("actuator",) if len(concepts) == 1 else tuple(f"actuator:{c}" for c in concepts)
+    outs = [("housing", "acc")] + [(s, "acc") for s in sensors[1:]] + [(a, "disp") for a in act_out]
+    plant = Plant.from_discrete_modal(dp, outputs=outs, disturbance_inputs=("te",), actuator_inputs=concepts,
+                                      error_outputs=[f"{s}_acc" for s in sensors])
+    return RotorLoop(concepts=concepts, sensors=sensors, variant=variant, modal=modal, discrete=dp, plant=plant,
+                     displacement_outputs=tuple(f"{a}_disp" for a in act_out), exc=exc, drive=mesh_drive(exc))
+
+
+def rotor_plant(scn, concept, variant=None, sensors=("housing",)):
+    """The rotor as a :class:`plant.loop.Plant` for ``concept`` (or a combination "c3+c4"): inputs
+    ("te", *concepts) with "te" the disturbance, outputs the accelerations of ``sensors`` (errors) and
+    each actuator's displacement ("actuator_disp", or "actuator:<c>_disp"), sampled at time.fs_hz.
+
+    Examples
+    --------
+    >>> import avc
+    >>> p = avc.rotor_plant(avc.load_scenario(), "c4")
+    >>> p.input_names, p.output_names, p.n_blocks
+    (('te', 'c4'), ('housing_acc', 'actuator_disp'), 75)
+    """
+    return rotor_loop(scn, concept, 300.0, 0.01, variant, sensors=sensors).plant
