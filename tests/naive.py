@@ -35,9 +35,9 @@ def spectral_radius(A) -> float:
 
 
 def exact_mu_max_dense(lp, omegas_rad, shat_gains, delay_samples: int = 1, mu_guess: float = 1.0) -> float:
-    """The former ``avc.closedloop.exact_mu_max_narrowband``: bisection (to 0.1 %, from below) on the
+    """The former ``avc.closedloop.exact_mu_max_narrowband`` (on the engine's loop arrays): bisection (to 0.1 %, from below) on the
     spectral radius of the dense ``narrowband_loop_matrix``; 0 if no mu > 0 is stable."""
-    from avc.closedloop import narrowband_loop_matrix
+    from avc.engine.paths import notch_loop_matrix as narrowband_loop_matrix
 
     def stable(mu):
         return spectral_radius(narrowband_loop_matrix(lp, omegas_rad, shat_gains, mu, delay_samples)) < 1.0 - 1e-12

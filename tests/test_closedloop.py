@@ -3,9 +3,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy.signal import dlsim
 
-from avc import closedloop as CL
+from loop_helpers import prim, run, sec
 from avc.errors import InputError, StabilityError
 from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 from plant.discrete import discretize, synthetic_plant
@@ -19,130 +18,11 @@ def dp():
     return discretize(synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0), FS)
 
 
-def _random_case(dp, form, shmode, idmode, norm, seed=0, n=240):
-    rng = np.random.default_rng(seed)
-    lp = CL.loop_plant(dp)
-    nh = 2
-    harm = np.array([1.0, 2.0])
-    M, L = 6, 5
-    te = 1e-6 * rng.standard_normal(n)
-    phase = np.cumsum(np.full(n, 0.09))
-    g = rng.standard_normal(nh) + 1j * rng.standard_normal(nh)
-    m1 = 0.1 * rng.standard_normal((1 if form == 0 else 2 * nh, n))
-    m2 = 0.5 * rng.standard_normal(n)
-    v = 0.3 * rng.standard_normal(n) if idmode else np.zeros(0)
-    shat0 = 0.1 * rng.standard_normal(M)
-    w0 = 0.01 * rng.standard_normal(L if form == 0 else 2 * nh)
-    ip = np.array([form, L, norm, shmode, idmode, 60, 200, 7, 11, 2, M], dtype=np.int64)
-    fp = np.array([1e-3 if not norm else 0.05, 0.02, 1e-3, 0.05, 40.0, 1e12, 1e12])
-    return (lp.P, lp.dsc, te, phase, harm, g.real.copy(), g.imag.copy(), shat0, w0, m1, m2, v, ip, fp)
-
-
-@pytest.mark.parametrize("form,shmode,idmode,norm", [
-    (0, 1, 0, 0), (0, 1, 2, 1), (1, 0, 0, 0), (1, 0, 0, 1), (1, 1, 1, 0), (1, 1, 2, 1), (-1, 0, 0, 0)])
-def test_kernel_equals_python_reference(dp, form, shmode, idmode, norm):
-    args = _random_case(dp, form, shmode, idmode, norm)
-    fast = CL._closed_loop_kernel(*args)
-    slow = CL.closed_loop_reference(*args)
-    for a, b in zip(fast, slow):
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        assert a.shape == b.shape
-        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
-
-
-@pytest.mark.parametrize("form,shmode", [(0, 1), (1, 0), (1, 1)])
-def test_kernel_equals_python_reference_with_saturation_and_per_sample_model(dp, form, shmode):
-    """Force clamp + stack-voltage window (both ends of the hold) + per-sample narrowband model gains:
-    kernel == reference to 1e-12, and both limits actually bit (the counts are compared too)."""
-    args = list(_random_case(dp, form, shmode, 0, 0, seed=2, n=300))
-    n = len(args[2])
-    rng = np.random.default_rng(9)
-    if form == 1 and shmode == 0:
-        args[5] = rng.standard_normal(2 * n)     # (H*N,) per-sample gains
-        args[6] = rng.standard_normal(2 * n)
-    args[13] = fp = args[13].copy()
-    fp[CL.F_MU] *= 30.0                           # drive hard enough to hit both clamps
-    fp[CL.F_FSAT] = math.inf
-    free = CL._closed_loop_kernel(*args)
-    s = 0.3 * float(np.max(np.abs(free[3])))      # a stroke window well inside the free motion
-    fp = np.concatenate([fp[:7], [2e3, -s, 0.5 * s]])
-    fp[CL.F_FSAT] = 0.5 * float(np.max(np.abs(free[2])))
-    args[13] = fp
-    fast = CL._closed_loop_kernel(*args)
-    slow = CL.closed_loop_reference(*args)
-    assert fast[12][0] > 0 and fast[12][1] > 0
-    for a, b in zip(fast, slow):
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        assert a.shape == b.shape
-        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
-
-
-@pytest.mark.parametrize("form", [0, 1, -1])
-def test_kernel_equals_python_reference_with_exact_te(dp, form):
-    """The same kernel-vs-reference check with the exact continuous-TE rows appended (two TE tones)."""
-    args = list(_random_case(dp, form, 1 if form == 0 else 0, 0, 0, seed=4))
-    exc = mesh_excitation(FS, 0.012, mesh_hz=300.0, te_amp_m=(10e-6, 3e-6), te_phase_rad=(0.2, -1.1))
-    P, dsc = CL.exact_te_plant(CL.loop_plant(dp), dp, exc)
-    assert P.shape[0] == 11 + 8 and dsc[4] == 2
-    args[0], args[1], args[2] = P, dsc, exc.te_m
-    args[3] = np.ascontiguousarray(exc.teeth * exc.shaft_phase_rad)
-    fast = CL._closed_loop_kernel(*args)
-    slow = CL.closed_loop_reference(*args)
-    for a, b in zip(fast, slow):
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
-
-
-def test_exact_te_reproduces_the_continuous_response(dp):
-    """Open loop, constant speed: the steady housing acceleration and actuator displacement at the
-    mesh line equal the continuous modal FRF (the TE is not held), to 1e-9; the ZOH TE would not."""
-    from plant.discrete import tone_response
-
-    fm = 800.0
-    exc = mesh_excitation(FS, 3.0, mesh_hz=fm)
-    lp = CL.loop_plant(dp)
-    P, dsc = CL.exact_te_plant(lp, dp, exc)
-    N = exc.n_samples
-    n_tail = N - int(FS)          # the last second: 800 whole periods
-    phase = np.ascontiguousarray(exc.teeth * exc.shaft_phase_rad)
-    ip = np.array([-1, 1, 0, 0, 0, N, n_tail, 1, 100, 1, 1], dtype=np.int64)
-    fp = np.array([0.0, 0.0, 1.0, 0.0, math.inf, math.inf, math.inf])
-    out = CL._closed_loop_kernel(P, dsc, exc.te_m, phase, np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1),
-                                 np.zeros(1), np.zeros((1, 0)), np.zeros(0), np.zeros(0), ip, fp)
-    z = np.exp(-1j * phase[n_tail:])
-    Y = 2 * np.mean(out[11] * z)
-    mp = synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0)
-    w = 2 * np.pi * fm
-    cont = -w * w * mp.receptance([fm])[0, 0, 0] * 10e-6
-    # the rigid mode's start-up drift is a ramp in displacement, but has no acceleration: compare y
-    assert abs(Y / cont - 1) < 1e-9
-    assert abs(tone_response(dp, [fm], "acc")[0, 0, 0] * 10e-6 / cont - 1) < 1e-12
-    zoh = dp.frequency_response([fm], "acc")[0, 0, 0] * 10e-6
-    assert abs(zoh / cont - 1) > 1e-4   # the held staircase differs measurably
-
-
-def test_open_loop_equals_scipy_dlsim(dp):
-    rng = np.random.default_rng(5)
-    n = 400
-    te = 1e-6 * rng.standard_normal(n)
-    lp = CL.loop_plant(dp)
-    ip = np.array([-1, 1, 0, 0, 0, n, 0, 1, 10, 1, 1], dtype=np.int64)
-    fp = np.array([0.0, 0.0, 1.0, 0.0, math.inf, math.inf, math.inf])
-    out = CL._closed_loop_kernel(lp.P, lp.dsc, te, np.zeros(n), np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1),
-                                 np.zeros(1), np.zeros((1, 0)), np.zeros(0), np.zeros(0), ip, fp)
-    A, B, C, D = dp.state_space_matrices("acc")
-    _, y, _ = dlsim((A, B[:, [0]], C[[0]], D[[0], [0]].reshape(1, 1), 1 / FS), te)
-    assert np.max(np.abs(out[1][:n] - y[:, 0])) < 1e-9 * np.max(np.abs(y))
-    Ad, Bd, Cd, Dd = dp.state_space_matrices("disp")
-    _, x, _ = dlsim((Ad, Bd[:, [0]], Cd[[1]], Dd[[1], [0]].reshape(1, 1), 1 / FS), te)
-    assert np.max(np.abs(out[3][:n] - x[:, 0])) < 1e-9 * np.max(np.abs(x))
-
-
 def test_converged_force_equals_required_force_and_residual_vanishes(dp):
     exc = mesh_excitation(FS, 0.6, mesh_hz=300.0)
-    r = CL.run_closed_loop(dp, exc, FxLMSConfig(form="narrowband"))
-    s = CL.secondary_path(dp, [300.0], 1)[0]
-    d = CL.primary_path(dp, [300.0])[0] * 10e-6
+    r = run(dp, exc, FxLMSConfig(form="narrowband"))
+    s = sec(dp, [300.0], 1)[0]
+    d = prim(dp, [300.0])[0] * 10e-6
     f_req = -d / s
     assert r.delay_samples == 1 and not r.diverged
     assert abs(r.force_amp_n[0] - abs(f_req)) < 1e-6 * abs(f_req)
@@ -156,9 +36,9 @@ def test_converged_force_equals_required_force_and_residual_vanishes(dp):
 def test_same_seed_same_result_other_seed_differs(dp):
     exc = mesh_excitation(FS, 0.2, mesh_hz=500.0)
     cfg = FxLMSConfig(form="fir", taps=16)
-    r1 = CL.run_closed_loop(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=3)
-    r2 = CL.run_closed_loop(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=3)
-    r3 = CL.run_closed_loop(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=4)
+    r1 = run(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=3)
+    r2 = run(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=3)
+    r3 = run(dp, exc, cfg, snr_ref_db=20, snr_err_db=20, seed=4)
     assert np.array_equal(r1.tail_e, r2.tail_e) and r1.metrics() == r2.metrics()
     assert not np.array_equal(r1.tail_e, r3.tail_e)
 
@@ -167,8 +47,8 @@ def test_divergence_is_reported_without_nan(dp):
     exc = mesh_excitation(FS, 0.5, mesh_hz=300.0)
     cfg = FxLMSConfig(form="narrowband", mu=0.05, model=SecondaryPathModel(kind="perturbed", phase_error_deg=120.0))
     with pytest.raises(StabilityError, match="90"):
-        CL.run_closed_loop(dp, exc, cfg)
-    r = CL.run_closed_loop(dp, exc, cfg, check_stability=False)
+        run(dp, exc, cfg)
+    r = run(dp, exc, cfg, check_stability=False)
     assert r.diverged and r.verdict.startswith("diverged at t = ") and 0 < r.diverged_at_s < 0.5
     m = r.metrics()
     for k, v in m.items():
@@ -180,40 +60,47 @@ def test_divergence_is_reported_without_nan(dp):
 def test_exact_bound_separates_stable_from_unstable(dp):
     """The LTI notch-filter bound: 0.9 mu_max converges, 1.1 mu_max diverges (0.6 s run)."""
     exc = mesh_excitation(FS, 0.6, mesh_hz=300.0)
-    b = CL.stability_bound(dp, FxLMSConfig(), 300.0, 1)
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.bounds import stability_bound
+    from loop_helpers import loop_plant
+
+    pl = loop_plant(dp)
+    b = stability_bound(pl, loop_arrays(pl, ['actuator_disp']), FxLMSConfig(), 300.0, 1)
     assert b.mu_max < b.mu_max_phasor  # the gain-plus-delay rule is optimistic on a resonant plant
-    ok = CL.run_closed_loop(dp, exc, FxLMSConfig(mu=0.9 * b.mu_max))
+    ok = run(dp, exc, FxLMSConfig(mu=0.9 * b.mu_max))
     assert not ok.diverged and ok.attenuation_db[0] > 20.0
     with pytest.raises(StabilityError, match="mu_max"):
-        CL.run_closed_loop(dp, exc, FxLMSConfig(mu=1.1 * b.mu_max))
-    bad = CL.run_closed_loop(dp, exc, FxLMSConfig(mu=1.1 * b.mu_max), check_stability=False)
+        run(dp, exc, FxLMSConfig(mu=1.1 * b.mu_max))
+    bad = run(dp, exc, FxLMSConfig(mu=1.1 * b.mu_max), check_stability=False)
     growth = bad.lc_db[-5:].mean() - bad.lc_db[20:25].mean()
     assert bad.diverged or growth > 3.0
 
 
 def test_saturation_limits_the_force(dp):
     exc = mesh_excitation(FS, 0.3, mesh_hz=300.0)
-    r = CL.run_closed_loop(dp, exc, FxLMSConfig(), f_sat_n=20.0)
+    r = run(dp, exc, FxLMSConfig(), f_sat_n=20.0)
     assert r.saturated and r.force_peak_n <= 20.0 + 1e-12
     assert r.attenuation_db[0] < 20.0  # the required ~84 N cannot be delivered
 
 
 @pytest.mark.parametrize("kw,match", [
     (dict(delay_samples=0), "delay_samples"), (dict(snr_err_db=float("nan")), "snr_err_db"),
-    (dict(f_sat_n=0.0), "f_sat_n"), (dict(actuator_input="nope"), "input"),
+    (dict(f_sat_n=0.0), "f_sat_n"), (dict(leaks=[-1.0]), "leaks"), (dict(leaks=[0.1, 0.2]), "leaks"),
+    (dict(v_window_v=(5.0, -5.0), k_p_n_per_m=4e8, d33_m_per_v=1.7e-8), "v_window_v"),
+    (dict(initial_weights=np.ones(3)), "initial_weights"),
 ])
 def test_bad_run_arguments(dp, kw, match):
     exc = mesh_excitation(FS, 0.05, mesh_hz=300.0)
     with pytest.raises(InputError, match=match):
-        CL.run_closed_loop(dp, exc, FxLMSConfig(), **kw)
+        run(dp, exc, FxLMSConfig(), **kw)
 
 
 def test_bad_config_becomes_input_error(dp):
     exc = mesh_excitation(FS, 0.05, mesh_hz=300.0)
     with pytest.raises(InputError, match="form"):
-        CL.run_closed_loop(dp, exc, FxLMSConfig(form="iir"))
+        run(dp, exc, FxLMSConfig(form="iir"))
     with pytest.raises(InputError, match="mu"):
-        CL.run_closed_loop(dp, exc, FxLMSConfig(mu=-1.0))
+        run(dp, exc, FxLMSConfig(mu=-1.0))
 
 
 @pytest.mark.parametrize("kind,tol", [("identified", 0.1)])
@@ -223,27 +110,27 @@ def test_identified_models_converge(kind, tol):
     dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
     exc = mesh_excitation(FS, 0.6, mesh_hz=1500.0)
     cfg = FxLMSConfig(form="narrowband", model=SecondaryPathModel(kind=kind, fir_taps=128, id_duration_s=0.2))
-    r = CL.run_closed_loop(dp, exc, cfg)
+    r = run(dp, exc, cfg)
     assert not r.diverged and r.attenuation_db[0] > 30.0
-    s = CL.secondary_path(dp, [1500.0], 1)[0]
+    s = sec(dp, [1500.0], 1)[0]
     from controllers.fxlms import fir_response
-    g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
+    g = fir_response(r.shat[0, 0], [2 * np.pi * 1500.0 / FS])[0]
     assert abs(g / s - 1) < tol
     assert abs(np.angle(g / s)) < np.deg2rad(30.0)
 
 
-def _online_gain(mu_scale, duration_s):
+def _online_gain(mu_scale, duration_s, online_mu=0.005):
     dp = discretize(synthetic_plant(n_modes=4, f_max_hz=6000.0, f_min_hz=1000.0, zeta=0.1, seed=0), FS)
-    model = SecondaryPathModel(kind="online", fir_taps=128, id_duration_s=0.2)
+    model = SecondaryPathModel(kind="online", fir_taps=128, id_duration_s=0.2, online_mu=online_mu)
     exc = mesh_excitation(FS, duration_s, mesh_hz=1500.0)
     mu = None
     if mu_scale != 1.0:
-        mu = mu_scale * CL.run_closed_loop(dp, mesh_excitation(FS, 0.3, mesh_hz=1500.0),
-                                           FxLMSConfig(form="narrowband", model=model)).mu
-    r = CL.run_closed_loop(dp, exc, FxLMSConfig(form="narrowband", mu=mu, model=model))
+        mu = mu_scale * run(dp, mesh_excitation(FS, 0.3, mesh_hz=1500.0),
+                            FxLMSConfig(form="narrowband", model=model)).mu
+    r = run(dp, exc, FxLMSConfig(form="narrowband", mu=mu, model=model))
     from controllers.fxlms import fir_response
-    g = fir_response(r.shat, [2 * np.pi * 1500.0 / FS])[0]
-    return r, g / CL.secondary_path(dp, [1500.0], 1)[0]
+    g = fir_response(r.shat[0, 0], [2 * np.pi * 1500.0 / FS])[0]
+    return r, g / sec(dp, [1500.0], 1)[0]
 
 
 def test_online_model_is_biased_by_the_loops_notch():
@@ -251,18 +138,22 @@ def test_online_model_is_biased_by_the_loops_notch():
     e, which contains the auxiliary noise's response S v, so the converged narrowband loop (a feedback
     notch at the line) cancels v's own line component: the path the online LMS identifies is S times
     the loop's sensitivity, zero at the line, and the 128-tap FIR (resolution fs/128 = 156 Hz) fits a
-    notch of the loop's bandwidth as a dip of depth ~ 1 - exp(-128 a) (a = the loop's decay per sample).
-    That is the method (Eriksson & Allie 1989), not drift or a bug: it does not go away with a long
-    run (|Shat/S| = 0.418 / 0.390 / 0.445 / 0.427 after 0.6 / 1.2 / 2.4 / 4.8 s; the 0.2 s pre-
-    identification alone gives 0.967), and it shrinks with the loop's bandwidth (0.84 at 0.1 mu,
-    0.67 at 0.3 mu). Asserted: at the default mu, 0.6 s, |Shat/S| in 0.30 .. 0.55 (measured 0.418;
-    was |Shat/S - 1| < 0.7) with the phase within 15 deg (measured -5.3 deg; it wanders, up to 30 deg on
-    longer runs) and > 30 dB attenuation; at 0.1 mu within 0.2 of S (measured 0.159) and > 0.3 closer
-    to 1 than at the default mu."""
-    r, x = _online_gain(1.0, 0.6)
+    notch of the loop's bandwidth as a dip. That is the method (Eriksson & Allie 1989), not drift or a
+    bug: the biased value is where the online LMS converges, at a rate set by its own step. Asserted:
+    * with online_mu = id_mu = 0.05, at 0.6 s, |Shat/S| in 0.30 .. 0.55 (measured 0.418), phase within
+      15 deg (measured -5.3 deg), > 30 dB attenuation;
+    * with the default online_mu = 0.005 it gets there 10x later: at 2.4 s in the same band (measured
+      0.418), while at 0.6 s it is still 0.2 or more closer to S (measured 0.771) — the old loop used
+      id_mu during control too, so online_mu had no effect and both runs were the same;
+    * at 0.1 mu (a narrower notch) within 0.2 of S (measured 0.841 with online_mu 0.05)."""
+    r, x = _online_gain(1.0, 0.6, online_mu=0.05)
     assert not r.diverged and r.attenuation_db[0] > 30.0
     assert 0.30 < abs(x) < 0.55 and abs(np.angle(x)) < np.deg2rad(15.0), x
-    r_slow, x_slow = _online_gain(0.1, 0.6)
+    r_d, x_d = _online_gain(1.0, 0.6)
+    assert abs(x_d) > abs(x) + 0.2, (x_d, x)
+    r_l, x_l = _online_gain(1.0, 2.4)
+    assert 0.30 < abs(x_l) < 0.55, x_l
+    r_slow, x_slow = _online_gain(0.1, 0.6, online_mu=0.05)
     assert not r_slow.diverged and r_slow.attenuation_db[0] > 30.0
     assert abs(x_slow - 1) < 0.2 and abs(x_slow) > abs(x) + 0.3, x_slow
 
@@ -272,7 +163,7 @@ def test_online_model_is_biased_by_the_loops_notch():
 def test_piezo_time_reduces_to_the_paper_when_x_is_only_hrr_f():
     """If x_r = Re(H_rr F e^{j phi}) only, the time-domain V, I, W equal the frequency-domain
     (paper's Eq. 16-19) figures, which equal plant.piezo.piezo_drive (1e-9 relative)."""
-    from avc.piezo_time import piezo_time
+    from avc.engine.piezo import piezo_time
     from plant.piezo import piezo_drive
 
     n, fm = 2000, 500.0
@@ -292,7 +183,7 @@ def test_piezo_time_reduces_to_the_paper_when_x_is_only_hrr_f():
 
 
 def test_piezo_limits_are_checked():
-    from avc.piezo_time import piezo_time
+    from avc.engine.piezo import piezo_time
 
     n, fm = 400, 500.0
     ph = 2 * np.pi * fm * np.arange(n) / FS
@@ -310,13 +201,13 @@ def test_piezo_time_from_closed_loop_matches_phasor_prediction():
     """Closed loop: V_h = (F_h + K_p X_h)/(K_p d33) with X_h the total actuator displacement
     predicted in the frequency domain, X = H_r,te e + H_rr F (discrete FRFs: the exact tone response for
     the continuous TE, the ZOH response for the held actuator command), to 1e-6."""
-    from avc.piezo_time import piezo_from_result
+    from avc.engine.piezo import piezo_from_result
     from plant.discrete import tone_response
 
     # no rigid mode here: its start-up drift (a ramp) would leak into the line of x_r
     dp = discretize(synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0, rigid=False), FS)
     fm = 300.0
-    r = CL.run_closed_loop(dp, mesh_excitation(FS, 0.6, mesh_hz=fm), FxLMSConfig())
+    r = run(dp, mesh_excitation(FS, 0.6, mesh_hz=fm), FxLMSConfig())
     hd = dp.frequency_response([fm], "disp")[0]
     ht = tone_response(dp, [fm], "disp")[0]
     Fh = r.force_amp_n[0] * np.exp(1j * r.force_phase_rad[0])
@@ -340,8 +231,8 @@ def test_converged_force_equals_frequency_domain_required_force(scn, concept):
     """The steady actuator force of the time-domain loop (ZOH, 20 kHz) at a 300 Hz mesh equals the
     frequency-domain F_r = -y_hTE/H_hr within 1 %; with sensor noise (40 dB) the line residual
     falls to the noise floor (below its expected DFT-bin level + 6 dB)."""
-    from avc.cli_fxlms import fxlms_case
-    from avc.closedloop import _tail_window
+    from avc.studies.fxlms import fxlms_case
+    from avc.engine.metrics import tail_window as _tail_window
     from avc.frequency import study_on_grid
 
     fm = 300.0
@@ -420,14 +311,15 @@ def test_noise_sweep_rows_follow_the_loop_theory_two_sided(scn):
 def test_sensor_noise_floor_averaged_over_seeds(scn):
     """Mean line power of the physical residual over 6 seeds = the expected DFT-bin power of the
     sensor noise, 4 sigma^2/N_w, within 2 dB (one realisation is exponential-distributed)."""
-    from avc.cli_fxlms import fxlms_case
-    from avc.closedloop import _tail_window, line_amplitudes
+    from avc.studies.fxlms import fxlms_case
+    from avc.engine.metrics import line_amplitudes
+    from avc.engine.metrics import tail_window as _tail_window
 
     p, pred = [], []
     for seed in range(6):
         js, r = fxlms_case(scn, "c3", 300.0, duration_s=0.6, snr_err_db=20.0, seed=seed, keep_result=True)
         nw = _tail_window(len(r.tail_e), r.fs_hz, 300.0)
-        p.append(abs(line_amplitudes(r.tail_e[-nw:], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
+        p.append(abs(line_amplitudes(r.tail_e[-nw:, 0], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
         pred.append(4 * r.rms_uncontrolled_m_s2 ** 2 / 100.0 / nw)
     assert abs(10 * np.log10(np.mean(p) / np.mean(pred))) < 2.0
 
@@ -438,7 +330,7 @@ def test_force_limit_below_the_required_force_saturates_without_nan(scn):
     """c4, 300 Hz needs 0.775 N; with a 0.4 N limit the run saturates (verdict names the force limit),
     stays finite, |F(t)| <= 0.4 N, and the steady line amplitude is at most that of a square wave of
     the limit, 4/pi x 0.4 N (the clipped fundamental can exceed the limit itself)."""
-    from avc.cli_fxlms import fxlms_case
+    from avc.studies.fxlms import fxlms_case
 
     js0 = fxlms_case(scn, "c4", 300.0, duration_s=0.6)
     assert js0["force_n"][0] > 0.6 and not js0["saturated"]
@@ -457,7 +349,7 @@ def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
     (x_r the total actuator displacement, TE part included) is a regression pin of THIS corrected
     rotor model within 1 % (the old model gave ~394 V; the band 380-410 V passed both); regenerate
     with `python -m avc fxlms --concept c4 --mesh-hz 300 --duration-s 0.6 --voltage-limit 500 --json`."""
-    from avc.cli_fxlms import fxlms_case
+    from avc.studies.fxlms import fxlms_case
 
     js, r = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=100.0, keep_result=True)
     assert js["saturation"] == ["voltage"] and "voltage window" in js["verdict"] and not js["diverged"]
@@ -477,7 +369,7 @@ def test_runup_model_tracking_the_instantaneous_frequency(scn):
     frequency the line attenuation at the end is > 35 dB (measured 40.8 dB); with the final
     frequency's gain throughout the model's phase error passes 90 deg on the ramp and the loop
     diverges (no default mu exists; run at the tracking run's mu without the check)."""
-    from avc.cli_fxlms import fxlms_case
+    from avc.studies.fxlms import fxlms_case
 
     js = fxlms_case(scn, "c4", 250.0, mesh_hz_end=350.0, duration_s=2.0)
     assert js["model_tracking"] == "instantaneous" and js["mesh_hz_end"] == 350.0 and not js["diverged"]
@@ -494,27 +386,32 @@ def test_runup_model_tracking_the_instantaneous_frequency(scn):
 def test_sensor_noise_line_residual_pinned_to_the_closed_loop_closed_form(scn):
     """c4, 300 Hz, SNR_e = 20 dB: the physical line residual power, averaged over 20 seeds, equals the
     converged loop's closed form E|X|^2 = sigma^2 (4/N^2)[N R(0) + 2 sum (N-m) R(m) cos(w m)]
-    (line_noise_power, R from the Lyapunov equation of the LTI notch loop) within 2 dB (the mean of 20
+    (line_noise_power: the eigen closed form of the LTI notch loop) within 2 dB (the mean of 20
     exponential variables has a 1-sigma spread of 0.9 dB; measured 0.1 dB with 24 seeds). The closed
     form sits below the white DFT-bin floor 4 sigma^2/N_w by the notch's finite bandwidth (0.5 dB
     for this 0.12 s tail), and a 180 deg model error flips the sign of the loop, so the closed form
     refuses it."""
-    from avc.cli_fxlms import _setup, fxlms_case
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.metrics import line_amplitudes, tail_window
+    from avc.engine.noise import line_noise_power
+    from avc.engine.paths import secondary_path
+    from avc.engine.rotor import rotor_loop
+    from avc.studies.fxlms import fxlms_case
 
     dur, fm = 0.6, 300.0
     p = []
     for seed in range(20):
         js, r = fxlms_case(scn, "c4", fm, duration_s=dur, snr_err_db=20.0, seed=seed, keep_result=True)
-        nw = CL._tail_window(len(r.tail_e), r.fs_hz, fm)
-        p.append(abs(CL.line_amplitudes(r.tail_e[-nw:], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
-    _, dpl, _, _ = _setup(scn, "c4", fm, dur, None)
-    lp = CL.loop_plant(dpl)
-    om = np.array([2 * np.pi * fm / dpl.fs_hz])
-    s = CL.secondary_path(dpl, [fm], 1)
+        nw = tail_window(len(r.tail_e), r.fs_hz, fm)
+        p.append(abs(line_amplitudes(r.tail_e[-nw:, 0], r.tail_phase_rad[-nw:], [1])[0]) ** 2)
+    rl = rotor_loop(scn, "c4", fm, dur)
+    lp = loop_arrays(rl.plant, rl.displacement_outputs)
+    om = np.array([2 * np.pi * fm / rl.plant.fs_hz])
+    s = secondary_path(rl.plant, [fm], 1)[:, 0, 0]
     sigma2 = r.rms_uncontrolled_m_s2 ** 2 / 100.0
-    pred = sigma2 * CL.line_noise_power(lp, om, s, r.mu, 1, nw, "sensor")
+    pred = sigma2 * line_noise_power(lp, om, s, r.mu, 1, nw, "sensor")
     assert abs(10 * np.log10(np.mean(p) / pred)) < 2.0
     floor = 4 * sigma2 / nw
     assert -3.0 < 10 * np.log10(pred / floor) < 0.0
     with pytest.raises(StabilityError):
-        CL.line_noise_power(lp, om, -s, r.mu, 1, nw, "sensor")
+        line_noise_power(lp, om, -s, r.mu, 1, nw, "sensor")

@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from avc import closedloop as CL
+from avc.engine.bounds import exact_mu_max
+from avc.engine.metrics import tail_window
+from loop_helpers import gain_arrays, prim, run, sec
 from controllers.fxlms import (FxLMSConfig, SecondaryPathModel, leakage_ratio, lms_misadjustment, phasor_a_max,
                                phasor_root_radius, run_fir_fxlms, run_narrowband, run_phasor)
 from plant.discrete import discretize, synthetic_plant
@@ -36,14 +38,14 @@ def test_result1_closed_loop_modal_plant_fixed_point_and_noise_floor(phi_deg):
     dp = discretize(synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0), FS)
     exc = mesh_excitation(FS, 0.8, mesh_hz=300.0)
     cfg = FxLMSConfig(model=SecondaryPathModel(kind="perturbed", phase_error_deg=phi_deg))
-    r = CL.run_closed_loop(dp, exc, cfg)
-    s = CL.secondary_path(dp, [300.0], 1)[0] * np.exp(2j * np.pi * 300.0 / FS)  # f -> e path
-    f_req = -CL.primary_path(dp, [300.0])[0] * 10e-6 / s
+    r = run(dp, exc, cfg)
+    s = sec(dp, [300.0], 1)[0] * np.exp(2j * np.pi * 300.0 / FS)  # f -> e path
+    f_req = -prim(dp, [300.0])[0] * 10e-6 / s
     f = r.force_amp_n[0] * np.exp(1j * r.force_phase_rad[0])
     assert abs(f / f_req - 1) < 1e-6
-    rn = CL.run_closed_loop(dp, exc, cfg, snr_err_db=30.0, seed=1)
+    rn = run(dp, exc, cfg, snr_err_db=30.0, seed=1)
     sigma2 = rn.rms_uncontrolled_m_s2 ** 2 / 1e3
-    nw = CL._tail_window(len(rn.tail_e), FS, 300.0)
+    nw = tail_window(len(rn.tail_e), FS, 300.0)
     floor_db = 10 * np.log10(4 * sigma2 / nw)
     assert rn.residual_db[0] < floor_db + 6.0
     assert rn.attenuation_db[0] > 30.0
@@ -124,10 +126,9 @@ def test_result3_real_two_weight_form_vs_phasor_and_exact_lti():
     mu_max = 2 a_max(D). It holds only when adaptation is slow compared with 2 w_m, and then only
     roughly (the 2w term's phase 2wD matters): D = 10, w = 0.5 rad/sample: within 5 %; w = 0.05:
     more than 20 % below. The exact LTI (notch-filter) model of the real form, used by
-    ``avc.closedloop.stability_bound``, matches the simulated boundary to 1 % at both."""
+    ``avc.engine.bounds.stability_bound``, matches the simulated boundary to 1 % at both."""
     D = 10
-    pure_delay = CL.LoopPlant(P=np.zeros((11, 0)), dsc=np.array([0.0, 1.0, 0.0, 0.0]), fs_hz=FS,
-                              te_index=0, act_index=1, err_index=0, xr_index=1, n_modes=0)
+    pure_delay = gain_arrays(1.0)
     for om, phasor_tol in ((0.5, 0.05), (0.05, None)):
         mu_sim = _real_form_boundary(D, om)
         ratio = mu_sim / (2 * phasor_a_max(D))
@@ -135,7 +136,7 @@ def test_result3_real_two_weight_form_vs_phasor_and_exact_lti():
             assert ratio < 0.8
         else:
             assert abs(ratio - 1) < phasor_tol
-        mu_lti = CL.exact_mu_max_narrowband(pure_delay, [om], [np.exp(-1j * om * D)], D)
+        mu_lti = exact_mu_max(pure_delay, [om], [np.exp(-1j * om * D)], D)
         assert abs(mu_sim / mu_lti - 1) < 0.01
 
 
@@ -234,5 +235,5 @@ def test_result6_tonal_gain_model_is_not_biased_by_white_reference_noise():
     then far beyond the coherence limit 10 log10(1 + SNR_r) = 10.4 dB (here > 30 dB)."""
     dp = discretize(synthetic_plant(n_modes=5, f_max_hz=3000.0, seed=0), FS)
     exc = mesh_excitation(FS, 1.0, mesh_hz=300.0)
-    r = CL.run_closed_loop(dp, exc, FxLMSConfig(mu_fraction=0.05), snr_ref_db=10.0, seed=2)
+    r = run(dp, exc, FxLMSConfig(mu_fraction=0.05), snr_ref_db=10.0, seed=2)
     assert r.attenuation_db[0] > 10 * np.log10(11.0) + 20.0

@@ -13,8 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from avc import closedloop as CL
-from avc.cli_fxlms import _setup, fxlms_case
+from avc.engine import metrics as CL
+from avc.engine.arrays import loop_arrays
+from avc.engine.loop import run_closed_loop
+from avc.engine.paths import notch_loop_matrix, secondary_path
+from avc.engine.rotor import rotor_loop
+from avc.studies.fxlms import fxlms_case
 from controllers.fxlms import FxLMSConfig
 
 
@@ -56,21 +60,21 @@ def test_line_convergence_rule_on_synthetic_envelopes():
     t = np.arange(100) * 0.01
     flat = np.full((1, 100), -40.0)
     thr = np.array([-200.0])
-    assert CL._line_convergence(t, flat, thr, [-37.0], [-3.0], 0.0, [])[0][0] is None      # line went up 3 dB
-    assert CL._line_convergence(t, flat, thr, [-37.0], [0.5], 0.0, [])[0][0] is None       # within tolerance
-    assert CL._line_convergence(t, flat, thr, [-20.0], [20.0], 0.0, [])[0][0] == pytest.approx(0.0)
-    assert CL._line_convergence(t, flat, thr, [-20.0], [20.0], 0.0, ["voltage"])[0][0] is None
+    assert CL.line_convergence(t, flat, thr, [-37.0], [-3.0], 0.0, [])[0][0] is None      # line went up 3 dB
+    assert CL.line_convergence(t, flat, thr, [-37.0], [0.5], 0.0, [])[0][0] is None       # within tolerance
+    assert CL.line_convergence(t, flat, thr, [-20.0], [20.0], 0.0, [])[0][0] == pytest.approx(0.0)
+    assert CL.line_convergence(t, flat, thr, [-20.0], [20.0], 0.0, ["voltage"])[0][0] is None
     ramp = np.linspace(-20.0, -120.0, 100)[None, :]                                        # 1 dB per window
-    c, why = CL._line_convergence(t, ramp, thr, [-20.0], [100.0], 0.0, [])[0]
+    c, why = CL.line_convergence(t, ramp, thr, [-20.0], [100.0], 0.0, [])[0]
     assert c is None and "still moving" in why
     # decay to a noise floor at -100 dB (expected), with exponential bin statistics of one draw
     rng = np.random.default_rng(1)
     lv = np.concatenate([np.linspace(-20.0, -100.0, 40), np.full(60, -100.0)])
     noisy = 10 * np.log10(10 ** (lv / 10) * np.where(np.arange(100) >= 40, rng.exponential(1.0, 100), 1.0))
-    c, _ = CL._line_convergence(t, noisy[None, :], np.array([-97.0]), [-20.0], [80.0], 0.0, [],
+    c, _ = CL.line_convergence(t, noisy[None, :], np.array([-97.0]), [-20.0], [80.0], 0.0, [],
                                 settle_db=np.array([-90.0]))[0]
     assert c is not None and 0.3 <= c <= 0.45        # reaches -90 dB (floor + 10) at window 35-40
-    c2, _ = CL._line_convergence(t, noisy[None, :], np.array([-200.0]), [-20.0], [80.0], 0.0, [])[0]
+    c2, _ = CL.line_convergence(t, noisy[None, :], np.array([-200.0]), [-20.0], [80.0], 0.0, [])[0]
     assert c2 is None                                # without the floor, noise never stays within 1 dB
 
 
@@ -80,15 +84,16 @@ def test_narrowband_converged_s_matches_the_notch_loop_pole(baseline):
     a). Noise-free, converged_s is the time to fall RESOLUTION_DB = 100 dB below the uncontrolled line:
     predicted 100 / (-20 log10 |z_p| fs) = 0.372 s, measured 0.374 s; tolerance 10 %."""
     f = 500.0
-    _, dp, exc, _ = _setup(baseline, "c4", f, 0.6, None)
+    rl = rotor_loop(baseline, "c4", f, 0.6)
     cfg = FxLMSConfig(form="narrowband")
-    r = CL.run_closed_loop(dp, exc, cfg)
-    lp = CL.loop_plant(dp)
-    om = np.array([2 * np.pi * f / dp.fs_hz])
-    A = CL.narrowband_loop_matrix(lp, om, CL.secondary_path(dp, [f], 1), r.mu, 1)
+    r = run_closed_loop(rl.plant, rl.drive, cfg, displacement_outputs=rl.displacement_outputs)
+    lp = loop_arrays(rl.plant, rl.displacement_outputs)
+    fs = rl.plant.fs_hz
+    om = np.array([2 * np.pi * f / fs])
+    A = notch_loop_matrix(lp, om, secondary_path(rl.plant, [f], 1)[:, 0, 0], r.mu, 1)
     ev = np.linalg.eigvals(A)
     zp = ev[np.argmin(np.abs(ev - np.exp(1j * om[0])))]
-    t_pred = CL.RESOLUTION_DB / (-20 * math.log10(abs(zp)) * dp.fs_hz)
+    t_pred = CL.RESOLUTION_DB / (-20 * math.log10(abs(zp)) * fs)
     assert r.residual_floor.startswith("numerical")
     assert r.converged_s_per_harmonic[0] is not None
     assert r.converged_s_per_harmonic[0] == pytest.approx(t_pred, rel=0.10)
@@ -128,9 +133,10 @@ def test_a_line_without_disturbance_is_refused(cli, extra, needles):
 def test_refusal_is_in_the_runner_too(baseline):
     from avc.errors import InputError
 
-    _, dp, exc, _ = _setup(baseline, "c4", 300.0, 0.05, None)
+    rl = rotor_loop(baseline, "c4", 300.0, 0.05)
     with pytest.raises(InputError, match="harmonic 3"):
-        CL.run_closed_loop(dp, exc, FxLMSConfig(form="narrowband", harmonics=(1, 3)))
+        run_closed_loop(rl.plant, rl.drive, FxLMSConfig(form="narrowband", harmonics=(1, 3)),
+                        displacement_outputs=rl.displacement_outputs)
 
 
 # ----------------------------------------------------------------------------- defaults and labels
@@ -163,7 +169,7 @@ def test_predicted_floor_of_a_fast_loop_is_the_white_bin(baseline):
     line's noise floor is the white bin of the sensor noise, 4 sigma^2/N_w (sigma^2 = uncontrolled power /
     10^(SNR/10)); the exact Lyapunov figure agrees within 1 dB."""
     js, r = fxlms_case(baseline, "c4", 300.0, duration_s=1.0, snr_err_db=40.0, keep_result=True)
-    nw = CL._tail_window(len(r.tail_e), r.fs_hz, 300.0)
+    nw = CL.tail_window(len(r.tail_e), r.fs_hz, 300.0)
     white = 10 * math.log10(4 * r.rms_uncontrolled_m_s2 ** 2 / 1e4 / nw)
     assert js["residual_floor_db"][0] == pytest.approx(white, abs=1.0)
 

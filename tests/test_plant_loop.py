@@ -86,11 +86,15 @@ def test_rotor_tone_gains_equal_sinusoid_input_gains(rotor_dp):
             assert np.abs(g - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-def test_rotor_impulse_response_equals_closedloop(rotor_dp):
-    from avc.closedloop import impulse_response, loop_plant
+def test_rotor_impulse_response_equals_dense_dimpulse(rotor_dp):
+    """The block-wise impulse response equals scipy's dimpulse of the dense (A, B, C, D) of the
+    DiscreteModalPlant, delayed by one sample."""
+    from scipy.signal import dimpulse
 
     p = Plant.from_discrete_modal(rotor_dp)
-    ref = impulse_response(loop_plant(rotor_dp), 2_000, 1)
+    A, B, C, D = rotor_dp.state_space_matrices("acc")
+    _, (y,) = dimpulse((A, B[:, [1]], C[[0]], D[[0], [1]].reshape(1, 1), 1 / rotor_dp.fs_hz), n=1_999)
+    ref = np.concatenate([[0.0], y[:, 0]])
     h = p.impulse_response(2_000, "c4", "housing", delay_samples=1)
     assert np.abs(h - ref).max() <= 1e-12 * np.abs(ref).max()
 

@@ -205,3 +205,12 @@ def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, 
                           phase_error_deg=tuple(np.rad2deg(phi).ravel().tolist()), rule=rule,
                           model_eigs=tuple(eigs), radius_at_default=radius)
 
+
+
+def exact_mu_max(arrays, omegas_rad, shat_gains, delay_samples: int = 1, k: int = 0, j: int = 0) -> float:
+    """mu_max of the real two-weight narrowband loop on the path j -> k, exact (the unit-circle crossing
+    of :func:`controllers.stability.narrowband_mu_max`; 0: no mu > 0 stable, inf: every mu)."""
+    try:
+        return narrowband_mu_max(*siso_arrays(arrays, k, j), int(delay_samples), omegas_rad, shat_gains)
+    except StabilityInputError as exc:
+        raise InputError(str(exc)) from exc
