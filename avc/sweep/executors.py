@@ -1,0 +1,157 @@
+"""Where the cases of a sweep run: :func:`run_one` (one case, never raises) shipped to a pool of
+spawned local processes (one BLAS thread each) or to a Dask cluster; each yields (case id, record)
+as cases finish."""
+from __future__ import annotations
+
+import json
+import os
+import time
+from contextlib import contextmanager
+
+from avc.errors import AvcError, InputError
+from avc.io import to_jsonable
+
+# What dask's nanny sets for its workers (distributed.nanny.pre-spawn-environ); the local pool does the same.
+SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+# ---------------------------------------------------------------------------------------- one case
+
+def run_one(case: dict, scenario_path=None) -> dict:
+    """Run one case and never raise: ``{"status": "ok", "metrics": {...}}`` or
+    ``{"status": "failed", "error": "...", "error_type": "...", ...}``; plus ``elapsed_s``.
+
+    This is the function the executors ship to the workers (module-level, so it pickles by name).
+    """
+    t0 = time.perf_counter()
+    try:
+        from avc.cases import run_case
+
+        res = run_case(dict(case), scenario_path=scenario_path)
+        metrics = to_jsonable({k: v for k, v in res.items() if k not in case})
+        json.dumps(metrics, allow_nan=False)                 # must be plain JSON
+        rec = {"status": "ok", "metrics": metrics}
+        if res.get("diverged") is True:
+            reason = res.get("reason") or res.get("error") or "diverged: true"
+            rec = {"status": "failed", "error": str(reason), "error_type": "diverged", "metrics": metrics}
+    except AvcError as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        rec = {"status": "failed", "error": msg, "error_type": type(exc).__name__}
+    except Exception as exc:                                 # recorded, the sweep goes on
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        rec = {"status": "failed", "error": f"{type(exc).__name__}: {msg}".rstrip(": "),
+               "error_type": type(exc).__name__}
+    rec["elapsed_s"] = time.perf_counter() - t0
+    return rec
+
+
+# --------------------------------------------------------------------------------------- executors
+
+@contextmanager
+def single_thread_blas_env():
+    """Set SINGLE_THREAD_ENV in os.environ while worker processes are spawned, then restore it."""
+    saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
+    os.environ.update(SINGLE_THREAD_ENV)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:                                   # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def local_pool(workers: int):
+    """A ProcessPoolExecutor of ``workers`` spawned processes with one BLAS thread each.
+
+    Processes start on the first submits, so submit inside :func:`single_thread_blas_env` (as
+    :func:`run_sweep` does) or call :func:`start_pool` on it.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+def start_pool(pool, workers: int) -> float:
+    """Start every worker of a :func:`local_pool` (one BLAS thread each) and import avc in it; seconds."""
+    t0 = time.perf_counter()
+    with single_thread_blas_env():
+        futs = [pool.submit(_warm_up) for _ in range(workers)]
+    for f in futs:
+        f.result()
+    return time.perf_counter() - t0
+
+
+def _warm_up() -> int:
+    import avc.cases  # noqa: F401 - import numpy, scipy, plant in the worker
+
+    return os.getpid()
+
+
+def _iter_local(pool, jobs, scenario_path, owned: bool):
+    """Yield (case id, record) as cases finish on a concurrent.futures executor."""
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    with single_thread_blas_env():
+        futures = {pool.submit(run_one, case, scenario_path): cid for cid, case in jobs}
+    try:
+        for fut in as_completed(futures):
+            try:
+                rec = fut.result()
+            except BrokenProcessPool as exc:
+                raise InputError(f"a worker process died ({exc}); the finished cases are in the journal, "
+                                 "run again with --resume") from None
+            yield futures[fut], rec
+    finally:
+        for fut in futures:
+            fut.cancel()
+        if owned:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def dask_client(address):
+    """``dask.distributed.Client(address)`` (not made the default client); InputError if dask is not
+    installed or the scheduler cannot be reached (timeout: distributed.comm.timeouts.connect)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise InputError("--dask: dask.distributed is not installed; pip install avc[dask]") from None
+    try:
+        return Client(address, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"--dask {address}: cannot connect to the scheduler ({exc})") from None
+
+
+def _iter_dask(client, jobs, scenario_path, digest):
+    """Yield (case id, record) as cases finish on a Dask cluster; closes the client at the end."""
+    from dask.distributed import as_completed
+
+    try:
+        keys = [f"avc-sweep-{digest[:10]}-{cid}" for cid, _ in jobs]
+        futs = client.map(run_one, [case for _, case in jobs], scenario_path=scenario_path,
+                          key=keys, retries=0)
+        by_key = {f.key: cid for f, (cid, _) in zip(futs, jobs)}
+        try:
+            for fut in as_completed(futs, loop=client.loop):      # no default client needed
+                cid = by_key[fut.key]
+                try:
+                    rec = fut.result()
+                except Exception as exc:                     # e.g. KilledWorker: this case kills workers
+                    rec = {"status": "failed", "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                           "error_type": type(exc).__name__, "elapsed_s": None}
+                fut.release()
+                yield cid, rec
+        finally:
+            client.cancel(futs)
+    finally:
+        client.close()

@@ -1,0 +1,91 @@
+""":func:`run_sweep`: every case of a spec not yet in the journal, on the chosen executor, then the
+results files."""
+from __future__ import annotations
+
+import sys
+import time
+from concurrent.futures import Executor
+from pathlib import Path
+
+from avc.errors import InputError
+from avc.sweep.executors import _iter_dask, _iter_local, dask_client, default_workers, local_pool
+from avc.sweep.journal import JOURNAL, SPEC_COPY, Journal, _prepare_out, read_journal
+from avc.sweep.results import SweepResult, make_rows, write_results
+from avc.sweep.spec import SweepSpec, case_id, load_spec
+
+
+def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_address=None,
+              resume=False, progress=True) -> SweepResult:
+    """Run every case of a spec that is not yet in ``out_dir``'s journal; write the results.
+
+    executor: "local" (a pool of ``workers`` spawned processes, default all cores), "dask"
+    (``dask.distributed.Client(dask_address)``), or a ready ``concurrent.futures.Executor``
+    (used as is, not shut down; see :func:`local_pool`). Rows are the same for any of them.
+    progress: a tqdm bar on stderr (cases done, failed, time left).
+    """
+    t0 = time.perf_counter()
+    spec = spec_path_or_dict if isinstance(spec_path_or_dict, SweepSpec) else load_spec(spec_path_or_dict)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
+    if isinstance(executor, str) and executor not in ("local", "dask"):
+        raise InputError(f"executor: unknown executor {executor!r}; allowed: local, dask")
+    if executor == "dask" and not dask_address:
+        raise InputError("--dask: give the scheduler address, e.g. tcp://10.0.0.5:8786")
+    if executor == "dask" and workers is not None:
+        raise InputError("--workers: applies to the local executor; a Dask cluster has its own workers")
+
+    cases = spec.cases()
+    ids = [case_id(c) for c in cases]
+    if len(set(ids)) != len(ids):                            # pragma: no cover - sha256 collision
+        raise InputError("spec: two cases have the same id")
+    jobs_all = list(zip(ids, cases))
+    digest = spec.digest()
+    out = Path(out_dir)
+    client = dask_client(dask_address) if executor == "dask" else None   # fail before OUT is touched
+    try:
+        _prepare_out(out, spec, digest, resume)
+        records, valid_len = read_journal(out / JOURNAL, set(ids)) if resume else ({}, 0)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
+    n_resumed = len(records)
+    pending = [(cid, case) for cid, case in jobs_all if cid not in records]
+    n_failed = sum(1 for r in records.values() if r["status"] != "ok")
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs_all), initial=n_resumed, desc=f"sweep {spec.name}", unit="case",
+               file=sys.stderr, disable=not progress, dynamic_ncols=True, leave=True)
+    bar.set_postfix(failed=n_failed)
+    try:
+        with Journal(out / JOURNAL, valid_len) as journal:
+            if pending:
+                if isinstance(executor, Executor):
+                    it = _iter_local(executor, pending, spec.scenario, owned=False)
+                elif executor == "local":
+                    n = min(workers or default_workers(), len(pending))
+                    it = _iter_local(local_pool(n), pending, spec.scenario, owned=True)
+                else:
+                    it, client = _iter_dask(client, pending, spec.scenario, digest), None
+                case_of = dict(pending)
+                try:
+                    for cid, rec in it:
+                        line = {"id": cid, "case": case_of[cid], **rec}
+                        journal.append(line)
+                        records[cid] = line
+                        if rec["status"] != "ok":
+                            n_failed += 1
+                            bar.set_postfix(failed=n_failed)
+                        bar.update(1)
+                finally:
+                    it.close()                               # cancel what is left, stop an owned pool
+    finally:
+        bar.close()
+        if client is not None:                               # dask, but nothing was left to run
+            client.close()
+    rows = make_rows(jobs_all, records)
+    files = write_results(out, rows)
+    return SweepResult(rows=rows, n_done=len(records), n_failed=n_failed, wall_s=time.perf_counter() - t0,
+                       n_cases=len(jobs_all), n_resumed=n_resumed, out_dir=str(out),
+                       files=[str(out / SPEC_COPY), str(out / JOURNAL), *files], spec=spec)

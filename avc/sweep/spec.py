@@ -1,0 +1,185 @@
+"""The sweep spec: a TOML file (or dict) validated into a :class:`SweepSpec`, its Cartesian grid of
+cases and their stable ids (first 12 hex digits of the SHA-256 of the canonical JSON)."""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from avc.errors import InputError
+
+SPEC_TABLES = ("sweep", "grid", "fixed")
+SWEEP_KEYS = ("name", "kind", "scenario")
+ID_DIGITS = 12
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)?$")
+
+
+def canonical_json(obj) -> str:
+    """The JSON text that ids and digests are computed from (sorted keys, no spaces)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def case_id(case: dict) -> str:
+    """Stable id of a case: first 12 hex digits of the SHA-256 of its canonical JSON."""
+    return hashlib.sha256(canonical_json(case).encode("utf-8")).hexdigest()[:ID_DIGITS]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated spec. ``grid`` maps each key to a tuple of values (in file order)."""
+
+    name: str
+    kind: str
+    scenario: str | None            # absolute path of the scenario file, or None (built-in baseline)
+    grid: dict
+    fixed: dict = field(default_factory=dict)
+
+    @property
+    def n_cases(self) -> int:
+        return math.prod(len(v) for v in self.grid.values())
+
+    def cases(self) -> list:
+        """Every case of the grid, in grid order (last grid key varies fastest)."""
+        keys = list(self.grid)
+        out = []
+        for values in itertools.product(*(self.grid[k] for k in keys)):
+            case = {"kind": self.kind, **dict(zip(keys, values)), **self.fixed}
+            out.append(case)
+        return out
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "kind": self.kind, "scenario": self.scenario,
+                "grid": {k: list(v) for k, v in self.grid.items()}, "fixed": dict(self.fixed)}
+
+    def digest(self) -> str:
+        """SHA-256 of the normalised spec plus the scenario file's bytes: a resume must match it."""
+        h = hashlib.sha256(canonical_json(self.to_dict()).encode("utf-8"))
+        if self.scenario is not None:
+            h.update(Path(self.scenario).read_bytes())
+        return h.hexdigest()
+
+
+def _check_value(where: str, v):
+    """A case value is a string, bool, finite-or-infinite number, or a flat list of those."""
+    if isinstance(v, (str, bool, int)):
+        return v
+    if isinstance(v, float):
+        if math.isnan(v):
+            raise InputError(f"{where}: nan is not allowed")
+        return v
+    if isinstance(v, list) and all(isinstance(x, (str, bool, int, float)) and not
+                                   (isinstance(x, float) and math.isnan(x)) for x in v):
+        return list(v)
+    raise InputError(f"{where}: expected a string, number, bool or flat list of those, got {v!r}")
+
+
+def _known_case_keys(kind: str):
+    """Per-kind plain (non-dotted) case keys if avc.cases publishes them (``CASE_KEYS``), else None."""
+    import avc.cases as cases
+
+    table = getattr(cases, "CASE_KEYS", None)
+    if isinstance(table, dict) and kind in table:
+        return set(table[kind]) | {"kind"}
+    return None
+
+
+def _check_key(table: str, key, kind: str, scenario_keys: set, plain_keys):
+    if not isinstance(key, str) or not _KEY_RE.match(key):
+        raise InputError(f"[{table}] {key!r}: a case key is a name or section.name")
+    if key == "kind":
+        raise InputError(f"[{table}] kind: set the case kind once, as [sweep] kind")
+    if "." in key:
+        if key not in scenario_keys:
+            raise InputError(f"[{table}] {key!r}: unknown scenario key; `avc modes --list-keys` lists them")
+    elif plain_keys is not None and key not in plain_keys:
+        raise InputError(f"[{table}] {key!r}: not a key of the {kind!r} kind; allowed: "
+                         f"{', '.join(sorted(plain_keys - {'kind'}))} or a scenario key section.name")
+
+
+def load_spec(spec, base_dir=None) -> SweepSpec:
+    """Validate a spec (a TOML path or a dict already parsed) into a :class:`SweepSpec`.
+
+    A relative ``scenario`` path is taken relative to the spec file (to ``base_dir``, default the
+    current folder, for a dict). Every problem is an :class:`InputError` naming the key.
+    """
+    from avc.cases import CASE_KINDS
+    from avc.scenario import all_keys, load_scenario
+
+    if isinstance(spec, (str, os.PathLike)):
+        path = Path(spec)
+        if not path.is_file():
+            raise InputError(f"spec: file not found: {path}")
+        try:
+            with open(path, "rb") as fh:
+                data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"spec {path}: not valid TOML ({exc})") from None
+        base = path.resolve().parent
+    elif isinstance(spec, dict):
+        data = spec
+        base = Path(base_dir or os.getcwd()).resolve()
+    else:
+        raise InputError(f"spec: expected a TOML path or a dict, got {type(spec).__name__}")
+
+    for table in data:
+        if table not in SPEC_TABLES:
+            raise InputError(f"spec: unknown table [{table}]; allowed: {', '.join(SPEC_TABLES)}")
+        if not isinstance(data[table], dict):
+            raise InputError(f"spec: [{table}] must be a table")
+    sw = data.get("sweep")
+    if sw is None:
+        raise InputError("spec: missing [sweep] table (with at least name = \"...\")")
+    for k in sw:
+        if k not in SWEEP_KEYS:
+            raise InputError(f"[sweep] {k!r}: unknown key; allowed: {', '.join(SWEEP_KEYS)}")
+    name = sw.get("name")
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise InputError(f"[sweep] name: expected a name of letters, digits, '_', '.', '-', got {name!r}")
+    kind = sw.get("kind", "frequency")
+    if kind not in CASE_KINDS:
+        raise InputError(f"[sweep] kind: unknown case kind {kind!r}; allowed: {', '.join(CASE_KINDS)}")
+    scenario = sw.get("scenario")
+    if scenario is not None:
+        if not isinstance(scenario, str) or not scenario:
+            raise InputError(f"[sweep] scenario: expected a file path, got {scenario!r}")
+        p = Path(scenario)
+        p = p if p.is_absolute() else base / p
+        if not p.is_file():
+            raise InputError(f"[sweep] scenario: file not found: {p}")
+        load_scenario(p)                       # a bad scenario file fails here, before any case runs
+        scenario = str(p.resolve())
+
+    grid_in = data.get("grid")
+    if not grid_in:
+        raise InputError("spec: missing or empty [grid] table (case key -> list of values)")
+    scenario_keys = set(all_keys())
+    plain_keys = _known_case_keys(kind)
+    grid = {}
+    for key, values in grid_in.items():
+        _check_key("grid", key, kind, scenario_keys, plain_keys)
+        if not isinstance(values, list):
+            raise InputError(f"[grid] {key}: expected a list of values, got {values!r}")
+        if not values:
+            raise InputError(f"[grid] {key}: empty list; give at least one value")
+        vals = tuple(_check_value(f"[grid] {key}", v) for v in values)
+        seen = set()
+        for v in vals:
+            c = canonical_json(v)
+            if c in seen:
+                raise InputError(f"[grid] {key}: value {v!r} is listed twice")
+            seen.add(c)
+        grid[key] = vals
+    fixed = {}
+    for key, v in (data.get("fixed") or {}).items():
+        _check_key("fixed", key, kind, scenario_keys, plain_keys)
+        if key in grid:
+            raise InputError(f"[fixed] {key}: also in [grid]; a key is either fixed or swept")
+        fixed[key] = _check_value(f"[fixed] {key}", v)
+    return SweepSpec(name=name, kind=kind, scenario=scenario, grid=grid, fixed=fixed)
