@@ -1,11 +1,13 @@
-"""Benchmark: the numba FxLMS closed loop on the 75-mode rotor plant (and a truncated one), against
-the same loop as a plain numpy per-sample loop and the open-loop plant through
-``control.forced_response``, in one run. Every case checks its answer.
+"""Benchmark: the one fused FxLMS loop (avc/engine/kernel.py) on the 75-mode rotor plant (and a
+truncated one), against the same loop as a plain numpy per-sample loop and the open-loop plant through
+``control.forced_response``; several actuators at once against the same work as separate
+single-channel loops. Every row checks its answer.
 
     python benchmarks/bench_closedloop.py [--json] [--quick]
 
-Targets (one core): narrowband FxLMS (1 harmonic, Shat a complex gain) >= 3e6 samples/s; FIR FxLMS
-L = 32 with a 64-tap FIR Shat >= 2e6 samples/s; both >= 50x the numpy loop.
+Targets (one core): narrowband (1 harmonic, Shat a complex gain) >= 8e6 samples/s; FIR L = 32 with a
+64-tap FIR Shat >= 6e6 samples/s; both >= 50x the numpy loop; J = 2 actuators, K = 1 sensor, H = 1
+>= 5e6 samples/s.
 """
 from __future__ import annotations
 
@@ -18,112 +20,6 @@ FS = 20_000.0
 MESH_HZ = 300.0
 
 
-def _plant(cutoff_hz=None):
-    from plant.discrete import discretize
-
-    try:
-        from avc.scenario import load_scenario
-        from plant.rotor import modal_plant
-
-        p = modal_plant(load_scenario().rotor, "c3")
-        name = "rotor c3"
-    except Exception:  # pragma: no cover - before the rotor plant existed
-        from plant.discrete import synthetic_plant
-
-        p = synthetic_plant(n_modes=75, f_max_hz=10_000.0, f_min_hz=20.0, seed=0)
-        name = "synthetic 75-mode"
-    return discretize(p, FS, cutoff_hz=cutoff_hz), name
-
-
-def macs_per_sample(n_modes: int, form: str, taps: int = 32, m: int = 64, n_h: int = 1, n_te: int = 1) -> int:
-    """Multiply-adds per sample: plant 11 per mode (2 output acc, 1 actuator displacement, 2 modal
-    input, 3 + 3 state update) + 4 per mode per exact TE tone (2 + 2 increments) + 4 feedthrough;
-    narrowband per harmonic: 2 output, 4 filtered reference, 2 norm, 4 update; FIR: L output,
-    M filtered reference, 2L update."""
-    plant = (11 + 4 * n_te) * n_modes + 4
-    ctrl = 12 * n_h if form == "narrowband" else taps + m + 2 * taps
-    return plant + ctrl
-
-
-def _args(lp, exc, form, n_h=1, taps=32, m=64, mu=None, dp=None):
-    """Kernel arguments for a run with exact Shat (gain, or 64-tap FIR)."""
-    from avc import closedloop as CL
-    from controllers.fxlms import fir_matching
-
-    N = exc.n_samples
-    harm = np.arange(1, n_h + 1, dtype=float)
-    om = 2 * np.pi * harm * MESH_HZ / FS
-    # secondary path at the lines from the loop plant's own impulse response (long) -> exact gains
-    ir = CL.impulse_response(lp, 1 << 15, 1)
-    g = np.exp(-1j * np.outer(om, np.arange(len(ir)))) @ ir
-    if form == "narrowband":
-        shat = np.zeros(1)
-        fm, L, sh_mode = CL.FORM_NB, 1, 0
-        w0 = np.zeros(2 * n_h)
-        mu = mu if mu is not None else 0.3 * 2 * 0.1 / np.max(np.abs(g)) ** 2
-    else:
-        shat = fir_matching(ir, m, om, g)
-        fm, L, sh_mode = CL.FORM_FIR, taps, 1
-        w0 = np.zeros(taps)
-        mu = mu if mu is not None else 0.3 * 0.1 / (taps * np.max(np.abs(g)) ** 2)
-    n_tail = max(N - 4000, 0)
-    ip = np.array([fm, L, 0, sh_mode, 0, 0, n_tail, max(N // 2000, 1), 100, 1, len(shat)], dtype=np.int64)
-    fp = np.array([mu, 0.0, 1e-12, 0.0, math.inf, 1e6, 1e12])
-    phase = exc.teeth * exc.shaft_phase_rad
-    # the production path: the TE entered exactly as continuous tones (avc.closedloop.exact_te_plant)
-    P, dsc = CL.exact_te_plant(lp, dp, exc) if dp is not None else (lp.P, lp.dsc)
-    return (P, dsc, exc.te_m, phase, harm, np.ascontiguousarray(g.real), np.ascontiguousarray(g.imag),
-            shat, w0, np.zeros((1, 0)), np.zeros(0), np.zeros(0), ip, fp)
-
-
-def numpy_loop(P, dsc, te, phase, harm, g_re, g_im, shat, w0, m1, m2, v, ip, fp):
-    """The same loop as plain numpy, one sample at a time (vectorised over modes and taps only);
-    no noise/identification/saturation paths. Returns (tail_e, w)."""
-    a11, a12, a21, a22, g1, g2, bte, bac, hq, hqd, cx = P[:11]
-    nte = int(dsc[4]) if len(dsc) > 4 else 0
-    hte = np.asarray(dsc[5:5 + nte])
-    TQ = [P[11 + 4 * h:15 + 4 * h] for h in range(nte)]
-    form, L, _, _, _, _, n_tail, *_ = ip
-    mu = fp[0]
-    N = len(te)
-    q = np.zeros(P.shape[1])
-    qd = np.zeros(P.shape[1])
-    w = w0.copy()
-    M = len(shat)
-    xb = np.zeros(max(L, M))
-    rb = np.zeros(L)
-    f_prev = 0.0
-    tail = np.zeros(N - n_tail)
-    nh = len(harm)
-    for n in range(N):
-        f = f_prev
-        e = dsc[0] * te[n] + dsc[1] * f + hq @ q + hqd @ qd
-        um = bte * te[n] + bac * f
-        q, qd = a11 * q + a12 * qd + g1 * um, a21 * q + a22 * qd + g2 * um
-        for h in range(nte):
-            c, s_ = math.cos(hte[h] * phase[n]), math.sin(hte[h] * phase[n])
-            q = q + TQ[h][0] * c - TQ[h][1] * s_
-            qd = qd + TQ[h][2] * c - TQ[h][3] * s_
-        if form == 1:
-            c = np.cos(harm * phase[n])
-            s = np.sin(harm * phase[n])
-            u = w[:nh] @ c + w[nh:] @ s
-            rc = g_re * c - g_im * s
-            rs = g_im * c + g_re * s
-            w = np.concatenate([w[:nh] - mu * e * rc, w[nh:] - mu * e * rs])
-        else:
-            xb = np.roll(xb, 1)
-            xb[0] = np.sum(np.cos(harm * phase[n]))
-            rb = np.roll(rb, 1)
-            rb[0] = shat @ xb[:M]
-            u = w @ xb[:L]
-            w = w - mu * e * rb
-        f_prev = u
-        if n >= n_tail:
-            tail[n - n_tail] = e
-    return tail, w
-
-
 def _time(fn, repeat=3):
     best, out = math.inf, None
     for _ in range(repeat):
@@ -133,120 +29,253 @@ def _time(fn, repeat=3):
     return best, out
 
 
+def macs_per_sample(n_blocks: int, form: str, J=1, K=1, taps: int = 32, m: int = 64, n_h: int = 1,
+                    n_te: int = 1) -> int:
+    """Multiply-adds per sample: plant per block (2K error, 2J displacement, 2J input, 4 state update)
+    + 4 per block per exact TE tone; narrowband per harmonic and path: 2 output, 4 filtered reference,
+    2 norm, 4 update; FIR: L output per actuator, M filtered reference and 2L update per path."""
+    plant = (2 * K + 4 * J + 4 + 4 * n_te) * n_blocks + 2 * K * J
+    ctrl = 12 * n_h * J * K if form == "narrowband" else J * taps + K * J * (m + 2 * taps)
+    return plant + ctrl
+
+
+def _inputs(concepts, n, form, n_h=1, taps=32, m=64, cutoff_hz=None, sensors=("housing",)):
+    """(arrays, signals, model, settings, rotor loop) of a rotor run with exact models, built from the
+    engine's own pieces (no noise, no identification: the hot path)."""
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.bounds import stability_bound
+    from avc.engine.kernel import FORM_FIR, FORM_NB, LoopModel, LoopSettings, LoopSignals
+    from avc.engine.paths import impulse_responses, secondary_path
+    from avc.engine.rotor import rotor_loop
+    from avc.scenario import load_scenario
+    from controllers.fxlms import FxLMSConfig, fir_matching
+
+    over = [] if cutoff_hz is None else [f"time.truncate_above_hz={cutoff_hz}"]
+    if n_h > 1:   # TE harmonics 10, 5, 3.3 ... um, so that every controlled line carries a disturbance
+        over += [f"time.te_harmonics_m=[{', '.join(f'{10e-6 / (h + 1):.3g}' for h in range(n_h))}]",
+                 f"time.te_phases_deg=[{', '.join('0' for _ in range(n_h))}]"]
+    rl = rotor_loop(load_scenario(overrides=over), "+".join(concepts), MESH_HZ, n / FS, sensors=sensors)
+    pl, dr = rl.plant, rl.drive
+    J, K = len(pl.actuator_inputs), len(pl.error_outputs)
+    arr = loop_arrays(pl, rl.displacement_outputs, dr.tones, MESH_HZ)
+    harm = np.arange(1, n_h + 1, dtype=float)
+    om = 2 * np.pi * harm * MESH_HZ / FS
+    g = np.moveaxis(secondary_path(pl, harm * MESH_HZ, 1), 0, -1)       # (K, J, H)
+    cfg = FxLMSConfig(form=form, harmonics=tuple(int(h) for h in harm), taps=taps)
+    mu = stability_bound(pl, arr, cfg, MESH_HZ, 1, shat_gains=g).mu_default
+    shat = np.zeros((K, J, m))
+    if form == "fir":
+        ir = impulse_responses(pl, 4096, 1)
+        for k in range(K):
+            for j in range(J):
+                shat[k, j] = fir_matching(ir[k, j], m, om, g[k, j])
+    S = LoopSignals(d=dr.d, phase=dr.phase_rad, harm=harm, xref=np.zeros(0), m1=np.zeros((1, 0)),
+                    m2=np.zeros((0, K)), v=np.zeros((0, J)))
+    Mo = LoopModel(g_re=np.ascontiguousarray(g.real[..., None]), g_im=np.ascontiguousarray(g.imag[..., None]),
+                   shat=shat, w0=np.zeros((J, taps if form == "fir" else 2 * n_h)))
+    St = LoopSettings(form=FORM_FIR if form == "fir" else FORM_NB, taps=taps if form == "fir" else 1,
+                      normalized=False, shat_fir=form == "fir", id_mode=0, n_on=0, n_tail=max(n - 4000, 0),
+                      dec=max(n // 2000, 1), lc_block=100, w_dec=0, delay=1, mu=mu, leak=np.ones(J), eps=1e-12,
+                      mu_id=0.0, mu_online=0.0, f_sat=np.full(J, math.inf), e_lim=1e6, u_lim=1e12, v_lim=False,
+                      kp=np.zeros(J), s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+    return arr, S, Mo, St, rl
+
+
+def numpy_loop(P, S, Mo, St):
+    """The same single-channel loop as plain numpy, one sample at a time (vectorised over blocks and
+    taps only); no noise, identification or saturation. Returns (tail of the physical error, w)."""
+    a = P.a
+    bu0, bu1 = P.bu[0]
+    c0, c1 = P.ce[0]
+    deu, ded = float(P.deu[0, 0]), float(P.ded[0, 0])
+    s0 = np.zeros(a.shape[1])
+    s1 = np.zeros(a.shape[1])
+    w = Mo.w0[0].copy()
+    nh = len(S.harm)
+    M = Mo.shat.shape[2]
+    L = St.taps
+    xb = np.zeros(max(L, M))
+    rb = np.zeros(L)
+    gr, gi = Mo.g_re[0, 0, :, 0], Mo.g_im[0, 0, :, 0]
+    N = len(S.phase)
+    tail = np.zeros(N - St.n_tail)
+    f = 0.0
+    for n in range(N):
+        e = ded * S.d[n, 0] + deu * f + c0 @ s0 + c1 @ s1
+        s0, s1 = a[0] * s0 + a[1] * s1 + bu0 * f, a[2] * s0 + a[3] * s1 + bu1 * f
+        for t in range(P.tone.shape[0]):
+            c, s_ = math.cos(P.tone_order[t] * S.phase[n]), math.sin(P.tone_order[t] * S.phase[n])
+            s0 = s0 + P.tone[t, 0] * c - P.tone[t, 1] * s_
+            s1 = s1 + P.tone[t, 2] * c - P.tone[t, 3] * s_
+        if St.form == 1:
+            c = np.cos(S.harm * S.phase[n])
+            sn = np.sin(S.harm * S.phase[n])
+            u = w[:nh] @ c + w[nh:] @ sn
+            w = np.concatenate([w[:nh] - St.mu * e * (gr * c - gi * sn), w[nh:] - St.mu * e * (gi * c + gr * sn)])
+        else:
+            xb = np.roll(xb, 1)
+            xb[0] = np.sum(np.cos(S.harm * S.phase[n]))
+            rb = np.roll(rb, 1)
+            rb[0] = Mo.shat[0, 0] @ xb[:M]
+            u = w @ xb[:L]
+            w = w - St.mu * e * rb
+        f = u
+        if n >= St.n_tail:
+            tail[n - St.n_tail] = e
+    return tail, w
+
+
+def _line_att(out0, out, S):
+    from avc.engine.metrics import line_amplitudes, tail_window
+
+    d_tail, e_tail = out0[7][:, 0], out[7][:, 0]
+    ph = S.phase[-len(e_tail):]
+    nw = tail_window(len(e_tail), FS, MESH_HZ)
+    return float(20 * np.log10(abs(line_amplitudes(d_tail[-nw:], ph[-nw:], [1])[0])
+                               / max(abs(line_amplitudes(e_tail[-nw:], ph[-nw:], [1])[0]), 1e-300)))
+
+
 def cold_compile_s() -> float:
-    """Compile time of the closed-loop kernel with an empty numba cache (a fresh process)."""
+    """Compile time of the fused loop with an empty numba cache (a fresh process)."""
     import os
     import subprocess
     import sys
     import tempfile
 
-    code = ("import time, numpy as np; t = time.perf_counter(); import avc.closedloop as CL; "
-            "from plant.discrete import discretize, synthetic_plant; from plant.excitation import mesh_excitation; "
-            "from controllers.fxlms import FxLMSConfig; t1 = time.perf_counter(); "
-            "dp = discretize(synthetic_plant()); exc = mesh_excitation(20000.0, 0.01, mesh_hz=300.0); "
-            "CL.run_closed_loop(dp, exc, FxLMSConfig(mu=1e-4), tail_s=0.002, check_stability=False); "
-            "print(time.perf_counter() - t1)")
+    code = ("import time; from avc.studies.fxlms import fxlms_case; from avc.scenario import load_scenario; "
+            "s = load_scenario(); t = time.perf_counter(); fxlms_case(s, 'c4', 300.0, duration_s=0.05); "
+            "print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def _err(fast, slow):
+    return max(float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float)), initial=0.0))
+               / max(1.0, float(np.max(np.abs(np.asarray(b, float)), initial=0.0))) for a, b in zip(fast, slow))
+
+
 def run(quick: bool = False) -> list:
     import control
 
-    from avc import closedloop as CL
-    from plant.excitation import mesh_excitation
+    from avc.engine.kernel import FORM_OFF, loop_kernel
+    from avc.engine.reference import loop_reference
 
     n_fast = 200_000 if quick else 2_000_000
     n_slow = 4_000 if quick else 20_000
     rows = []
-    full, pname = _plant()
-    trunc, _ = _plant(cutoff_hz=FS / 2)
-    exc_fast = mesh_excitation(FS, n_fast / FS, mesh_hz=MESH_HZ)
-    exc_slow = mesh_excitation(FS, n_slow / FS, mesh_hz=MESH_HZ)
-    exc_tiny = mesh_excitation(FS, 300 / FS, mesh_hz=MESH_HZ)
-    for dp, label in ((full, f"{pname}, {full.n_modes} modes"), (trunc, f"{pname} truncated < fs/2 "
-                                                                     f"({trunc.n_modes} modes + static)")):
-        lp = CL.loop_plant(dp)
+    for cutoff, label in ((None, "rotor c3, 75 modes"), (FS / 2, "rotor c3 truncated < fs/2 (+ static)")):
         for form in ("narrowband", "fir"):
-            args_tiny = _args(lp, exc_tiny, form, dp=dp)
-            # compile (or load from cache) on the first call, timed apart
+            tiny = _inputs(("c3",), 300, form, cutoff_hz=cutoff)[:4]
             t0 = time.perf_counter()
-            CL._closed_loop_kernel(*args_tiny)
+            loop_kernel(*tiny)
             compile_s = time.perf_counter() - t0
-            # correctness 1: kernel == plain-Python reference on a short span
-            fast = CL._closed_loop_kernel(*args_tiny)
-            slow = CL.closed_loop_reference(*args_tiny)
-            ref_err = max(float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float)), initial=0.0))
-                          / max(1.0, float(np.max(np.abs(np.asarray(b, float)), initial=0.0))) for a, b in zip(fast, slow))
-            args = _args(lp, exc_fast, form, dp=dp)
-            t_fast, out = _time(lambda: CL._closed_loop_kernel(*args), 2 if quick else 3)
-            # correctness 2: attenuation reached at the line
-            tail_e = out[4]
-            ph = args[3][-len(tail_e):]
-            d_args = list(args)
-            ip0 = d_args[12].copy()
-            ip0[0] = CL.FORM_OFF
-            d_args[12] = ip0
-            d_tail = CL._closed_loop_kernel(*d_args)[4]
-            nw = CL._tail_window(len(tail_e), FS, MESH_HZ)
-            att = float(20 * np.log10(abs(CL.line_amplitudes(d_tail[-nw:], ph[-nw:], [1])[0])
-                                      / max(abs(CL.line_amplitudes(tail_e[-nw:], ph[-nw:], [1])[0]), 1e-300)))
-            # baseline: numpy per-sample loop, same algorithm, checked against the kernel on its span
-            args_s = _args(lp, exc_slow, form, mu=args[13][0], dp=dp)
-            t_np, (np_tail, np_w) = _time(lambda: numpy_loop(*args_s), 1)
-            k_out = CL._closed_loop_kernel(*args_s)
-            # relative to the uncontrolled disturbance (the converged tail itself is at round-off)
-            np_err = float(np.max(np.abs(np_tail - k_out[4])) / max(np.max(np.abs(d_tail)), 1e-300))
-            sps = n_fast / t_fast
-            sps_np = n_slow / t_np
-            target = 3e6 if form == "narrowband" else 2e6
-            ok = bool(ref_err < 1e-12 and np_err < 1e-9 and att > 40.0)
+            ref_err = _err(loop_kernel(*tiny), loop_reference(*tiny))
+            P, S, Mo, St, rl = _inputs(("c3",), n_fast, form, cutoff_hz=cutoff)
+            t_fast, out = _time(lambda: loop_kernel(P, S, Mo, St), 2 if quick else 3)
+            out0 = loop_kernel(P, S, Mo, St._replace(form=FORM_OFF))
+            att = _line_att(out0, out, S)
+            Ps, Ss, Mos, Sts, _ = _inputs(("c3",), n_slow, form, cutoff_hz=cutoff)
+            t_np, (np_tail, _) = _time(lambda: numpy_loop(Ps, Ss, Mos, Sts), 1)
+            k_tail = loop_kernel(Ps, Ss, Mos, Sts)[7][:, 0]
+            d_tail = loop_kernel(Ps, Ss, Mos, Sts._replace(form=FORM_OFF))[7][:, 0]
+            np_err = float(np.max(np.abs(np_tail - k_tail)) / max(np.max(np.abs(d_tail)), 1e-300))
+            sps, sps_np = n_fast / t_fast, n_slow / t_np
+            target = 8e6 if form == "narrowband" else 6e6
+            nb = P.a.shape[1]
             rows.append(dict(
-                name=f"closed loop {form} ({'1 harmonic, Shat gain' if form == 'narrowband' else 'L=32, 64-tap FIR Shat'}), {label}",
+                name=f"closed loop {form} ({'1 harmonic, Shat gain' if form == 'narrowband' else 'L=32, 64-tap FIR Shat'}), "
+                     f"{label} ({nb} blocks)",
                 samples_per_s=sps, realtime_factor=sps / FS, baseline="numpy per-sample loop",
-                baseline_samples_per_s=sps_np, ratio=sps / sps_np, compile_s=compile_s, ok=ok,
-                target_samples_per_s=target, meets_target=bool(sps >= target and sps / sps_np >= 50),
-                macs_per_sample=macs_per_sample(dp.n_modes, form, n_te=1), attenuation_db=att,
-                ref_err=ref_err, numpy_err=np_err, n_modes=dp.n_modes, n_samples=n_fast))
-    # open-loop plant alone: the kernel (controller off) vs control.forced_response
-    dp = full
-    lp = CL.loop_plant(dp)
-    args = list(_args(lp, exc_fast, "narrowband"))   # ZOH TE: the discretisation control.forced_response uses
-    ip0 = args[12].copy()
-    ip0[0] = CL.FORM_OFF
-    args[12] = ip0
-    t_ol, out = _time(lambda: CL._closed_loop_kernel(*args), 2)
+                baseline_samples_per_s=sps_np, ratio=sps / sps_np, compile_s=compile_s,
+                ok=bool(ref_err < 1e-12 and np_err < 1e-9 and att > 40.0), target_samples_per_s=target,
+                meets_target=bool(sps >= target and sps / sps_np >= 50), macs_per_sample=macs_per_sample(nb, form),
+                attenuation_db=att, ref_err=ref_err, numpy_err=np_err, n_samples=n_fast))
+    rows.extend(_multichannel_rows(quick))
+    # open-loop plant alone: the kernel (controller off, TE held as control.forced_response holds it)
+    P, S, Mo, St, rl = _inputs(("c3",), n_fast, "narrowband")
+    Ph = P._replace(bd=np.ascontiguousarray(rl.plant.b[list(rl.plant.disturbance_inputs)]),
+                    tone=np.zeros((0,) + P.tone.shape[1:]), tone_order=np.zeros(0),
+                    tone_grid=np.zeros((0,) + P.tone_grid.shape[1:]))
+    Sto = St._replace(form=FORM_OFF)
+    t_ol, _ = _time(lambda: loop_kernel(Ph, S, Mo, Sto), 2)
+    dp = rl.discrete
     A, B, C, D = dp.state_space_matrices("acc")
     sysd = control.ss(A, B[:, [0]], C[[0]], D[[0]][:, [0]], 1 / FS)
     n_ctl = n_slow * 5
     t0 = time.perf_counter()
-    resp = control.forced_response(sysd, T=np.arange(n_ctl) / FS, U=exc_fast.te_m[:n_ctl])
+    resp = control.forced_response(sysd, T=np.arange(n_ctl) / FS, U=S.d[:n_ctl, 0])
     t_ctl = time.perf_counter() - t0
-    args_c = list(args)
-    ip1 = ip0.copy()
-    ip1[7] = 1  # record every sample
-    ip1[6] = 0
-    args_c[12] = ip1
-    args_c[2] = exc_fast.te_m[:n_ctl].copy()
-    args_c[3] = args[3][:n_ctl].copy()
-    y_k = CL._closed_loop_kernel(*args_c)[1][:n_ctl]
+    Sc = S._replace(d=np.ascontiguousarray(S.d[:n_ctl]), phase=np.ascontiguousarray(S.phase[:n_ctl]))
+    y_k = loop_kernel(Ph, Sc, Mo, Sto._replace(dec=1, n_tail=0))[1][:n_ctl, 0]
     y_c = np.asarray(resp.outputs).ravel()
     err = float(np.max(np.abs(y_k - y_c)) / np.max(np.abs(y_c)))
-    rows.append(dict(name=f"open-loop plant alone ({dp.n_modes} modes, numba kernel, controller off)",
+    rows.append(dict(name=f"open-loop plant alone ({P.a.shape[1]} blocks, fused loop, controller off)",
                      samples_per_s=n_fast / t_ol, realtime_factor=n_fast / t_ol / FS,
                      baseline="control.forced_response (discrete ss)", baseline_samples_per_s=n_ctl / t_ctl,
                      ratio=(n_fast / t_ol) / (n_ctl / t_ctl), compile_s=0.0, ok=bool(err < 1e-9),
-                     macs_per_sample=11 * dp.n_modes + 4, forced_response_err=err, n_modes=dp.n_modes))
+                     macs_per_sample=macs_per_sample(P.a.shape[1], "narrowband", n_te=0), forced_response_err=err))
     if not quick:
         rows[0]["compile_cold_s"] = cold_compile_s()
     return rows
 
 
+def _multichannel_rows(quick):
+    """J actuators x K sensors x H harmonics in one fused loop, beside the same work as J x K separate
+    single-channel loops (each actuator on each sensor alone); the answer check: kernel == twin on a
+    short span and the line attenuated at every sensor."""
+    from avc.engine.kernel import FORM_OFF, loop_kernel
+    from avc.engine.reference import loop_reference
+
+    n = 100_000 if quick else 1_000_000
+    rows = []
+    for concepts, sensors, n_h, target in ((("c3", "c4"), ("housing",), 1, 5e6),
+                                          (("c1_force", "c3", "c4"), ("housing", "dvn4.uz"), 3, None)):
+        tiny = _inputs(concepts, 300, "narrowband", n_h=n_h, sensors=sensors)[:4]
+        t0 = time.perf_counter()
+        loop_kernel(*tiny)
+        compile_s = time.perf_counter() - t0
+        ref_err = _err(loop_kernel(*tiny), loop_reference(*tiny))
+        P, S, Mo, St, _ = _inputs(concepts, n, "narrowband", n_h=n_h, sensors=sensors)
+        t_mc, out = _time(lambda: loop_kernel(P, S, Mo, St), 2)
+        out0 = loop_kernel(P, S, Mo, St._replace(form=FORM_OFF))
+        att = _line_att(out0, out, S)
+        singles = []
+        for c in concepts:
+            for s in sensors:
+                Pi, Si, Moi, Sti, _ = _inputs((c,), n, "narrowband", n_h=n_h, sensors=("housing",) if s == "housing"
+                                              else ("housing", s))
+                if s != "housing":   # the second sensor alone: select its rows
+                    Pi = Pi._replace(ce=np.ascontiguousarray(Pi.ce[1:]), deu=np.ascontiguousarray(Pi.deu[1:]),
+                                     ded=np.ascontiguousarray(Pi.ded[1:]))
+                    Moi = Moi._replace(g_re=np.ascontiguousarray(Moi.g_re[1:]),
+                                       g_im=np.ascontiguousarray(Moi.g_im[1:]), shat=Moi.shat[1:])
+                    Si = Si._replace(m2=np.zeros((0, 1)))
+                singles.append((Pi, Si, Moi, Sti))
+        t_sep = 0.0
+        for args in singles:
+            loop_kernel(*args)
+            t, _ = _time(lambda: loop_kernel(*args), 1)
+            t_sep += t
+        sps = n / t_mc
+        J, K = len(concepts), len(sensors)
+        row = dict(name=f"multichannel narrowband J={J} ({'+'.join(concepts)}), K={K} ({','.join(sensors)}), "
+                        f"H={n_h}, rotor 75 modes",
+                   samples_per_s=sps, realtime_factor=sps / FS,
+                   baseline=f"{J * K} separate single-channel loops (same samples)",
+                   baseline_samples_per_s=n / t_sep, ratio=t_sep / t_mc, compile_s=compile_s,
+                   ok=bool(ref_err < 1e-12 and att > 20.0), attenuation_db=att, ref_err=ref_err,
+                   macs_per_sample=macs_per_sample(P.a.shape[1], "narrowband", J, K, n_h=n_h, n_te=n_h))
+        if target:
+            row.update(target_samples_per_s=target, meets_target=bool(sps >= target))
+        rows.append(row)
+    return rows
+
+
 def _describe(r) -> str:
     return (f"{r['name']}\n    {r['samples_per_s']:.3g} samples/s ({r['realtime_factor']:.0f}x real time), "
-            f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} samples/s, ratio {r['ratio']:.0f}x, "
+            f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} samples/s, ratio {r['ratio']:.2f}x, "
             f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
             f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
             + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else ""))
@@ -256,6 +285,7 @@ def main(argv=None) -> int:
     from benchmarks._common import bench_main
 
     return bench_main(run, _describe, __doc__, argv)
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

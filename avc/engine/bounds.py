@@ -47,8 +47,14 @@ def _group_delay_samples(plant, f_hz) -> np.ndarray:
 
 
 def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples: int = 1) -> np.ndarray:
-    """State matrix of the J x K narrowband loop: plant blocks, one delay line per actuator, two notch
-    states per (sensor, harmonic); u_j = -mu sum_{k,h} [Re(conj(Shat_kjh) p_h) xi_kh1 - Re(Shat_kjh) xi_kh2].
+    """State matrix of the J x K narrowband loop (plant blocks, one delay line per actuator, controller).
+
+    With tonal references the two-weight controllers are exactly the LTI transfer matrix
+    G_jk(z) = -mu sum_h [Re(conj(Shat_kjh) p_h) z - Re(Shat_kjh)] / (z^2 - 2 cos(w_h) z + 1). It is realised
+    minimally for the stability test: with K <= J two notch states per (sensor, harmonic), driven by e_k
+    (controllable canonical form), feeding every actuator; with K > J two states per (actuator, harmonic)
+    fed by every sensor (observable canonical form). The other realisation would carry modes exactly on
+    the unit circle (weight directions the error cannot move: uncontrollable, not dynamics of the loop).
     For J = K = 1 it equals :func:`avc.engine.paths.notch_loop_matrix`."""
     a, bu, ce, deu = arrays.a, arrays.bu, arrays.ce, arrays.deu
     J, K = bu.shape[0], ce.shape[0]
@@ -59,7 +65,9 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
     D = int(delay_samples)
     om = np.atleast_1d(omegas_rad)
     nh = len(om)
-    ns = 2 * n + J * D + 2 * K * nh
+    per_sensor = K <= J
+    nc = 2 * nh * (K if per_sensor else J)
+    ns = 2 * n + J * D + nc
     A = np.zeros((ns, ns))
     idx = np.arange(n)
     A[idx, idx], A[idx, n + idx] = a[0][keep], a[1][keep]
@@ -72,17 +80,35 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
         for m in range(1, D):
             A[zj + m, zj + m - 1] = 1.0
     ig = iz + J * D
+    rows_e = []   # e_k = C_k x + sum_j deu_kj f_j as a row over the state
     for k in range(K):
-        C = np.concatenate([ce[k, 0][keep], ce[k, 1][keep]])
-        for h in range(nh):
-            p = np.exp(1j * om[h])
-            r = ig + 2 * (k * nh + h)
-            A[r, r], A[r, r + 1], A[r + 1, r] = 2 * np.cos(om[h]), -1.0, 1.0
-            A[r, :2 * n] += C
+        r = np.zeros(ns)
+        r[:n], r[n:2 * n] = ce[k, 0][keep], ce[k, 1][keep]
+        for j in range(J):
+            r[iz + j * D + D - 1] += deu[k, j]
+        rows_e.append(r)
+    for h in range(nh):
+        p = np.exp(1j * om[h])
+        cw = 2 * np.cos(om[h])
+        n1 = -mu * np.real(np.conj(shat[:, :, h]) * p)    # (K, J): numerator z-coefficient
+        n0 = mu * np.real(shat[:, :, h])                   # (K, J): constant (with the sign of -mu (.. - Re))
+        if per_sensor:
+            for k in range(K):
+                r = ig + 2 * (k * nh + h)
+                A[r, r], A[r, r + 1], A[r + 1, r] = cw, -1.0, 1.0
+                A[r] += rows_e[k]
+                for j in range(J):
+                    A[iz + j * D, r] += n1[k, j]
+                    A[iz + j * D, r + 1] += n0[k, j]
+        else:
             for j in range(J):
-                A[r, iz + j * D + D - 1] += deu[k, j]
-                A[iz + j * D, r] = -mu * np.real(np.conj(shat[k, j, h]) * p)
-                A[iz + j * D, r + 1] = mu * np.real(shat[k, j, h])
+                r = ig + 2 * (j * nh + h)
+                # observable form: eta(n+1) = [[cw, 1], [-1, 0]] eta + [n1; n0] e, u_j += eta_1
+                A[r, r], A[r, r + 1], A[r + 1, r] = cw, 1.0, -1.0
+                for k in range(K):
+                    A[r] += n1[k, j] * rows_e[k]
+                    A[r + 1] += n0[k, j] * rows_e[k]
+                A[iz + j * D, r] += 1.0
     return A
 
 

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nlms_update, push,
+from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
 FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
@@ -157,7 +157,24 @@ def loop_kernel(P, S, Mo, St):
     cx01 = np.ascontiguousarray(P.cx[0, 1])
     bu00 = np.ascontiguousarray(P.bu[0, 0])
     bu01 = np.ascontiguousarray(P.bu[0, 1])
+    j2 = 1 if J > 1 else 0       # the second actuator's rows (the J = 2 pass)
+    cx10 = np.ascontiguousarray(P.cx[j2, 0])
+    cx11 = np.ascontiguousarray(P.cx[j2, 1])
+    bu10 = np.ascontiguousarray(P.bu[j2, 0])
+    bu11 = np.ascontiguousarray(P.bu[j2, 1])
     tone = np.ascontiguousarray(P.tone.reshape(nt * 4, nbk))
+    siso = J == 1 and K == 1 and nd == 1
+    x_first_only = True
+    for i in range(nbk):
+        if P.cx[0, 1, i] != 0.0:
+            x_first_only = False
+    any_held = False
+    for dd in range(nd):
+        any_held = any_held or held[dd]
+    ded00 = P.ded[0, 0] if siso else 0.0
+    deu00 = P.deu[0, 0]
+    dxd00 = P.dxd[0, 0] if siso else 0.0
+    dxu00 = P.dxu[0, 0]
     ng = P.tone_grid.shape[1]
     tgrid = np.ascontiguousarray(P.tone_grid.reshape(nt * ng * 4, nbk))
     ring = np.zeros((J, dc))
@@ -181,6 +198,11 @@ def loop_kernel(P, S, Mo, St):
     sn = np.zeros(nh)
     rc = np.zeros((K, J, nh))
     rs = np.zeros((K, J, nh))
+    rb00 = rb[0, 0]              # single-channel views, made once
+    sh00 = sh[0, 0]
+    w0v = w[0]
+    rc00 = rc[0, 0]
+    rs00 = rs[0, 0]
     px = 0
     pr = 0
     pv = 0
@@ -200,33 +222,71 @@ def loop_kernel(P, S, Mo, St):
     n_sat = np.zeros(2, dtype=np.int64)
     diverged = False
     n_done = N
+    # settings as locals (loads hoisted out of the sample loop)
+    st_f_sat = St.f_sat
+    st_v_lim = St.v_lim
+    st_kp = St.kp
+    st_s_lo = St.s_lo
+    st_s_hi = St.s_hi
+    st_id_mode = St.id_mode
+    st_mu_id = St.mu_id
+    st_mu_online = St.mu_online
+    st_eps = St.eps
+    st_normalized = St.normalized
+    st_mu = St.mu
+    st_leak = St.leak
+    st_u_lim = St.u_lim
+    st_e_lim = St.e_lim
+    st_lc_block = St.lc_block
+    st_w_dec = St.w_dec
+    st_shat_fir = St.shat_fir
+    p_dxd = P.dxd
+    p_dxu = P.dxu
+    p_ded = P.ded
+    p_deu = P.deu
+    p_cx = P.cx
+    p_ce = P.ce
+    p_bu = P.bu
+    p_bd = P.bd
+    p_tone_order = P.tone_order
+    p_grid_u0 = P.grid_u0
+    p_grid_du = P.grid_du
+    s_d = S.d
+    s_phase = S.phase
+    s_harm = S.harm
+    s_xref = S.xref
+    s_m1 = S.m1
+    s_m2 = S.m2
+    s_v = S.v
+    mo_g_re = Mo.g_re
+    mo_g_im = Mo.g_im
     for n in range(N):
         slot = n % dc
         # 1. forces out of the delay lines, force clamp, start-of-hold voltage window
-        for j in range(J):
+        for j in range(J):            # (a J = 1 loop costs ~1 ns: fine here)
             fj = ring[j, slot]
-            if fj > St.f_sat[j]:
-                fj = St.f_sat[j]
+            if fj > st_f_sat[j]:
+                fj = st_f_sat[j]
                 n_sat[0] += 1
-            elif fj < -St.f_sat[j]:
-                fj = -St.f_sat[j]
+            elif fj < -st_f_sat[j]:
+                fj = -st_f_sat[j]
                 n_sat[0] += 1
             f[j] = fj
-        if St.v_lim:
+        if st_v_lim:
             for j in range(J):
-                if St.kp[j] == 0.0:
+                if st_kp[j] == 0.0:
                     continue
                 x0 = 0.0
                 for dd in range(nd):
                     if has_d:
-                        x0 += P.dxd[j, dd] * S.d[n, dd]
+                        x0 += p_dxd[j, dd] * s_d[n, dd]
                 for jj in range(J):
                     if jj != j:
-                        x0 += P.dxu[j, jj] * f[jj]
+                        x0 += p_dxu[j, jj] * f[jj]
                 for i in range(nbk):
-                    x0 += P.cx[j, 0, i] * s0[i] + P.cx[j, 1, i] * s1[i]
-                flo = St.kp[j] * (St.s_lo[j] - x0) / kx[j]
-                fhi = St.kp[j] * (St.s_hi[j] - x0) / kx[j]
+                    x0 += p_cx[j, 0, i] * s0[i] + p_cx[j, 1, i] * s1[i]
+                flo = st_kp[j] * (st_s_lo[j] - x0) / kx[j]
+                fhi = st_kp[j] * (st_s_hi[j] - x0) / kx[j]
                 if f[j] > fhi:
                     f[j] = fhi
                     n_sat[1] += 1
@@ -234,63 +294,107 @@ def loop_kernel(P, S, Mo, St):
                     f[j] = flo
                     n_sat[1] += 1
         for t in range(nt):
-            ph = P.tone_order[t] * S.phase[n]
+            ph = p_tone_order[t] * s_phase[n]
             tc[t] = math.cos(ph)
             ts[t] = math.sin(ph)
         # 2.-3. outputs at the sample instant and the exact one-sample state update, fused over blocks
-        for k in range(K):
-            acc = 0.0
-            for dd in range(nd):
-                if has_d:
-                    acc += P.ded[k, dd] * S.d[n, dd]
-            for j in range(J):
-                acc += P.deu[k, j] * f[j]
-            y[k] = acc
-        for j in range(J):
-            acc = 0.0
-            for dd in range(nd):
-                if has_d:
-                    acc += P.dxd[j, dd] * S.d[n, dd]
-            for jj in range(J):
-                acc += P.dxu[j, jj] * f[jj]
-            xr[j] = acc
-        if J == 1 and K == 1:      # the single-channel case: one pass, as vectorisable as it gets
+        if siso:                   # the single-channel case: scalars, one pass, as vectorisable as it gets
             f0 = f[0]
+            dn = s_d[n, 0] if has_d else 0.0
+            yk = ded00 * dn + deu00 * f0
+            xk = dxd00 * dn + dxu00 * f0
+            if x_first_only:       # a displacement row (the usual actuator output): no second component
+                for i in range(nbk):
+                    q0 = s0[i]
+                    q1 = s1[i]
+                    yk += ce00[i] * q0 + ce01[i] * q1
+                    xk += cx00[i] * q0
+                    s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
+                    s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+            else:
+                for i in range(nbk):
+                    q0 = s0[i]
+                    q1 = s1[i]
+                    yk += ce00[i] * q0 + ce01[i] * q1
+                    xk += cx00[i] * q0 + cx01[i] * q1
+                    s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
+                    s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+            y[0] = yk
+            xr[0] = xk
+        else:
+            for k in range(K):
+                acc = 0.0
+                if has_d:
+                    for dd in range(nd):
+                        acc += p_ded[k, dd] * s_d[n, dd]
+                for j in range(J):
+                    acc += p_deu[k, j] * f[j]
+                y[k] = acc
+            for j in range(J):
+                acc = 0.0
+                if has_d:
+                    for dd in range(nd):
+                        acc += p_dxd[j, dd] * s_d[n, dd]
+                for jj in range(J):
+                    acc += p_dxu[j, jj] * f[jj]
+                xr[j] = acc
+        if siso:
+            pass
+        elif J == 2 and K == 1:   # two actuators on one sensor: still one pass
+            f0 = f[0]
+            f1 = f[1]
             yk = y[0]
-            xk = xr[0]
+            xk0 = xr[0]
+            xk1 = xr[1]
             for i in range(nbk):
                 q0 = s0[i]
                 q1 = s1[i]
                 yk += ce00[i] * q0 + ce01[i] * q1
-                xk += cx00[i] * q0 + cx01[i] * q1
-                s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
-                s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+                xk0 += cx00[i] * q0 + cx01[i] * q1
+                xk1 += cx10[i] * q0 + cx11[i] * q1
+                s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0 + bu10[i] * f1
+                s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0 + bu11[i] * f1
             y[0] = yk
-            xr[0] = xk
-        else:
+            xr[0] = xk0
+            xr[1] = xk1
+        else:                     # any J, K: one pass per output row, then the state update
+            for k in range(K):
+                r0 = p_ce[k, 0]
+                r1 = p_ce[k, 1]
+                acc = y[k]
+                for i in range(nbk):
+                    acc += r0[i] * s0[i] + r1[i] * s1[i]
+                y[k] = acc
+            for j in range(J):
+                r0 = p_cx[j, 0]
+                r1 = p_cx[j, 1]
+                acc = xr[j]
+                for i in range(nbk):
+                    acc += r0[i] * s0[i] + r1[i] * s1[i]
+                xr[j] = acc
+            f0 = f[0]
             for i in range(nbk):
                 q0 = s0[i]
                 q1 = s1[i]
-                for k in range(K):
-                    y[k] += P.ce[k, 0, i] * q0 + P.ce[k, 1, i] * q1
-                i0 = 0.0
-                i1 = 0.0
-                for j in range(J):
-                    xr[j] += P.cx[j, 0, i] * q0 + P.cx[j, 1, i] * q1
-                    i0 += P.bu[j, 0, i] * f[j]
-                    i1 += P.bu[j, 1, i] * f[j]
-                s0[i] = a11[i] * q0 + a12[i] * q1 + i0
-                s1[i] = a21[i] * q0 + a22[i] * q1 + i1
-        if has_d:
+                s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
+                s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+            for j in range(1, J):
+                r0 = p_bu[j, 0]
+                r1 = p_bu[j, 1]
+                fj = f[j]
+                for i in range(nbk):
+                    s0[i] += r0[i] * fj
+                    s1[i] += r1[i] * fj
+        if any_held:
             for dd in range(nd):
                 if not held[dd]:
                     continue
-                dn = S.d[n, dd]
+                dn = s_d[n, dd]
                 for i in range(nbk):
-                    s0[i] += P.bd[dd, 0, i] * dn
-                    s1[i] += P.bd[dd, 1, i] * dn
+                    s0[i] += p_bd[dd, 0, i] * dn
+                    s1[i] += p_bd[dd, 1, i] * dn
         if ng > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
-            ug = P.grid_u0 + n * P.grid_du
+            ug = p_grid_u0 + n * p_grid_du
             k0 = int(math.floor(ug)) - 1
             if k0 < 0:
                 k0 = 0
@@ -322,17 +426,17 @@ def loop_kernel(P, S, Mo, St):
             for i in range(nbk):
                 s0[i] += gqr[i] * ct - gqi[i] * st_
                 s1[i] += gdr[i] * ct - gdi[i] * st_
-        if St.v_lim:   # the same window at the end of the hold: x_j(n+1) = X1 + b1 (f' - f), implicit in f'
+        if st_v_lim:   # the same window at the end of the hold: x_j(n+1) = X1 + b1 (f' - f), implicit in f'
             for j in range(J):
-                if St.kp[j] == 0.0:
+                if st_kp[j] == 0.0:
                     continue
                 x1 = 0.0
                 for i in range(nbk):
-                    x1 += P.cx[j, 0, i] * s0[i] + P.cx[j, 1, i] * s1[i]
+                    x1 += p_cx[j, 0, i] * s0[i] + p_cx[j, 1, i] * s1[i]
                 fj = f[j]
                 f2 = fj
-                hi2 = St.kp[j] * (St.s_hi[j] - x1 + b1[j] * fj) / kb[j]
-                lo2 = St.kp[j] * (St.s_lo[j] - x1 + b1[j] * fj) / kb[j]
+                hi2 = st_kp[j] * (st_s_hi[j] - x1 + b1[j] * fj) / kb[j]
+                lo2 = st_kp[j] * (st_s_lo[j] - x1 + b1[j] * fj) / kb[j]
                 if fj > hi2:
                     f2 = hi2
                 elif fj < lo2:
@@ -341,112 +445,155 @@ def loop_kernel(P, S, Mo, St):
                 if df != 0.0:
                     n_sat[1] += 1
                     for i in range(nbk):
-                        s0[i] += P.bu[j, 0, i] * df
-                        s1[i] += P.bu[j, 1, i] * df
+                        s0[i] += p_bu[j, 0, i] * df
+                        s1[i] += p_bu[j, 1, i] * df
                     for k in range(K):
-                        y[k] += P.deu[k, j] * df
+                        y[k] += p_deu[k, j] * df
                     for jj in range(J):
-                        xr[jj] += P.dxu[jj, j] * df
+                        xr[jj] += p_dxu[jj, j] * df
                     f[j] = f2
         bad = False
-        for k in range(K):
-            ek = y[k]
+        if siso:
+            ek = y[0]
             if has_m2:
-                ek += S.m2[n, k]
-            e[k] = ek
-            if not (abs(ek) <= St.e_lim):
-                bad = True
+                ek += s_m2[n, 0]
+            e[0] = ek
+            bad = not (abs(ek) <= st_e_lim)
+        else:
+            for k in range(K):
+                ek = y[k]
+                if has_m2:
+                    ek += s_m2[n, k]
+                e[k] = ek
+                if not (abs(ek) <= st_e_lim):
+                    bad = True
         if bad:
             diverged = True
             n_done = n
             break
         # 4. path identification (NLMS on the probe noise)
-        for j in range(J):
-            vn[j] = S.v[n, j] if has_v else 0.0
-        if St.id_mode > 0:
+        if has_v:
+            for j in range(J):
+                vn[j] = s_v[n, j]
+        if st_id_mode > 0:
             pvj = pv
             for j in range(J):
                 pvj = push(vb[j], pv, M, vn[j])
             pv = pvj
-            if St.id_mode == ID_ONLINE or n < n_on:
-                ven = St.eps
+            if st_id_mode == ID_ONLINE or n < n_on:
+                ven = st_eps
                 for j in range(J):
                     ven += energy_buf(vb[j], pv, M)
                 for k in range(K):
                     fk = e[k]
                     for j in range(J):
                         fk -= dot_buf(sh[k, j], vb[j], pv, M)
-                    gk = (St.mu_id if n < n_on else St.mu_online) * fk / ven
+                    gk = (st_mu_id if n < n_on else st_mu_online) * fk / ven
                     for j in range(J):
                         nlms_update(sh[k, j], vb[j], pv, M, gk)
         # 5. controller
-        for j in range(J):
-            u[j] = 0.0
+        if siso:
+            u[0] = 0.0
+        else:
+            for j in range(J):
+                u[j] = 0.0
         if form == FORM_FIR:
             if has_x:
-                xn = S.xref[n]
+                xn = s_xref[n]
             else:
                 xn = 0.0
                 for h in range(nh):
-                    xn += math.cos(S.harm[h] * S.phase[n])
+                    xn += math.cos(s_harm[h] * s_phase[n])
             if has_m1:
-                xn += S.m1[0, n]
+                xn += s_m1[0, n]
             px = push(xb, px, lx, xn)
             nrm = 0.0
             prk = pr
-            for k in range(K):
+            if siso:               # the same steps on views made once, outside the sample loop
+                pr = push(rb00, pr, L, dot_buf(sh00, xb, px, M))
+                if n >= n_on:
+                    if st_normalized:
+                        nrm = energy_buf(rb00, pr, L)
+                    g = step_size(st_mu, st_normalized, st_eps, nrm)
+                    u[0] = dot_buf(w0v, xb, px, L)
+                    lms_update(w0v, rb00, pr, L, st_leak[0], g * e[0])
+                prk = pr
+                K_loop = 0
+            else:
+                K_loop = K
+            for k in range(K_loop):
                 for j in range(J):
                     prk = push(rb[k, j], pr, L, dot_buf(sh[k, j], xb, px, M))
-                    if St.normalized:
+                    if st_normalized:
                         nrm += energy_buf(rb[k, j], prk, L)
             pr = prk
-            if n >= n_on:
-                g = step_size(St.mu, St.normalized, St.eps, nrm)
+            if n >= n_on and not siso:
+                g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
                     ge[k] = g * e[k]
                 for j in range(J):
                     u[j] = dot_buf(w[j], xb, px, L)
                     for k in range(K):
-                        lms_update(w[j], rb[k, j], pr, L, St.leak[j] if k == 0 else 1.0, ge[k])
+                        lms_update(w[j], rb[k, j], pr, L, st_leak[j] if k == 0 else 1.0, ge[k])
+        elif form == FORM_NB and siso and not st_shat_fir:   # one path, model gains: the same steps, scalars
+            u0 = 0.0
+            nrm = 0.0
+            gk = n if g_ps else 0
+            for h in range(nh):
+                ph = s_harm[h] * s_phase[n]
+                c_ = math.cos(ph)
+                s_ = math.sin(ph)
+                if has_m1:
+                    c_ += s_m1[2 * h, n]
+                    s_ += s_m1[2 * h + 1, n]
+                u0 += w0v[h] * c_ + w0v[nh + h] * s_
+                rck, rsk = nb_filter(mo_g_re[0, 0, h, gk], mo_g_im[0, 0, h, gk], c_, s_)
+                rc00[h] = rck
+                rs00[h] = rsk
+                nrm += rck * rck + rsk * rsk
+            if n >= n_on:
+                u[0] = u0
+                g = step_size(st_mu, st_normalized, st_eps, nrm)
+                nb_update(w0v, nh, rc00, rs00, st_leak[0], g * e[0])
         elif form == FORM_NB:
-            if St.shat_fir:
+            if st_shat_fir:
                 pc -= 1
                 if pc < 0:
                     pc = M - 1
             nrm = 0.0
             for h in range(nh):
-                ph = S.harm[h] * S.phase[n]
+                ph = s_harm[h] * s_phase[n]
                 c_ = math.cos(ph)
                 s_ = math.sin(ph)
                 if has_m1:
-                    c_ += S.m1[2 * h, n]
-                    s_ += S.m1[2 * h + 1, n]
+                    c_ += s_m1[2 * h, n]
+                    s_ += s_m1[2 * h + 1, n]
                 cn[h] = c_
                 sn[h] = s_
                 for j in range(J):
                     u[j] += w[j, h] * c_ + w[j, nh + h] * s_
-                if St.shat_fir:
+                if st_shat_fir:
                     cb[h, 0, pc] = c_
                     cb[h, 0, pc + M] = c_
                     cb[h, 1, pc] = s_
                     cb[h, 1, pc + M] = s_
                 for k in range(K):
                     for j in range(J):
-                        if St.shat_fir:
+                        if st_shat_fir:
                             rck = dot_buf(sh[k, j], cb[h, 0], pc, M)
                             rsk = dot_buf(sh[k, j], cb[h, 1], pc, M)
                         else:
                             gk = n if g_ps else 0
-                            rck, rsk = nb_filter(Mo.g_re[k, j, h, gk], Mo.g_im[k, j, h, gk], c_, s_)
+                            rck, rsk = nb_filter(mo_g_re[k, j, h, gk], mo_g_im[k, j, h, gk], c_, s_)
                         rc[k, j, h] = rck
                         rs[k, j, h] = rsk
                         nrm += rck * rck + rsk * rsk
             if n >= n_on:
-                g = step_size(St.mu, St.normalized, St.eps, nrm)
+                g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
                     ge[k] = g * e[k]
                 for j in range(J):
-                    lk = St.leak[j]
+                    lk = st_leak[j]
                     for h in range(nh):
                         ac = ge[0] * rc[0, j, h]
                         as_ = ge[0] * rs[0, j, h]
@@ -459,37 +606,55 @@ def loop_kernel(P, S, Mo, St):
                 for j in range(J):
                     u[j] = 0.0
         bad = False
-        for j in range(J):
-            if not (abs(u[j]) <= St.u_lim):
-                bad = True
+        if siso:
+            bad = not (abs(u[0]) <= st_u_lim)
+        else:
+            for j in range(J):
+                if not (abs(u[j]) <= st_u_lim):
+                    bad = True
         if bad:
             diverged = True
             n_done = n
             break
         # 6. commands (+ probe) into the delay lines; records
-        esq = 0.0
-        for j in range(J):
-            ring[j, slot] = u[j] + vn[j]
-        for k in range(K):
-            esq += e[k] * e[k]
-        lc[n // St.lc_block] += esq
+        if siso:
+            ring[0, slot] = u[0] + vn[0]
+            lc[n // st_lc_block] += e[0] * e[0]
+        else:
+            esq = 0.0
+            for j in range(J):
+                ring[j, slot] = u[j] + vn[j]
+            for k in range(K):
+                esq += e[k] * e[k]
+            lc[n // st_lc_block] += esq
         if n % dec == 0:
             kd = n // dec
-            for k in range(K):
-                e_dec[kd, k] = e[k]
-            for j in range(J):
-                f_dec[kd, j] = f[j]
-                x_dec[kd, j] = xr[j]
+            if siso:
+                e_dec[kd, 0] = e[0]
+                f_dec[kd, 0] = f[0]
+                x_dec[kd, 0] = xr[0]
+            else:
+                for k in range(K):
+                    e_dec[kd, k] = e[k]
+                for j in range(J):
+                    f_dec[kd, j] = f[j]
+                    x_dec[kd, j] = xr[j]
         if n >= n_tail:
             kt = n - n_tail
-            for k in range(K):
-                tail_e[kt, k] = e[k]
-                tail_y[kt, k] = y[k]
-            for j in range(J):
-                tail_f[kt, j] = f[j]
-                tail_x[kt, j] = xr[j]
-        if nwh > 0 and n % St.w_dec == 0:
-            kw = n // St.w_dec
+            if siso:
+                tail_e[kt, 0] = e[0]
+                tail_y[kt, 0] = y[0]
+                tail_f[kt, 0] = f[0]
+                tail_x[kt, 0] = xr[0]
+            else:
+                for k in range(K):
+                    tail_e[kt, k] = e[k]
+                    tail_y[kt, k] = y[k]
+                for j in range(J):
+                    tail_f[kt, j] = f[j]
+                    tail_x[kt, j] = xr[j]
+        if nwh > 0 and n % st_w_dec == 0:
+            kw = n // st_w_dec
             for j in range(J):
                 for m in range(nw):
                     w_hist[kw, j, m] = w[j, m]
