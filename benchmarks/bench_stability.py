@@ -1,4 +1,4 @@
-"""Benchmark: ``avc.closedloop.stability_bound`` (method exact) for the ``avc compare`` cases on the rotor
+"""Benchmark: ``avc.engine.bounds.stability_bound`` (method exact) for the ``avc compare`` cases on the rotor
 (every concept at 150/300/500/800 Hz, 1 harmonic, the scenario's delay, exact model): the unit-circle
 crossing bound with the closed-form phasor rule, against the former dense-eigenvalue bisection with
 the root-based phasor bisection (tests/naive.py) in the same run. The answers are checked: the new
@@ -23,15 +23,25 @@ TARGET_MS = 20.0
 @contextmanager
 def _former_bound():
     """stability_bound with the former dense bisection and root-based phasor bisection patched in."""
-    from avc import closedloop as CL
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the repo root: tests/naive.py
+    import avc.engine.bounds as BD
     from tests.naive import exact_mu_max_dense, phasor_a_max_bisect
 
-    saved = CL.exact_mu_max_narrowband, CL.phasor_a_max
-    CL.exact_mu_max_narrowband, CL.phasor_a_max = exact_mu_max_dense, phasor_a_max_bisect
+    def dense(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, om, sh):
+        return exact_mu_max_dense(_arrays, om, sh, delay, mu_guess=1.0 / np.max(np.abs(sh)) ** 2)
+
+    saved = BD.narrowband_mu_max, BD.phasor_a_max
+    BD.narrowband_mu_max, BD.phasor_a_max = dense, phasor_a_max_bisect
     try:
         yield
     finally:
-        CL.exact_mu_max_narrowband, CL.phasor_a_max = saved
+        BD.narrowband_mu_max, BD.phasor_a_max = saved
+
+
+_arrays = None   # the loop arrays of the case being timed (for the former dense bisection)
 
 
 def _best_ms(fn, repeat, number):
@@ -46,24 +56,26 @@ def _best_ms(fn, repeat, number):
 
 
 def run(quick: bool = False) -> list:
-    from avc import closedloop as CL
+    global _arrays
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.bounds import stability_bound
+    from avc.engine.rotor import rotor_loop
     from avc.scenario import load_scenario
     from controllers.fxlms import FxLMSConfig
-    from plant.discrete import discretize
-    from plant.rotor import CONCEPTS, modal_plant
+    from plant.rotor import CONCEPTS
 
     scn = load_scenario()
-    fs, dc = scn.time.fs_hz, scn.time.delay_samples
-    cut = scn.time.truncate_above_hz
+    dc = scn.time.delay_samples
     concepts = ("c3", "c4") if quick else CONCEPTS
     cfg = FxLMSConfig()
     cases = []
     for c in concepts:
-        dp = discretize(modal_plant(scn.rotor, c, scn.study.variant), fs, cutoff_hz=cut if cut > 0 else None)
-        lp = CL.loop_plant(dp)
+        rl = rotor_loop(scn, c, 300.0, 0.01)
+        dp = rl.discrete
+        lp = _arrays = loop_arrays(rl.plant, rl.displacement_outputs)
         for f in MESH_HZ:
             def new():
-                return CL.stability_bound(dp, cfg, f, dc, lp=lp)
+                return stability_bound(rl.plant, lp, cfg, f, dc)
 
             t_new, b_new = _best_ms(new, 3, 3 if quick else 5)
             with _former_bound():
