@@ -1,3 +1,22 @@
-"""avc: active vibration control of gear transmissions (the user's layer)."""
+"""avc: active vibration control of gear transmissions, as a library with a command line on top.
+
+The engine runs filtered-X LMS (narrowband or FIR, one or several actuators and sensors) on any linear
+plant: a python-control or scipy system, modal data, or the geared rotor of Guan et al. (2004).
+
+>>> import avc
+>>> plant = avc.rotor_plant(avc.load_scenario(), "c4")      # the FE rotor, concept 4
+>>> plant.input_names
+('te', 'c4')
+"""
 
 __version__ = "0.1.0"
+
+from avc.api import FxLMSRun, fxlms  # noqa: E402
+from avc.engine.rotor import rotor_plant  # noqa: E402
+from avc.errors import AvcError, InputError, ScenarioError, StabilityError  # noqa: E402
+from avc.scenario import load_scenario  # noqa: E402
+from avc.studies.fxlms import fxlms_case, fxlms_study, noise_sweep  # noqa: E402
+from plant.loop import Plant  # noqa: E402
+
+__all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",
+           "noise_sweep", "AvcError", "InputError", "ScenarioError", "StabilityError", "__version__"]

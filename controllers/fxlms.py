@@ -128,8 +128,10 @@ class FxLMSConfig:
         if self.form not in FORMS:
             raise ControllerInputError(f"form must be one of {', '.join(FORMS)}, got {self.form!r}")
         h = tuple(self.harmonics)
-        if not h or any(int(x) != x or x < 1 for x in h) or len(set(h)) != len(h):
-            raise ControllerInputError(f"harmonics must be distinct integers >= 1, got {h}")
+        if not h or any(not (isinstance(x, (int, float, np.integer, np.floating)) and math.isfinite(x) and x > 0)
+                        for x in h) or len(set(h)) != len(h):
+            raise ControllerInputError(f"harmonics must be distinct positive numbers (orders of the reference "
+                                       f"phase: 1, 2, 3 for mesh harmonics), got {h}")
         if int(self.taps) != self.taps or self.taps < 1:
             raise ControllerInputError(f"taps must be an integer >= 1, got {self.taps}")
         if self.mu is not None:

@@ -182,12 +182,12 @@ def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, 
             ev = np.linalg.eigvals(sh[:, :, h].conj().T @ s[:, :, h])
             eigs.append(tuple(complex(x) for x in ev))
             if np.any(ev.real <= 0):
-                raise StabilityError(f"harmonic {int(harm[h])}: an eigenvalue of Shat^H S has Re <= 0 "
+                raise StabilityError(f"harmonic {harm[h]:g}: an eigenvalue of Shat^H S has Re <= 0 "
                                      f"({ev[np.argmin(ev.real)]:.3g}); the multichannel loop diverges at any mu "
                                      "(the model error is too large)")
     elif np.any(a_max <= 0):
         bad = np.rad2deg(phi[a_max <= 0])
-        raise StabilityError(f"model phase error {bad[0]:.1f} deg at harmonic {int(harm[a_max.ravel() <= 0][0])}: "
+        raise StabilityError(f"model phase error {bad[0]:.1f} deg at harmonic {harm[np.any(a_max <= 0, axis=(0, 1))][0]:g}: "
                              "|phi| >= 90 deg diverges at any mu")
     # phasor rule per path, the most restrictive path and harmonic (one actuator per path, no coupling)
     with np.errstate(divide="ignore"):

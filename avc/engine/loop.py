@@ -86,7 +86,7 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
                     f_sat_n=math.inf, v_window_v=None, k_p_n_per_m=None, d33_m_per_v=None, leaks=None,
                     track_model: bool = True, tail_s: float | None = None, max_history: int = 20000,
                     weight_history: int = 0, initial_weights=None, check_stability: bool = True,
-                    bound_method: str = "exact", kernel=None, full_records: bool = False):
+                    bound_method: str = "exact", kernel=None, full_records: bool = False, model_override=None):
     """Run the FxLMS loop on ``plant`` driven by ``drive``; returns :class:`avc.engine.result.ClosedLoopResult`.
 
     Parameters
@@ -129,6 +129,9 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
     bound_method : {"exact", "phasor"}
     full_records : bool
         Keep every sample of error, command and displacement (the library's run.error / run.command).
+    model_override : ("plant", Plant) or ("gains", (K, J, H) complex) or ("fir", (K, J, M)), optional
+        The controller's model instead of ``config.model``: another plant's secondary path, per-line
+        gains, or FIR paths (the narrowband form then filters its references through them).
     """
     from avc.engine.result import ClosedLoopResult  # noqa: F401  (type of the return value)
 
@@ -206,7 +209,24 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
     n_on, id_mode, shat_fir = 0, 0, False
     v = empty_j
     shat0 = np.zeros((K, J, M))
-    if model.kind in ID_KINDS:
+    ir_model = ir
+    fir_given = False
+    if model_override is not None:
+        kind_o, val = model_override
+        if kind_o == "plant":
+            if (len(val.actuator_inputs), len(val.error_outputs)) != (J, K) or abs(val.fs_hz - fs) > 1e-9 * fs:
+                raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz")
+            g = np.moveaxis(secondary_path(val, f_lines, dc), 0, -1)
+            ir_model = impulse_responses(val, max(M, 4096), dc)
+        elif kind_o == "gains":
+            g = np.asarray(val, dtype=complex).reshape(K, J, nh)
+        else:
+            shat0 = np.ascontiguousarray(np.asarray(val, dtype=float))
+            M = shat0.shape[2]
+            shat_fir = fir_given = True
+    if fir_given:
+        pass
+    elif model.kind in ID_KINDS:
         id_mode, shat_fir = ID_KINDS[model.kind], True
         n_on = int(round(model.id_duration_s * fs))
         if n_on >= N - tail_n:
@@ -224,9 +244,9 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
         shat_fir = True
         for k in range(K):
             for j in range(J):
-                ir_m = np.concatenate([np.zeros(model.extra_delay), ir[k, j]])[:M] * (1 + model.gain_error)
+                ir_m = np.concatenate([np.zeros(model.extra_delay), ir_model[k, j]])[:M] * (1 + model.gain_error)
                 shat0[k, j] = fir_matching(ir_m, M, om, g[k, j])
-    if config.form == "fir" and model.kind not in ID_KINDS:
+    if (config.form == "fir" and model.kind not in ID_KINDS) or fir_given:
         g_est = np.stack([np.stack([fir_response(shat0[k, j], om) for j in range(J)]) for k in range(K)])
     else:
         g_est = g   # identified models are judged by the exact model's bound (they approximate it)

@@ -309,16 +309,16 @@ def assemble(*, plant, arrays, drive, config, out, out0, mu, bound, n_on, n_tail
             why_h.append(None if conv_h[-1] is not None else
                          "; ".join((f"sensor {k}: {wk}" if K > 1 else wk) for k, wk in enumerate(ws) if wk))
     converged = max(conv_h) if (not diverged and all(c is not None for c in conv_h)) else None
-    hk = [int(h) for h in harm]
+    hk = [int(h) if float(h).is_integer() else float(h) for h in harm]
     if diverged:
         verdict = (f"diverged at t = {n_done / fs:.4f} s (the error or the command left the guard band); "
                    "no residual or attenuation figure")
     elif converged is not None:
-        each = ", ".join(f"h{k} {c:.4f} s" for k, c in zip(hk, conv_h)) if nh > 1 else ""
+        each = ", ".join(f"h{k:g} {c:.4f} s" for k, c in zip(hk, conv_h)) if nh > 1 else ""
         verdict = (f"converged in {converged:.4f} s" + (f" ({each})" if each else "")
                    + f" (line within {CONV_TOL_DB:g} dB of its final level or at the {floor_label} floor)")
     else:
-        why = "; ".join(f"h{k}: {w_}" if nh > 1 else w_ for k, w_ in zip(hk, why_h) if w_)
+        why = "; ".join(f"h{k:g}: {w_}" if nh > 1 else w_ for k, w_ in zip(hk, why_h) if w_)
         verdict = f"not converged: {why}"
     if saturation:
         lim = []

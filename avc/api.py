@@ -1,0 +1,217 @@
+"""The library's FxLMS on any linear plant: :func:`fxlms` and its frozen result :class:`FxLMSRun`.
+
+Conventions (the same as the rotor studies and :mod:`controllers.steps`):
+
+* the plant has disturbance inputs d, actuator inputs u (J) and error outputs e (K):
+  e(n) = P d + S u, sampled, the actuator command held over each sample (ZOH) and applied after the
+  computational delay D_c (``delay_samples``, default 1 sample: S = z^{-D_c} H_eu);
+* the controller minimises the mean square error: every weight update is
+  w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj, r_hat the reference filtered by the model
+  Shat_kj; at convergence (exact model, no leakage, one actuator and one sensor) the command at a line
+  is u = -(P/S) d, the textbook cancelling solution;
+* ``form="narrowband"``: two weights (cos, sin) per line and actuator; ``form="fir"``: L taps per
+  actuator on one reference signal.
+
+Units: those of the plant's inputs and outputs; frequencies in Hz.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from avc.errors import InputError
+
+FORMS = ("fir", "narrowband")
+
+
+@dataclass(frozen=True, eq=False)
+class FxLMSRun:
+    """The result of :func:`fxlms`.
+
+    Attributes
+    ----------
+    error : ndarray, shape (N, K)
+        The measured error at every sample (with sensor noise if any).
+    command : ndarray, shape (N, J)
+        The actuator command at every sample (what the plant received, after the delay and the limits).
+    weights : ndarray, shape (J, nw)
+        The final weights (FIR: taps; narrowband: cos block then sin block per line).
+    weight_history : ndarray, shape (n, J, nw)
+        The weights every ``weight_every`` samples.
+    attenuation_db : list of float
+        Per line (``frequencies_hz``) the level of the uncontrolled minus the controlled error at sensor
+        0 over the steady tail [dB]; for an FIR run without lines, one broadband figure.
+    frequencies_hz : tuple
+    mu, mu_max : float
+        The step size used and the computed bound (None when not computed).
+    verdict : str
+    result : avc.engine.result.ClosedLoopResult
+        The engine's full result (levels per sensor and actuator, convergence, histories).
+    """
+
+    error: np.ndarray
+    command: np.ndarray
+    weights: np.ndarray
+    weight_history: np.ndarray
+    attenuation_db: list
+    frequencies_hz: tuple
+    mu: float
+    mu_max: float | None
+    verdict: str
+    diverged: bool
+    result: object = field(repr=False)
+
+    def to_dict(self) -> dict:
+        r = self.result
+        return {"form": r.form, "frequencies_hz": list(self.frequencies_hz), "mu": self.mu, "mu_max": self.mu_max,
+                "attenuation_db": self.attenuation_db, "verdict": self.verdict, "diverged": self.diverged,
+                "converged_s": r.converged_s, "n_actuators": r.n_actuators, "n_sensors": r.n_sensors,
+                "sensors": r.sensors, "actuators": r.actuators, "fs_hz": r.fs_hz, "n_samples": int(len(self.error)),
+                "weights": self.weights.tolist()}
+
+    def to_json(self) -> str:
+        """The scalar results and final weights as JSON (no per-sample arrays)."""
+        from avc.io import to_jsonable
+
+        return json.dumps(to_jsonable(self.to_dict()), allow_nan=False)
+
+
+def _model(model, plant, J, K, nh):
+    """None for the exact model, else the engine's model_override: ("plant", Plant), ("gains", (K, J, H))
+    or ("fir", (K, J, M))."""
+    from plant.loop import Plant
+
+    if isinstance(model, str):
+        if model != "exact":
+            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}")
+        return None
+    if isinstance(model, Plant):
+        return ("plant", model)
+    arr = np.asarray(model)
+    if np.iscomplexobj(arr):
+        g = arr.reshape(K, J, nh) if arr.size == K * J * nh else None
+        if g is None:
+            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}")
+        return ("gains", g)
+    fir = arr.astype(float)
+    if fir.ndim == 1:
+        fir = fir[None, None, :]
+    if fir.ndim != 3 or fir.shape[:2] != (K, J) or fir.shape[2] < 1 or not np.all(np.isfinite(fir)):
+        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}")
+    return ("fir", np.ascontiguousarray(fir))
+
+
+def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
+          model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
+          initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
+          weight_every: int = 1, check_stability: bool = True) -> FxLMSRun:
+    """Filtered-X LMS on a linear plant, sample by sample (the fused numba loop of avc.engine).
+
+    Parameters
+    ----------
+    plant : plant.loop.Plant
+        The loop plant with its roles (see :meth:`plant.loop.Plant.from_statespace`,
+        :meth:`~plant.loop.Plant.from_modal`, :func:`avc.rotor_plant`).
+    reference : array_like, shape (N,), optional
+        The FIR form's reference samples (default: the sum of unit cosines at ``frequencies_hz``).
+    disturbance : array_like, shape (N,) or (N, n_disturbance)
+        Samples entering the plant's disturbance inputs (held over each sample).
+    form : {"fir", "narrowband"}
+    frequencies_hz : sequence of float
+        The lines [Hz]: the narrowband references cos/sin(2 pi f n T) (required for that form); for the
+        FIR form where the model is matched and the bound and the line attenuation are taken (required
+        in this version for both forms).
+    taps : int
+        L, the FIR form's taps.
+    model : "exact", ndarray or plant.loop.Plant
+        The controller's model Shat of the secondary path: "exact" (from ``plant``), an FIR array
+        ((M,) for one path, or (K, J, M)), complex per-line gains ((K, J, lines)), or another Plant
+        (a model plant: its secondary path is used).
+    mu : float, optional
+        Step size; default ``mu_fraction`` of the computed stability bound.
+    mu_fraction : float
+        In (0, 1): the default mu as a fraction of the bound (0.3).
+    leak : float or sequence
+        Leakage beta >= 0, or one per actuator.
+    normalized : bool
+        NLMS-style step mu / (eps + ||r_hat||^2).
+    initial_weights : array_like, shape (J, nw), optional
+        Start weights (nw = taps, or 2 x lines for narrowband).
+    delay_samples : int
+        Computational delay D_c >= 1.
+    snr_err_db : float
+        Sensor noise re the uncontrolled error power [dB] (inf: none), seeded by ``seed``.
+    weight_every : int
+        Record the weights every this many samples.
+    check_stability : bool
+        Refuse a ``mu`` beyond the bound.
+
+    Returns
+    -------
+    FxLMSRun
+
+    Examples
+    --------
+    >>> import control, numpy as np, avc
+    >>> wn, z = 2 * np.pi * 200.0, 0.05                 # one mode; inputs [disturbance, actuator]
+    >>> sys = control.ss([[0, 1], [-wn**2, -2*z*wn]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> plant = avc.Plant.from_statespace(sys, fs_hz=20_000, disturbance_inputs=[0],
+    ...                                   actuator_inputs=[1], error_outputs=[0])
+    >>> n = np.arange(20_000)
+    >>> d = np.cos(2 * np.pi * 150.0 * n / 20_000)
+    >>> run = avc.fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[150.0])
+    >>> bool(run.attenuation_db[0] > 60), run.command.shape
+    (True, (20000, 1))
+    """
+    from avc.engine.drive import array_drive
+    from avc.engine.loop import run_closed_loop
+    from controllers.fxlms import FxLMSConfig, SecondaryPathModel
+    from plant.loop import Plant
+
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant: expected a plant.loop.Plant (Plant.from_statespace / from_modal / "
+                         f"avc.rotor_plant), got {type(plant).__name__}")
+    if form not in FORMS:
+        raise InputError(f"form: one of {', '.join(FORMS)}, got {form!r}")
+    if frequencies_hz is None or len(np.atleast_1d(frequencies_hz)) == 0:
+        raise InputError("frequencies_hz: give the line frequencies [Hz] (the narrowband references; for the "
+                         "FIR form the lines where the model is matched and the attenuation is taken)")
+    f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+    if not np.all(np.isfinite(f) & (f > 0)) or len(set(f.tolist())) != len(f):
+        raise InputError(f"frequencies_hz: distinct finite frequencies > 0 Hz, got {list(f)}")
+    if np.any(f >= plant.fs_hz / 2):
+        raise InputError(f"frequencies_hz: every line must lie below fs/2 = {plant.fs_hz / 2:g} Hz, got {list(f)}")
+    if disturbance is None:
+        raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)")
+    if not (0.0 < float(mu_fraction) < 1.0):
+        raise InputError(f"mu_fraction: in (0, 1), got {mu_fraction}")
+    if int(weight_every) != weight_every or weight_every < 0:
+        raise InputError(f"weight_every: a whole number >= 0 (0: no weight history), got {weight_every}")
+    J, K = len(plant.actuator_inputs), len(plant.error_outputs)
+    base = float(np.min(f))
+    orders = tuple(float(x) / base for x in f)   # lines as orders of the lowest: phase 2 pi f_min n T
+    kind = _model(model, plant, J, K, len(f))
+    if form == "fir" and reference is None:
+        nn = len(np.asarray(disturbance))
+        reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
+    drv = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
+                      n_disturbance=len(plant.disturbance_inputs))
+    drv = type(drv)(fs_hz=drv.fs_hz, d=drv.d, phase_rad=drv.phase_rad * base, base_hz=np.full(drv.n_samples, base),
+                    xref=drv.xref, label=drv.label)
+    leaks = np.atleast_1d(np.asarray(leak, dtype=float))
+    cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
+                      normalized=bool(normalized), leak=float(leaks[0]) if leaks.size == 1 else 0.0,
+                      model=SecondaryPathModel(kind="exact", seed=seed + 1))
+    engine_kw = {}
+    if kind is not None:
+        engine_kw["model_override"] = kind
+    r = run_closed_loop(plant, drv, cfg, delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
+                        leaks=None if leaks.size == 1 else leaks, initial_weights=initial_weights,
+                        weight_history=int(weight_every), check_stability=check_stability, full_records=True,
+                        tail_s=None, **engine_kw)
+    return FxLMSRun(error=r.e_dec, command=r.f_dec, weights=r.weights, weight_history=r.weight_history,
+                    attenuation_db=r.attenuation_db, frequencies_hz=tuple(f.tolist()), mu=r.mu, mu_max=r.mu_max,
+                    verdict=r.verdict, diverged=r.diverged, result=r)
