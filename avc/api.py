@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from avc.errors import InputError
+from avc.threads import single_threaded
 
 FORMS = ("fir", "narrowband")
 
@@ -104,6 +105,7 @@ def _model(model, plant, J, K, nh):
     return ("fir", np.ascontiguousarray(fir))
 
 
+@single_threaded
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
           model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,

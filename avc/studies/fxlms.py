@@ -15,6 +15,7 @@ import numpy as np
 
 from avc.engine.rotor import STACK, TORQUE
 from avc.errors import InputError
+from avc.threads import single_threaded
 from avc.io import to_jsonable
 
 CONCEPTS = ("c1_torque", "c1_force", "c2", "c3", "c4")
@@ -50,6 +51,7 @@ def _piezo(scn, r, j, hrr, voltage_limit_v):
                              stroke_max_m=pz_p.stroke_m)
 
 
+@single_threaded
 def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duration_s: float = 2.0,
                form: str = "narrowband", taps: int = 32, mu=None, normalized: bool = False, leak=0.0,
                model: str = "exact", model_phase_error_deg: float = 0.0, snr_ref_db: float = math.inf,
@@ -184,6 +186,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     return (out, r) if keep_result else out
 
 
+@single_threaded
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
                 form: str = "narrowband", taps: int = 32, seed: int = 0, variant=None, seeds: int = 8) -> dict:
     """Reference-noise and sensor-noise sweeps at the controlled line (harmonic 1), like with like.
