@@ -4,7 +4,7 @@ A spec file::
 
     [sweep]
     name = "example"              # names the default output folder sweep-<name>/
-    kind = "frequency"            # passed to avc.cases.run_case (default "frequency")
+    kind = "frequency"            # passed to avc.studies.cases.run_case (default "frequency")
     scenario = "my.toml"          # optional, relative to the spec file
     [grid]                        # case key -> list of values; the grid is their Cartesian product
     concept = ["c3", "c4"]
@@ -25,7 +25,7 @@ Output folder ``OUT``:
 * ``results.csv`` and ``results.parquet`` (``results.json`` without pyarrow): one row per case in
   grid order, written atomically once every case has finished
 
-The unit of work is :func:`avc.cases.run_case`; a case that raises, or that returns
+The unit of work is :func:`avc.studies.cases.run_case`; a case that raises, or that returns
 ``diverged: true``, is recorded as ``status = "failed"`` with its reason and the sweep goes on.
 
 Workers run with one BLAS thread each (local processes are spawned with
@@ -126,8 +126,8 @@ def _check_value(where: str, v):
 
 
 def _known_case_keys(kind: str):
-    """Per-kind plain (non-dotted) case keys if avc.cases publishes them (``CASE_KEYS``), else None."""
-    import avc.cases as cases
+    """Per-kind plain (non-dotted) case keys if avc.studies.cases publishes them (``CASE_KEYS``), else None."""
+    import avc.studies.cases as cases
 
     table = getattr(cases, "CASE_KEYS", None)
     if isinstance(table, dict) and kind in table:
@@ -154,7 +154,7 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
     A relative ``scenario`` path is taken relative to the spec file (to ``base_dir``, default the
     current folder, for a dict). Every problem is an :class:`InputError` naming the key.
     """
-    from avc.cases import CASE_KINDS
+    from avc.studies.cases import CASE_KINDS
     from avc.scenario import all_keys, load_scenario
 
     if isinstance(spec, (str, os.PathLike)):
@@ -240,7 +240,7 @@ def run_one(case: dict, scenario_path=None) -> dict:
     """
     t0 = time.perf_counter()
     try:
-        from avc.cases import run_case
+        from avc.studies.cases import run_case
 
         res = run_case(dict(case), scenario_path=scenario_path)
         metrics = to_jsonable({k: v for k, v in res.items() if k not in case})
@@ -370,7 +370,7 @@ def start_pool(pool, workers: int) -> float:
 
 
 def _warm_up() -> int:
-    import avc.cases  # noqa: F401 - import numpy, scipy, plant in the worker
+    import avc.studies.cases  # noqa: F401 - import numpy, scipy, plant in the worker
 
     return os.getpid()
 

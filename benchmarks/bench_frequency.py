@@ -22,7 +22,7 @@ def _best(fn, repeat):
 def run(quick: bool = False) -> list:
     import control
 
-    from avc.frequency import RotorFRF, concept_study
+    from avc.studies.frequency import RotorFRF, concept_study
     from avc.scenario import load_scenario
     from plant.modal import damping_matrix, state_space
     from plant.rotor import CONCEPTS, concept_vector, modal_plant

@@ -82,7 +82,7 @@ def run(quick: bool = False) -> list:
         cluster = LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.CRITICAL)
         with Client(cluster, set_as_default=False) as c:
-            c.run(__import__, "avc.cases")                       # import avc in every worker
+            c.run(__import__, "avc.studies.cases")                       # import avc in every worker
         t_start = time.perf_counter() - t0
         try:
             res = run_sweep(spec, Path(tmp) / "dask", executor="dask", dask_address=cluster.scheduler_address,

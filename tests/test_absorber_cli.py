@@ -90,7 +90,7 @@ def test_simulate_paper_model_fig5_short():
     (with, 284.902 um) and 1.7e-5 (without, 286.121 um). The absorber already takes 1.2 um off."""
     from scipy.integrate import solve_ivp
 
-    from avc.absorber import _runs
+    from avc.studies.absorber import _runs
     from avc.scenario import load_absorber_scenario
 
     r = run("simulate", "--case", "fig5", "--model", "paper", "--t-end", "0.03", "--json")

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from avc.absorber_rotor import tone_amplitude
-from avc.frequency import RotorFRF, concept_study
+from avc.studies.absorber_rotor import tone_amplitude
+from avc.studies.frequency import RotorFRF, concept_study
 from plant.absorber_rotor import (add_point_mass_on_gear, build_rotor_absorber, energy, rk4_reference,
                                   simulate)
 from plant.modal import modal_solution

@@ -112,7 +112,7 @@ def test_noise_json_rows():
 def test_truncated_plant_agrees_with_the_full_plant():
     """time.truncate_above_hz: modes above 10 kHz dropped (static correction kept) changes the c4 line
     at 500 Hz by < 0.1 dB uncontrolled and the converged force by < 1 %; fewer modes are stepped."""
-    from avc.cli_fxlms import fxlms_case
+    from avc.studies.fxlms import fxlms_case
     from avc.scenario import load_scenario
 
     full = fxlms_case(load_scenario(), "c4", 500.0, duration_s=0.6)

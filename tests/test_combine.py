@@ -1,13 +1,13 @@
-"""Several actuators at once (avc/combine.py): least-effort cancelling forces against closed forms."""
+"""Several actuators at once (avc/studies/combine.py): least-effort cancelling forces against closed forms."""
 import json
 
 import numpy as np
 import pytest
 
-from avc.combine import (COMBINABLE, combine_study, min_effort_forces, parse_combine, ranges, stack_drive,
+from avc.studies.combine import (COMBINABLE, combine_study, min_effort_forces, parse_combine, ranges, stack_drive,
                          stack_power_weight)
 from avc.errors import InputError
-from avc.frequency import RotorFRF, concept_study
+from avc.studies.frequency import RotorFRF, concept_study
 from plant.modal import damping_matrix
 from plant.piezo import piezo_drive
 from plant.rotor import concept_vector

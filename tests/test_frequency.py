@@ -3,7 +3,7 @@ import control
 import numpy as np
 import pytest
 
-from avc.frequency import PARAMETRIC_CASES, RotorFRF, band_summary, concept_study, parametric_study
+from avc.studies.frequency import PARAMETRIC_CASES, RotorFRF, band_summary, concept_study, parametric_study
 from plant.modal import damping_matrix, state_space
 from plant.piezo import PiezoParams, piezo_drive
 from plant.rotor import CONCEPTS, RotorParams, concept_vector, modal_plant
@@ -125,7 +125,7 @@ def test_paper_comparative_statements(study):
 
 
 # The parametric cross-points of THIS (corrected) model, recorded as regression pins (model values, not
-# the paper's): regenerate with `python -m avc parametric --json` (or avc.frequency.parametric_study);
+# the paper's): regenerate with `python -m avc parametric --json` (or avc.studies.frequency.parametric_study);
 # measured 493.16 / 248.36 / 796.04 / 496.65 / 491.45 Hz. Keyed by (shaft diameter mm, bearing scale).
 CROSSPOINT_PINS_HZ = {(9.52, 1.0): 493.2, (6.35, 1.0): 248.4, (12.7, 1.0): 796.0, (9.52, 0.5): 496.7,
                       (9.52, 2.0): 491.4}

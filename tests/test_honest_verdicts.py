@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from avc import closedloop as CL
-from avc.cli_fxlms import _setup, fxlms_case
+from avc.studies.fxlms import _setup, fxlms_case
 from controllers.fxlms import FxLMSConfig
 
 
@@ -136,8 +136,8 @@ def test_refusal_is_in_the_runner_too(baseline):
 # ----------------------------------------------------------------------------- defaults and labels
 
 def test_fxlms_default_sensor_snr_is_compare_s(cli):
-    from avc.cli_compare import register as reg_cmp
-    from avc.cli_fxlms import DEFAULT_SNR_ERR_DB, register as reg_fx
+    from avc.cli.compare import register as reg_cmp
+    from avc.cli.fxlms import DEFAULT_SNR_ERR_DB, register as reg_fx
     import argparse
 
     ap = argparse.ArgumentParser()
@@ -172,7 +172,7 @@ def test_predicted_floor_of_a_fast_loop_is_the_white_bin(baseline):
 
 @pytest.fixture(scope="module")
 def short_compare():
-    from avc.compare import run_compare
+    from avc.studies.compare import run_compare
     from avc.scenario import load_scenario
 
     return run_compare(load_scenario(), [300.0], duration_s=0.3, snr_err_db=40.0)
@@ -198,7 +198,7 @@ def test_compare_noise_floor_wording_only_near_the_floor(short_compare):
 
 
 def _short(c):
-    from avc.compare import SHORT
+    from avc.studies.compare import SHORT
 
     return SHORT[c]
 
@@ -207,7 +207,7 @@ def test_compare_absorber_on_its_tuning_mode(short_compare, baseline):
     """The default absorber target is the gear-pair torsion mode; a mesh frequency on that mode joins the
     fixed points, and the absorber row there comes from the same rotor model: its bare-rotor level is
     the active concepts' uncontrolled level (baseline plant), its residual the absorber study's."""
-    from avc.absorber_rotor import _builder, absorber_rotor_study
+    from avc.studies.absorber_rotor import _builder, absorber_rotor_study
 
     cmp = short_compare
     f_t = _builder(baseline, "torsion").target_f_hz

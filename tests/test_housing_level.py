@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from avc.frequency import band_summary, concept_study, housing_level_origin, with_rotor
+from avc.studies.frequency import band_summary, concept_study, housing_level_origin, with_rotor
 
 
 @pytest.fixture(scope="module")

@@ -63,7 +63,7 @@ def test_missing_file_is_a_scenario_error(tmp_path):
 import json  # noqa: E402
 from dataclasses import fields  # noqa: E402
 
-from avc.frequency import PARAMETRIC_CASES  # noqa: E402
+from avc.studies.frequency import PARAMETRIC_CASES  # noqa: E402
 from avc.scenario import (ABSORBER_BUILTIN, ABSORBER_SCHEMA, ROTOR_SCHEMA, SECTIONS,  # noqa: E402
                           AbsorberScenario, Key, load_absorber_scenario, read_toml)
 

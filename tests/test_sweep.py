@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from avc.cases import run_case
+from avc.studies.cases import run_case
 from avc.errors import InputError
 from avc.io import to_jsonable
 from avc.sweep import case_id, load_spec, read_journal, run_one, run_sweep
@@ -309,7 +309,7 @@ def test_failing_cases_recorded_others_finish(tmp_path):
 
 def test_diverged_and_crashing_cases(monkeypatch, tmp_path):
     """A result with diverged: true is a failure with its reason; the metrics are kept."""
-    import avc.cases
+    import avc.studies.cases
 
     def fake(case, scenario_path=None):
         if case["mu"] > 0.5:
@@ -318,7 +318,7 @@ def test_diverged_and_crashing_cases(monkeypatch, tmp_path):
             raise ZeroDivisionError("boom")
         return {**case, "diverged": False, "e_rms": 2.0 * case["mu"]}
 
-    monkeypatch.setattr(avc.cases, "run_case", fake)
+    monkeypatch.setattr(avc.studies.cases, "run_case", fake)
     spec = {"sweep": {"name": "fx", "kind": "fxlms"}, "grid": {"mu": [0.1, 0.9, -1.0, 0.25]}}
     rec = run_one({"kind": "fxlms", "mu": 0.9})
     assert rec["status"] == "failed" and rec["error"] == "mu=0.9 above the stability bound"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from avc.cli import add_scenario_args
+from avc.cli.common import add_scenario_args
 from avc.errors import InputError
 from avc.io import atomic_write_json, atomic_write_text, to_jsonable
 from avc.scenario import key_table, load_scenario
@@ -68,7 +68,7 @@ def _check_variant(v):
 
 
 def cmd_modes(args) -> int:
-    from avc.frequency import RotorFRF
+    from avc.studies.frequency import RotorFRF
     from plant.rotor import mode_labels
 
     scn = _scenario(args)
@@ -115,7 +115,7 @@ def _concepts_csv(js) -> str:
 
 
 def cmd_concepts(args) -> int:
-    from avc.frequency import band_summary, concept_study, housing_level_origin, study_json
+    from avc.studies.frequency import band_summary, concept_study, housing_level_origin, study_json
 
     _check_variant(args.variant)
     if args.combine is not None or args.effort is not None:
@@ -133,7 +133,7 @@ def cmd_concepts(args) -> int:
     js["summary"] = band_summary(study)
     js["housing_level"] = to_jsonable(housing_level_origin(scn, study))
     if args.out:
-        from avc.plots import study_plots
+        from avc.report.plots import study_plots
 
         out = Path(args.out)
         study_plots(study, out)
@@ -194,7 +194,7 @@ def _print_concepts(study, js, scn):
 
 
 def cmd_combine(args) -> int:
-    from avc.combine import COMBINABLE, check_effort, combine_study, parse_combine
+    from avc.studies.combine import COMBINABLE, check_effort, combine_study, parse_combine
 
     if args.combine is None:
         raise InputError(f"--effort needs --combine (two or three of {', '.join(COMBINABLE)}, e.g. c3+c4)")
@@ -207,7 +207,7 @@ def cmd_combine(args) -> int:
                         f_max_hz=args.f_max_hz, points=args.points)
     js = {"scenario": scn.name, "variant": res.variant, "te_amplitude_m": res.te_m, "combine": res.to_json()}
     if args.out:
-        from avc.plots import combine_plot
+        from avc.report.plots import combine_plot
 
         out = Path(args.out)
         combine_plot(res, out / "combine.png")
@@ -292,7 +292,7 @@ def _print_combine(res, cj, scn):
 
 
 def cmd_parametric(args) -> int:
-    from avc.frequency import parametric_study
+    from avc.studies.frequency import parametric_study
 
     _check_variant(args.variant)
     scn = _scenario(args)
@@ -300,7 +300,7 @@ def cmd_parametric(args) -> int:
     js = {"variant": rows[0]["variant"], "scenario": scn.name,
           "cases": [to_jsonable({k: v for k, v in r.items() if not k.startswith("_")}) for r in rows]}
     if args.out:
-        from avc.plots import parametric_plot
+        from avc.report.plots import parametric_plot
 
         parametric_plot(rows, args.out)
         atomic_write_json(Path(args.out) / "parametric.json", js)

@@ -2,14 +2,17 @@
 
 Each benchmark module ``benchmarks/bench_*.py`` has ``run(quick) -> list[dict]`` with keys
 ``name, samples_per_s, baseline, baseline_samples_per_s, ratio, compile_s, ok``; every one checks
-its own answer, and ``avc bench`` exits 1 when any answer is wrong.
+its own answer, and ``avc bench`` exits 1 when any answer is wrong. Each benchmark runs in its own
+process (``python -m benchmarks.bench_X --json``), so avc never imports benchmarks (they import avc)
+and every compile time is a cold one.
 """
 from __future__ import annotations
 
-import importlib
+import importlib.util
 import json
 import os
 import platform
+import subprocess
 import sys
 import time
 
@@ -58,14 +61,14 @@ def cmd_bench(args) -> int:
     results = []
     t_all = time.perf_counter()
     for n in names:
-        try:
-            mod = importlib.import_module(f"benchmarks.{n}")
-        except ModuleNotFoundError:
+        spec = importlib.util.find_spec("benchmarks")          # locates the folder, imports nothing
+        if spec is None or not spec.origin or not os.path.exists(os.path.join(os.path.dirname(spec.origin),
+                                                                               f"{n}.py")):
             sys.stderr.write(f"avc bench: {n} is not available in this installation, skipped\n")
             continue
         if not args.json:
             sys.stderr.write(f"avc bench: running {n} ...\n")
-        for row in mod.run(quick=args.quick):
+        for row in _run_benchmark(n, spec, args.quick):
             row = dict(row)
             row["benchmark"] = n
             results.append(row)
@@ -88,6 +91,23 @@ def cmd_bench(args) -> int:
                   f"{'yes' if r.get('ok') else 'NO '} {r.get('baseline', '')}")
         print(f"total {out['wall_s']:.1f} s")
     return 0 if all(r.get("ok") for r in results) else 1
+
+
+def _run_benchmark(name: str, spec, quick: bool) -> list:
+    """Rows of ``python -m benchmarks.<name> --json [--quick]``, run in a fresh interpreter with the folder
+    that holds ``benchmarks`` first on its path; a benchmark that crashes is one row with ``ok: false``."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(spec.origin)))
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    cmd = [sys.executable, "-m", f"benchmarks.{name}", "--json"] + (["--quick"] if quick else [])
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, env=env, text=True)
+    try:
+        rows = json.loads(proc.stdout)
+    except ValueError:
+        rows = None
+    if not isinstance(rows, list):
+        return [{"name": f"{name} (crashed, exit status {proc.returncode})", "ok": False}]
+    return rows
 
 
 def _g(v, suffix=""):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from avc.cli import add_scenario_args
+from avc.cli.common import add_scenario_args
 from avc.errors import InputError
 from avc.io import atomic_savefig, atomic_savez, atomic_write_json, to_jsonable
 

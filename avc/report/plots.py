@@ -32,7 +32,7 @@ def _finish(plt, fig, ax, path, title):
 
 def study_plots(study, out_dir) -> list:
     """Figs. 8, 9, 10, 11 and 13 analogues; returns the written paths."""
-    from avc.frequency import db
+    from avc.studies.frequency import db
 
     plt = _fig()
     out_dir = Path(out_dir)
@@ -130,7 +130,7 @@ def parametric_plot(rows, out_dir) -> Path:
 
 
 def combine_plot(res, path) -> Path:
-    """Forces of a combination, their sum and the best single concept; stack powers (avc.combine)."""
+    """Forces of a combination, their sum and the best single concept; stack powers (avc.studies.combine)."""
     plt = _fig()
     f = res.f_hz
     st = res.stack_names

@@ -56,7 +56,7 @@ def _number(case: dict, key: str, default):
 
 
 def _frequency_case(case: dict, scn: Scenario) -> dict:
-    from avc.frequency import study_on_grid
+    from avc.studies.frequency import study_on_grid
 
     concept = case.get("concept")
     if concept not in CONCEPTS:
@@ -115,7 +115,7 @@ def _fxlms_case(case: dict, scn: Scenario) -> dict:
 
 
 def _absorber_case(case: dict, scn: Scenario) -> dict:
-    from avc.absorber_rotor import absorber_rotor_study
+    from avc.studies.absorber_rotor import absorber_rotor_study
 
     mesh_hz = _number(case, "mesh_hz", 300.0)
     res = absorber_rotor_study(scn, case.get("target_mode"), [mesh_hz], transient=False)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from avc.io import atomic_savefig
-from avc.plots import STYLE, _fig
+from avc.report.plots import STYLE, _fig
 
 
 def compare_plots(cmp, out_dir) -> list:

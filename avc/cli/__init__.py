@@ -4,38 +4,21 @@ user errors into one line on stderr with exit status 2."""
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import sys
 
+from avc.cli import absorber, bench, compare, fxlms, plant, sweep
+from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
 from avc.errors import AvcError
 
 # Modules that contribute sub-commands, in the order they appear in --help.
 COMMAND_MODULES = (
-    "avc.cli_plant",      # modes, concepts, parametric
-    "avc.cli_fxlms",      # fxlms, noise
-    "avc.cli_absorber",   # absorber params|slowflow|simulate|rotor
-    "avc.cli_compare",    # compare
-    "avc.cli_bench",      # bench
-    "avc.cli_sweep",      # sweep
+    plant,      # modes, concepts, parametric
+    fxlms,      # fxlms, noise
+    absorber,   # absorber params|slowflow|simulate|rotor
+    compare,    # compare
+    bench,      # bench
+    sweep,      # sweep
 )
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """argparse that reports a usage error as a single line and exit status 2."""
-
-    def error(self, message):  # noqa: D401 - argparse API
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
-        sys.exit(2)
-
-
-def add_scenario_args(parser: argparse.ArgumentParser) -> None:
-    """``--scenario FILE`` and repeatable ``--set KEY=VALUE`` (precedence: --set > file > built-in)."""
-    parser.add_argument("--scenario", metavar="FILE", default=None,
-                        help="scenario TOML file (default: the built-in baseline of gear_rotor.md)")
-    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
-                        help="override one scenario value, e.g. --set rotor.bearing_k_n_per_m=4e7 "
-                             "(repeatable; `avc modes --list-keys` lists the keys)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,10 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version="avc 0.1.0")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMAND_MODULES:
-        if importlib.util.find_spec(name) is None:
-            continue
-        importlib.import_module(name).register(sub)
+    for module in COMMAND_MODULES:
+        module.register(sub)
     return parser
 
 

@@ -13,7 +13,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "sweep", help="run a grid of cases (TOML spec) on all cores or a Dask cluster; resumable",
         description="Run every case of the [grid] of SPEC.toml (Cartesian product, last key fastest; "
-                    "[fixed] values added to each case) with avc.cases.run_case. Frequencies in Hz, "
+                    "[fixed] values added to each case) with avc.studies.cases.run_case. Frequencies in Hz, "
                     "scenario keys in SI units (e.g. rotor.shaft_radius_m in m). Each finished case is "
                     "appended to OUT/cases.jsonl; at the end OUT/results.csv and OUT/results.parquet "
                     "(results.json without pyarrow) hold one row per case in grid order. A failing case "

@@ -33,7 +33,7 @@ class Comparison:
     settings: dict
     rows: list
     verdicts: list
-    band: object                      # avc.frequency.ConceptStudy
+    band: object                      # avc.studies.frequency.ConceptStudy
     absorber: dict
     results: dict = field(default_factory=dict)   # (concept, mesh_hz) -> ClosedLoopResult
 
@@ -59,7 +59,7 @@ def absorber_point_hz(scn: Scenario, target: str) -> float:
     """Mesh frequency at which the absorber can work: its tuning, the target mode of the rotor that
     carries its mass (plant.absorber_rotor.build_rotor_absorber; the torsion mode: 189.8 Hz with the
     20 g absorber, 192.3 Hz without)."""
-    from avc.absorber_rotor import _builder
+    from avc.studies.absorber_rotor import _builder
 
     if target not in ABSORBER_TARGETS:
         raise InputError(f"--absorber-target must be one of {', '.join(ABSORBER_TARGETS)}, got {target!r}")
@@ -85,9 +85,9 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
     ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
     that mode joins ``mesh_hz`` (all concepts run there too)."""
-    from avc.absorber_rotor import absorber_rotor_study
+    from avc.studies.absorber_rotor import absorber_rotor_study
     from avc.studies.fxlms import fxlms_case
-    from avc.frequency import concept_study, study_on_grid
+    from avc.studies.frequency import concept_study, study_on_grid
 
     _check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
     mesh_hz, f_target = compare_mesh_hz(scn, mesh_hz, absorber_target)
@@ -301,7 +301,7 @@ def summary_csv(cmp: Comparison) -> str:
 def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
     """Write the report folder atomically (a failed run leaves the old folder, or none)."""
     from avc.io import atomic_dir, atomic_write_json, atomic_write_text
-    from avc.report_plots import compare_plots
+    from avc.report.compare_plots import compare_plots
 
     with atomic_dir(out_dir) as tmp:
         plots = compare_plots(cmp, tmp)

@@ -1,11 +1,11 @@
-"""``avc compare``: the main job (see avc.compare)."""
+"""``avc compare``: the main job (see avc.studies.compare)."""
 from __future__ import annotations
 
 import json
 import sys
 import time
 
-from avc.cli import add_scenario_args
+from avc.cli.common import add_scenario_args
 
 
 def register(sub) -> None:
@@ -37,9 +37,9 @@ def register(sub) -> None:
 
 
 def cmd_compare(args) -> int:
-    from avc.cli_absorber import parse_hz_list
-    from avc.compare import (_check_settings, compare_mesh_hz, reproduce_command, run_compare, summary_json,
-                             table_lines, write_report)
+    from avc.cli.common import parse_hz_list
+    from avc.studies.compare import (_check_settings, compare_mesh_hz, reproduce_command, run_compare, summary_json,
+                                     table_lines, write_report)
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)

@@ -6,6 +6,7 @@ import math
 import sys
 from pathlib import Path
 
+from avc.cli.common import parse_hz_list
 from avc.scenario import load_absorber_scenario
 from avc.errors import InputError
 from avc.io import atomic_write_json, to_jsonable
@@ -53,7 +54,7 @@ def register(sub) -> None:
                                     "torsion mode (~192 Hz); housing residual with and without it at each mesh "
                                     "frequency (dB re 1 m/s^2) and its effect on a TE step. Passive: force and "
                                     "power are zero.")
-    from avc.cli import add_scenario_args
+    from avc.cli.common import add_scenario_args
 
     add_scenario_args(p)
     p.add_argument("--target-mode", default=None, help="mesh (default) or torsion")
@@ -82,7 +83,7 @@ def _fmt(v, spec=".4g"):
 
 
 def cmd_params(args) -> int:
-    from avc.absorber import params_report
+    from avc.studies.absorber import params_report
 
     model = _model(args, "eq2")
     scn = load_absorber_scenario(args.scenario, args.overrides)
@@ -109,7 +110,7 @@ def cmd_params(args) -> int:
 
 
 def cmd_slowflow(args) -> int:
-    from avc.absorber import slowflow_plots, slowflow_study
+    from avc.studies.absorber import slowflow_plots, slowflow_study
 
     model = _model(args, "paper")
     scn = load_absorber_scenario(args.scenario, args.overrides)
@@ -143,7 +144,7 @@ def cmd_slowflow(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from avc.absorber import CASES, simulate_case, simulate_outputs
+    from avc.studies.absorber import CASES, simulate_case, simulate_outputs
 
     if args.case not in CASES:
         raise InputError(f"unknown case {args.case!r}; expected one of {', '.join(CASES)}")
@@ -179,29 +180,10 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
-    """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
-    out = []
-    for part in str(text).split(","):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            v = float(part)
-        except ValueError:
-            raise InputError(f"{name}: {part!r} is not a number; expected comma-separated frequencies in Hz") from None
-        if not math.isfinite(v) or v <= 0:
-            raise InputError(f"{name}: every frequency must be finite and > 0 Hz, got {part}")
-        out.append(v)
-    if not out:
-        raise InputError(f"{name}: give at least one frequency in Hz")
-    return out
-
-
 def cmd_rotor(args) -> int:
     from pathlib import Path
 
-    from avc.absorber_rotor import absorber_rotor_study
+    from avc.studies.absorber_rotor import absorber_rotor_study
     from avc.io import atomic_write_json
     from avc.scenario import load_scenario
 

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from avc.errors import InputError
-from avc.frequency import PIEZO_CONCEPTS, RotorFRF, study_on_grid, validate_band
+from avc.studies.frequency import PIEZO_CONCEPTS, RotorFRF, study_on_grid, validate_band
 from avc.scenario import Scenario
 from plant.piezo import piezo_drive
 from plant.rotor import TORQUE_CONCEPTS, VARIANTS, concept_vector

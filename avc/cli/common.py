@@ -1,0 +1,44 @@
+"""What every ``avc`` sub-command shares: the one-line argparse and the scenario flags."""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from avc.errors import InputError
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse that reports a usage error as a single line and exit status 2."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(2)
+
+
+def add_scenario_args(parser: argparse.ArgumentParser) -> None:
+    """``--scenario FILE`` and repeatable ``--set KEY=VALUE`` (precedence: --set > file > built-in)."""
+    parser.add_argument("--scenario", metavar="FILE", default=None,
+                        help="scenario TOML file (default: the built-in baseline of gear_rotor.md)")
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                        help="override one scenario value, e.g. --set rotor.bearing_k_n_per_m=4e7 "
+                             "(repeatable; `avc modes --list-keys` lists the keys)")
+
+
+def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
+    """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            v = float(part)
+        except ValueError:
+            raise InputError(f"{name}: {part!r} is not a number; expected comma-separated frequencies in Hz") from None
+        if not math.isfinite(v) or v <= 0:
+            raise InputError(f"{name}: every frequency must be finite and > 0 Hz, got {part}")
+        out.append(v)
+    if not out:
+        raise InputError(f"{name}: give at least one frequency in Hz")
+    return out

@@ -1,0 +1,1 @@
+"""The report layer: files and plots made from the results the studies return (no study imports it)."""
