@@ -110,7 +110,8 @@ def cmd_params(args) -> int:
 
 
 def cmd_slowflow(args) -> int:
-    from avc.studies.absorber import slowflow_plots, slowflow_study
+    from avc.report.absorber import slowflow_plots
+    from avc.studies.absorber import slowflow_study
 
     model = _model(args, "paper")
     scn = load_absorber_scenario(args.scenario, args.overrides)
@@ -144,7 +145,8 @@ def cmd_slowflow(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from avc.studies.absorber import CASES, simulate_case, simulate_outputs
+    from avc.report.absorber import simulate_outputs
+    from avc.studies.absorber import CASES, simulate_case
 
     if args.case not in CASES:
         raise InputError(f"unknown case {args.case!r}; expected one of {', '.join(CASES)}")

@@ -38,13 +38,13 @@ def register(sub) -> None:
 
 def cmd_compare(args) -> int:
     from avc.cli.common import parse_hz_list
-    from avc.studies.compare import (_check_settings, compare_mesh_hz, reproduce_command, run_compare, summary_json,
-                                     table_lines, write_report)
+    from avc.report.compare import reproduce_command, summary_json, table_lines, write_report
+    from avc.studies.compare import check_settings, compare_mesh_hz, run_compare
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
     mesh = parse_hz_list(args.mesh_hz)
-    _check_settings(mesh, args.duration_s, args.snr_err_db)
+    check_settings(mesh, args.duration_s, args.snr_err_db)
     n_pts = len(compare_mesh_hz(scn, mesh, args.absorber_target)[0])
     n_units = 1 + 5 * n_pts + 2 * n_pts + 2
     from tqdm import tqdm

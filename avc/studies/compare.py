@@ -2,34 +2,34 @@
 
 For each active concept and mesh frequency the FxLMS loop runs on the concept's plant; the absorber
 model runs at the same mesh frequencies; the frequency-domain study covers the whole band. The
-result is a table, plain-language verdicts and a report folder (JSON, CSV, Markdown with plots, and
-the scenario it ran). SI inside; Hz, dB, mA only in the reported fields.
+result is a :class:`Comparison` (rows, plain-language verdicts, the band study); avc.report.compare
+writes its report folder (JSON, CSV, Markdown with plots, and the scenario it ran). SI inside; Hz, dB,
+mA only in the reported fields.
 """
 from __future__ import annotations
 
-import csv
-import io
+import json
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from avc.errors import InputError
-from avc.scenario import Scenario, to_toml
+from avc.io import to_jsonable
+from avc.scenario import Scenario
 from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
 SHORT = {"c1_torque": "1 torque", "c1_force": "1 force", "c2": "2 coupling", "c3": "3 bearing",
          "c4": "4 shaft", "absorber": "absorber"}
-COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
-           "force_n", "force_fd_n",
-           "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "residual_floor_db", "above_floor_db",
-           "at_floor", "on_absorber_tuning", "within_limits", "why")
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Comparison:
+    """What :func:`run_compare` returns: the run's settings, one row per (concept, mesh frequency), the
+    verdicts, the band study, the absorber study and the closed-loop results behind the active rows.
+    The files and plots are made from it by :mod:`avc.report.compare`."""
+
     settings: dict
     rows: list
     verdicts: list
@@ -37,8 +37,18 @@ class Comparison:
     absorber: dict
     results: dict = field(default_factory=dict)   # (concept, mesh_hz) -> ClosedLoopResult
 
+    def summary(self) -> dict:
+        """The JSON-ready summary (what summary.json holds): settings, rows, verdicts, the band's
+        cross-point and the absorber study without its per-point list."""
+        return to_jsonable({"settings": self.settings, "rows": self.rows, "verdicts": self.verdicts,
+                            "crosspoint_hz": self.band.crosspoint_hz,
+                            "absorber": {k: v for k, v in self.absorber.items() if k != "points"}})
 
-def _check_settings(mesh_hz, duration_s, snr_err_db):
+    def to_json(self) -> str:
+        return json.dumps(self.summary(), allow_nan=False)
+
+
+def check_settings(mesh_hz, duration_s, snr_err_db):
     if not mesh_hz:
         raise InputError("--mesh-hz: give at least one mesh frequency in Hz")
     for f in mesh_hz:
@@ -89,7 +99,7 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     from avc.studies.fxlms import fxlms_case
     from avc.studies.frequency import concept_study, study_on_grid
 
-    _check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
+    check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
     mesh_hz, f_target = compare_mesh_hz(scn, mesh_hz, absorber_target)
     tick = progress or (lambda label: None)
     band = concept_study(scn)
@@ -125,8 +135,7 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                 "fixed_mesh_hz": [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})],
                 "at_floor_db": AT_FLOOR_DB}
     cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results)
-    cmp.verdicts = verdicts(cmp)
-    return cmp
+    return replace(cmp, verdicts=verdicts(cmp))
 
 
 def _active_row(c, f, js, force_fd):
@@ -253,100 +262,3 @@ def verdicts(cmp: Comparison) -> list:
         out.append(f"piezo voltage from the time histories is up to {ratio:.0f} dB above the paper's Eq. 16 figure: "
                    "the TE itself moves the actuator coordinate, which Eq. 16 leaves out")
     return out
-
-
-def _fmt(v, spec):
-    if v is None:
-        width = "".join(ch for ch in spec.split(".")[0] if ch.isdigit())
-        return "-".rjust(int(width)) if width else "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    return format(v, spec)
-
-
-def table_lines(cmp: Comparison) -> list:
-    hdr = (f"{'concept':<11} {'f [Hz]':>6} {'atten [dB]':>10} {'resid [dB]':>10} {'force [N]':>10} "
-           f"{'V [V]':>8} {'I [mA]':>8} {'W [VA]':>9} {'conv [s]':>8} {'floor+':>6}  limits")
-    lines = [hdr]
-    for r in cmp.rows:
-        lim = "yes" if r["within_limits"] else "no: " + r["why"]
-        if r["concept"] != "absorber" and r["within_limits"] and not r["converged"]:
-            lim += "; not converged: " + str(r["not_converged_why"])
-        lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.1f} {_fmt(r['attenuation_db'], '10.1f')} "
-                     f"{_fmt(r['residual_db'], '10.1f')} {_fmt(r['force_n'], '10.3g')} {_fmt(r['voltage_v'], '8.3g')} "
-                     f"{_fmt(r['current_ma'], '8.3g')} {_fmt(r['power_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')} "
-                     f"{_fmt(r.get('above_floor_db'), '6.1f')}  {lim}")
-    return lines
-
-
-def summary_json(cmp: Comparison) -> dict:
-    from avc.io import to_jsonable
-
-    return to_jsonable({"settings": cmp.settings, "rows": cmp.rows, "verdicts": cmp.verdicts,
-                        "crosspoint_hz": cmp.band.crosspoint_hz,
-                        "absorber": {k: v for k, v in cmp.absorber.items() if k != "points"}})
-
-
-def summary_csv(cmp: Comparison) -> str:
-    from avc.io import to_jsonable
-
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(COLUMNS)
-    for r in to_jsonable(cmp.rows):
-        w.writerow(["" if r.get(c) is None else r[c] for c in COLUMNS])
-    return buf.getvalue()
-
-
-def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
-    """Write the report folder atomically (a failed run leaves the old folder, or none)."""
-    from avc.io import atomic_dir, atomic_write_json, atomic_write_text
-    from avc.report.compare_plots import compare_plots
-
-    with atomic_dir(out_dir) as tmp:
-        plots = compare_plots(cmp, tmp)
-        atomic_write_json(tmp / "summary.json", summary_json(cmp))
-        atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
-        atomic_write_text(tmp / "scenario.toml", to_toml(scn))
-        atomic_write_text(tmp / "report.md", report_md(cmp, plots, command))
-        names = sorted(p.name for p in tmp.iterdir())
-    return names
-
-
-def report_md(cmp: Comparison, plots: list, command: str) -> str:
-    s = cmp.settings
-    lines = [f"# avc compare: actuator concepts and absorber ({s['scenario']})", "",
-             f"Mesh frequencies {', '.join(f'{f:g}' for f in s['mesh_hz'])} Hz; FxLMS {s['form']} with the exact "
-             f"secondary-path model, fs = {s['fs_hz']:g} Hz, {s['delay_samples']} sample(s) of computational delay, "
-             f"{s['duration_s']:g} s per run, sensor SNR {s['snr_err_db']:g} dB (seed {s['seed']}); "
-             f"{s['variant']}-coordinate actuation variant. Levels are peak amplitudes of the housing "
-             "acceleration at the mesh line, dB re 1 m/s^2.", "",
-             "## Verdicts", ""]
-    lines += [f"* {v}" for v in cmp.verdicts]
-    lines += ["", "## Table", "",
-              "| concept | f [Hz] | attenuation [dB] | residual [dB] | force [N] | force, Eq. 13 [N] | V [V] | "
-              "V, Eq. 16 [V] | I [mA] | W [VA] | converged [s] | above the noise floor [dB] | within limits |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in cmp.rows:
-        lim = "yes" if r["within_limits"] else f"no ({r['why']})"
-        lines.append(f"| {SHORT[r['concept']]} | {r['mesh_hz']:g} | {_fmt(r['attenuation_db'], '.1f')} | "
-                     f"{_fmt(r['residual_db'], '.1f')} | {_fmt(r['force_n'], '.4g')} | {_fmt(r['force_fd_n'], '.4g')} | "
-                     f"{_fmt(r['voltage_v'], '.4g')} | {_fmt(r['voltage_fd_v'], '.4g')} | {_fmt(r['current_ma'], '.3g')} | "
-                     f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | "
-                     f"{_fmt(r.get('above_floor_db'), '.1f')} | {lim} |")
-    lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
-              "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
-              "included in the change); against the same mass locked it is "
-              + ", ".join(f"{r['attenuation_vs_locked_db']:.2g} dB" for r in cmp.rows if r["concept"] == "absorber")
-              + ".", "", "## Plots", ""]
-    for name, caption in plots:
-        lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
-    lines += ["## Repeat this run", "", "```bash", command, "```", ""]
-    return "\n".join(lines)
-
-
-def reproduce_command(settings: dict, out_dir) -> str:
-    return (f"avc compare --scenario {Path(out_dir) / 'scenario.toml'} --mesh-hz "
-            f"{','.join(f'{f:g}' for f in settings['fixed_mesh_hz'])} --duration-s {settings['duration_s']:g} "
-            f"--snr-err-db {settings['snr_err_db']:g} --seed {settings['seed']} --form {settings['form']} "
-            f"--absorber-target {settings['absorber_target']} --out {out_dir}")

@@ -1,0 +1,107 @@
+"""The report of ``avc compare``: the printed table, summary.json and summary.csv, report.md with the
+plots, the scenario it ran, and the command that repeats it. Takes the :class:`Comparison` that
+:func:`avc.studies.compare.run_compare` returns; computes nothing of its own."""
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from avc.io import atomic_dir, atomic_write_json, atomic_write_text, to_jsonable
+from avc.report.compare_plots import compare_plots
+from avc.scenario import Scenario, to_toml
+from avc.studies.compare import SHORT, Comparison
+
+COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
+           "force_n", "force_fd_n",
+           "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "residual_floor_db", "above_floor_db",
+           "at_floor", "on_absorber_tuning", "within_limits", "why")
+
+
+def _fmt(v, spec):
+    if v is None:
+        width = "".join(ch for ch in spec.split(".")[0] if ch.isdigit())
+        return "-".rjust(int(width)) if width else "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return format(v, spec)
+
+
+def table_lines(cmp: Comparison) -> list:
+    hdr = (f"{'concept':<11} {'f [Hz]':>6} {'atten [dB]':>10} {'resid [dB]':>10} {'force [N]':>10} "
+           f"{'V [V]':>8} {'I [mA]':>8} {'W [VA]':>9} {'conv [s]':>8} {'floor+':>6}  limits")
+    lines = [hdr]
+    for r in cmp.rows:
+        lim = "yes" if r["within_limits"] else "no: " + r["why"]
+        if r["concept"] != "absorber" and r["within_limits"] and not r["converged"]:
+            lim += "; not converged: " + str(r["not_converged_why"])
+        lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.1f} {_fmt(r['attenuation_db'], '10.1f')} "
+                     f"{_fmt(r['residual_db'], '10.1f')} {_fmt(r['force_n'], '10.3g')} {_fmt(r['voltage_v'], '8.3g')} "
+                     f"{_fmt(r['current_ma'], '8.3g')} {_fmt(r['power_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')} "
+                     f"{_fmt(r.get('above_floor_db'), '6.1f')}  {lim}")
+    return lines
+
+
+def summary_json(cmp: Comparison) -> dict:
+    """summary.json: the comparison's own JSON-ready summary (:meth:`Comparison.summary`)."""
+    return cmp.summary()
+
+
+def summary_csv(cmp: Comparison) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(COLUMNS)
+    for r in to_jsonable(cmp.rows):
+        w.writerow(["" if r.get(c) is None else r[c] for c in COLUMNS])
+    return buf.getvalue()
+
+
+def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
+    """Write the report folder atomically (a failed run leaves the old folder, or none)."""
+    with atomic_dir(out_dir) as tmp:
+        plots = compare_plots(cmp, tmp)
+        atomic_write_json(tmp / "summary.json", summary_json(cmp))
+        atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
+        atomic_write_text(tmp / "scenario.toml", to_toml(scn))
+        atomic_write_text(tmp / "report.md", report_md(cmp, plots, command))
+        names = sorted(p.name for p in tmp.iterdir())
+    return names
+
+
+def report_md(cmp: Comparison, plots: list, command: str) -> str:
+    s = cmp.settings
+    lines = [f"# avc compare: actuator concepts and absorber ({s['scenario']})", "",
+             f"Mesh frequencies {', '.join(f'{f:g}' for f in s['mesh_hz'])} Hz; FxLMS {s['form']} with the exact "
+             f"secondary-path model, fs = {s['fs_hz']:g} Hz, {s['delay_samples']} sample(s) of computational delay, "
+             f"{s['duration_s']:g} s per run, sensor SNR {s['snr_err_db']:g} dB (seed {s['seed']}); "
+             f"{s['variant']}-coordinate actuation variant. Levels are peak amplitudes of the housing "
+             "acceleration at the mesh line, dB re 1 m/s^2.", "",
+             "## Verdicts", ""]
+    lines += [f"* {v}" for v in cmp.verdicts]
+    lines += ["", "## Table", "",
+              "| concept | f [Hz] | attenuation [dB] | residual [dB] | force [N] | force, Eq. 13 [N] | V [V] | "
+              "V, Eq. 16 [V] | I [mA] | W [VA] | converged [s] | above the noise floor [dB] | within limits |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in cmp.rows:
+        lim = "yes" if r["within_limits"] else f"no ({r['why']})"
+        lines.append(f"| {SHORT[r['concept']]} | {r['mesh_hz']:g} | {_fmt(r['attenuation_db'], '.1f')} | "
+                     f"{_fmt(r['residual_db'], '.1f')} | {_fmt(r['force_n'], '.4g')} | {_fmt(r['force_fd_n'], '.4g')} | "
+                     f"{_fmt(r['voltage_v'], '.4g')} | {_fmt(r['voltage_fd_v'], '.4g')} | {_fmt(r['current_ma'], '.3g')} | "
+                     f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | "
+                     f"{_fmt(r.get('above_floor_db'), '.1f')} | {lim} |")
+    lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
+              "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
+              "included in the change); against the same mass locked it is "
+              + ", ".join(f"{r['attenuation_vs_locked_db']:.2g} dB" for r in cmp.rows if r["concept"] == "absorber")
+              + ".", "", "## Plots", ""]
+    for name, caption in plots:
+        lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
+    lines += ["## Repeat this run", "", "```bash", command, "```", ""]
+    return "\n".join(lines)
+
+
+def reproduce_command(settings: dict, out_dir) -> str:
+    return (f"avc compare --scenario {Path(out_dir) / 'scenario.toml'} --mesh-hz "
+            f"{','.join(f'{f:g}' for f in settings['fixed_mesh_hz'])} --duration-s {settings['duration_s']:g} "
+            f"--snr-err-db {settings['snr_err_db']:g} --seed {settings['seed']} --form {settings['form']} "
+            f"--absorber-target {settings['absorber_target']} --out {out_dir}")
