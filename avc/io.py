@@ -62,9 +62,11 @@ def to_jsonable(obj):
     """Convert numpy scalars/arrays (recursively) into plain Python; non-finite floats become None."""
     import math
 
+    from collections.abc import Mapping
+
     import numpy as np
 
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [to_jsonable(v) for v in obj]

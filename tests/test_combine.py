@@ -217,9 +217,9 @@ def test_bad_effort_and_weights(baseline):
 
 
 def test_to_json_is_plain(c34):
-    js = c34.to_json()
-    s = json.dumps(js, allow_nan=False)
+    s = c34.to_json()
     back = json.loads(s)
+    assert back == json.loads(json.dumps(c34.to_dict(), allow_nan=False))
     np.testing.assert_allclose(back["totals"]["sum_force_n"], c34.sum_force_n, rtol=1e-15)
     assert set(back["stacks"]) == {"c3", "c4"} and back["summary"]["sum_force_db"]["frac_beats"] == 0.0
 

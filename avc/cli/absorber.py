@@ -115,7 +115,7 @@ def cmd_slowflow(args) -> int:
 
     model = _model(args, "paper")
     scn = load_absorber_scenario(args.scenario, args.overrides)
-    st = slowflow_study(scn, model, args.sigma_min, args.sigma_max, args.sigma_step)
+    st = dict(slowflow_study(scn, model, args.sigma_min, args.sigma_max, args.sigma_step))
     if args.out:
         out = Path(args.out)
         st["plots"] = [str(p) for p in slowflow_plots(scn, st, out)]
@@ -152,7 +152,7 @@ def cmd_simulate(args) -> int:
         raise InputError(f"unknown case {args.case!r}; expected one of {', '.join(CASES)}")
     model = _model(args, "eq2")
     scn = load_absorber_scenario(args.scenario, args.overrides)
-    res = simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=not args.json)
+    res = dict(simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=not args.json))
     if args.out:
         out = Path(args.out)
         res["files"] = [str(p) for p in simulate_outputs(res, out)]

@@ -115,7 +115,7 @@ def _concepts_csv(js) -> str:
 
 
 def cmd_concepts(args) -> int:
-    from avc.studies.frequency import band_summary, concept_study, housing_level_origin, study_json
+    from avc.studies.frequency import band_summary, concept_study, housing_level_origin
 
     _check_variant(args.variant)
     if args.combine is not None or args.effort is not None:
@@ -128,7 +128,7 @@ def cmd_concepts(args) -> int:
     if not concepts:
         raise InputError(f"--concepts: give at least one of {', '.join(CONCEPTS)}")
     study = concept_study(scn, args.f_min_hz, args.f_max_hz, args.points, args.variant, concepts)
-    js = to_jsonable(study_json(study))
+    js = study.to_dict()
     js["scenario"] = scn.name
     js["summary"] = band_summary(study)
     js["housing_level"] = to_jsonable(housing_level_origin(scn, study))
@@ -205,7 +205,7 @@ def cmd_combine(args) -> int:
     scn = _scenario(args)
     res = combine_study(scn, concepts, effort, variant=args.variant, f_min_hz=args.f_min_hz,
                         f_max_hz=args.f_max_hz, points=args.points)
-    js = {"scenario": scn.name, "variant": res.variant, "te_amplitude_m": res.te_m, "combine": res.to_json()}
+    js = {"scenario": scn.name, "variant": res.variant, "te_amplitude_m": res.te_m, "combine": res.to_dict()}
     if args.out:
         from avc.report.plots import combine_plot
 

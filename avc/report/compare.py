@@ -43,8 +43,8 @@ def table_lines(cmp: Comparison) -> list:
 
 
 def summary_json(cmp: Comparison) -> dict:
-    """summary.json: the comparison's own JSON-ready summary (:meth:`Comparison.summary`)."""
-    return cmp.summary()
+    """summary.json: the comparison's own JSON-ready summary (:meth:`Comparison.to_dict`)."""
+    return cmp.to_dict()
 
 
 def summary_csv(cmp: Comparison) -> str:

@@ -14,9 +14,23 @@ import numpy as np
 
 from avc.scenario import AbsorberScenario
 from avc.errors import InputError
+from avc.studies.result import StudyResult
 from plant import absorber as A
 
 CASES = ("fig5", "transient", "periodic", "te")
+
+
+class ParamsReport(StudyResult):
+    """What :func:`params_report` returns: design and modal constants beside the paper's."""
+
+
+class SlowFlowStudy(StudyResult):
+    """What :func:`slowflow_study` returns: Δa1(σ), bandwidths, decay rates beside Table 3."""
+
+
+class AbsorberSimulation(StudyResult):
+    """What :func:`simulate_case` returns: the case's rows and amplitudes; ``result["_series"]`` holds
+    the time histories (for the npz and the plots; left out of ``to_dict()``)."""
 MODELS = A.MODELS
 
 # Table 3 of the paper: Δa1 (x 1e-5) against σ
@@ -64,7 +78,7 @@ def _check_model(model):
 # ------------------------------------------------------------------------------------------------
 # params
 # ------------------------------------------------------------------------------------------------
-def params_report(scn: AbsorberScenario, model: str = "eq2") -> dict:
+def params_report(scn: AbsorberScenario, model: str = "eq2") -> ParamsReport:
     """Design and modal constants (SI, nondimensional where stated) with the paper's values beside."""
     _check_model(model)
     p = scn.params
@@ -93,7 +107,7 @@ def params_report(scn: AbsorberScenario, model: str = "eq2") -> dict:
                               scn.get("time", "n_per_period"))[0],
         "assumptions": [ASSUMPTIONS[i] for i in (1, 2, 3, 5, 6, 7, 9, 13)],
     }
-    return out
+    return ParamsReport(out)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -115,7 +129,7 @@ def sigma_grid(sigma_min: float, sigma_max: float, sigma_step: float) -> np.ndar
 
 
 def slowflow_study(scn: AbsorberScenario, model: str = "paper", sigma_min: float = -0.4,
-                   sigma_max: float = 0.35, sigma_step: float = 0.05) -> dict:
+                   sigma_max: float = 0.35, sigma_step: float = 0.05) -> SlowFlowStudy:
     """Δa1(σ) (closed form and the numerical slow flow over 0..t1_end), bandwidth (both criteria,
     closed form and from the samples), Fig. 6 decay rates (both readings), ξ2 of fastest decay,
     next to the paper's Table 3 and bandwidth. Amplitudes nondimensional; Δa1 also x 1e-5."""
@@ -128,7 +142,7 @@ def slowflow_study(scn: AbsorberScenario, model: str = "paper", sigma_min: float
     paper = [PAPER_TABLE3.get(round(float(s), 6)) for s in sig]
     xi2 = scn.get("slowflow", "fig6_xi2")
     mc = A.modal_constants(p, model)
-    return {
+    return SlowFlowStudy({
         "model": model,
         "sigma": sig.tolist(),
         "delta_a1": (numeric * 1e5).tolist(),
@@ -148,7 +162,7 @@ def slowflow_study(scn: AbsorberScenario, model: str = "paper", sigma_min: float
                   "optimum_scaled": A.optimal_xi2(p, model, "scaled"),
                   "paper_best_xi2": 0.007},
         "assumptions": [ASSUMPTIONS[i] for i in (2, 5, 6, 7, 8, 9, 15, 16)],
-    }
+    })
 
 
 # ------------------------------------------------------------------------------------------------
@@ -221,9 +235,9 @@ def case_settings(scn: AbsorberScenario, case: str) -> tuple[float, float]:
 
 
 def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s: float | None = None,
-                  progress: bool = False) -> dict:
+                  progress: bool = False) -> AbsorberSimulation:
     """Run every reading of a case with and without the absorber; amplitudes (half peak-to-peak of
-    delta, µm) at the paper's check times beside the paper's numbers. Returns a JSON-able dict plus
+    delta, µm) at the paper's check times beside the paper's numbers. Returns the JSON-able record plus
     ``_series`` (arrays for the plots/npz, removed before printing)."""
     if case not in CASES:
         raise InputError(f"unknown case {case!r}; expected one of {', '.join(CASES)}")
@@ -299,7 +313,7 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
     primary = _primary(case, rows, scn)
     last = primary["checkpoints"][-1]
     amp_wo, amp_w = last["amplitude_without_um"], last["amplitude_with_um"]
-    return {
+    return AbsorberSimulation({
         "case": case, "model": model, "source": claims["source"],
         "primary": f"{primary['group']}, {primary['label']}",
         "t_eval_s": last["t_s"], "window_s": window, "t_end_s": t_case,
@@ -316,7 +330,7 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
         "note": "the paper's time-domain numbers are not expected to reproduce (absorber.md (e)); "
                 "physics reported as found, not tuned",
         "_series": series,
-    }
+    })
 
 
 def _primary(case, rows, scn):

@@ -9,6 +9,7 @@ import numpy as np
 
 from avc.errors import InputError
 from avc.scenario import Scenario
+from avc.studies.result import StudyResult
 from plant.absorber_rotor import TARGETS, build_rotor_absorber, simulate
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
@@ -40,10 +41,16 @@ def _builder(scn: Scenario, target: str | None):
     return build_rotor_absorber(scn.rotor, ab.mass_kg, ab.radius_m, ab.damping_ratio, target)
 
 
+class AbsorberRotorStudy(StudyResult):
+    """What :func:`absorber_rotor_study` returns: the absorber's design on the rotor, one point per mesh
+    frequency (housing with and without it, dB re 1 m/s^2; stroke) and the TE-step transient."""
+
+
 def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAULT_MESH_HZ,
-                         transient_mesh_hz: float | None = None, progress=None, transient: bool = True) -> dict:
+                         transient_mesh_hz: float | None = None, progress=None,
+                         transient: bool = True) -> "AbsorberRotorStudy":
     """Housing residual (dB re 1 m/s^2) with and without the absorber at each mesh frequency, and a
-    TE-step transient; returns a JSON-ready dict."""
+    TE-step transient; returns an :class:`AbsorberRotorStudy` (read like a dict)."""
     mesh_hz = [float(f) for f in mesh_hz]
     for f in mesh_hz:
         if not np.isfinite(f) or f <= 0:
@@ -85,7 +92,7 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
                       "stroke_max_m": float(np.max(np.abs(run.x_m - run.x_m[0])))}
         if progress:
             progress()
-    return {
+    return AbsorberRotorStudy({
         "model": "FE rotor (modal, RK4) + radial absorber on the driven gear (Coriolis/centrifugal coupling)",
         "target_mode": target or scn.absorber_on_rotor.target_mode,
         "target_f_hz": ra.target_f_hz, "target_label": ra.target_label,
@@ -104,4 +111,4 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
             "the rigid-body roll carries the spin; gear speed = 2 pi f_m / z_g",
             "harmonic runs start from the linear steady state, absorber at its centrifugal offset",
         ],
-    }
+    })

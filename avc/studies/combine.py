@@ -40,6 +40,7 @@ full x_r, which couples the stacks, can.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -217,7 +218,10 @@ class CombineResult:
                      best_single_power_concept=str(self.best_single_power_concept[i]))
         return d
 
-    def to_json(self) -> dict:
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False)
+
+    def to_dict(self) -> dict:
         """Plain-Python dict (magnitudes and phases of the complex quantities)."""
         from avc.io import to_jsonable
 

@@ -37,7 +37,7 @@ class Comparison:
     absorber: dict
     results: dict = field(default_factory=dict)   # (concept, mesh_hz) -> ClosedLoopResult
 
-    def summary(self) -> dict:
+    def to_dict(self) -> dict:
         """The JSON-ready summary (what summary.json holds): settings, rows, verdicts, the band's
         cross-point and the absorber study without its per-point list."""
         return to_jsonable({"settings": self.settings, "rows": self.rows, "verdicts": self.verdicts,
@@ -45,7 +45,7 @@ class Comparison:
                             "absorber": {k: v for k, v in self.absorber.items() if k != "points"}})
 
     def to_json(self) -> str:
-        return json.dumps(self.summary(), allow_nan=False)
+        return json.dumps(self.to_dict(), allow_nan=False)
 
 
 def check_settings(mesh_hz, duration_s, snr_err_db):

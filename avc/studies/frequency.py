@@ -4,6 +4,7 @@ Everything is a vectorised modal sum (Eq. 8) over the band; SI inside, Hz at the
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -87,6 +88,16 @@ class ConceptStudy:
     @property
     def crosspoint_hz(self):
         return self.crosspoints_hz[0] if self.crosspoints_hz else None
+
+    def to_dict(self) -> dict:
+        """:func:`study_json` as plain Python (what ``avc concepts --json`` prints, less the scenario's
+        name, the band summary and the housing-level note it adds)."""
+        from avc.io import to_jsonable
+
+        return to_jsonable(study_json(self))
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False)
 
 
 def crossings_down(f_hz, a, b) -> list:
