@@ -12,7 +12,7 @@ MAX_LINES = 550
 
 
 def _modules() -> dict:
-    """dotted module name -> path, for every .py under the project's packages."""
+    """dotted module name -> path, for every .py under the project's packages (None: a folder)."""
     out = {}
     for pkg in PACKAGES:
         for p in sorted((ROOT / pkg).rglob("*.py")):
@@ -20,6 +20,8 @@ def _modules() -> dict:
             if parts[-1] == "__init__":
                 parts = parts[:-1]
             out[".".join(parts)] = p
+            for i in range(1, len(parts)):                # a folder without __init__.py: a namespace package
+                out.setdefault(".".join(parts[:i]), None)
     return out
 
 
@@ -59,7 +61,7 @@ def imports_of(name: str, path: Path, known) -> set:
 
 def import_graph() -> dict:
     known = _modules()
-    return {name: imports_of(name, path, known) for name, path in known.items()}
+    return {name: (imports_of(name, path, known) if path else set()) for name, path in known.items()}
 
 
 def find_cycle(graph: dict):
@@ -107,6 +109,29 @@ def test_import_graph_is_acyclic():
     assert "avc.cli" in graph and "avc.studies.compare" in graph
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def stale_imports(path: Path, known) -> list:
+    """Imports of a project module that does not exist in this tree (an editable install of another
+    checkout would otherwise satisfy them silently)."""
+    tops = {m.split(".")[0] for m in known}
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            names = [node.module]
+        else:
+            continue
+        out += [f"{path.relative_to(ROOT)}:{node.lineno} {n}" for n in names
+                if n.split(".")[0] in tops and n not in known]
+    return out
+
+
+def test_every_project_import_names_a_module_of_this_tree():
+    known = _modules()
+    stale = [s for p in known.values() if p for s in stale_imports(p, known)]
+    assert not stale, stale
 
 
 def test_nothing_outside_the_cli_imports_it():
