@@ -233,7 +233,7 @@ def test_converged_force_equals_frequency_domain_required_force(scn, concept):
     falls to the noise floor (below its expected DFT-bin level + 6 dB)."""
     from avc.studies.fxlms import fxlms_case
     from avc.engine.metrics import tail_window as _tail_window
-    from avc.frequency import study_on_grid
+    from avc.studies.frequency import study_on_grid
 
     fm = 300.0
     study = study_on_grid(scn, [fm], concepts=(concept,))
@@ -289,7 +289,7 @@ def test_noise_sweep_rows_follow_the_loop_theory_two_sided(scn):
     Switching the noise off fails every two-sided check (the residual drops by > 50 dB)."""
     from scipy.stats import gamma
 
-    from avc.cli_fxlms import noise_sweep
+    from avc.studies.fxlms import noise_sweep
 
     K = 24
     lo, hi = 10 * np.log10(gamma.ppf([0.0005, 0.9995], K, scale=1.0 / K))

@@ -142,8 +142,8 @@ def test_refusal_is_in_the_runner_too(baseline):
 # ----------------------------------------------------------------------------- defaults and labels
 
 def test_fxlms_default_sensor_snr_is_compare_s(cli):
-    from avc.cli_compare import register as reg_cmp
-    from avc.cli_fxlms import DEFAULT_SNR_ERR_DB, register as reg_fx
+    from avc.cli.compare import register as reg_cmp
+    from avc.cli.fxlms import DEFAULT_SNR_ERR_DB, register as reg_fx
     import argparse
 
     ap = argparse.ArgumentParser()
@@ -178,7 +178,7 @@ def test_predicted_floor_of_a_fast_loop_is_the_white_bin(baseline):
 
 @pytest.fixture(scope="module")
 def short_compare():
-    from avc.compare import run_compare
+    from avc.studies.compare import run_compare
     from avc.scenario import load_scenario
 
     return run_compare(load_scenario(), [300.0], duration_s=0.3, snr_err_db=40.0)
@@ -204,7 +204,7 @@ def test_compare_noise_floor_wording_only_near_the_floor(short_compare):
 
 
 def _short(c):
-    from avc.compare import SHORT
+    from avc.studies.compare import SHORT
 
     return SHORT[c]
 

@@ -4,7 +4,7 @@ A spec file::
 
     [sweep]
     name = "example"              # names the default output folder sweep-<name>/
-    kind = "frequency"            # passed to avc.cases.run_case (default "frequency")
+    kind = "frequency"            # passed to avc.studies.cases.run_case (default "frequency")
     scenario = "my.toml"          # optional, relative to the spec file
     [grid]                        # case key -> list of values; the grid is their Cartesian product
     concept = ["c3", "c4"]
@@ -25,7 +25,7 @@ Output folder ``OUT``:
 * ``results.csv`` and ``results.parquet`` (``results.json`` without pyarrow): one row per case in
   grid order, written atomically once every case has finished
 
-The unit of work is :func:`avc.cases.run_case`; a case that raises, or that returns
+The unit of work is :func:`avc.studies.cases.run_case`; a case that raises, or that returns
 ``diverged: true``, is recorded as ``status = "failed"`` with its reason and the sweep goes on.
 
 Workers run with one BLAS thread each (local processes are spawned with

@@ -25,7 +25,7 @@ def run_one(case: dict, scenario_path=None) -> dict:
     """
     t0 = time.perf_counter()
     try:
-        from avc.cases import run_case
+        from avc.studies.cases import run_case
 
         res = run_case(dict(case), scenario_path=scenario_path)
         metrics = to_jsonable({k: v for k, v in res.items() if k not in case})
@@ -92,7 +92,7 @@ def start_pool(pool, workers: int) -> float:
 
 
 def _warm_up() -> int:
-    import avc.cases  # noqa: F401 - import numpy, scipy, plant in the worker
+    import avc.studies.cases  # noqa: F401 - import numpy, scipy, plant in the worker
 
     return os.getpid()
 

@@ -81,8 +81,8 @@ def _check_value(where: str, v):
 
 
 def _known_case_keys(kind: str):
-    """Per-kind plain (non-dotted) case keys if avc.cases publishes them (``CASE_KEYS``), else None."""
-    import avc.cases as cases
+    """Per-kind plain (non-dotted) case keys if avc.studies.cases publishes them (``CASE_KEYS``), else None."""
+    import avc.studies.cases as cases
 
     table = getattr(cases, "CASE_KEYS", None)
     if isinstance(table, dict) and kind in table:
@@ -109,7 +109,7 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
     A relative ``scenario`` path is taken relative to the spec file (to ``base_dir``, default the
     current folder, for a dict). Every problem is an :class:`InputError` naming the key.
     """
-    from avc.cases import CASE_KINDS
+    from avc.studies.cases import CASE_KINDS
     from avc.scenario import all_keys, load_scenario
 
     if isinstance(spec, (str, os.PathLike)):

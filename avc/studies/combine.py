@@ -40,12 +40,13 @@ full x_r, which couples the stacks, can.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from avc.errors import InputError
-from avc.frequency import PIEZO_CONCEPTS, RotorFRF, study_on_grid, validate_band
+from avc.studies.frequency import PIEZO_CONCEPTS, RotorFRF, study_on_grid, validate_band
 from avc.scenario import Scenario
 from plant.piezo import piezo_drive
 from plant.rotor import TORQUE_CONCEPTS, VARIANTS, concept_vector
@@ -217,7 +218,10 @@ class CombineResult:
                      best_single_power_concept=str(self.best_single_power_concept[i]))
         return d
 
-    def to_json(self) -> dict:
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False)
+
+    def to_dict(self) -> dict:
         """Plain-Python dict (magnitudes and phases of the complex quantities)."""
         from avc.io import to_jsonable
 
