@@ -213,7 +213,7 @@ def test_compare_absorber_on_its_tuning_mode(short_compare, baseline):
     """The default absorber target is the gear-pair torsion mode; a mesh frequency on that mode joins the
     fixed points, and the absorber row there comes from the same rotor model: its bare-rotor level is
     the active concepts' uncontrolled level (baseline plant), its residual the absorber study's."""
-    from avc.absorber_rotor import _builder, absorber_rotor_study
+    from avc.studies.absorber_rotor import _builder, absorber_rotor_study
 
     cmp = short_compare
     f_t = _builder(baseline, "torsion").target_f_hz

@@ -18,14 +18,11 @@ Per sample n (the order defines the delays):
 5. the controller reads the reference and gives u_j(n); the weights update with e(n) (from n_on on):
    w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj;
 6. u_j(n) + v_j(n) enters the delay line.
-
-Array layouts (all float64, C-contiguous; see :class:`LoopPlantArrays`, :class:`LoopSignals`,
-:class:`LoopModel`, :class:`LoopSettings`). Units: SI (the plant's input and output units).
+The records and their array layouts: :mod:`avc.engine.records`. Units: the plant's (SI).
 """
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -33,70 +30,9 @@ from numba import njit
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
-FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
-ID_NONE, ID_OFFLINE, ID_ONLINE = 0, 1, 2
-
-
-class LoopPlantArrays(NamedTuple):
-    """The plant as the loop steps it: nb real 2x2 blocks, s_i(n+1) = A_i s_i(n) + increments."""
-
-    a: np.ndarray          # (4, nb): a11, a12, a21, a22
-    bu: np.ndarray         # (J, 2, nb): ZOH gains of the actuator inputs
-    bd: np.ndarray         # (nd, 2, nb): ZOH gains of the held disturbance inputs (0 for tone inputs)
-    ce: np.ndarray         # (K, 2, nb): error outputs
-    deu: np.ndarray        # (K, J): error feedthrough of the actuators
-    ded: np.ndarray        # (K, nd): error feedthrough of the disturbance samples
-    cx: np.ndarray         # (J, 2, nb): actuator-coordinate displacement outputs
-    dxu: np.ndarray        # (J, J)
-    dxd: np.ndarray        # (J, nd)
-    tone: np.ndarray       # (nt, 4, nb): Re G_0, Im G_0, Re G_1, Im G_1 of each exact tone (fixed speed)
-    tone_order: np.ndarray  # (nt,): tone t is Re(G e^{j order_t phi(n)})
-    tone_grid: np.ndarray  # (nt, ng, 4, nb): the same gains on a frequency grid (run-up), or ng = 0
-    grid_u0: float         # grid position u(n) = grid_u0 + n grid_du of the instantaneous frequency
-    grid_du: float         # (node k at u = k; cubic Lagrange on the 4 nodes around u)
-
-
-class LoopSignals(NamedTuple):
-    d: np.ndarray          # (N, nd): disturbance samples (feedthrough; state input where held)
-    phase: np.ndarray      # (N,): reference phase phi(n) [rad] (tachometer: teeth x shaft angle)
-    harm: np.ndarray       # (H,): harmonic orders of the narrowband references (FIR: of sum cos)
-    xref: np.ndarray       # (N,) FIR reference samples, or (0,): sum_h cos(harm_h phi(n))
-    m1: np.ndarray         # (R, N) reference noise (R = 1 FIR, 2H narrowband) or (R, 0)
-    m2: np.ndarray         # (N, K) sensor noise or (0, K)
-    v: np.ndarray          # (N, J) probe / auxiliary noise added to the commands, or (0, J)
-
-
-class LoopModel(NamedTuple):
-    g_re: np.ndarray       # (K, J, H, Ng): narrowband model gains Shat_kj(h w); Ng = 1 fixed, N per sample
-    g_im: np.ndarray
-    shat: np.ndarray       # (K, J, M): FIR models (FIR form; narrowband with shat_fir; identification)
-    w0: np.ndarray         # (J, nw): initial weights, nw = L (FIR) or 2H (narrowband: cos block, sin block)
-
-
-class LoopSettings(NamedTuple):
-    form: int              # FORM_OFF (open loop), FORM_FIR, FORM_NB
-    taps: int              # L (FIR form)
-    normalized: bool
-    shat_fir: bool         # narrowband: filter the references through the FIR models instead of gains
-    id_mode: int           # ID_NONE, ID_OFFLINE (before n_on), ID_ONLINE (throughout)
-    n_on: int              # control starts at this sample
-    n_tail: int            # tail records start at this sample
-    dec: int               # decimation of the e/f/x histories
-    lc_block: int          # samples per learning-curve block
-    w_dec: int             # decimation of the weight history (0: none)
-    delay: int             # computational delay D_c >= 1 [samples]
-    mu: float
-    leak: np.ndarray       # (J,): 1 - mu beta_j
-    eps: float
-    mu_id: float           # NLMS step of the identification before n_on
-    mu_online: float       # NLMS step from n_on on (online identification during control)
-    f_sat: np.ndarray      # (J,): force limit [N] (inf: none)
-    e_lim: float           # divergence: |e_k| above this
-    u_lim: float           # divergence: |u_j| above this
-    v_lim: bool            # any stack-voltage window
-    kp: np.ndarray         # (J,): stack stiffness [N/m] (0: not a stack)
-    s_lo: np.ndarray       # (J,): d33 V_lo [m] (-inf: none)
-    s_hi: np.ndarray       # (J,): d33 V_hi [m] (+inf: none)
+from avc.engine.passes import general_pass, tones_grid
+from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
+                                LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
 
 
 @njit(**JIT)
@@ -358,33 +294,7 @@ def loop_kernel(P, S, Mo, St):
             xr[0] = xk0
             xr[1] = xk1
         else:                     # any J, K: one pass per output row, then the state update
-            for k in range(K):
-                r0 = p_ce[k, 0]
-                r1 = p_ce[k, 1]
-                acc = y[k]
-                for i in range(nbk):
-                    acc += r0[i] * s0[i] + r1[i] * s1[i]
-                y[k] = acc
-            for j in range(J):
-                r0 = p_cx[j, 0]
-                r1 = p_cx[j, 1]
-                acc = xr[j]
-                for i in range(nbk):
-                    acc += r0[i] * s0[i] + r1[i] * s1[i]
-                xr[j] = acc
-            f0 = f[0]
-            for i in range(nbk):
-                q0 = s0[i]
-                q1 = s1[i]
-                s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
-                s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
-            for j in range(1, J):
-                r0 = p_bu[j, 0]
-                r1 = p_bu[j, 1]
-                fj = f[j]
-                for i in range(nbk):
-                    s0[i] += r0[i] * fj
-                    s1[i] += r1[i] * fj
+            general_pass(s0, s1, y, xr, f, a11, a12, a21, a22, p_ce, p_cx, p_bu, K, J, nbk)
         if any_held:
             for dd in range(nd):
                 if not held[dd]:
@@ -394,38 +304,18 @@ def loop_kernel(P, S, Mo, St):
                     s0[i] += p_bd[dd, 0, i] * dn
                     s1[i] += p_bd[dd, 1, i] * dn
         if ng > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
-            ug = p_grid_u0 + n * p_grid_du
-            k0 = int(math.floor(ug)) - 1
-            if k0 < 0:
-                k0 = 0
-            elif k0 > ng - 4:
-                k0 = ng - 4
-            xg = ug - (k0 + 1)
-            wa = -xg * (xg - 1.0) * (xg - 2.0) / 6.0
-            wb = (xg + 1.0) * (xg - 1.0) * (xg - 2.0) / 2.0
-            wc = -(xg + 1.0) * xg * (xg - 2.0) / 2.0
-            wd = (xg + 1.0) * xg * (xg - 1.0) / 6.0
+            tones_grid(s0, s1, tgrid, ng, nt, nbk, p_grid_u0 + n * p_grid_du, tc, ts)
+        else:        # exact increments of the continuous tones (own pass: keeps SIMD)
             for t in range(nt):
-                r0 = 4 * (t * ng + k0)
                 ct = tc[t]
                 st_ = ts[t]
+                gqr = tone[4 * t]
+                gqi = tone[4 * t + 1]
+                gdr = tone[4 * t + 2]
+                gdi = tone[4 * t + 3]
                 for i in range(nbk):
-                    gqr = wa * tgrid[r0, i] + wb * tgrid[r0 + 4, i] + wc * tgrid[r0 + 8, i] + wd * tgrid[r0 + 12, i]
-                    gqi = wa * tgrid[r0 + 1, i] + wb * tgrid[r0 + 5, i] + wc * tgrid[r0 + 9, i] + wd * tgrid[r0 + 13, i]
-                    gdr = wa * tgrid[r0 + 2, i] + wb * tgrid[r0 + 6, i] + wc * tgrid[r0 + 10, i] + wd * tgrid[r0 + 14, i]
-                    gdi = wa * tgrid[r0 + 3, i] + wb * tgrid[r0 + 7, i] + wc * tgrid[r0 + 11, i] + wd * tgrid[r0 + 15, i]
-                    s0[i] += gqr * ct - gqi * st_
-                    s1[i] += gdr * ct - gdi * st_
-        for t in range(nt if ng == 0 else 0):   # exact increments of the continuous tones (own pass: keeps SIMD)
-            ct = tc[t]
-            st_ = ts[t]
-            gqr = tone[4 * t]
-            gqi = tone[4 * t + 1]
-            gdr = tone[4 * t + 2]
-            gdi = tone[4 * t + 3]
-            for i in range(nbk):
-                s0[i] += gqr[i] * ct - gqi[i] * st_
-                s1[i] += gdr[i] * ct - gdi[i] * st_
+                    s0[i] += gqr[i] * ct - gqi[i] * st_
+                    s1[i] += gdr[i] * ct - gdi[i] * st_
         if st_v_lim:   # the same window at the end of the hold: x_j(n+1) = X1 + b1 (f' - f), implicit in f'
             for j in range(J):
                 if st_kp[j] == 0.0:

@@ -1,0 +1,75 @@
+"""The named records the fused loop takes (numba typed NamedTuples: named fields, no slot indices).
+
+Array layouts: float64, C-contiguous. J actuators, K error sensors, nd disturbance inputs, nb blocks,
+H harmonics, N samples. See :mod:`avc.engine.kernel` for what each field does in the loop.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
+ID_NONE, ID_OFFLINE, ID_ONLINE = 0, 1, 2
+
+
+class LoopPlantArrays(NamedTuple):
+    """The plant as the loop steps it: nb real 2x2 blocks, s_i(n+1) = A_i s_i(n) + increments."""
+
+    a: np.ndarray          # (4, nb): a11, a12, a21, a22
+    bu: np.ndarray         # (J, 2, nb): ZOH gains of the actuator inputs
+    bd: np.ndarray         # (nd, 2, nb): ZOH gains of the held disturbance inputs (0 for tone inputs)
+    ce: np.ndarray         # (K, 2, nb): error outputs
+    deu: np.ndarray        # (K, J): error feedthrough of the actuators
+    ded: np.ndarray        # (K, nd): error feedthrough of the disturbance samples
+    cx: np.ndarray         # (J, 2, nb): actuator-coordinate displacement outputs
+    dxu: np.ndarray        # (J, J)
+    dxd: np.ndarray        # (J, nd)
+    tone: np.ndarray       # (nt, 4, nb): Re G_0, Im G_0, Re G_1, Im G_1 of each exact tone (fixed speed)
+    tone_order: np.ndarray  # (nt,): tone t is Re(G e^{j order_t phi(n)})
+    tone_grid: np.ndarray  # (nt, ng, 4, nb): the same gains on a frequency grid (run-up), or ng = 0
+    grid_u0: float         # grid position u(n) = grid_u0 + n grid_du of the instantaneous frequency
+    grid_du: float         # (node k at u = k; cubic Lagrange on the 4 nodes around u)
+
+
+class LoopSignals(NamedTuple):
+    d: np.ndarray          # (N, nd): disturbance samples (feedthrough; state input where held)
+    phase: np.ndarray      # (N,): reference phase phi(n) [rad] (tachometer: teeth x shaft angle)
+    harm: np.ndarray       # (H,): harmonic orders of the narrowband references (FIR: of sum cos)
+    xref: np.ndarray       # (N,) FIR reference samples, or (0,): sum_h cos(harm_h phi(n))
+    m1: np.ndarray         # (R, N) reference noise (R = 1 FIR, 2H narrowband) or (R, 0)
+    m2: np.ndarray         # (N, K) sensor noise or (0, K)
+    v: np.ndarray          # (N, J) probe / auxiliary noise added to the commands, or (0, J)
+
+
+class LoopModel(NamedTuple):
+    g_re: np.ndarray       # (K, J, H, Ng): narrowband model gains Shat_kj(h w); Ng = 1 fixed, N per sample
+    g_im: np.ndarray
+    shat: np.ndarray       # (K, J, M): FIR models (FIR form; narrowband with shat_fir; identification)
+    w0: np.ndarray         # (J, nw): initial weights, nw = L (FIR) or 2H (narrowband: cos block, sin block)
+
+
+class LoopSettings(NamedTuple):
+    form: int              # FORM_OFF (open loop), FORM_FIR, FORM_NB
+    taps: int              # L (FIR form)
+    normalized: bool
+    shat_fir: bool         # narrowband: filter the references through the FIR models instead of gains
+    id_mode: int           # ID_NONE, ID_OFFLINE (before n_on), ID_ONLINE (throughout)
+    n_on: int              # control starts at this sample
+    n_tail: int            # tail records start at this sample
+    dec: int               # decimation of the e/f/x histories
+    lc_block: int          # samples per learning-curve block
+    w_dec: int             # decimation of the weight history (0: none)
+    delay: int             # computational delay D_c >= 1 [samples]
+    mu: float
+    leak: np.ndarray       # (J,): 1 - mu beta_j
+    eps: float
+    mu_id: float           # NLMS step of the identification before n_on
+    mu_online: float       # NLMS step from n_on on (online identification during control)
+    f_sat: np.ndarray      # (J,): force limit [N] (inf: none)
+    e_lim: float           # divergence: |e_k| above this
+    u_lim: float           # divergence: |u_j| above this
+    v_lim: bool            # any stack-voltage window
+    kp: np.ndarray         # (J,): stack stiffness [N/m] (0: not a stack)
+    s_lo: np.ndarray       # (J,): d33 V_lo [m] (-inf: none)
+    s_hi: np.ndarray       # (J,): d33 V_hi [m] (+inf: none)
