@@ -274,27 +274,25 @@ def loop_kernel(P, S, Mo, St):
                 for jj in range(J):
                     acc += p_dxu[j, jj] * f[jj]
                 xr[j] = acc
-        if siso:
-            pass
-        elif J == 2 and K == 1:   # two actuators on one sensor: still one pass
-            f0 = f[0]
-            f1 = f[1]
-            yk = y[0]
-            xk0 = xr[0]
-            xk1 = xr[1]
-            for i in range(nbk):
-                q0 = s0[i]
-                q1 = s1[i]
-                yk += ce00[i] * q0 + ce01[i] * q1
-                xk0 += cx00[i] * q0 + cx01[i] * q1
-                xk1 += cx10[i] * q0 + cx11[i] * q1
-                s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0 + bu10[i] * f1
-                s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0 + bu11[i] * f1
-            y[0] = yk
-            xr[0] = xk0
-            xr[1] = xk1
-        else:                     # any J, K: one pass per output row, then the state update
-            general_pass(s0, s1, y, xr, f, a11, a12, a21, a22, p_ce, p_cx, p_bu, K, J, nbk)
+            if J == 2 and K == 1:   # two actuators on one sensor: still one pass
+                f0 = f[0]
+                f1 = f[1]
+                yk = y[0]
+                xk0 = xr[0]
+                xk1 = xr[1]
+                for i in range(nbk):
+                    q0 = s0[i]
+                    q1 = s1[i]
+                    yk += ce00[i] * q0 + ce01[i] * q1
+                    xk0 += cx00[i] * q0 + cx01[i] * q1
+                    xk1 += cx10[i] * q0 + cx11[i] * q1
+                    s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0 + bu10[i] * f1
+                    s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0 + bu11[i] * f1
+                y[0] = yk
+                xr[0] = xk0
+                xr[1] = xk1
+            else:                     # any J, K: one pass per output row, then the state update
+                general_pass(s0, s1, y, xr, f, a11, a12, a21, a22, p_ce, p_cx, p_bu, K, J, nbk)
         if any_held:
             for dd in range(nd):
                 if not held[dd]:
