@@ -126,9 +126,11 @@ def numpy_loop(P, S, Mo, St):
 
 
 def _line_att(out0, out, S):
+    """Line attenuation [dB] at the sensor with the largest uncontrolled line."""
     from avc.engine.metrics import line_amplitudes, tail_window
 
-    d_tail, e_tail = out0[7][:, 0], out[7][:, 0]
+    k = int(np.argmax(np.max(np.abs(out0[7]), axis=0)))
+    d_tail, e_tail = out0[7][:, k], out[7][:, k]
     ph = S.phase[-len(e_tail):]
     nw = tail_window(len(e_tail), FS, MESH_HZ)
     return float(20 * np.log10(abs(line_amplitudes(d_tail[-nw:], ph[-nw:], [1])[0])
