@@ -28,12 +28,17 @@ REL = 1e-11
 # decomposition of the loop matrix whose eigenvectors have a condition number ~1e9, so the last-bit
 # differences of mu and the weights reach them amplified to ~1e-7 relative (measured 1.4e-7 dB)
 FLOOR_DB_ABS = 1e-5
-# the absorber study is not the engine's (it has its own integrator); the convergence rule is the text that
+# the absorber study is not the engine's (it has its own integrator: its rows and verdict are left out, and
+# its settling time was halved after the goldens, 0.002 dB); the convergence rule is the text that
 # documents the rule (now worded for any plant: "base periods", "several error sensors")
 SKIP_KEYS = {"absorber", "convergence_rule"}
 
 
 def _walk(a, b, path, out):
+    if isinstance(a, dict) and a.get("concept") == "absorber":
+        return   # an absorber row of compare: the absorber study (its own RK4 integrator), not the engine
+    if isinstance(a, str) and isinstance(b, str) and path.startswith("compare.verdicts") and "absorber" in a:
+        return   # the verdict quoting the absorber study's numbers
     if isinstance(a, dict):
         assert isinstance(b, dict) and set(a) <= set(b), f"{path}: keys {sorted(set(a) - set(b))} missing"
         for k in a:

@@ -203,7 +203,8 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
     om = 2 * np.pi * f_lines / fs
     s_true = np.moveaxis(secondary_path(plant, f_lines, dc), 0, -1)       # (K, J, H)
     M = int(model.fir_taps)
-    ir = impulse_responses(plant, max(M, 4096), dc)                       # (K, J, n)
+    need_ir = config.form == "fir" or model.kind in ID_KINDS
+    ir = impulse_responses(plant, max(M, 4096), dc) if need_ir else None  # (K, J, n), FIR/probe only
     pert = model.perturbation * np.exp(-1j * om * model.extra_delay)      # (H,)
     g = s_true * pert
     n_on, id_mode, shat_fir = 0, 0, False
@@ -217,7 +218,7 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
             if (len(val.actuator_inputs), len(val.error_outputs)) != (J, K) or abs(val.fs_hz - fs) > 1e-9 * fs:
                 raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz")
             g = np.moveaxis(secondary_path(val, f_lines, dc), 0, -1)
-            ir_model = impulse_responses(val, max(M, 4096), dc)
+            ir_model = impulse_responses(val, max(M, 4096), dc) if need_ir else None
         elif kind_o == "gains":
             g = np.asarray(val, dtype=complex).reshape(K, J, nh)
         else:

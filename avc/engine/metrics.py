@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from avc.engine.noise import line_noise_power
+from avc.engine.noise import line_noise_powers
 from avc.engine.result import ClosedLoopResult
 from avc.errors import StabilityError
 
@@ -180,13 +180,14 @@ def _floors(arrays, drive, config, harm, base, mu, delay, g_est, weights, m1_rms
         p = None
         if exact:
             try:
-                p = [0.0, 0.0]
-                for i, nn in enumerate((n_w, n_tw)):
-                    if m2_rms > 0:
-                        p[i] += m2_rms ** 2 * line_noise_power(arrays, om, g_est[0, 0], mu, delay, nn, "sensor", h)
-                    if m1_rms > 0:
-                        p[i] += (m1_rms ** 2 * float(np.sum(np.asarray(weights) ** 2))
-                                 * line_noise_power(arrays, om, g_est[0, 0], mu, delay, nn, "command", h))
+                p = np.zeros(2)
+                if m2_rms > 0:
+                    p += m2_rms ** 2 * np.array(line_noise_powers(arrays, om, g_est[0, 0], mu, delay, (n_w, n_tw),
+                                                                  "sensor", h))
+                if m1_rms > 0:
+                    p += (m1_rms ** 2 * float(np.sum(np.asarray(weights) ** 2))
+                          * np.array(line_noise_powers(arrays, om, g_est[0, 0], mu, delay, (n_w, n_tw), "command", h)))
+                p = [float(p[0]), float(p[1])]
                 if not min(p) > 0:
                     p = None
                 else:

@@ -40,6 +40,13 @@ def line_noise_power(arrays, omegas_rad, shat_gains, mu: float, delay_samples: i
     (N - m) R(m) cos(w_h m)] with R the output autocovariance. Units: (error unit)^2 per unit noise
     variance.
     """
+    return line_noise_powers(arrays, omegas_rad, shat_gains, mu, delay_samples, [n_window], inject,
+                             harmonic_index, k, j)[0]
+
+
+def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: int, windows,
+                      inject: str = "sensor", harmonic_index: int = 0, k: int = 0, j: int = 0) -> list:
+    """:func:`line_noise_power` for several window lengths from one eigen-decomposition."""
     if inject not in ("sensor", "command"):
         raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}")
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
@@ -49,17 +56,18 @@ def line_noise_power(arrays, omegas_rad, shat_gains, mu: float, delay_samples: i
         raise StabilityError(f"mu={mu:.4g}: the loop is unstable, no steady noise level")
     cy, bs, bc = notch_output_rows(arrays, len(om), delay_samples, k, j)
     b = bs if inject == "sensor" else bc
-    Vi = np.linalg.inv(V)
-    beta = Vi @ b                                # the noise input in the eigenbasis
+    beta = np.linalg.solve(V, b)                 # the noise input in the eigenbasis
     gam = cy @ V                                 # the output row in the eigenbasis
     # stationary covariance in the eigenbasis: P~_il = beta_i conj(beta_l) / (1 - lam_i conj(lam_l));
     # R(m) = c A^m P c = sum_i gam_i lam_i^m (P~ conj(gam))_i  (P = V P~ V^H, c real)
     Pt = np.outer(beta, beta.conj()) / (1.0 - np.outer(lam, lam.conj()))
     alpha = gam * (Pt @ gam.conj())              # R(m) = Re sum_i alpha_i lam_i^m
-    N = int(n_window)
     w0 = float(om[harmonic_index])
-    r0 = float(np.sum(alpha).real)
     e = np.exp(1j * w0)
-    s = np.sum(alpha * (_weighted_geometric(lam * e, N) + _weighted_geometric(lam / e, N))).real  # 2 sum cos
-    acc = N * r0 + s
-    return 4.0 * acc / (N * N)
+    r0 = float(np.sum(alpha).real)
+    out = []
+    for N in windows:
+        N = int(N)
+        s = np.sum(alpha * (_weighted_geometric(lam * e, N) + _weighted_geometric(lam / e, N))).real  # 2 sum cos
+        out.append(4.0 * (N * r0 + s) / (N * N))
+    return out

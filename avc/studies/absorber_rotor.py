@@ -59,8 +59,10 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
     z = scn.time.gear_teeth
     amps = scn.time.te_harmonics_m
     ph = np.deg2rad(scn.time.te_phases_deg)
-    # settle time of the absorber itself (its own damping) and of the rotor's slowest excited mode
-    settle = 8.0 / max(ra.damping_ratio * 2 * np.pi * ra.target_f_hz, 1e-9)
+    # settle time of the absorber itself (its own damping): the runs start from the linear steady state,
+    # so only the absorber's own deviation decays; 4 time constants put the line within 0.002 dB of 8
+    # (measured on the torsion tuning at 189.8 Hz; 0.00008 dB off it)
+    settle = 4.0 / max(ra.damping_ratio * 2 * np.pi * ra.target_f_hz, 1e-9)
     points = []
     for f in mesh_hz:
         dur = min(max(0.05, settle + 20.0 / f), 2.0)

@@ -114,7 +114,8 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
             rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[i])))
             rows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
             tick(f"FxLMS {c} at {f:g} Hz")
-    ab = absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: tick("absorber"))
+    ab = absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: tick("absorber"),
+                              transient=False)   # (the report shows the steady lines only)
     bare_db = 20 * np.log10(np.abs(at_mesh.housing_accel_te["baseline"]))
     for p, bare in zip(ab["points"], bare_db):
         # attenuation against the bare rotor (what fitting the absorber does, its mass included);
