@@ -37,7 +37,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        rc = args.func(args)
+        from avc.threads import blas_threads
+
+        with blas_threads():          # one BLAS thread unless AVC_BLAS_THREADS says otherwise
+            rc = args.func(args)
     except AvcError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
         sys.stderr.write(f"avc {args.command}: error: {msg}\n")
