@@ -51,7 +51,10 @@ def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
         raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}")
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     A = notch_loop_matrix(arrays, om, shat_gains, mu, delay_samples, k, j)
-    lam, V = np.linalg.eig(A)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):    # a small dense eig: one thread, so the figure never depends on it
+        lam, V = np.linalg.eig(A)
     if np.max(np.abs(lam)) >= 1.0:
         raise StabilityError(f"mu={mu:.4g}: the loop is unstable, no steady noise level")
     cy, bs, bc = notch_output_rows(arrays, len(om), delay_samples, k, j)
