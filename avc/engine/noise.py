@@ -53,18 +53,17 @@ def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
     A = notch_loop_matrix(arrays, om, shat_gains, mu, delay_samples, k, j)
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1):    # a small dense eig: one thread, so the figure never depends on it
+    with threadpool_limits(limits=1):    # small dense LAPACK: one thread, so the figure never depends on it
         lam, V = np.linalg.eig(A)
+        cy, bs, bc = notch_output_rows(arrays, len(om), delay_samples, k, j)
+        beta = np.linalg.solve(V, bs if inject == "sensor" else bc)   # the noise input in the eigenbasis
+        gam = cy @ V                             # the output row in the eigenbasis
+        # stationary covariance in the eigenbasis: P~_il = beta_i conj(beta_l) / (1 - lam_i conj(lam_l));
+        # R(m) = c A^m P c = sum_i gam_i lam_i^m (P~ conj(gam))_i  (P = V P~ V^H, c real)
+        Pt = np.outer(beta, beta.conj()) / (1.0 - np.outer(lam, lam.conj()))
+        alpha = gam * (Pt @ gam.conj())          # R(m) = Re sum_i alpha_i lam_i^m
     if np.max(np.abs(lam)) >= 1.0:
         raise StabilityError(f"mu={mu:.4g}: the loop is unstable, no steady noise level")
-    cy, bs, bc = notch_output_rows(arrays, len(om), delay_samples, k, j)
-    b = bs if inject == "sensor" else bc
-    beta = np.linalg.solve(V, b)                 # the noise input in the eigenbasis
-    gam = cy @ V                                 # the output row in the eigenbasis
-    # stationary covariance in the eigenbasis: P~_il = beta_i conj(beta_l) / (1 - lam_i conj(lam_l));
-    # R(m) = c A^m P c = sum_i gam_i lam_i^m (P~ conj(gam))_i  (P = V P~ V^H, c real)
-    Pt = np.outer(beta, beta.conj()) / (1.0 - np.outer(lam, lam.conj()))
-    alpha = gam * (Pt @ gam.conj())              # R(m) = Re sum_i alpha_i lam_i^m
     w0 = float(om[harmonic_index])
     e = np.exp(1j * w0)
     r0 = float(np.sum(alpha).real)
