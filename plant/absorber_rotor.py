@@ -134,6 +134,18 @@ def steady_initial_state(ra: RotorAbsorber, mesh_w_rad_s: float, amps, phases_ra
     return q, qd
 
 
+def locked_line_amplitude(ra: RotorAbsorber, mesh_w_rad_s: float, amps, phases_rad, harmonic: int = 1) -> float:
+    """Peak housing acceleration [m/s^2] at harmonic ``harmonic`` of the mesh in the linear steady state
+    with the absorber locked (a point mass): |sum_i phi_h,i (-(h w)^2) Q_i| over the kept modes, Q the
+    modal solution of :func:`steady_initial_state` (the dropped modes' static part has no acceleration)."""
+    w = ra.modes.omega_rad_s[ra.keep]
+    z = ra.modes.zeta[ra.keep]
+    a, ph = amps[harmonic - 1], phases_rad[harmonic - 1]
+    wh = harmonic * mesh_w_rad_s
+    Q = ra.b_te * a * np.exp(1j * ph) / (w ** 2 - wh ** 2 + 2j * z * w * wh)
+    return float(abs(np.sum(ra.phi_h * (-(wh ** 2)) * Q)))
+
+
 def simulate(ra: RotorAbsorber, duration_s: float, mesh_hz: float, gear_teeth: int, te_amps_m=(10e-6,),
              te_phases_rad=None, kind: str = "harmonic", locked: bool = False, h_s: float | None = None,
              output_fs_hz: float = 20e3, start: str = "steady", undamped: bool = False,

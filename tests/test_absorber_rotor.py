@@ -138,3 +138,26 @@ def test_cli_absorber_rotor(cli, tmp_path):
     for bad in (("--target-mode", "bogus"), ("--mesh-hz", "0"), ("--set", "absorber_on_rotor.mass_kg=-1")):
         b = cli("absorber", "rotor", *bad)
         assert b.returncode == 2 and len(b.stderr.strip().splitlines()) == 1, b.stderr
+
+
+def test_locked_line_closed_form_equals_the_locked_simulation():
+    """The locked absorber's steady housing line (the closed form the study uses) equals a locked RK4
+    run started from that steady state (least-squares tone fit of its last 50 ms) to 1e-6 relative, at
+    forced lines and on the torsion tuning; and the tone fit is exact on a synthetic tone whose record is
+    not a whole number of periods (where a single-bin DFT leaks)."""
+    import numpy as np
+
+    from avc.scenario import load_scenario
+    from avc.studies.absorber_rotor import _builder, tone_amplitude
+    from plant.absorber_rotor import locked_line_amplitude, simulate
+
+    t = np.arange(933) / 20e3
+    assert tone_amplitude(t, 0.7 * np.cos(2 * np.pi * 300.0 * t + 0.3) + 0.1, 300.0) == pytest.approx(0.7, rel=1e-12)
+    scn = load_scenario()
+    ra = _builder(scn, "torsion")
+    amps, ph = scn.time.te_harmonics_m, np.deg2rad(scn.time.te_phases_deg)
+    for f in (150.0, 300.0, ra.target_f_hz, 800.0):
+        run = simulate(ra, 0.2, f, scn.time.gear_teeth, amps, ph, kind="harmonic", locked=True)
+        tail = run.t_s >= run.t_s[-1] - 0.05
+        a = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
+        assert locked_line_amplitude(ra, 2 * np.pi * f, amps, ph) == pytest.approx(a, rel=1e-6), f

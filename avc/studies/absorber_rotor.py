@@ -10,23 +10,26 @@ import numpy as np
 from avc.errors import InputError
 from avc.scenario import Scenario
 from avc.studies.result import StudyResult
-from plant.absorber_rotor import TARGETS, build_rotor_absorber, simulate
+from plant.absorber_rotor import TARGETS, build_rotor_absorber, locked_line_amplitude, simulate
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
 
 
 def tone_amplitude(t_s, y, f_hz, periods=None) -> float:
-    """Peak amplitude of the component of y at f_hz (single-bin DFT over a whole number of periods at the end)."""
-    t_s = np.asarray(t_s)
-    y = np.asarray(y)
-    dt = t_s[1] - t_s[0]
-    T = 1.0 / f_hz
-    n_per = int(np.floor((t_s[-1] - t_s[0]) / T)) if periods is None else periods
-    n = int(round(n_per * T / dt))
-    if n < 2:
+    """Peak amplitude of the component of y at f_hz over the record (or its last ``periods`` periods):
+    a least-squares fit of a cos + b sin + c (exact for a tone plus an offset whatever the record length;
+    a single-bin DFT over a record that is not a whole number of periods leaks, 3e-4 at 300 Hz)."""
+    t_s = np.asarray(t_s, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if periods is not None:
+        keep = t_s >= t_s[-1] - periods / f_hz
+        t_s, y = t_s[keep], y[keep]
+    if len(t_s) < 3 or (t_s[-1] - t_s[0]) * f_hz < 1.0:
         raise ValueError("record shorter than one period")
-    tt, yy = t_s[-n:], y[-n:]
-    return float(2 * abs(np.mean(yy * np.exp(-2j * np.pi * f_hz * tt))))
+    ph = 2 * np.pi * f_hz * (t_s - t_s[0])
+    A = np.column_stack([np.cos(ph), np.sin(ph), np.ones_like(ph)])
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    return float(np.hypot(coef[0], coef[1]))
 
 
 def _db(a):
@@ -67,13 +70,16 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
     for f in mesh_hz:
         dur = min(max(0.05, settle + 20.0 / f), 2.0)
         res = {}
-        for locked in (True, False):
-            run = simulate(ra, dur, f, z, amps, ph, kind="harmonic", locked=locked)
-            tail = run.t_s >= run.t_s[-1] - max(10.0 / f, 0.02)
-            a = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
-            res[locked] = (a, float(np.max(np.abs(run.x_m - run.x_m[0]))), run.h_s, float(run.x_m[0]))
-            if progress:
-                progress()
+        # locked: the rotor with a point mass is linear, its steady line the closed form (a locked RK4 run
+        # from that steady state keeps it to 1e-6: tests/test_absorber_rotor.py)
+        res[True] = (locked_line_amplitude(ra, 2 * np.pi * f, amps, ph),)
+        run = simulate(ra, dur, f, z, amps, ph, kind="harmonic", locked=False)
+        tail = run.t_s >= run.t_s[-1] - max(10.0 / f, 0.02)
+        a = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
+        res[False] = (a, float(np.max(np.abs(run.x_m - run.x_m[0]))), run.h_s, float(run.x_m[0]))
+        if progress:
+            progress()
+            progress()
         points.append({
             "mesh_hz": f, "housing_without_db": _db(res[True][0]), "housing_with_db": _db(res[False][0]),
             "attenuation_db": _db(res[True][0]) - _db(res[False][0]),
