@@ -195,6 +195,7 @@ def run(quick: bool = False) -> list:
                 meets_target=bool(sps >= target and sps / sps_np >= 50), macs_per_sample=macs_per_sample(nb, form),
                 attenuation_db=att, ref_err=ref_err, numpy_err=np_err, n_samples=n_fast))
     rows.extend(_multichannel_rows(quick))
+    rows.append(_library_row(quick))
     # open-loop plant alone: the kernel (controller off, TE held as control.forced_response holds it)
     P, S, Mo, St, rl = _inputs(("c3",), n_fast, "narrowband")
     Ph = P._replace(bd=np.ascontiguousarray(rl.plant.b[list(rl.plant.disturbance_inputs)]),
@@ -273,6 +274,47 @@ def _multichannel_rows(quick):
             row.update(target_samples_per_s=target, meets_target=bool(sps >= target))
         rows.append(row)
     return rows
+
+
+def _library_row(quick):
+    """avc.fxlms on a user plant given as a python-control system (2 modes), a 2 s run, against the
+    fused loop alone on the same arrays: the library's overhead (open-loop reference pass for the
+    attenuation, bound, metrics) as a ratio. Answer: the line attenuated > 60 dB."""
+    import control
+
+    import avc
+    import avc.engine.loop as engine_loop
+
+    fs, f0 = 20_000.0, 230.0
+    w1, w2, z = 2 * np.pi * 120.0, 2 * np.pi * 410.0, 0.04
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.diag([w1 ** 2, w2 ** 2]), -np.diag([2 * z * w1, 2 * z * w2])]])
+    sys = control.ss(A, [[0, 0], [0, 0], [1.0, 0.3], [0.4, 1.0]], [[1e3, -7e2, 0, 0]], [[0, 0]])
+    t0 = time.perf_counter()
+    plant = avc.Plant.from_statespace(sys, fs_hz=fs, disturbance_inputs=[0], actuator_inputs=[1], error_outputs=[0])
+    setup_s = time.perf_counter() - t0
+    n = int(2 * fs)
+    d = np.cos(2 * np.pi * f0 * np.arange(n) / fs)
+    avc.fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[f0])        # warm
+    spent = []
+    k0 = engine_loop.loop_kernel
+
+    def timed(*a):
+        t = time.perf_counter()
+        out = k0(*a)
+        spent.append(time.perf_counter() - t)
+        return out
+
+    engine_loop.loop_kernel = timed
+    try:
+        t_api, run = _time(lambda: avc.fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[f0]), 3)
+    finally:
+        engine_loop.loop_kernel = k0
+    t_kernel = min(spent[i] + spent[i + 1] for i in range(0, len(spent), 2)) / 2   # the controlled pass
+    return dict(name="library: avc.fxlms on a python-control 2-mode plant (narrowband, 2 s run)",
+                samples_per_s=n / t_api, realtime_factor=n / t_api / fs, baseline="the fused loop alone",
+                baseline_samples_per_s=n / t_kernel, ratio=t_api / t_kernel, compile_s=0.0,
+                ok=bool(run.attenuation_db[0] > 60.0), overhead_vs_kernel=t_api / t_kernel - 1.0,
+                plant_from_statespace_s=setup_s, attenuation_db=run.attenuation_db[0])
 
 
 def _describe(r) -> str:
