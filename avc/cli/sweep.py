@@ -7,6 +7,9 @@ import sys
 from avc.errors import InputError
 
 _SHOW_ROWS = 10
+# result columns the summary table shows when the rows have them (the rest are in results.csv)
+RESULT_COLS = ("attenuation_db", "si_db", "residual_db", "force_n", "power_va", "voltage_v", "converged_s",
+               "within_limits")
 
 
 def register(sub) -> None:
@@ -17,8 +20,12 @@ def register(sub) -> None:
                     "scenario keys in SI units (e.g. rotor.shaft_radius_m in m). Each finished case is "
                     "appended to OUT/cases.jsonl; at the end OUT/results.csv and OUT/results.parquet "
                     "(results.json without pyarrow) hold one row per case in grid order. A failing case "
-                    "is recorded with its reason and the sweep goes on; the exit status is 0 when every "
-                    "case ran. Example spec: avc/scenarios/sweep_example.toml.")
+                    "is recorded with its reason and the sweep goes on. Every grid and fixed value is checked "
+                    "(concept names, ranges, inf only where allowed) before any case runs. Exit status: 0 "
+                    "when every case ran, 1 when any case failed (\"N of M cases failed\" on stderr), 2 "
+                    "for a bad spec or option, 130 after Ctrl-C (SIGINT) and 143 after SIGTERM: the "
+                    "workers are stopped at once and --resume runs the cases left. Example spec: "
+                    "avc/scenarios/sweep_example.toml.")
     p.add_argument("spec", metavar="SPEC.toml", help="sweep spec: [sweep] name/kind/scenario, [grid], [fixed]")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (default: sweep-<name>/ in the current folder); must be new or "
@@ -54,11 +61,33 @@ def _table(rows, cols) -> str:
     return "\n".join(lines)
 
 
+def _failed_status(res) -> int:
+    """1 (with "N of M cases failed" on stderr) if any case failed, else 0."""
+    if res.n_failed:
+        sys.stdout.flush()
+        sys.stderr.write(f"avc sweep: {res.n_failed} of {res.n_cases} cases failed (status and error columns of "
+                         f"{res.out_dir}/results.csv)\n")
+        return 1
+    return 0
+
+
 def cmd_sweep(args) -> int:
+    from avc.sweep import SweepInterrupted
+
+    try:
+        return _cmd_sweep(args)
+    except SweepInterrupted as stop:
+        name = "SIGINT" if stop.signum == 2 else "SIGTERM" if stop.signum == 15 else f"signal {stop.signum}"
+        sys.stderr.write(f"avc sweep: stopped by {name}; {stop.n_done} of {stop.n_cases} cases are in "
+                         f"{stop.journal}; run the same command with --resume to finish\n")
+        return 128 + stop.signum
+
+
+def _cmd_sweep(args) -> int:
     from pathlib import Path
 
     from avc.io import to_jsonable
-    from avc.sweep import default_workers, load_spec, run_sweep
+    from avc.sweep import default_workers, encode_inf, load_spec, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a whole number >= 1, got {args.workers}")
@@ -67,10 +96,11 @@ def cmd_sweep(args) -> int:
     res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
                     dask_address=args.dask, resume=args.resume, progress=not (args.quiet or args.json))
     if args.json:
-        print(json.dumps(to_jsonable({"n_cases": res.n_cases, "n_failed": res.n_failed, "out": str(out),
-                                      "wall_s": res.wall_s, "n_resumed": res.n_resumed,
-                                      "files": res.files, "rows": res.rows}), allow_nan=False))
-        return 0
+        print(json.dumps(to_jsonable(encode_inf({"n_cases": res.n_cases, "n_failed": res.n_failed,
+                                                 "out": str(out), "wall_s": res.wall_s,
+                                                 "n_resumed": res.n_resumed, "files": res.files,
+                                                 "rows": res.rows})), allow_nan=False))
+        return _failed_status(res)
     n_local = min(args.workers or default_workers(), max(res.n_cases - res.n_resumed, 1))
     where = f"Dask {args.dask}" if args.dask else f"{n_local} local worker process(es)"
     summary = [
@@ -86,16 +116,13 @@ def cmd_sweep(args) -> int:
         print(f"failed    {r['id']}: {r.get('error')}")
     if len(failed) > 5:
         print(f"failed    ... and {len(failed) - 5} more")
-    case_cols = list(spec.grid) + list(spec.fixed)
-    metric_cols = []
-    for r in res.rows:
-        for k, v in r.items():
-            if k not in metric_cols and k not in case_cols and k not in ("id", "status", "kind", "error") \
-                    and not isinstance(v, (list, dict)):
-                metric_cols.append(k)
-    cols = ["id", "status", *case_cols, *metric_cols[:6]]
+    if spec.fixed:
+        print(f"{'fixed':<10} " + ", ".join(f"{k} = {_fmt(v)}" for k, v in spec.fixed.items()))
+    case_cols = list(spec.grid)
+    metric_cols = [c for c in RESULT_COLS if any(r.get(c) is not None for r in res.rows)]
+    cols = ["id", "status", *case_cols, *metric_cols]
     n = min(_SHOW_ROWS, len(res.rows))
     print(f"\nfirst {n} of {len(res.rows)} rows (all columns in {out / 'results.csv'}):")
     print(_table(res.rows[:n], cols))
     sys.stdout.flush()
-    return 0
+    return _failed_status(res)

@@ -21,13 +21,77 @@ _COMMON = ("kind", "concept", "mesh_hz", "variant")
 # the plain (non-dotted) keys each kind reads; load_spec of avc.sweep rejects any other
 CASE_KEYS = {
     "frequency": _COMMON,
-    "fxlms": _COMMON + ("harmonics", "duration_s", "form", "taps", "mu", "normalized", "leak", "model",
+    "fxlms": _COMMON + ("harmonics", "duration_s", "form", "taps", "mu", "mu_fraction", "normalized", "leak", "model",
                         "model_phase_error_deg", "snr_ref_db", "snr_err_db", "seed"),
     "absorber": ("kind", "concept", "mesh_hz", "target_mode"),
 }
 # per-harmonic metrics reported as the fundamental's value (and the whole list as KEY_h)
 PER_HARMONIC = ("attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v", "current_a",
                 "power_va", "voltage_fd_v", "td_vs_fd_db")
+
+
+def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False):
+    """A checker: a number in lo..hi (lo excluded if lo_open); +inf too if inf_ok; whole numbers if whole."""
+    def check(key, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (whole and not isinstance(v, int)):
+            raise InputError(f"{key}: expected {'a whole number' if whole else 'a number'}, got {v!r}")
+        if inf_ok and v == math.inf:
+            return v
+        if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
+            lb = "(" if lo_open else "["
+            allowed = f"{lb}{lo:g}, {hi:g}]" + (" or inf" if inf_ok else "")
+            raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}")
+        return v
+    return check
+
+
+def _choice(choices):
+    def check(key, v):
+        if not isinstance(v, str) or v not in choices:
+            raise InputError(f"{key}: {v!r} is not allowed; allowed: {', '.join(choices)}")
+        return v
+    return check
+
+
+def _boolean(key, v):
+    if not isinstance(v, bool):
+        raise InputError(f"{key}: expected true or false, got {v!r}")
+    return v
+
+
+def _value_checks(kind: str) -> dict:
+    """Checker per plain case key of ``kind``; every key of CASE_KEYS[kind] but "kind" has one."""
+    from controllers.fxlms import FORMS
+    from plant.rotor import VARIANTS
+    from avc.studies.fxlms import MODEL_KINDS
+
+    if kind == "absorber":
+        return {"concept": _choice(("absorber",)), "mesh_hz": _finite(0.0, 5e4, lo_open=True),
+                "target_mode": _choice(("mesh", "torsion"))}
+    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": _finite(0.0, 5e4, lo_open=True),
+              "variant": _choice(VARIANTS)}
+    if kind == "fxlms":
+        checks.update(harmonics=_finite(1, 64, whole=True), duration_s=_finite(0.0, 3600.0, lo_open=True),
+                      form=_choice(FORMS), taps=_finite(1, 4096, whole=True), mu=_finite(0.0, lo_open=True),
+                      mu_fraction=_finite(0.0, 1.0 - 1e-12, lo_open=True), normalized=_boolean,
+                      leak=_finite(0.0), model=_choice(MODEL_KINDS), model_phase_error_deg=_finite(-180.0, 180.0),
+                      snr_ref_db=_finite(-60.0, 300.0, inf_ok=True), snr_err_db=_finite(-60.0, 300.0, inf_ok=True),
+                      seed=_finite(0, 2**32 - 1, whole=True))
+    return checks
+
+
+def check_case_value(kind: str, key: str, value):
+    """``value`` of the plain case key ``key`` of a ``kind`` case, checked before any case runs (the
+    ranges of scenario keys section.name are in avc.schema); InputError naming key, value and range.
+    Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in (0, 5e4] Hz;
+    fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu > 0, mu_fraction in (0, 1),
+    leak >= 0, model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
+    seed 0..2^32-1, form/model/variant one of their names, normalized true or false."""
+    checks = _value_checks(kind)
+    if key not in checks:
+        raise InputError(f"{key}: not a key of a {kind!r} case; allowed: {', '.join(CASE_KEYS[kind][1:])} "
+                         "or a scenario key section.name")
+    return checks[key](key, value)
 
 
 def scenario_for(case: dict, scenario_path=None) -> Scenario:
@@ -88,7 +152,10 @@ def _fxlms_case(case: dict, scn: Scenario) -> dict:
     if concept not in CONCEPTS:
         raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}")
     kw = {}
-    for key in ("mesh_hz", "duration_s", "mu", "leak", "model_phase_error_deg", "snr_ref_db", "snr_err_db"):
+    if case.get("mu") is not None and case.get("mu_fraction") is not None:
+        raise InputError("mu_fraction: give mu (absolute step) or mu_fraction (of the computed bound), not both")
+    for key in ("mesh_hz", "duration_s", "mu", "mu_fraction", "leak", "model_phase_error_deg", "snr_ref_db",
+                "snr_err_db"):
         if key in case and case[key] is not None:
             kw[key] = _number(case, key, None)
     for key in ("harmonics", "taps", "seed"):

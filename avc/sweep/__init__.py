@@ -28,6 +28,14 @@ Output folder ``OUT``:
 The unit of work is :func:`avc.studies.cases.run_case`; a case that raises, or that returns
 ``diverged: true``, is recorded as ``status = "failed"`` with its reason and the sweep goes on.
 
+Every grid and [fixed] value is checked against its key's range before anything runs (scenario
+keys: avc.schema; plain keys: avc.studies.cases.check_case_value); inf is allowed where the key
+allows it (e.g. snr_err_db = inf: no noise) and written "inf" in ids, the journal and JSON files.
+
+SIGINT (Ctrl-C) and SIGTERM stop a sweep at once (the local workers are terminated, not waited
+for; the CLI exits 130 or 143); the workers also die with their parent, even by kill -9 (Linux
+PR_SET_PDEATHSIG plus a thread that watches os.getppid()). The CLI exits 1 when any case failed.
+
 Workers run with one BLAS thread each (local processes are spawned with
 ``OPENBLAS_NUM_THREADS=1`` etc., which is what Dask's nanny does for its workers): a multithreaded
 BLAS sums in a different order, so without this the rows would depend on the executor.
@@ -38,16 +46,18 @@ CSV/Parquet), :mod:`~avc.sweep.run` (:func:`run_sweep`).
 """
 from __future__ import annotations
 
-from avc.sweep.executors import (SINGLE_THREAD_ENV, dask_client, default_workers, local_pool, run_one,
-                                 single_thread_blas_env, start_pool)
+from avc.sweep.executors import (SINGLE_THREAD_ENV, dask_client, default_workers, local_pool, pool_pids,
+                                 run_one, single_thread_blas_env, start_pool, terminate_pool,
+                                 worker_blas_threads)
 from avc.sweep.journal import JOURNAL, SPEC_COPY, Journal, read_journal
 from avc.sweep.results import SweepResult, make_rows, rows_to_csv, rows_to_parquet, write_results
-from avc.sweep.run import run_sweep
+from avc.sweep.run import SweepInterrupted, run_sweep
 from avc.sweep.spec import (ID_DIGITS, SPEC_TABLES, SWEEP_KEYS, SweepSpec, canonical_json, case_id,
-                            load_spec)
+                            encode_inf, load_spec)
 
 __all__ = ["ID_DIGITS", "JOURNAL", "SINGLE_THREAD_ENV", "SPEC_COPY", "SPEC_TABLES", "SWEEP_KEYS",
-           "Journal", "SweepResult", "SweepSpec", "canonical_json", "case_id", "dask_client",
-           "default_workers", "load_spec", "local_pool", "make_rows", "read_journal", "rows_to_csv",
-           "rows_to_parquet", "run_one", "run_sweep", "single_thread_blas_env", "start_pool",
+           "Journal", "SweepInterrupted", "SweepResult", "SweepSpec", "canonical_json", "case_id",
+           "dask_client", "default_workers", "encode_inf", "load_spec", "local_pool", "make_rows",
+           "pool_pids", "read_journal", "rows_to_csv", "rows_to_parquet", "run_one", "run_sweep",
+           "single_thread_blas_env", "start_pool", "terminate_pool", "worker_blas_threads",
            "write_results"]

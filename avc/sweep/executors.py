@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import sys
+import threading
 import time
 from contextlib import contextmanager
 
@@ -26,8 +29,10 @@ def run_one(case: dict, scenario_path=None) -> dict:
     t0 = time.perf_counter()
     try:
         from avc.studies.cases import run_case
+        from avc.threads import blas_threads
 
-        res = run_case(dict(case), scenario_path=scenario_path)
+        with blas_threads():                                 # one BLAS thread (AVC_BLAS_THREADS), Dask too
+            res = run_case(dict(case), scenario_path=scenario_path)
         metrics = to_jsonable({k: v for k, v in res.items() if k not in case})
         json.dumps(metrics, allow_nan=False)                 # must be plain JSON
         rec = {"status": "ok", "metrics": metrics}
@@ -49,9 +54,13 @@ def run_one(case: dict, scenario_path=None) -> dict:
 
 @contextmanager
 def single_thread_blas_env():
-    """Set SINGLE_THREAD_ENV in os.environ while worker processes are spawned, then restore it."""
+    """Set SINGLE_THREAD_ENV in os.environ while worker processes are spawned, then restore it
+    (with ``AVC_BLAS_THREADS=n`` set, n threads instead of one)."""
+    from avc.threads import default_threads
+
     saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
-    os.environ.update(SINGLE_THREAD_ENV)
+    n = default_threads()
+    os.environ.update({k: str(n) for k in SINGLE_THREAD_ENV})
     try:
         yield
     finally:
@@ -70,15 +79,81 @@ def default_workers() -> int:
 
 
 def local_pool(workers: int):
-    """A ProcessPoolExecutor of ``workers`` spawned processes with one BLAS thread each.
+    """A ProcessPoolExecutor of ``workers`` spawned processes with one BLAS thread each, that end
+    when this process dies (even by kill -9: see :func:`_worker_init`) and ignore SIGINT (a Ctrl-C
+    reaches the whole process group; the parent decides and stops them, :func:`terminate_pool`).
 
     Processes start on the first submits, so submit inside :func:`single_thread_blas_env` (as
-    :func:`run_sweep` does) or call :func:`start_pool` on it.
+    :func:`run_sweep` does) or call :func:`start_pool` on it. Create and use it from one thread
+    that outlives it (Linux's parent-death signal follows the thread that started a worker).
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent_pid: int) -> None:
+    """In each local worker: ignore SIGINT; die with the parent (prctl PR_SET_PDEATHSIG = SIGKILL on
+    Linux, and a watchdog thread polling os.getppid() every 0.2 s anywhere); BLAS thread limit."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):                    # pragma: no cover - no prctl
+            pass
+    if os.getppid() != parent_pid:                           # the parent died before prctl
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="avc-watch-parent", daemon=True).start()
+    from threadpoolctl import threadpool_limits
+
+    from avc.threads import default_threads
+
+    threadpool_limits(limits=default_threads())              # libraries loaded so far; env covers later ones
+
+
+def _watch_parent(parent_pid: int, period_s: float = 0.2) -> None:
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(1)
+        time.sleep(period_s)
+
+
+def worker_blas_threads() -> dict:
+    """In a worker: its pid and the largest thread count of its loaded BLAS/OpenMP pools (a test hook)."""
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    return {"pid": os.getpid(), "ppid": os.getppid(),
+            "max_threads": max((p["num_threads"] for p in threadpool_info()), default=1)}
+
+
+def pool_pids(pool) -> list:
+    """Pids of the worker processes a ProcessPoolExecutor has started (empty for other executors)."""
+    return sorted(getattr(pool, "_processes", None) or {})
+
+
+def terminate_pool(pool, timeout_s: float = 2.0) -> None:
+    """Stop a local pool now: cancel what is queued, SIGTERM every worker (SIGKILL after
+    ``timeout_s``), without waiting for running cases."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + timeout_s
+    for p in procs:
+        p.join(max(deadline - time.monotonic(), 0.0))
+        if p.is_alive():                                     # pragma: no cover - ignored SIGTERM
+            p.kill()
+            p.join(1.0)
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def start_pool(pool, workers: int) -> float:
@@ -102,9 +177,11 @@ def _iter_local(pool, jobs, scenario_path, owned: bool):
     from concurrent.futures import as_completed
     from concurrent.futures.process import BrokenProcessPool
 
-    with single_thread_blas_env():
-        futures = {pool.submit(run_one, case, scenario_path): cid for cid, case in jobs}
+    futures, finished = {}, False
     try:
+        with single_thread_blas_env():
+            for cid, case in jobs:
+                futures[pool.submit(run_one, case, scenario_path)] = cid
         for fut in as_completed(futures):
             try:
                 rec = fut.result()
@@ -112,11 +189,14 @@ def _iter_local(pool, jobs, scenario_path, owned: bool):
                 raise InputError(f"a worker process died ({exc}); the finished cases are in the journal, "
                                  "run again with --resume") from None
             yield futures[fut], rec
+        finished = True
     finally:
         for fut in futures:
             fut.cancel()
-        if owned:
+        if owned and finished:
             pool.shutdown(wait=True, cancel_futures=True)
+        elif owned:                                          # interrupted or failed: do not wait for cases
+            terminate_pool(pool)
 
 
 def dask_client(address):

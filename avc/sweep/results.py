@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from avc.io import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
-from avc.sweep.spec import SweepSpec
+from avc.sweep.spec import SweepSpec, encode_inf
 
 
 @dataclass
@@ -28,7 +28,9 @@ class SweepResult:
 
 
 def make_rows(cases_with_ids, records) -> list:
-    """One flat row per case in grid order: id, status, case keys, metrics, error."""
+    """One flat row per case in grid order: id, status, case keys, metrics, error. Case values are kept
+    as given (an inf stays a float inf: "inf" in the CSV, inf in Parquet, "inf" in JSON files); a
+    non-finite metric is None."""
     rows = []
     for cid, case in cases_with_ids:
         rec = records[cid]
@@ -37,7 +39,7 @@ def make_rows(cases_with_ids, records) -> list:
             if k not in row:
                 row[k] = v
         row["error"] = rec.get("error")
-        rows.append(to_jsonable(row))
+        rows.append({k: v if k in case else to_jsonable(v) for k, v in row.items()})   # a case's inf stays
     cols = _columns(rows)                                    # every row has every column (None = no value)
     return [{c: r.get(c) for c in cols} for r in rows]
 
@@ -60,7 +62,7 @@ def rows_to_csv(rows) -> str:
     w.writerow(cols)
     for r in rows:
         w.writerow(["" if r.get(c) is None else
-                    (json.dumps(r[c]) if isinstance(r[c], list) else r[c]) for c in cols])
+                    (json.dumps(encode_inf(r[c])) if isinstance(r[c], list) else r[c]) for c in cols])
     return buf.getvalue()
 
 
@@ -79,7 +81,7 @@ def rows_to_parquet(rows) -> bytes | None:
         try:
             arrays[c] = pa.array(vals)
         except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError):
-            arrays[c] = pa.array([None if v is None else json.dumps(v) for v in vals], pa.string())
+            arrays[c] = pa.array([None if v is None else json.dumps(encode_inf(v)) for v in vals], pa.string())
     buf = io.BytesIO()
     pq.write_table(pa.table(arrays), buf)
     return buf.getvalue()
@@ -95,5 +97,5 @@ def write_results(out_dir, rows) -> list:
         atomic_write_bytes(files[-1], pq_bytes)
     else:
         files.append(out / "results.json")
-        atomic_write_json(files[-1], rows)
+        atomic_write_json(files[-1], encode_inf(rows))
     return [str(f) for f in files]

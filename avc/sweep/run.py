@@ -2,8 +2,11 @@
 results files."""
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import time
+from contextlib import contextmanager
 from concurrent.futures import Executor
 from pathlib import Path
 
@@ -11,7 +14,39 @@ from avc.errors import InputError
 from avc.sweep.executors import _iter_dask, _iter_local, dask_client, default_workers, local_pool
 from avc.sweep.journal import JOURNAL, SPEC_COPY, Journal, _prepare_out, read_journal
 from avc.sweep.results import SweepResult, make_rows, write_results
-from avc.sweep.spec import SweepSpec, case_id, load_spec
+from avc.sweep.spec import SweepSpec, case_id, encode_inf, load_spec
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep stopped by SIGINT (Ctrl-C) or SIGTERM: the workers are stopped, every finished case is
+    in the journal (``--resume`` runs the rest). ``signum``; ``n_done`` of ``n_cases`` in ``journal``."""
+
+    def __init__(self, signum=signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = int(signum)
+        self.n_done, self.n_cases, self.journal = None, None, None
+
+
+def _raise_interrupted(signum, frame):
+    for s in STOP_SIGNALS:                                   # a second signal does not break the clean-up
+        signal.signal(s, signal.SIG_IGN)
+    raise SweepInterrupted(signum)
+
+
+@contextmanager
+def _stop_on_signals():
+    """SIGINT and SIGTERM raise :class:`SweepInterrupted` in the main thread (elsewhere: unchanged)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {s: signal.signal(s, _raise_interrupted) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
 
 
 def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_address=None,
@@ -22,6 +57,10 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
     (``dask.distributed.Client(dask_address)``), or a ready ``concurrent.futures.Executor``
     (used as is, not shut down; see :func:`local_pool`). Rows are the same for any of them.
     progress: a tqdm bar on stderr (cases done, failed, time left).
+
+    SIGINT (Ctrl-C) and SIGTERM, when run in the main thread, stop the sweep at once: local workers
+    are terminated without waiting for their running cases, Dask futures cancelled, and
+    :class:`SweepInterrupted` (a KeyboardInterrupt) is raised; the journal holds every finished case.
     """
     t0 = time.perf_counter()
     spec = spec_path_or_dict if isinstance(spec_path_or_dict, SweepSpec) else load_spec(spec_path_or_dict)
@@ -59,7 +98,7 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
                file=sys.stderr, disable=not progress, dynamic_ncols=True, leave=True)
     bar.set_postfix(failed=n_failed)
     try:
-        with Journal(out / JOURNAL, valid_len) as journal:
+        with _stop_on_signals(), Journal(out / JOURNAL, valid_len) as journal:
             if pending:
                 if isinstance(executor, Executor):
                     it = _iter_local(executor, pending, spec.scenario, owned=False)
@@ -71,7 +110,7 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
                 case_of = dict(pending)
                 try:
                     for cid, rec in it:
-                        line = {"id": cid, "case": case_of[cid], **rec}
+                        line = {"id": cid, "case": encode_inf(case_of[cid]), **rec}
                         journal.append(line)
                         records[cid] = line
                         if rec["status"] != "ok":
@@ -80,6 +119,10 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
                         bar.update(1)
                 finally:
                     it.close()                               # cancel what is left, stop an owned pool
+    except KeyboardInterrupt as exc:
+        stop = exc if isinstance(exc, SweepInterrupted) else SweepInterrupted(signal.SIGINT)
+        stop.n_done, stop.n_cases, stop.journal = len(records), len(jobs_all), str(out / JOURNAL)
+        raise stop from None
     finally:
         bar.close()
         if client is not None:                               # dask, but nothing was left to run

@@ -21,9 +21,21 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)?$")
 
 
+def encode_inf(obj):
+    """``obj`` with every float +-inf written as the string "inf" / "-inf" (recursively): JSON has no
+    infinity, and a numeric case key never takes a string, so the encoding is unambiguous."""
+    if isinstance(obj, float) and math.isinf(obj):
+        return "inf" if obj > 0 else "-inf"
+    if isinstance(obj, dict):
+        return {k: encode_inf(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [encode_inf(v) for v in obj]
+    return obj
+
+
 def canonical_json(obj) -> str:
-    """The JSON text that ids and digests are computed from (sorted keys, no spaces)."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    """The JSON text that ids and digests are computed from (sorted keys, no spaces; inf as "inf")."""
+    return json.dumps(encode_inf(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def case_id(case: dict) -> str:
@@ -55,8 +67,9 @@ class SweepSpec:
         return out
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "kind": self.kind, "scenario": self.scenario,
-                "grid": {k: list(v) for k, v in self.grid.items()}, "fixed": dict(self.fixed)}
+        """JSON-ready (inf as "inf", see :func:`encode_inf`)."""
+        return encode_inf({"name": self.name, "kind": self.kind, "scenario": self.scenario,
+                           "grid": {k: list(v) for k, v in self.grid.items()}, "fixed": dict(self.fixed)})
 
     def digest(self) -> str:
         """SHA-256 of the normalised spec plus the scenario file's bytes: a resume must match it."""
@@ -101,6 +114,24 @@ def _check_key(table: str, key, kind: str, scenario_keys: set, plain_keys):
     elif plain_keys is not None and key not in plain_keys:
         raise InputError(f"[{table}] {key!r}: not a key of the {kind!r} kind; allowed: "
                          f"{', '.join(sorted(plain_keys - {'kind'}))} or a scenario key section.name")
+
+
+def _check_case_value(table: str, key: str, kind: str, v):
+    """A grid or fixed value checked against its key's range before any case runs: scenario keys by
+    avc.schema, plain keys by avc.studies.cases.check_case_value. One-line InputError naming both."""
+    from avc.errors import AvcError
+    from avc.schema import schema_key
+    from avc.studies.cases import check_case_value
+
+    try:
+        if "." in key:
+            schema_key(key).check(key, v)
+        else:
+            check_case_value(kind, key, v)
+    except AvcError as exc:
+        msg = str(exc).splitlines()[0]
+        msg = msg if msg.startswith(key) else f"{key}: {msg}"
+        raise InputError(f"[{table}] {msg}") from None
 
 
 def load_spec(spec, base_dir=None) -> SweepSpec:
@@ -169,6 +200,8 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
         if not values:
             raise InputError(f"[grid] {key}: empty list; give at least one value")
         vals = tuple(_check_value(f"[grid] {key}", v) for v in values)
+        for v in vals:
+            _check_case_value("grid", key, kind, v)
         seen = set()
         for v in vals:
             c = canonical_json(v)
@@ -182,4 +215,7 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
         if key in grid:
             raise InputError(f"[fixed] {key}: also in [grid]; a key is either fixed or swept")
         fixed[key] = _check_value(f"[fixed] {key}", v)
+        _check_case_value("fixed", key, kind, v)
+    if "mu" in {**grid, **fixed} and "mu_fraction" in {**grid, **fixed}:
+        raise InputError("spec: give mu (absolute step) or mu_fraction (of the computed bound), not both")
     return SweepSpec(name=name, kind=kind, scenario=scenario, grid=grid, fixed=fixed)
