@@ -276,34 +276,31 @@ def test_existing_out_needs_resume_and_same_spec(local_small, tmp_path):
 # ------------------------------------------------------------------------------------------ failures
 
 def test_failing_cases_recorded_others_finish(tmp_path):
-    spec = _write_spec(tmp_path / "f.toml", '[sweep]\nname = "fail"\n[grid]\nconcept = ["c3", "c9"]\n'
-                                            '"rotor.bearing_k_n_per_m" = [2.0e7, -1.0e7]\n'
-                                            'mesh_hz = [300.0, "fast"]\n')
+    # every value is in its key's range (bad values are refused before anything runs: test_sweep_signals),
+    # but study.f_min_hz = 2000 Hz lies above study.f_max_hz = 1000 Hz: those cases fail when they run
+    spec = _write_spec(tmp_path / "f.toml", '[sweep]\nname = "fail"\n[grid]\nconcept = ["c3", "c4"]\n'
+                                            '"study.f_min_hz" = [100.0, 2000.0]\nmesh_hz = [300.0, 450.0]\n')
     r = run_cli("sweep", spec, "--out", str(tmp_path / "o"), "--json")
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 1, r.stderr                              # some cases failed
+    assert "4 of 8 cases failed" in r.stderr
     doc = json.loads(r.stdout)
     rows = doc["rows"]
-    assert doc["n_cases"] == 8 and doc["n_failed"] == 7
+    assert doc["n_cases"] == 8 and doc["n_failed"] == 4
     ok = [x for x in rows if x["status"] == "ok"]
-    assert len(ok) == 1 and ok[0]["concept"] == "c3" and ok[0]["rotor.bearing_k_n_per_m"] == 2e7
-    ref = to_jsonable(run_case({"kind": "frequency", "concept": "c3", "rotor.bearing_k_n_per_m": 2e7,
-                                "mesh_hz": 300.0}))
-    assert ok[0]["force_n"] == ref["force_n"] and ok[0]["si_db"] == ref["si_db"]
-    by = {(x["concept"], x["rotor.bearing_k_n_per_m"], x["mesh_hz"]): x for x in rows}
-    neg = by[("c3", -1e7, 300.0)]
-    assert neg["status"] == "failed" and "rotor.bearing_k_n_per_m" in neg["error"] and "out of range" in neg["error"]
-    assert neg["force_n"] is None and neg["si_db"] is None and set(neg) == set(ok[0])
-    assert "concept" in by[("c9", 2e7, 300.0)]["error"]
-    # mesh_hz = "fast": today float("fast") inside run_case, an unexpected ValueError recorded with its
-    # type (an InputError naming mesh_hz if cases.py validates it first); either way the sweep goes on
-    fast = by[("c3", 2e7, "fast")]
-    assert fast["status"] == "failed" and ("ValueError: " in fast["error"] or "mesh_hz" in fast["error"])
+    assert len(ok) == 4 and all(x["study.f_min_hz"] == 100.0 for x in ok)
+    for x in ok:
+        ref = to_jsonable(run_case({"kind": "frequency", "concept": x["concept"], "study.f_min_hz": 100.0,
+                                    "mesh_hz": x["mesh_hz"]}))
+        assert x["force_n"] == ref["force_n"] and x["si_db"] == ref["si_db"]
+    bad = [x for x in rows if x["status"] == "failed"]
+    assert all(x["study.f_min_hz"] == 2000.0 and "f_max_hz" in x["error"] for x in bad)
+    assert all(x["force_n"] is None and x["si_db"] is None and set(x) == set(ok[0]) for x in bad)
     # the human summary says how many failed
     r = run_cli("sweep", spec, "--out", str(tmp_path / "o2"), "--quiet")
-    assert r.returncode == 0 and "failed     7" in r.stdout and "cases      8" in r.stdout
+    assert r.returncode == 1 and "failed     4" in r.stdout and "cases      8" in r.stdout
     with open(tmp_path / "o2" / "results.csv", newline="") as fh:
         csv_rows = list(csv.DictReader(fh))
-    assert len(csv_rows) == 8 and sum(x["status"] == "failed" for x in csv_rows) == 7
+    assert len(csv_rows) == 8 and sum(x["status"] == "failed" for x in csv_rows) == 4
     assert all("nan" not in v.lower() for x in csv_rows for v in x.values())
 
 
@@ -314,12 +311,12 @@ def test_diverged_and_crashing_cases(monkeypatch, tmp_path):
     def fake(case, scenario_path=None):
         if case["mu"] > 0.5:
             return {**case, "diverged": True, "reason": f"mu={case['mu']} above the stability bound", "e_rms": None}
-        if case["mu"] < 0:
+        if case["mu"] == 0.05:
             raise ZeroDivisionError("boom")
         return {**case, "diverged": False, "e_rms": 2.0 * case["mu"]}
 
     monkeypatch.setattr(avc.studies.cases, "run_case", fake)
-    spec = {"sweep": {"name": "fx", "kind": "fxlms"}, "grid": {"mu": [0.1, 0.9, -1.0, 0.25]}}
+    spec = {"sweep": {"name": "fx", "kind": "fxlms"}, "grid": {"mu": [0.1, 0.9, 0.05, 0.25]}}
     rec = run_one({"kind": "fxlms", "mu": 0.9})
     assert rec["status"] == "failed" and rec["error"] == "mu=0.9 above the stability bound"
     with ThreadPoolExecutor(2) as pool:                             # in-process, so the monkeypatch holds

@@ -141,8 +141,9 @@ def pool_pids(pool) -> list:
 
 
 def terminate_pool(pool, timeout_s: float = 2.0) -> None:
-    """Stop a local pool now: cancel what is queued, SIGTERM every worker (SIGKILL after
-    ``timeout_s``), without waiting for running cases."""
+    """Stop a local pool now: SIGTERM every worker (SIGKILL after ``timeout_s``), without waiting for
+    running cases; the pending futures end as BrokenProcessPool. (Cancelling them first makes the
+    pool's manager thread fail on them: CPython 3.11 InvalidStateError.)"""
     procs = list((getattr(pool, "_processes", None) or {}).values())
     for p in procs:
         if p.is_alive():
@@ -153,7 +154,7 @@ def terminate_pool(pool, timeout_s: float = 2.0) -> None:
         if p.is_alive():                                     # pragma: no cover - ignored SIGTERM
             p.kill()
             p.join(1.0)
-    pool.shutdown(wait=False, cancel_futures=True)
+    pool.shutdown(wait=False)
 
 
 def start_pool(pool, workers: int) -> float:
@@ -191,12 +192,13 @@ def _iter_local(pool, jobs, scenario_path, owned: bool):
             yield futures[fut], rec
         finished = True
     finally:
-        for fut in futures:
-            fut.cancel()
         if owned and finished:
             pool.shutdown(wait=True, cancel_futures=True)
         elif owned:                                          # interrupted or failed: do not wait for cases
-            terminate_pool(pool)
+            terminate_pool(pool)                             # (its futures end as BrokenProcessPool)
+        else:
+            for fut in futures:
+                fut.cancel()
 
 
 def dask_client(address):

@@ -121,7 +121,11 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
                     it.close()                               # cancel what is left, stop an owned pool
     except KeyboardInterrupt as exc:
         stop = exc if isinstance(exc, SweepInterrupted) else SweepInterrupted(signal.SIGINT)
-        stop.n_done, stop.n_cases, stop.journal = len(records), len(jobs_all), str(out / JOURNAL)
+        try:                                                 # what the journal holds (a signal may land
+            n_done = len(read_journal(out / JOURNAL)[0])     # between its write and `records`)
+        except InputError:                                   # pragma: no cover
+            n_done = len(records)
+        stop.n_done, stop.n_cases, stop.journal = n_done, len(jobs_all), str(out / JOURNAL)
         raise stop from None
     finally:
         bar.close()
