@@ -22,7 +22,7 @@ from avc.studies.cases import run_case
 from avc.sweep import case_id, load_spec, local_pool, read_journal, run_sweep, worker_blas_threads
 from conftest import run_cli
 
-# 8 fxlms cases of 4 s simulated time (about a second each): slow enough to interrupt midway
+# 8 fxlms cases of 20 s simulated time (about half a second of work each): slow enough to interrupt midway
 SLOW = """[sweep]
 name = "slow"
 kind = "fxlms"
@@ -31,7 +31,7 @@ concept = ["c3", "c4"]
 mu_fraction = [0.1, 0.3]
 snr_err_db = [40.0, inf]
 [fixed]
-duration_s = 4.0
+duration_s = 20.0
 seed = 0
 """
 N_SLOW = 8
@@ -149,7 +149,11 @@ def test_kill_9_of_the_parent_leaves_no_worker(slow_spec, tmp_path):
         assert proc.returncode == -signal.SIGKILL
         assert _wait_gone(kids) == []
     finally:
-        os.killpg(proc.pid, signal.SIGKILL) if any(_alive(p) for p in _children(proc.pid)) else None
+        try:                                                        # orphans of a failed test: their group
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
     records, _ = read_journal(out / "cases.jsonl")
     assert 1 <= len(records) < N_SLOW
 
@@ -276,3 +280,29 @@ def test_summary_table_shows_result_columns(tmp_path):
     first = dict(zip(cols, rows[0].split()))
     assert float(first["force_n"]) == pytest.approx(ref["force_n"], rel=1e-4)   # printed to 5 digits
     assert float(first["attenuation_db"]) == pytest.approx(ref["attenuation_db"], rel=1e-4)
+
+
+def test_sigterm_does_not_wait_for_a_running_case(tmp_path):
+    """The paper's 75-DOF rotor (milliseconds) and its shaft elements split 64 times (dense eigh of
+    thousands of DOF: about 40 s on this machine): a SIGTERM once the short case is in the journal
+    ends the sweep without waiting for the long one."""
+    spec = tmp_path / "long.toml"
+    spec.write_text('[sweep]\nname = "long"\n[grid]\n"rotor.element_refinement" = [1, 64]\n'
+                    '[fixed]\nconcept = "c3"\n')
+    out = tmp_path / "o"
+    proc = _start(str(spec), out)
+    try:
+        kids = _wait_for_lines(proc, out / "cases.jsonl")
+        t0 = time.monotonic()
+        os.kill(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        stop_s = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 143, err
+    assert stop_s < STOP_BOUND_S, stop_s
+    assert _wait_gone(kids) == []
+    records, _ = read_journal(out / "cases.jsonl")
+    assert [r["case"]["rotor.element_refinement"] for r in records.values()] == [1]
