@@ -136,7 +136,7 @@ def cmd_concepts(args) -> int:
         from avc.report.plots import study_plots
 
         out = Path(args.out)
-        study_plots(study, out)
+        study_plots(study, out, piezo=scn.piezo)
         atomic_write_text(out / "concepts.csv", _concepts_csv(js))
         atomic_write_json(out / "concepts.json", js)
     if args.json:

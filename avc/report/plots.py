@@ -21,111 +21,178 @@ def _fig():
     return plt
 
 
-def _finish(plt, fig, ax, path, title):
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+def legend_outside(ax, fontsize=8, **kw):
+    """A legend to the right of the axes, so it never covers data (tight_layout makes room)."""
+    return ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
+def _save(plt, fig, path, dpi=120):
     fig.tight_layout()
-    atomic_savefig(fig, path, dpi=120)
+    atomic_savefig(fig, path, dpi=dpi)
     plt.close(fig)
 
 
-def study_plots(study, out_dir) -> list:
-    """Figs. 8, 9, 10, 11 and 13 analogues; returns the written paths."""
-    from avc.studies.frequency import db
+def _band(f):
+    return f"{f[0]:g}-{f[-1]:g} Hz"
 
+
+def _concepts_named(keys):
+    order = ("c1_torque", "c1_force", "c2", "c3", "c4")
+    nums = sorted({c[1] for c in keys if c in order})
+    return "concept " + nums[0] if len(nums) == 1 else "concepts " + ", ".join(nums)
+
+
+def study_figures(study, piezo=None) -> dict:
+    """Figs. 8, 9, 10, 11 and 13 analogues as matplotlib Figures {file name: Figure} (not saved).
+    ``piezo``: the stack's PiezoParams (its v_max_v/2 and stroke_m are drawn on Fig. 11)."""
+    from avc.studies.frequency import TORQUE_CONCEPTS, db
+    from plant.piezo import PiezoParams
+
+    piezo = piezo or PiezoParams()
     plt = _fig()
-    out_dir = Path(out_dir)
     f = study.f_hz
     w = 2 * np.pi * f
-    paths = []
-    var = f"({study.variant}-coordinate variant)" if study.variant == "single" else "(reaction variant)"
+    band = _band(f)
+    te_um = study.te_m * 1e6
+    figs = {}
+    var = f"{study.variant}-coordinate variant" if study.variant == "single" else "reaction variant"
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.semilogy(f, np.abs(study.mesh_force_n), "k", label=f"|F_mesh|, {study.te_m * 1e6:g} um TE")
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.semilogy(f, np.abs(study.mesh_force_n), "k", label=f"|F_mesh|, {te_um:g} um TE (peak)")
     ax.set_xlabel("mesh frequency [Hz]")
-    ax.set_ylabel("dynamic mesh force [N]")
-    p = out_dir / "fig08_mesh_force.png"
-    _finish(plt, fig, ax, p, "Fig. 8 analogue: dynamic mesh force (Eq. 10)")
-    paths.append(p)
+    ax.set_ylabel("dynamic mesh force, peak [N]")
+    ax.set_title(f"Fig. 8 analogue: dynamic mesh force (Eq. 10), gear pair without control, {band}",
+                 fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    legend_outside(ax)
+    figs["fig08_mesh_force.png"] = fig
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(f, db(study.housing_accel_te["baseline"]), "k-.", lw=2, label=f"{study.te_m * 1e6:g} um TE")
+    # Fig. 9: one unit per axis. Torque concepts per unit equivalent force T/R_g (x R_g), like Fig. 10;
+    # the TE response (an acceleration, not a transfer function) on its own axis.
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for c, h in study.h_hr.items():
         col, ls, lab = STYLE[c]
-        ax.plot(f, db(w ** 2 * h), color=col, ls=ls, label=f"unit input, {lab.split(' (')[0]}")
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("housing acceleration [dB re 1 m/s^2 per N or N m]")
-    p = out_dir / "fig09_housing_response.png"
-    _finish(plt, fig, ax, p, f"Fig. 9 analogue: housing response per unit actuation {var}")
-    paths.append(p)
+        scale = study.gear_radius_m if c in TORQUE_CONCEPTS else 1.0
+        ax.plot(f, db(w ** 2 * h * scale), color=col, ls=ls, label=lab)
+    ax.set_ylabel("housing accel. per unit force,\npeak [dB re 1 (m/s^2)/N]", fontsize=9)
+    ax.set_title(f"Fig. 9 analogue: housing response per unit actuation, {_concepts_named(study.h_hr)}, "
+                 f"{band}\n({var}; torques as the equivalent force T/R_g)", fontsize=9)
+    ax2.plot(f, db(study.housing_accel_te["baseline"]), "k-.", lw=2, label=f"{te_um:g} um TE, baseline plant")
+    if "c2" in study.housing_accel_te:
+        ax2.plot(f, db(study.housing_accel_te["c2"]), "C2:", lw=1.2, label=f"{te_um:g} um TE, concept 2 plant")
+    ax2.set_ylabel("housing accel. from TE,\npeak [dB re 1 m/s^2]", fontsize=9)
+    ax2.set_xlabel("mesh frequency [Hz]")
+    ax2.set_title(f"uncontrolled housing acceleration for {te_um:g} um TE, {band}", fontsize=9)
+    for a in (ax, ax2):
+        a.grid(True, which="both", alpha=0.3)
+        legend_outside(a)
+    figs["fig09_housing_response.png"] = fig
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8, 4))
     for c in study.force:
         col, ls, lab = STYLE[c]
         ax.semilogy(f, study.force_n(c), color=col, ls=ls, label=lab)
-    for x in study.crosspoints_hz:
+    for i, x in enumerate(study.crosspoints_hz):
+        y = float(np.interp(x, f, study.force_n("c3")))
         ax.axvline(x, color="grey", lw=0.8)
+        ax.plot([x], [y], "kD", ms=7, mfc="none", mew=1.5, gid="crosspoint",
+                label="3/4 cross-point" if i == 0 else None)
+        ax.annotate(f"{x:.0f} Hz", (x, y), textcoords="offset points", xytext=(6, -14), fontsize=8)
     ax.set_xlabel("mesh frequency [Hz]")
-    ax.set_ylabel("required actuation force [N]")
-    p = out_dir / "fig10_required_force.png"
-    _finish(plt, fig, ax, p, f"Fig. 10 analogue: required force (Eq. 13) {var}")
-    paths.append(p)
+    ax.set_ylabel("required actuation force, peak [N]")
+    ax.set_title(f"Fig. 10 analogue: required force (Eq. 13), {_concepts_named(study.force)}, {band} ({var})",
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    legend_outside(ax)
+    figs["fig10_required_force.png"] = fig
 
     if study.piezo:
-        fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+        fig, axes = plt.subplots(4, 1, figsize=(8, 9.5), sharex=True)
         for c, pz in study.piezo.items():
             col, ls, lab = STYLE[c]
             axes[0].semilogy(f, np.abs(pz.voltage_v), color=col, ls=ls, label=lab)
-            axes[1].semilogy(f, np.abs(pz.current_a) * 1e3, color=col, ls=ls, label=lab)
-            axes[2].semilogy(f, pz.power_va, color=col, ls=ls, label=lab)
-        axes[0].set_ylabel("voltage [V]")
-        axes[1].set_ylabel("current [mA]")
-        axes[2].set_ylabel("apparent power [VA]")
-        axes[2].set_xlabel("mesh frequency [Hz]")
-        for a in axes[:2]:
+            axes[1].semilogy(f, pz.stroke_m * 1e6, color=col, ls=ls, label=lab)
+            axes[2].semilogy(f, np.abs(pz.current_a) * 1e3, color=col, ls=ls, label=lab)
+            axes[3].semilogy(f, pz.power_va, color=col, ls=ls, label=lab)
+        draw_piezo_limits(axes[0], axes[1], piezo)
+        axes[0].set_ylabel("voltage, peak [V]")
+        axes[1].set_ylabel("stroke |x_r|, peak [um]")
+        axes[2].set_ylabel("current, peak [mA]")
+        axes[3].set_ylabel("apparent power\n(peak amplitudes) [VA]")
+        axes[3].set_xlabel("mesh frequency [Hz]")
+        for a in axes:
             a.grid(True, which="both", alpha=0.3)
-            a.legend(fontsize=8)
-        axes[0].set_title("Fig. 11 analogue: piezo drive, corrected Eq. 17", fontsize=10)
-        p = out_dir / "fig11_piezo.png"
-        _finish(plt, fig, axes[2], p, "")
-        paths.append(p)
+        for a in axes[:2]:                     # the lines are the same in every panel; limits on these two
+            legend_outside(a)
+        axes[0].set_title(f"Fig. 11 analogue: piezo drive (corrected Eq. 17), {_concepts_named(study.piezo)}, "
+                          f"{band}", fontsize=10)
+        figs["fig11_piezo.png"] = fig
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(f, study.si_db("c1_force"), "k", label="concepts 1, 3, 4 (baseline plant)")
     if "c2" in study.h_hte:
         ax.plot(f, study.si_db("c2"), "C2-.", label="concept 2 (76-DOF plant)")
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("SI = 20 log10 |H_hTE| [dB re 1 m/m]")
-    p = out_dir / "fig13_sensitivity_index.png"
-    _finish(plt, fig, ax, p, "Fig. 13 analogue: sensitivity index (Eq. 22)")
-    paths.append(p)
+    ax.set_xlabel("mesh frequency [Hz]")
+    ax.set_ylabel("SI = housing acceleration per unit TE,\npeak [dB re 1 (m/s^2)/m]", fontsize=9)
+    ax.set_title(f"Fig. 13 analogue: sensitivity index 20 log10 |H_hTE| (Eq. 22), "
+                 f"{'concepts 1-4' if 'c2' in study.h_hte else 'concepts 1, 3, 4'}, {band}", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    legend_outside(ax)
+    figs["fig13_sensitivity_index.png"] = fig
+    return figs
+
+
+def draw_piezo_limits(ax_v, ax_x, piezo):
+    """The stack's limits: dynamic voltage +-v_max/2 about the bias, and its free stroke."""
+    v = piezo.v_max_v / 2
+    ax_v.axhline(v, color="k", ls="--", lw=1.0, gid="voltage_limit",
+                 label=f"limit +-{v:g} V\n(0-{piezo.v_max_v:g} V range)")
+    if ax_x is not None:
+        ax_x.axhline(piezo.stroke_m * 1e6, color="k", ls="--", lw=1.0, gid="stroke_limit",
+                     label=f"limit {piezo.stroke_m * 1e6:g} um\n(free stroke)")
+
+
+def study_plots(study, out_dir, piezo=None) -> list:
+    """Figs. 8, 9, 10, 11 and 13 analogues as PNGs; returns the written paths."""
+    plt = _fig()
+    paths = []
+    for name, fig in study_figures(study, piezo).items():
+        p = Path(out_dir) / name
+        _save(plt, fig, p)
+        paths.append(p)
     return paths
 
 
-def parametric_plot(rows, out_dir) -> Path:
-    """Fig. 14 analogue: required forces of every parametric case, one panel each."""
+def parametric_figure(rows):
+    """Fig. 14 analogue: required forces of every parametric case, one panel each (a Figure, not saved)."""
     plt = _fig()
     n = len(rows)
-    fig, axes = plt.subplots(n, 1, figsize=(7, 2.6 * n), sharex=True)
+    fig, axes = plt.subplots(n, 1, figsize=(8.5, 2.6 * n), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, row in zip(axes, rows):
         st = row["_study"]
         for c in st.force:
             col, ls, lab = STYLE[c]
             ax.semilogy(st.f_hz, st.force_n(c), color=col, ls=ls, label=lab)
-        for x in st.crosspoints_hz:
+        for i, x in enumerate(st.crosspoints_hz):
             ax.axvline(x, color="grey", lw=0.8)
-        ax.set_ylabel("force [N]")
-        ax.set_title(f"d = {row['shaft_diameter_mm']:g} mm, K_b x {row['bearing_stiffness_scale']:g}", fontsize=9)
+            ax.plot([x], [float(np.interp(x, st.f_hz, st.force_n("c3")))], "kD", ms=6, mfc="none", gid="crosspoint",
+                    label="3/4 cross-point" if i == 0 else None)
+        ax.set_ylabel("force, peak [N]")
+        ax.set_title(f"d = {row['shaft_diameter_mm']:g} mm, K_b x {row['bearing_stiffness_scale']:g}: "
+                     f"{_concepts_named(st.force)}, {_band(st.f_hz)}", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=2)
+        legend_outside(ax, fontsize=7)
     axes[-1].set_xlabel("mesh frequency [Hz]")
-    fig.suptitle("Fig. 14 analogue: parametric study", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle("Fig. 14 analogue: parametric study, required force (Eq. 13)", fontsize=10)
+    return fig
+
+
+def parametric_plot(rows, out_dir) -> Path:
+    """Fig. 14 analogue as fig14_parametric.png in ``out_dir``."""
+    plt = _fig()
     p = Path(out_dir) / "fig14_parametric.png"
-    atomic_savefig(fig, p, dpi=110)
-    plt.close(fig)
+    _save(plt, parametric_figure(rows), p, dpi=110)
     return p
 
 
@@ -143,8 +210,8 @@ def combine_plot(res, path) -> Path:
     ax.semilogy(f, res.sum_force_n, "k-", lw=1.6, label="sum |F_j|, combined")
     ax.semilogy(f, res.best_single_force_n, color="grey", ls="--", lw=1.6, label="best single concept alone")
     ax.set_ylabel("force amplitude, peak [N]")
-    ax.set_title(f"{'+'.join(res.concepts)} cancelling the housing response ({res.te_m * 1e6:g} um TE); "
-                 f"effort: {res.effort}", fontsize=10)
+    ax.set_title(f"{'+'.join(res.concepts)} cancelling the housing response ({res.te_m * 1e6:g} um TE), "
+                 f"{_band(f)}; effort: {res.effort}", fontsize=10)
     if st:
         ax = axes[1, 0]
         for c in st:
