@@ -59,7 +59,7 @@ def summary_csv(cmp: Comparison) -> str:
 def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
     """Write the report folder atomically (a failed run leaves the old folder, or none)."""
     with atomic_dir(out_dir) as tmp:
-        plots = compare_plots(cmp, tmp)
+        plots = compare_plots(cmp, tmp, piezo=scn.piezo)
         atomic_write_json(tmp / "summary.json", summary_json(cmp))
         atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
         atomic_write_text(tmp / "scenario.toml", to_toml(scn))

@@ -7,20 +7,36 @@ from pathlib import Path
 import numpy as np
 
 from avc.io import atomic_savefig
-from avc.report.plots import STYLE, _fig
+from avc.report.plots import STYLE, _band, _fig, draw_piezo_limits, legend_outside
 
 
-def compare_plots(cmp, out_dir) -> list:
+def compare_plots(cmp, out_dir, piezo=None) -> list:
     """Returns [(file name, caption)] of the PNGs written into ``out_dir``."""
+    plt = _fig()
+    made = []
+    for name, caption, fig in compare_figures(cmp, piezo):
+        fig.tight_layout()
+        atomic_savefig(fig, Path(out_dir) / name, dpi=110)
+        plt.close(fig)
+        made.append((name, caption))
+    return made
+
+
+def compare_figures(cmp, piezo=None) -> list:
+    """[(file name, caption, Figure)] of the compare report (not saved). ``piezo``: the stack's
+    PiezoParams (its +-v_max/2 and stroke limits are drawn on the piezo figure)."""
     from scipy.signal import welch
 
+    from plant.piezo import PiezoParams
+
+    piezo = piezo or PiezoParams()
     plt = _fig()
-    out = Path(out_dir)
     mesh = cmp.settings["mesh_hz"]
     concepts = list(dict.fromkeys(r["concept"] for r in cmp.rows if r["concept"] != "absorber"))
     made = []
 
-    fig, axes = plt.subplots(len(mesh), 1, figsize=(7, 2.4 * len(mesh)), sharex=True, squeeze=False)
+    names = ", ".join(sorted({c[1] for c in concepts}))
+    fig, axes = plt.subplots(len(mesh), 1, figsize=(8.5, 2.4 * len(mesh)), sharex=True, squeeze=False)
     for ax, f in zip(axes[:, 0], mesh):
         for c in concepts:
             r = cmp.results[(c, f)]
@@ -28,37 +44,37 @@ def compare_plots(cmp, out_dir) -> list:
             ax.plot(r.lc_t_s, r.lc_db, color=col, ls=ls, label=lab)
             if r.lc_db_uncontrolled is not None:
                 ax.plot(r.lc_t_s, r.lc_db_uncontrolled, color=col, ls=":", lw=0.7)
-        ax.set_ylabel("MSE [dB re 1 (m/s^2)^2]")
-        ax.set_title(f"mesh {f:g} Hz", fontsize=9)
+        ax.set_ylabel("mean square (rms^2)\n[dB re 1 (m/s^2)^2]", fontsize=8)
+        ax.set_title(f"concepts {names}, mesh {f:.4g} Hz", fontsize=9)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7, ncol=2)
+    ax0 = axes[0, 0]
+    ax0.plot([], [], color="grey", ls=":", lw=0.7, label="uncontrolled\n(same sensor noise)")
+    legend_outside(ax0, fontsize=7)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle("Convergence: mean-square measured housing acceleration [dB re 1 (m/s^2)^2]; dotted: "
-                 "uncontrolled with the same sensor noise", fontsize=9)
-    fig.tight_layout()
-    atomic_savefig(fig, out / "convergence.png", dpi=110)
-    plt.close(fig)
-    made.append(("convergence.png", "Convergence of each concept (learning curves)"))
+    fig.suptitle("Convergence: mean-square measured housing acceleration [dB re 1 (m/s^2)^2]", fontsize=9)
+    made.append(("convergence.png", "Convergence of each concept (learning curves)", fig))
 
     band = cmp.band
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = plt.subplots(figsize=(8.5, 4.2))
     for c in concepts:
         col, ls, lab = STYLE[c]
         ax.semilogy(band.f_hz, band.force_n(c), color=col, ls=ls, label=f"{lab}, Eq. 13")
         pts = [(r["mesh_hz"], r["force_n"]) for r in cmp.rows if r["concept"] == c and r.get("converged", True)]
         if pts:
             ax.semilogy(*zip(*pts), "o", color=col, ms=6, mfc="none")
+    ax.plot([], [], "o", color="grey", mfc="none", label="converged FxLMS")
+    for i, x in enumerate(band.crosspoints_hz if {"c3", "c4"} <= set(band.force) else []):
+        ax.axvline(x, color="grey", lw=0.8)
+        ax.plot([x], [float(np.interp(x, band.f_hz, band.force_n("c3")))], "kD", ms=7, mfc="none", mew=1.5,
+                gid="crosspoint", label=f"3/4 cross-point, {x:.0f} Hz" if i == 0 else None)
     ax.set_xlabel("mesh frequency [Hz]")
-    ax.set_ylabel("actuator force [N] (torque as T/R_g)")
-    ax.set_title("Force against frequency (Fig. 10 analogue); circles: converged FxLMS", fontsize=10)
+    ax.set_ylabel("actuator force, peak [N]\n(torque as T/R_g)")
+    ax.set_title(f"Force against frequency (Fig. 10 analogue), concepts {names}, {_band(band.f_hz)}", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    atomic_savefig(fig, out / "force_vs_frequency.png", dpi=110)
-    plt.close(fig)
-    made.append(("force_vs_frequency.png", "Required force: frequency domain (lines) and FxLMS (circles)"))
+    legend_outside(ax, fontsize=7)
+    made.append(("force_vs_frequency.png", "Required force: frequency domain (lines) and FxLMS (circles)", fig))
 
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(8.5, 9.5), sharex=True)
     for c in ("c3", "c4"):
         if c not in band.piezo:
             continue
@@ -66,26 +82,33 @@ def compare_plots(cmp, out_dir) -> list:
         pz = band.piezo[c]
         rows = [r for r in cmp.rows if r["concept"] == c and r["voltage_v"] is not None]
         for ax, fd, key, scale in ((axes[0], np.abs(pz.voltage_v), "voltage_v", 1.0),
-                                   (axes[1], np.abs(pz.current_a) * 1e3, "current_ma", 1.0),
-                                   (axes[2], pz.power_va, "power_va", 1.0)):
+                                   (axes[1], pz.stroke_m * 1e6, "stroke_m", 1e6),
+                                   (axes[2], np.abs(pz.current_a) * 1e3, "current_ma", 1.0),
+                                   (axes[3], pz.power_va, "power_va", 1.0)):
             ax.semilogy(band.f_hz, fd, color=col, ls=ls, label=f"{lab}, Eqs. 15-19")
-            if rows:
-                ax.semilogy([r["mesh_hz"] for r in rows], [r[key] * scale for r in rows], "s", color=col, mfc="none",
-                            label=f"{lab}, time domain (TE moves the stack too)")
-    for ax, lab in zip(axes, ("voltage [V]", "current [mA]", "apparent power [VA]")):
-        ax.set_ylabel(lab)
+            if key == "stroke_m":              # peak |x_r| of the run (not in the table rows)
+                vals = [(r["mesh_hz"], getattr(cmp.results.get((c, r["mesh_hz"])), "stroke_m", None)) for r in rows]
+            else:
+                vals = [(r["mesh_hz"], r.get(key)) for r in rows]
+            pts = [(f, v * scale) for f, v in vals if v is not None]
+            if pts:
+                ax.semilogy(*zip(*pts), "s", color=col, mfc="none",
+                            label=f"{lab}, time domain\n(TE moves the stack too)")
+    draw_piezo_limits(axes[0], axes[1], piezo)
+    for ax, lab in zip(axes, ("voltage, peak [V]", "stroke |x_r|, peak [um]", "current, peak [mA]",
+                              "apparent power\n(peak amplitudes) [VA]")):
+        ax.set_ylabel(lab, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7)
+    for ax in axes[:2]:
+        legend_outside(ax, fontsize=7)
     axes[-1].set_xlabel("mesh frequency [Hz]")
-    axes[0].set_title("Piezo drive (Fig. 11 analogue)", fontsize=10)
-    fig.tight_layout()
-    atomic_savefig(fig, out / "piezo_vs_frequency.png", dpi=110)
-    plt.close(fig)
-    made.append(("piezo_vs_frequency.png", "Piezo voltage, current and power of concepts 3 and 4"))
+    axes[0].set_title(f"Piezo drive (Fig. 11 analogue), concepts 3, 4, {_band(band.f_hz)}", fontsize=10)
+    made.append(("piezo_vs_frequency.png", "Piezo voltage, stroke, current and power of concepts 3 and 4, "
+                 "with the stack's voltage and stroke limits", fig))
 
     fixed = cmp.settings.get("fixed_mesh_hz") or mesh
     f_sp = fixed[min(1, len(fixed) - 1)]
-    fig, axes = plt.subplots(len(concepts), 1, figsize=(7, 2.0 * len(concepts)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(concepts), 1, figsize=(8.5, 2.0 * len(concepts)), sharex=True, squeeze=False)
     for ax, c in zip(axes[:, 0], concepts):
         r = cmp.results[(c, f_sp)]
         n = min(len(r.tail_e), 4096)
@@ -94,20 +117,18 @@ def compare_plots(cmp, out_dir) -> list:
         ax.plot(fq, 10 * np.log10(np.maximum(p0, 1e-300)), color="grey", label="uncontrolled (same sensor noise)")
         ax.plot(fq, 10 * np.log10(np.maximum(p1, 1e-300)), color=STYLE[c][0], label="controlled")
         ax.set_xlim(0, min(4 * f_sp, r.fs_hz / 2))
-        ax.set_ylabel("PSD [dB re 1 (m/s^2)^2/Hz]", fontsize=7)
-        ax.set_title(STYLE[c][2], fontsize=8)
+        ax.set_ylabel("PSD (rms^2/Hz)\n[dB re 1 (m/s^2)^2/Hz]", fontsize=7)
+        ax.set_title(f"{STYLE[c][2]}, mesh {f_sp:.4g} Hz", fontsize=8)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+        legend_outside(ax, fontsize=7)
     axes[-1, 0].set_xlabel("frequency [Hz]")
-    fig.suptitle(f"Measured housing acceleration spectra at mesh {f_sp:g} Hz [dB re 1 (m/s^2)^2/Hz], steady tail",
-                 fontsize=10)
-    fig.tight_layout()
-    atomic_savefig(fig, out / "residual_spectra.png", dpi=110)
-    plt.close(fig)
-    made.append(("residual_spectra.png", f"Residual spectra before and after control at {f_sp:g} Hz"))
+    fig.suptitle(f"Measured housing acceleration spectra at mesh {f_sp:.4g} Hz (PSD, mean square per Hz), "
+                 "steady tail", fontsize=10)
+    made.append(("residual_spectra.png", f"Residual spectra before and after control at {f_sp:g} Hz", fig))
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     names = concepts + ["absorber"]
+    names_n = ", ".join(sorted({c[1] for c in concepts}))
     width = 0.8 / len(names)
     x = np.arange(len(mesh))
     for k, c in enumerate(names):
@@ -117,12 +138,12 @@ def compare_plots(cmp, out_dir) -> list:
         ax.bar(x + (k - len(names) / 2 + 0.5) * width, vals, width, color=col,
                label=STYLE[c][2] if c in STYLE else "passive absorber")
     ax.set_xticks(x, [f"{f:.4g} Hz" for f in mesh])
-    ax.set_ylabel("attenuation at the mesh line [dB]")
-    ax.set_title("Active concepts and the passive absorber", fontsize=10)
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("mesh frequency")
+    ax.set_ylabel("attenuation of the mesh line,\npeak level [dB]")
+    ax.set_title(f"Concepts {names_n} and the passive absorber at {', '.join(f'{f:.4g}' for f in mesh)} Hz",
+                 fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    atomic_savefig(fig, out / "absorber_vs_active.png", dpi=110)
-    plt.close(fig)
-    made.append(("absorber_vs_active.png", "Attenuation: active concepts beside the absorber"))
+    legend_outside(ax, fontsize=7)
+    made.append(("absorber_vs_active.png", "Attenuation: active concepts beside the absorber", fig))
     return made
