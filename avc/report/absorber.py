@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from avc.io import atomic_savefig, atomic_savez
+from avc.report.plots import legend_outside
 from avc.scenario import AbsorberScenario
 from avc.studies.absorber import PAPER_TABLE3
 from plant import absorber as A
@@ -23,6 +24,7 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     paths = []
     t1 = study["t1_end"]
     v = study["v"]
+    f1 = f"absorber on the gear torsional mode, omega1 = {A.omega1_rad_s(p) / (2 * math.pi):.4g} Hz"
     # Fig. 3: undamped exchange at σ = 0
     T = np.linspace(0.0, min(t1, 100.0), 2001)
     a1, a2 = A.slowflow_closed(p, T, 0.0, 0.0, 0.0, model=model)
@@ -30,11 +32,11 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     ax.plot(T, a1, label="a1 (gear torsional mode)")
     ax.plot(T, a2 * math.sqrt(v), "--", label="sqrt(v) a2 (absorber mode)")
     ax.plot(T, np.sqrt(a1 ** 2 + v * a2 ** 2), ":", label="sqrt(a1^2 + v a2^2)")
-    _finish(plt, fig, ax, out / "fig3_exchange.png", f"Fig. 3: undamped 1:1 exchange, sigma = 0 ({model})",
-            "slow time T1 [-]", "modal amplitude [-]")
+    _finish(plt, fig, ax, out / "fig3_exchange.png", f"Fig. 3: undamped 1:1 exchange, sigma = 0 ({model}),\n{f1}",
+            "slow time T1 [-]", "modal amplitude, peak [-]")
     paths.append(out / "fig3_exchange.png")
     # Fig. 6: damping
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4))
     T = np.linspace(0.0, min(t1, 200.0), 2001)
     for x2 in study["decay"]["xi2"]:
         a1p, _ = A.slowflow_closed(p, T, 0.0, p.xi1_slow, x2, model=model)
@@ -43,10 +45,11 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
         axs[1].plot(T, a1s, label=f"xi2 = {x2:g} (xi/eps)")
     for ax, t in zip(axs, ("(i) as printed", "(ii) xi/eps")):
         ax.set_xlabel("slow time T1 [-]")
-        ax.set_ylabel("a1 [-]")
-        ax.set_title(f"Fig. 6 {t}", fontsize=10)
+        ax.set_ylabel("a1, peak [-]")
+        ax.set_title(f"Fig. 6 {t}, sigma = 0", fontsize=10)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        legend_outside(ax, fontsize=7)
+    fig.suptitle(f"Fig. 6: damping ({model}), {f1}", fontsize=10)
     fig.tight_layout()
     atomic_savefig(fig, out / "fig6_damping.png", dpi=120)
     plt.close(fig)
@@ -59,7 +62,7 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     ax.plot(xs, A.decay_rate(p, xs, model, reading="printed") * p.epsilon * A.omega1_rad_s(p),
             label="reading (i) as printed")
     ax.axvline(0.007, color="k", ls=":", label="paper's best xi2 = 0.007")
-    _finish(plt, fig, ax, out / "fig6_decay_rate.png", "decay rate of the slow flow, sigma = 0",
+    _finish(plt, fig, ax, out / "fig6_decay_rate.png", f"decay rate of the slow flow, sigma = 0 ({model}),\n{f1}",
             "absorber damping ratio xi2 [-]", "decay rate [1/s]")
     paths.append(out / "fig6_decay_rate.png")
     # Fig. 7: a1 over slow time for several σ
@@ -68,8 +71,8 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     for s in (-0.4, -0.2, 0.0, 0.2, 0.35):
         a1, _ = A.slowflow_closed(p, T, s, model=model)
         ax.plot(T, a1, lw=0.8, label=f"sigma = {s:g}")
-    _finish(plt, fig, ax, out / "fig7_sigma.png", f"Fig. 7: a1 against detuning ({model})",
-            "slow time T1 [-]", "a1 [-]")
+    _finish(plt, fig, ax, out / "fig7_sigma.png", f"Fig. 7: a1 against detuning ({model}),\n{f1}",
+            "slow time T1 [-]", "a1, peak [-]")
     paths.append(out / "fig7_sigma.png")
     # Fig. 8: Δa1 vs σ with half-power levels
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -81,8 +84,8 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     dmax = max(study["delta_a1"])
     ax.axhline(dmax / 2, color="k", ls=":", lw=0.8, label="max/2")
     ax.axhline(dmax / math.sqrt(2), color="k", ls="--", lw=0.8, label="max/sqrt(2)")
-    _finish(plt, fig, ax, out / "fig8_bandwidth.png", "Fig. 8: energy transfer against detuning",
-            "detuning sigma [-]", "delta a1 [x 1e-5]")
+    _finish(plt, fig, ax, out / "fig8_bandwidth.png", f"Fig. 8: energy transfer against detuning ({model}),\n{f1}",
+            "detuning sigma [-]", "delta a1, peak [x 1e-5]")
     paths.append(out / "fig8_bandwidth.png")
     return paths
 
@@ -101,7 +104,7 @@ def _finish(plt, fig, ax, path, title, xlabel, ylabel):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(ax)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
@@ -121,7 +124,7 @@ def simulate_outputs(result: dict, out_dir) -> list:
             groups.append(r["group"])
     for gi, g in enumerate(groups):
         rows = [r for r in result["rows"] if r["group"] == g]
-        fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        fig, axs = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
         wo = rows[0]["series"]["without"]
         t = series[f"{wo}_tblock_s"]
         axs[0].fill_between(t, series[f"{wo}_delta_min_m"] * 1e6, series[f"{wo}_delta_max_m"] * 1e6,
@@ -132,13 +135,13 @@ def simulate_outputs(result: dict, out_dir) -> list:
             axs[1].plot(series[f"{k}_tblock_s"][: len(series[f"{k}_x_m"]) - 1], series[f"{k}_x_m"][1:] * 1e6,
                         lw=0.5, label=r["label"])
         axs[0].plot(series[f"{wo}_t_s"], series[f"{wo}_amp_m"] * 1e6, "k--", lw=1, label="without: amplitude")
-        axs[0].set_ylabel("LOA deflection delta [um]")
-        axs[1].set_ylabel("absorber x [um] (sampled)")
+        axs[0].set_ylabel("LOA deflection delta [um]:\nrange, and amplitude (peak)", fontsize=9)
+        axs[1].set_ylabel("absorber x [um]\n(instantaneous, sampled)", fontsize=9)
         axs[1].set_xlabel("time t [s]")
-        axs[0].set_title(f"{case} ({result['model']}): {g}", fontsize=9)
+        axs[0].set_title(f"internal-resonance absorber, case {case} ({result['model']}): {g}", fontsize=9)
         for ax in axs:
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7)
+            legend_outside(ax, fontsize=7)
         fig.tight_layout()
         path = out / f"absorber_{case}_{gi}.png"
         atomic_savefig(fig, path, dpi=110)
