@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from avc.cli.common import parse_hz_list
+from avc.cli.progress import Progress, add_quiet_arg
 from avc.scenario import load_absorber_scenario
 from avc.errors import InputError
 from avc.io import atomic_write_json, to_jsonable
@@ -46,6 +47,7 @@ def register(sub) -> None:
     p.add_argument("--t-end", type=float, default=None, dest="t_end",
                    help="shorten the run to this many seconds (checks after it are dropped)")
     p.add_argument("--out", metavar="DIR", default=None, help="write simulate_CASE.json, an npz and the PNGs")
+    add_quiet_arg(p)
     p.set_defaults(func=cmd_simulate)
 
     p = asub.add_parser("rotor", help="the absorber on the driven gear of the FE rotor, beside the active concepts",
@@ -62,6 +64,7 @@ def register(sub) -> None:
                    help="comma-separated mesh frequencies [Hz] (default 150,300,500,800)")
     p.add_argument("--json", action="store_true", help="print the JSON result")
     p.add_argument("--out", metavar="DIR", default=None, help="write absorber_rotor.json")
+    add_quiet_arg(p)
     p.set_defaults(func=cmd_rotor)
 
 
@@ -152,7 +155,8 @@ def cmd_simulate(args) -> int:
         raise InputError(f"unknown case {args.case!r}; expected one of {', '.join(CASES)}")
     model = _model(args, "eq2")
     scn = load_absorber_scenario(args.scenario, args.overrides)
-    res = dict(simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=not args.json))
+    with Progress(f"absorber {args.case}", unit="step", unit_scale=True, quiet=args.quiet) as bar:
+        res = dict(simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=bar if bar.active else None))
     if args.out:
         out = Path(args.out)
         res["files"] = [str(p) for p in simulate_outputs(res, out)]
@@ -195,17 +199,8 @@ def cmd_rotor(args) -> int:
     mesh = parse_hz_list(args.mesh_hz)
     if args.target_mode is not None and args.target_mode not in TARGETS:
         raise InputError(f"--target-mode: unknown target {args.target_mode!r}; allowed: {', '.join(TARGETS)}")
-    bar = None
-    if not args.json:
-        from tqdm import tqdm
-
-        bar = tqdm(total=2 * len(mesh) + 2, desc="absorber on rotor", unit="run", file=sys.stderr, leave=False,
-                   disable=None)
-    try:
-        res = absorber_rotor_study(scn, args.target_mode, mesh, progress=(bar.update if bar else None))
-    finally:
-        if bar:
-            bar.close()
+    with Progress("absorber on rotor", total=2 * len(mesh) + 2, unit="run", quiet=args.quiet) as bar:
+        res = absorber_rotor_study(scn, args.target_mode, mesh, progress=bar if bar.active else None)
     res = to_jsonable(res)
     if args.out:
         atomic_write_json(Path(args.out) / "absorber_rotor.json", res)

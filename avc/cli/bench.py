@@ -31,6 +31,9 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true", help="shorter runs (for a smoke test)")
     p.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(BENCHMARKS)}")
     p.add_argument("--json", action="store_true", help='print {"machine": ..., "results": [...]}')
+    from avc.cli.progress import add_quiet_arg
+
+    add_quiet_arg(p)
     p.set_defaults(func=cmd_bench)
 
 
@@ -58,20 +61,27 @@ def cmd_bench(args) -> int:
     for n in names:
         if n not in BENCHMARKS:
             raise InputError(f"--only: unknown benchmark {n!r}; allowed: {', '.join(BENCHMARKS)}")
+    from avc.cli.progress import Progress
+
     results = []
     t_all = time.perf_counter()
+    bar = Progress("avc bench", total=len(names), unit="benchmark", quiet=args.quiet)
     for n in names:
         spec = importlib.util.find_spec("benchmarks")          # locates the folder, imports nothing
         if spec is None or not spec.origin or not os.path.exists(os.path.join(os.path.dirname(spec.origin),
                                                                                f"{n}.py")):
             sys.stderr.write(f"avc bench: {n} is not available in this installation, skipped\n")
             continue
-        if not args.json:
+        if bar.active:
+            bar(0, label=n)
+        elif not (args.json or args.quiet):
             sys.stderr.write(f"avc bench: running {n} ...\n")
         for row in _run_benchmark(n, spec, args.quick):
             row = dict(row)
             row["benchmark"] = n
             results.append(row)
+        bar(1)
+    bar.close()
     from avc.io import to_jsonable
 
     out = {"machine": machine_info(), "quick": bool(args.quick), "wall_s": time.perf_counter() - t_all,

@@ -2,10 +2,10 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 
 from avc.cli.common import add_scenario_args
+from avc.cli.progress import add_quiet_arg
 
 
 def register(sub) -> None:
@@ -33,6 +33,7 @@ def register(sub) -> None:
                    help="report folder (default avc-report/): summary.json, summary.csv, report.md, PNGs, "
                         "scenario.toml")
     p.add_argument("--json", action="store_true", help="print summary.json instead of the table")
+    add_quiet_arg(p)
     p.set_defaults(func=cmd_compare)
 
 
@@ -47,14 +48,12 @@ def cmd_compare(args) -> int:
     check_settings(mesh, args.duration_s, args.snr_err_db)
     n_pts = len(compare_mesh_hz(scn, mesh, args.absorber_target)[0])
     n_units = 1 + 5 * n_pts + 2 * n_pts + 2
-    from tqdm import tqdm
+    from avc.cli.progress import Progress
 
     t0 = time.perf_counter()
-    with tqdm(total=n_units, desc="avc compare", unit="run", file=sys.stderr, leave=False,
-              disable=None) as bar:
+    with Progress("avc compare", total=n_units, unit="run", quiet=args.quiet) as bar:
         def tick(label):
-            bar.set_postfix_str(label, refresh=False)
-            bar.update()
+            bar(1, label=label)
 
         cmp = run_compare(scn, mesh, args.duration_s, args.snr_err_db, args.seed, args.form, progress=tick,
                           absorber_target=args.absorber_target)

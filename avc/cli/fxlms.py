@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from avc.cli.common import add_scenario_args
+from avc.cli.progress import Progress, add_quiet_arg
 from avc.errors import InputError
 from avc.io import atomic_savefig, atomic_savez, atomic_write_json, to_jsonable
 
@@ -87,6 +88,7 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, default=8,
                    help="noise realisations averaged per SNR (line power mean), >= 1 (default 4)")
     p.add_argument("--out", metavar="DIR", default=None, help="write noise.json and noise.png into DIR (default: none)")
+    add_quiet_arg(p)
     p.set_defaults(func=cmd_noise)
 
 
@@ -244,14 +246,14 @@ def cmd_noise(args) -> int:
         snrs = [float(s) for s in args.snrs_db.split(",") if s.strip()]
     except ValueError:
         raise InputError(f"--snrs-db must be comma-separated numbers, got {args.snrs_db!r}") from None
-    js = noise_sweep(scn, args.concept, args.mesh_hz, snrs, args.duration_s, args.form, args.taps, args.seed,
-                     args.variant, seeds=args.seeds)
+    n_runs = 2 * len(snrs) * max(int(args.seeds), 0)
+    with Progress("avc noise", total=n_runs, unit="run", quiet=args.quiet) as bar:
+        js = noise_sweep(scn, args.concept, args.mesh_hz, snrs, args.duration_s, args.form, args.taps, args.seed,
+                         args.variant, seeds=args.seeds, progress=bar if bar.active else None)
     if args.out:
-        import matplotlib
+        from avc.report.plots import _fig
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
+        plt = _fig()
         d = Path(args.out)
         atomic_write_json(d / "noise.json", js)
         fig = noise_figure(js)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import sys
 
+from avc.cli.progress import bar_enabled
 from avc.errors import InputError
 
 _SHOW_ROWS = 10
@@ -65,7 +66,7 @@ def cmd_sweep(args) -> int:
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(f"sweep-{spec.name}")
     res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
-                    dask_address=args.dask, resume=args.resume, progress=not (args.quiet or args.json))
+                    dask_address=args.dask, resume=args.resume, progress=bar_enabled(args.quiet or args.json))
     if args.json:
         print(json.dumps(to_jsonable({"n_cases": res.n_cases, "n_failed": res.n_failed, "out": str(out),
                                       "wall_s": res.wall_s, "n_resumed": res.n_resumed,

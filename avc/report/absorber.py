@@ -138,7 +138,9 @@ def simulate_outputs(result: dict, out_dir) -> list:
         axs[0].set_ylabel("LOA deflection delta [um]:\nrange, and amplitude (peak)", fontsize=9)
         axs[1].set_ylabel("absorber x [um]\n(instantaneous, sampled)", fontsize=9)
         axs[1].set_xlabel("time t [s]")
-        axs[0].set_title(f"internal-resonance absorber, case {case} ({result['model']}): {g}", fontsize=9)
+        wm = rows[0].get("mesh_freq_rad_s")
+        f_txt = f"mesh {wm / (2 * math.pi):.4g} Hz" if wm else "no mesh forcing (0 Hz)"
+        axs[0].set_title(f"internal-resonance absorber, case {case} ({result['model']}), {f_txt}:\n{g}", fontsize=9)
         for ax in axs:
             ax.grid(True, alpha=0.3)
             legend_outside(ax, fontsize=7)

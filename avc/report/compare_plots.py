@@ -137,9 +137,9 @@ def compare_figures(cmp, piezo=None) -> list:
         col = STYLE[c][0] if c in STYLE else "k"
         ax.bar(x + (k - len(names) / 2 + 0.5) * width, vals, width, color=col,
                label=STYLE[c][2] if c in STYLE else "passive absorber")
-    ax.set_xticks(x, [f"{f:.4g} Hz" for f in mesh])
+    ax.set_xticks(x, [f"{f:.4g}" for f in mesh])
     ax.axhline(0.0, color="k", lw=0.6)
-    ax.set_xlabel("mesh frequency")
+    ax.set_xlabel("mesh frequency [Hz]")
     ax.set_ylabel("attenuation of the mesh line,\npeak level [dB]")
     ax.set_title(f"Concepts {names_n} and the passive absorber at {', '.join(f'{f:.4g}' for f in mesh)} Hz",
                  fontsize=10)

@@ -235,10 +235,11 @@ def case_settings(scn: AbsorberScenario, case: str) -> tuple[float, float]:
 
 
 def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s: float | None = None,
-                  progress: bool = False) -> AbsorberSimulation:
+                  progress=None) -> AbsorberSimulation:
     """Run every reading of a case with and without the absorber; amplitudes (half peak-to-peak of
     delta, µm) at the paper's check times beside the paper's numbers. Returns the JSON-able record plus
-    ``_series`` (arrays for the plots/npz, removed before printing)."""
+    ``_series`` (arrays for the plots/npz, removed before printing). ``progress``: a callback,
+    ``progress(0, total=n_steps)`` once, then ``progress(n)`` after each chunk of n RK4 steps."""
     if case not in CASES:
         raise InputError(f"unknown case {case!r}; expected one of {', '.join(CASES)}")
     _check_model(model)
@@ -255,21 +256,16 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
     npp = scn.get("time", "n_per_period")
     hs = [A.step_size(r["params"], npp, model)[0] for r in runs]
     total = sum(int(math.ceil(t_case / h / 100)) * 100 for h in hs)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=total, unit="step", unit_scale=True, desc=f"absorber {case}", leave=False)
+    progress = progress if callable(progress) else None
+    if progress is not None:
+        progress(0, total=total)
     t0 = time.perf_counter()
     results = []
-    try:
-        for r, h in zip(runs, hs):
-            kw = r["kw"].get("sim", {})
-            res = A.simulate(r["params"], t_case, model=model, locked=r["locked"], y0=r["y0"], h_s=h,
-                             save_every=100, progress=(bar.update if bar is not None else None), **kw)
-            results.append(res)
-    finally:
-        if bar is not None:
-            bar.close()
+    for r, h in zip(runs, hs):
+        kw = r["kw"].get("sim", {})
+        res = A.simulate(r["params"], t_case, model=model, locked=r["locked"], y0=r["y0"], h_s=h,
+                         save_every=100, progress=progress, **kw)
+        results.append(res)
     wall = time.perf_counter() - t0
     # rows: one per (group, with-run), "without" = the locked run of the group
     rows = []

@@ -188,8 +188,10 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 
 @single_threaded
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
-                form: str = "narrowband", taps: int = 32, seed: int = 0, variant=None, seeds: int = 8) -> dict:
+                form: str = "narrowband", taps: int = 32, seed: int = 0, variant=None, seeds: int = 8,
+                progress=None) -> dict:
     """Reference-noise and sensor-noise sweeps at the controlled line (harmonic 1), like with like.
+    ``progress(1, label=...)`` (optional) is called after each of the 2 x len(snrs_db) x seeds runs.
 
     Per SNR the simulated residual is the single-bin DFT power of the PHYSICAL housing acceleration
     over the steady tail (N_w samples, whole mesh periods), averaged over ``seeds`` realisations
@@ -231,6 +233,8 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
             for k in range(int(seeds)):
                 js, r = fxlms_case(scn, concept, mesh_hz, 1, duration_s, form, taps, seed=seed + k,
                                    variant=variant, keep_result=True, **kw)
+                if progress is not None:
+                    progress(1, label=f"{which} {snr:g} dB")
                 div = div or js["diverged"]
                 nw = tail_window(len(r.tail_e), r.fs_hz, mesh_hz)
                 if not js["diverged"]:
