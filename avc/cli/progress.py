@@ -27,14 +27,15 @@ class Progress:
     no-op when :func:`bar_enabled` says no. Use as a context manager; call it to advance."""
 
     def __init__(self, desc: str, total=None, unit: str = "it", quiet: bool = False, stream=None,
-                 unit_scale: bool = False):
+                 unit_scale: bool = False, min_interval_s: float = 0.1):
         self._bar = None
         stream = sys.stderr if stream is None else stream
         if bar_enabled(quiet, stream):
             from tqdm import tqdm
 
             self._bar = tqdm(total=total, desc=desc, unit=unit, unit_scale=unit_scale, file=stream,
-                             leave=False, dynamic_ncols=True, disable=False)
+                             leave=False, dynamic_ncols=True, disable=False,
+                             mininterval=min_interval_s)
 
     @property
     def active(self) -> bool:
