@@ -229,6 +229,16 @@ def test_absorber_figures(monkeypatch, tmp_path):
     check_all(got, who=("absorber",))
 
 
+def test_combine_figure(monkeypatch, scn, tmp_path):
+    import avc.report.plots as rep
+    from avc.studies.combine import combine_study
+
+    got = _capture(monkeypatch, rep)
+    rep.combine_plot(combine_study(scn, "c3+c4", "power"), tmp_path / "combine.png")
+    assert list(got) == ["combine.png"]
+    check_all(got)
+
+
 def test_legend_check_can_fail():
     """The overlap check itself: a legend placed on top of a line is caught."""
     from avc.report.plots import _fig

@@ -210,7 +210,7 @@ def combine_plot(res, path) -> Path:
     ax.semilogy(f, res.sum_force_n, "k-", lw=1.6, label="sum |F_j|, combined")
     ax.semilogy(f, res.best_single_force_n, color="grey", ls="--", lw=1.6, label="best single concept alone")
     ax.set_ylabel("force amplitude, peak [N]")
-    ax.set_title(f"{'+'.join(res.concepts)} cancelling the housing response ({res.te_m * 1e6:g} um TE), "
+    ax.set_title(f"concepts {'+'.join(res.concepts)} cancelling the housing response ({res.te_m * 1e6:g} um TE), "
                  f"{_band(f)}; effort: {res.effort}", fontsize=10)
     if st:
         ax = axes[1, 0]
@@ -220,7 +220,7 @@ def combine_plot(res, path) -> Path:
         ax.semilogy(f, res.sum_power_va, "k-", lw=1.6, label="sum W_j, combined")
         ax.semilogy(f, res.best_single_power_va, color="grey", ls="--", lw=1.6,
                     label="best single stack alone")
-        ax.set_ylabel("apparent power (Eq. 19, peak amplitudes) [VA]")
+        ax.set_ylabel("apparent power (Eq. 19,\npeak amplitudes) [VA]")
     axes[-1, 0].set_xlabel("mesh frequency [Hz]")
     for a in axes[:, 0]:
         a.grid(True, which="both", alpha=0.3)
