@@ -181,9 +181,13 @@ def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, 
         for h in range(len(harm)):
             ev = np.linalg.eigvals(sh[:, :, h].conj().T @ s[:, :, h])
             eigs.append(tuple(complex(x) for x in ev))
-            if np.any(ev.real <= 0):
+            # J > K: Shat^H S has rank K, its J - K zero eigenvalues are the weight directions S does not
+            # see (no forcing reaches them: they neither adapt nor drift); judge the nonzero ones
+            live = ev[np.abs(ev) > 1e-9 * max(float(np.max(np.abs(ev))), 1e-300)]
+            if live.size == 0 or np.any(live.real <= 0):
+                bad = live[np.argmin(live.real)] if live.size else 0j
                 raise StabilityError(f"harmonic {harm[h]:g}: an eigenvalue of Shat^H S has Re <= 0 "
-                                     f"({ev[np.argmin(ev.real)]:.3g}); the multichannel loop diverges at any mu "
+                                     f"({bad:.3g}); the multichannel loop diverges at any mu "
                                      "(the model error is too large)")
     elif np.any(a_max <= 0):
         bad = np.rad2deg(phi[a_max <= 0])
