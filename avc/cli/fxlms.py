@@ -26,6 +26,17 @@ def _float_arg(text):
         raise InputError(f"expected a number, got {text!r}") from None
 
 
+def _leak_arg(text):
+    """'0.1' -> 0.1; '0,0.1' -> [0.0, 0.1] (one per actuator of a combination)."""
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        vals = [float(t) for t in parts]
+    except ValueError:
+        raise InputError(f"--leak: expected a number or comma-separated numbers (one per actuator), "
+                         f"got {text!r}") from None
+    return vals[0] if len(vals) == 1 else vals
+
+
 def register(sub) -> None:
     p = sub.add_parser("fxlms", help="FxLMS closed loop on a concept's rotor plant (time domain, numba)",
                        description="Sample-by-sample FxLMS on the discrete modal rotor plant. The actuator "
@@ -48,8 +59,13 @@ def register(sub) -> None:
                         "with --normalized] (default: 0.3 x the computed stability bound)")
     p.add_argument("--normalized", action="store_true",
                    help="normalised step mu/(eps + |r_hat|^2) (default off)")
-    p.add_argument("--leak", type=_float_arg, default=0.0, help="leakage beta >= 0 [1/mu units: the weights shrink by (1 - mu beta) "
-                                                                          "per sample] (default 0)")
+    p.add_argument("--leak", type=_leak_arg, default=0.0,
+                   help="leakage beta >= 0 [1/mu units: the weights shrink by (1 - mu beta) per sample]; for a "
+                        "combination one value for all actuators or comma-separated, one per actuator in the "
+                        "order of --concept (e.g. 0,0.1: an effort weight per actuator) (default 0)")
+    p.add_argument("--sensors", default="housing",
+                   help="comma-separated error sensors: housing first, then rotor DOF names whose acceleration "
+                        "is a further error signal, e.g. housing,dvn4.uz (K > 1) (default housing)")
     p.add_argument("--model", default="exact",
                    help="secondary-path model: exact, identified or online (default exact)")
     p.add_argument("--model-phase-error-deg", type=_float_arg, default=0.0,
@@ -160,7 +176,8 @@ def cmd_fxlms(args) -> int:
                        args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,
                        args.snr_ref_db, args.snr_err_db, args.seed, args.variant, keep_result=True,
                        force_limit_n=args.force_limit_n, voltage_limit_v=args.voltage_limit,
-                       mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check)
+                       mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
+                       sensors=tuple(x.strip() for x in str(args.sensors).split(",")))
     if args.out:
         _write_out(args.out, js, r)
     if args.json:
@@ -181,16 +198,61 @@ def cmd_fxlms(args) -> int:
                      else f"{js['residual_floor']} floor predicted at {fl:.1f} dB" if fl is not None
                      else f"{js['residual_floor']}")
             line = (f"  h{k}: {js['uncontrolled_db'][i]:7.1f} -> {js['residual_db'][i]:7.1f} dB re 1 m/s^2 "
-                    f"(attenuation {js['attenuation_db'][i]:.1f} dB, {floor}), force {js['force_n'][i]:.4g} N")
+                    f"(attenuation {js['attenuation_db'][i]:.1f} dB, {floor})")
+            if "actuators" not in js:
+                line += f", force {js['force_n'][i]:.4g} N"
             if js["voltage_v"] is not None:
                 line += (f", V {js['voltage_v'][i]:.4g} V (paper's x_r=H_rr F_r: {js['voltage_fd_v'][i]:.4g} V), "
                          f"I {js['current_a'][i]:.4g} A, {js['power_va'][i]:.4g} VA")
+            print(line)
+        for line in multichannel_lines(js):
             print(line)
         why = [f"{k} limit bit" for k in js["saturation"]]
         if "piezo_verdict" in js:
             why.append(f"piezo: {js['piezo_verdict']}")
         print(f"  within limits: {js['within_limits']}" + (f" ({'; '.join(why)})" if why else ""))
     return 0
+
+
+def multichannel_lines(js) -> list:
+    """The text summary of a combination (``actuators`` in the JSON) and of further sensors: per actuator
+    and harmonic the force, stack voltage, current and apparent power; the totals; per sensor the levels."""
+    lines = []
+    h = js["harmonics"]
+    for s in js.get("sensors", [])[1:]:
+        for i, k in enumerate(h):
+            res = s["residual_db"][i]
+            lines.append(f"  sensor {s['sensor']} h{k}: {s['uncontrolled_db'][i]:7.1f} -> "
+                         + ("diverged" if res is None else f"{res:7.1f} dB re 1 m/s^2 (attenuation "
+                                                           f"{s['attenuation_db'][i]:.1f} dB)"))
+    if "actuators" not in js:
+        return lines
+    if js.get("model_eigs"):
+        ev = "; ".join(f"h{k}: " + ", ".join(f"{e['re']:.3g}{e['im']:+.3g}j" for e in es)
+                       for k, es in zip(h, js["model_eigs"]))
+        lines.append(f"  eigenvalues of Shat^H S (all nonzero ones need Re > 0): {ev}")
+    if js["diverged"]:
+        return lines
+    for a in js["actuators"]:
+        unit = "N (torque / R_g)" if a["force_reported_as"] != "force" else "N"
+        lines.append(f"  actuator {a['concept']} (leak {a['leak']:.3g}), stroke {a['stroke_m'] * 1e6:.3g} um:")
+        for i, k in enumerate(h):
+            line = f"    h{k}: force {a['force_n'][i]:.4g} {unit}"
+            if a["voltage_v"] is not None:
+                line += (f", V {a['voltage_v'][i]:.4g} V, I {a['current_a'][i] * 1e3:.4g} mA, "
+                         f"W {a['power_va'][i]:.4g} VA")
+            else:
+                line += ", no stack modelled (ideal actuator)"
+            lines.append(line)
+        if a.get("piezo_verdict"):
+            lines.append(f"    piezo: {a['piezo_verdict']}")
+    t = js["totals"]
+    for i, k in enumerate(h):
+        line = f"  totals h{k}: sum |F_j| {t['force_n'][i]:.4g} N"
+        if any(a["power_va"] is not None for a in js["actuators"]):
+            line += f", sum W_j {t['power_va'][i]:.4g} VA (stacks)"
+        lines.append(line)
+    return lines
 
 
 def cmd_noise(args) -> int:
