@@ -28,7 +28,7 @@ def test_report_folder_and_table(report):
     md = (out / "report.md").read_text()
     for png in ("convergence.png", "force_vs_frequency.png", "absorber_vs_active.png"):
         assert f"]({png})" in md
-    assert len((out / "summary.csv").read_text().splitlines()) == 19
+    assert len((out / "summary.csv").read_text().splitlines()) == 19 + 2 * 3   # + the pairs c3+c4, c1_force+c4
     assert "verdicts:" in r.stdout and "lowest force" in r.stdout and "4 shaft" in r.stdout
 
 

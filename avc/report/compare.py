@@ -15,7 +15,7 @@ from avc.studies.compare import SHORT, Comparison
 COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
            "force_n", "force_fd_n",
            "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "residual_floor_db", "above_floor_db",
-           "at_floor", "on_absorber_tuning", "within_limits", "why")
+           "at_floor", "on_absorber_tuning", "within_limits", "why", "power_fd_va", "power_min_fd_va", "split")
 
 
 def _fmt(v, spec):
@@ -39,6 +39,45 @@ def table_lines(cmp: Comparison) -> list:
                      f"{_fmt(r['residual_db'], '10.1f')} {_fmt(r['force_n'], '10.3g')} {_fmt(r['voltage_v'], '8.3g')} "
                      f"{_fmt(r['current_ma'], '8.3g')} {_fmt(r['power_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')} "
                      f"{_fmt(r.get('above_floor_db'), '6.1f')}  {lim}")
+    if cmp.pairs:
+        lines += pair_table_lines(cmp)
+    return lines
+
+
+def split_text(r) -> str:
+    """'c3 0.137 N 0.189 VA; c4 0.750 N 20.7 VA' (time domain; '-' for a diverged run)."""
+    out = []
+    for a in r["actuators"]:
+        t = f"{a['concept']} {_fmt(a['force_n'], '.3g')} N"
+        if a["power_va"] is not None:
+            t += f" {a['power_va']:.3g} VA"
+        out.append(t)
+    return "; ".join(out)
+
+
+def pair_table_lines(cmp: Comparison) -> list:
+    """The combinations: sums over the actuators (time domain) beside the frequency-domain min-norm
+    forces (FD) and the least-power split (W min FD), then each actuator's share."""
+    lines = ["", "pairs (one multichannel FxLMS, housing sensor): force = sum_j |F_j|, W = sum_j W_j of the stacks; "
+             "FD = frequency-domain min-norm forces, W min = least-power split (Eq. 19)",
+             f"{'pair':<11} {'f [Hz]':>6} {'atten [dB]':>10} {'resid [dB]':>10} {'force [N]':>10} {'FD [N]':>8} "
+             f"{'W [VA]':>9} {'FD [VA]':>9} {'Wmin [VA]':>9} {'conv [s]':>8}  limits"]
+    for r in cmp.pairs:
+        lim = "yes" if r["within_limits"] else "no: " + r["why"]
+        if r["within_limits"] and not r["converged"]:
+            lim += "; not converged: " + str(r["not_converged_why"])
+        lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.1f} {_fmt(r['attenuation_db'], '10.1f')} "
+                     f"{_fmt(r['residual_db'], '10.1f')} {_fmt(r['force_n'], '10.3g')} {_fmt(r['force_fd_n'], '8.3g')} "
+                     f"{_fmt(r['power_va'], '9.3g')} {_fmt(r['power_fd_va'], '9.3g')} "
+                     f"{_fmt(r['power_min_fd_va'], '9.3g')} {_fmt(r['converged_s'], '8.3f')}  {lim}")
+        for a in r["actuators"]:
+            t = f"    {SHORT[a['concept']]:<9} F {_fmt(a['force_n'], '.3g')} N (FD {a['force_fd_n']:.3g} N)"
+            if a["voltage_v"] is not None:
+                t += (f", V {a['voltage_v']:.3g} V, I {a['current_ma']:.3g} mA, W {a['power_va']:.3g} VA "
+                      f"(FD {_fmt(a['power_fd_va'], '.3g')} VA)")
+            elif a["power_fd_va"] is None:
+                t += ", ideal actuator (no stack modelled)"
+            lines.append(t)
     return lines
 
 
@@ -52,6 +91,9 @@ def summary_csv(cmp: Comparison) -> str:
     w = csv.writer(buf)
     w.writerow(COLUMNS)
     for r in to_jsonable(cmp.rows):
+        w.writerow(["" if r.get(c) is None else r[c] for c in COLUMNS])
+    for r in to_jsonable(cmp.pairs):   # the combinations: force_n, power_va are sums over the actuators
+        r = dict(r, split=split_text(r))
         w.writerow(["" if r.get(c) is None else r[c] for c in COLUMNS])
     return buf.getvalue()
 
@@ -89,6 +131,18 @@ def report_md(cmp: Comparison, plots: list, command: str) -> str:
                      f"{_fmt(r['voltage_v'], '.4g')} | {_fmt(r['voltage_fd_v'], '.4g')} | {_fmt(r['current_ma'], '.3g')} | "
                      f"{_fmt(r['power_va'], '.3g')} | {_fmt(r['converged_s'], '.3f')} | "
                      f"{_fmt(r.get('above_floor_db'), '.1f')} | {lim} |")
+    if cmp.pairs:
+        lines += ["", "## Pairs (two actuators, one multichannel FxLMS)", "",
+                  "Force = sum of |F_j|, W = sum of the stacks' W_j (time domain); FD = the frequency-domain "
+                  "minimum-norm forces (and their stack power); W min = the least-power split (Eq. 19).", "",
+                  "| pair | f [Hz] | attenuation [dB] | force [N] | force, FD [N] | W [VA] | W, FD [VA] | W min, FD [VA] | "
+                  "split (time domain) | converged [s] | within limits |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in cmp.pairs:
+            lines.append(f"| {SHORT[r['concept']]} | {r['mesh_hz']:g} | {_fmt(r['attenuation_db'], '.1f')} | "
+                         f"{_fmt(r['force_n'], '.4g')} | {_fmt(r['force_fd_n'], '.4g')} | {_fmt(r['power_va'], '.3g')} | "
+                         f"{_fmt(r['power_fd_va'], '.3g')} | {_fmt(r['power_min_fd_va'], '.3g')} | {split_text(r)} | "
+                         f"{_fmt(r['converged_s'], '.3f')} | {'yes' if r['within_limits'] else 'no'} |")
     lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
               "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
               "included in the change); against the same mass locked it is "

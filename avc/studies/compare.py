@@ -21,13 +21,17 @@ from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
 SHORT = {"c1_torque": "1 torque", "c1_force": "1 force", "c2": "2 coupling", "c3": "3 bearing",
-         "c4": "4 shaft", "absorber": "absorber"}
+         "c4": "4 shaft", "absorber": "absorber", "c3+c4": "3+4", "c1_force+c4": "1 force+4"}
+PAIRS = ("c3+c4", "c1_force+c4")     # two actuators at once: one multichannel FxLMS on the housing sensor
 
 
 @dataclass(frozen=True, eq=False)
 class Comparison:
     """What :func:`run_compare` returns: the run's settings, one row per (concept, mesh frequency), the
     verdicts, the band study, the absorber study and the closed-loop results behind the active rows.
+    ``pairs``: one row per (combination, mesh frequency), two actuators driven by one multichannel
+    FxLMS (force_n and power_va the sums over the actuators, ``actuators`` the split, ``*_fd`` the
+    frequency-domain minimum-norm forces beside); ``pair_results`` their closed-loop results.
     The files and plots are made from it by :mod:`avc.report.compare`."""
 
     settings: dict
@@ -36,11 +40,14 @@ class Comparison:
     band: object                      # avc.studies.frequency.ConceptStudy
     absorber: dict
     results: dict = field(default_factory=dict)   # (concept, mesh_hz) -> ClosedLoopResult
+    pairs: list = field(default_factory=list)
+    pair_results: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The JSON-ready summary (what summary.json holds): settings, rows, verdicts, the band's
         cross-point and the absorber study without its per-point list."""
-        return to_jsonable({"settings": self.settings, "rows": self.rows, "verdicts": self.verdicts,
+        return to_jsonable({"settings": self.settings, "rows": self.rows, "pairs": self.pairs,
+                            "verdicts": self.verdicts,
                             "crosspoint_hz": self.band.crosspoint_hz,
                             "absorber": {k: v for k, v in self.absorber.items() if k != "points"}})
 
@@ -91,11 +98,13 @@ def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
 
 def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
                 seed: int = 0, form: str = "narrowband", progress=None,
-                absorber_target: str = DEFAULT_ABSORBER_TARGET) -> Comparison:
+                absorber_target: str = DEFAULT_ABSORBER_TARGET, pairs=PAIRS) -> Comparison:
     """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
     ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
-    that mode joins ``mesh_hz`` (all concepts run there too)."""
+    that mode joins ``mesh_hz`` (all concepts run there too). ``pairs``: the combinations run at every
+    mesh frequency (default c3+c4 and c1_force+c4; () for none)."""
     from avc.studies.absorber_rotor import absorber_rotor_study
+    from avc.studies.combine import combine_study
     from avc.studies.fxlms import fxlms_case
     from avc.studies.frequency import concept_study, study_on_grid
 
@@ -114,6 +123,20 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
             rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[i])))
             rows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
             tick(f"FxLMS {c} at {f:g} Hz")
+    prows, presults = [], {}
+    for pair in pairs:
+        fd_min = combine_study(scn, pair, "force", f_hz=np.asarray(mesh_hz, dtype=float))
+        fd_pow = (combine_study(scn, pair, "power", f_hz=np.asarray(mesh_hz, dtype=float))
+                  if any(c in ("c3", "c4") for c in pair.split("+")) else None)
+        for i, f in enumerate(mesh_hz):
+            js, r = fxlms_case(scn, pair, f, duration_s=duration_s, snr_err_db=snr_err_db, seed=seed, form=form,
+                               keep_result=True)
+            presults[(pair, f)] = r
+            prows.append(_pair_row(pair, f, js, fd_min, fd_pow, i))
+            prows[-1]["single_fd"] = {"force_n": {c: float(at_mesh.force_n(c)[i]) for c in CONCEPTS},
+                                      "power_va": {c: float(at_mesh.piezo[c].power_va[i]) for c in at_mesh.piezo}}
+            prows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
+            tick(f"FxLMS {pair} at {f:g} Hz")
     ab = absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: tick("absorber"))
     bare_db = 20 * np.log10(np.abs(at_mesh.housing_accel_te["baseline"]))
     for p, bare in zip(ab["points"], bare_db):
@@ -134,8 +157,9 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                 "absorber_target_f_hz": ab["target_f_hz"], "absorber_point_hz": f_target,
                 "fixed_mesh_hz": [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})],
                 "at_floor_db": AT_FLOOR_DB}
-    cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results)
-    return replace(cmp, verdicts=verdicts(cmp))
+    cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results,
+                     pairs=prows, pair_results=presults)
+    return replace(cmp, verdicts=verdicts(cmp) + pair_verdicts(cmp))
 
 
 def _active_row(c, f, js, force_fd):
@@ -261,4 +285,99 @@ def verdicts(cmp: Comparison) -> list:
         ratio = max(20 * np.log10(r["voltage_v"] / r["voltage_fd_v"]) for r in td)
         out.append(f"piezo voltage from the time histories is up to {ratio:.0f} dB above the paper's Eq. 16 figure: "
                    "the TE itself moves the actuator coordinate, which Eq. 16 leaves out")
+    return out
+
+
+def _pair_row(pair, f, js, fd_min, fd_pow, i):
+    """One combination at one mesh frequency: the sums over its actuators (force_n = sum_j |F_j|, power_va
+    = sum_j W_j of its stacks, from the time histories), the split, and the frequency-domain min-norm
+    forces (``force_fd_n``, their stack power ``power_fd_va``) and least-power split (``power_min_fd_va``)."""
+    ok = not js["diverged"]
+    acts = []
+    for j, a in enumerate(js["actuators"]):
+        c = a["concept"]
+        st = fd_min.stacks.get(c)
+        acts.append({"concept": c, "force_n": a["force_n"][0] if ok else None,
+                     "force_fd_n": float(abs(fd_min.force_n[i, j])),
+                     "voltage_v": a["voltage_v"][0] if a["voltage_v"] else None,
+                     "current_ma": a["current_a"][0] * 1e3 if a["current_a"] else None,
+                     "power_va": a["power_va"][0] if a["power_va"] else None,
+                     "power_fd_va": float(st["power_va"][i]) if st is not None else None})
+    has_stack = bool(fd_min.stacks)
+    fl = js["residual_floor_db"][0] if js.get("residual_floor_db") else None
+    res = js["residual_db"][0]
+    above = None if (fl is None or res is None) else res - fl
+    why = js["verdict"]
+    if js["saturated"]:
+        why += "; saturated"
+    if any(c not in ("c3", "c4") for c in pair.split("+")):
+        why += "; " + ", ".join(c for c in pair.split("+") if c not in ("c3", "c4")) + " ideal (no stack modelled)"
+    return {"concept": pair, "mesh_hz": f, "attenuation_db": js["attenuation_db"][0],
+            "residual_floor_db": fl, "above_floor_db": above,
+            "at_floor": None if above is None else bool(above <= AT_FLOOR_DB),
+            "converged": js["converged_s"] is not None, "not_converged_why": js["not_converged_why"][0],
+            "on_absorber_tuning": False, "residual_db": res, "uncontrolled_db": js["uncontrolled_db"][0],
+            "force_n": js["totals"]["force_n"][0] if ok else None, "force_fd_n": float(fd_min.sum_force_n[i]),
+            "voltage_v": None, "voltage_fd_v": None, "current_ma": None,
+            "power_va": js["totals"]["power_va"][0] if ok and has_stack else None,
+            "power_fd_va": float(fd_min.sum_power_va[i]) if has_stack else None,
+            "power_min_fd_va": float(fd_pow.sum_power_va[i]) if fd_pow is not None else None,
+            "converged_s": js["converged_s"], "within_limits": bool(js["within_limits"]), "why": why,
+            "actuators": acts}
+
+
+def _db(x, ref, power=False):
+    return (10 if power else 20) * math.log10(x / ref)
+
+
+def pair_verdicts(cmp: Comparison) -> list:
+    """Per combination and mesh frequency: does it beat the best single concept on force (sum_j |F_j|
+    against the least single force) and on piezo power (sum_j W_j against the least single stack power),
+    by how much (dB, negative = the pair needs less), from the time-domain runs, with the frequency-
+    domain figures beside (min-norm forces; the least-power split)."""
+    out = []
+    singles = [r for r in cmp.rows if r["concept"] != "absorber" and r["within_limits"] and r["converged"]]
+    for p in cmp.pairs:
+        f = p["mesh_hz"]
+        name = f"{SHORT[p['concept']]} pair at {f:.4g} Hz"
+        if p["force_n"] is None:
+            out.append(f"{name}: not counted ({_state(p)})")
+            continue
+        here = [r for r in singles if r["mesh_hz"] == f]
+        if not here:
+            out.append(f"{name}: no single concept converged within its limits to compare with")
+            continue
+        counted = p["converged"] and p["within_limits"]
+        lo = min(here, key=lambda r: r["force_n"])
+        d = _db(p["force_n"], lo["force_n"])
+        d_fd = _db(p["force_fd_n"], lo["force_fd_n"])
+        split = ", ".join(f"{SHORT[a['concept']]} {a['force_n']:.3g} N" for a in p["actuators"])
+        s = (f"{name}: force sum {p['force_n']:.3g} N ({split}), {d:+.1f} dB against the best single concept "
+             f"{SHORT[lo['concept']]} ({lo['force_n']:.3g} N): {'beats it' if d < -0.01 else 'does not beat it'} "
+             f"(frequency domain, min-norm: {p['force_fd_n']:.3g} N, {d_fd:+.1f} dB)")
+        stacks = [r for r in here if r["power_va"] is not None]
+        if p["power_va"] is not None and stacks:
+            pw = min(stacks, key=lambda r: r["power_va"])
+            dp = _db(p["power_va"], pw["power_va"], power=True)
+            s += (f"; piezo power {p['power_va']:.3g} VA, {dp:+.1f} dB against the best single stack "
+                  f"{SHORT[pw['concept']]} ({pw['power_va']:.3g} VA): {'beats it' if dp < -0.01 else 'does not beat it'}")
+            fd_alone = p.get("single_fd", {}).get("power_va", {}).get(pw["concept"])
+            if fd_alone is not None and p["power_fd_va"] is not None:
+                s += (f" (frequency domain, Eq. 19 against {fd_alone:.3g} VA: min-norm split {p['power_fd_va']:.3g} VA, "
+                      f"{_db(p['power_fd_va'], fd_alone, True):+.1f} dB")
+                if p["power_min_fd_va"] is not None:
+                    s += (f"; least-power split {p['power_min_fd_va']:.3g} VA, "
+                          f"{_db(p['power_min_fd_va'], fd_alone, True):+.1f} dB")
+                s += ")"
+            ideal = [c for c in p["concept"].split("+") if c not in ("c3", "c4")]
+            if ideal:
+                s += f"; {', '.join(SHORT[c] for c in ideal)} has no stack model: its power is not counted"
+        if not counted:
+            s += f"; not counted ({_state(p)}{'' if p['within_limits'] else '; outside its limits'})"
+        out.append(s)
+    if cmp.pairs:
+        out.append("with one housing sensor a pair can never need a smaller force sum than the best single concept "
+                   "(|y| <= sum_j |H_j||F_j| <= max_j |H_j| sum_j |F_j|); the time-domain loop without leakage "
+                   "converges to the minimum-norm split, not the least-power one (leakage per actuator, "
+                   "--leak a,b, moves it there)")
     return out
