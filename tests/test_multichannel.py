@@ -161,3 +161,26 @@ def test_two_channel_pass_with_a_silent_actuator_equals_the_single_channel_pass(
     assert err <= 1e-12 * scale, err / scale
     assert np.max(np.abs(np.asarray(r2.weights)[0])) < 1e-100
     np.testing.assert_allclose(np.asarray(r2.weights)[1], np.asarray(r1.weights)[0], rtol=1e-12, atol=1e-15)
+
+
+def test_runup_three_harmonics_multichannel_exact_te():
+    """c3+c4, 250 -> 350 Hz in 4 s, H = 3 (TE 10, 5, 2 um), exact model tracking the instantaneous
+    frequency: it runs, stays finite, and every line is attenuated at the end of the ramp. One mu for
+    all lines: |S_h|^2 at h2, h3 is 27-29x below h1 (2.06e-3, 7.7e-5, 7.2e-5 at 350/700/1050 Hz), so
+    h2 and h3 adapt that much slower and still lag the ramp (measured: 49.2, 33.9, 6.3 dB; the
+    single-channel c4 run-up in 2 s: 41.4, 3.3, -0.7 dB)."""
+    scn3 = load_scenario(None, ["time.te_harmonics_m=[1e-5, 5e-6, 2e-6]", "time.te_phases_deg=[0, 30, 60]"])
+    js, r = fxlms_case(scn3, "c3+c4", 250.0, harmonics=3, duration_s=4.0, mesh_hz_end=350.0, snr_err_db=INF,
+                       keep_result=True)
+    assert js["model_tracking"] == "instantaneous" and js["harmonics"] == [1, 2, 3]
+    assert not js["diverged"]
+    for a in (r.e_dec, r.f_dec, r.weights, r.tail_e):
+        assert np.all(np.isfinite(np.asarray(a)))
+    att = np.array(js["attenuation_db"])
+    assert np.all(att > np.array([40.0, 25.0, 3.0])), att
+    # the loop's forces stay bounded: each within 3x the constant-speed min-norm force sum at 350 Hz
+    for h, te in enumerate(scn3.time.te_harmonics_m):
+        fd = combine_study(scn3, "c3+c4", "force", f_hz=np.array([(h + 1) * 350.0])).sum_force_n[0]
+        fd *= te / scn3.time.te_harmonics_m[0]     # combine_study: the first TE harmonic's amplitude
+        assert js["totals"]["force_n"][h] < 3 * fd
+    assert len(js["actuators"]) == 2 and all(len(a["force_n"]) == 3 for a in js["actuators"])
