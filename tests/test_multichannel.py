@@ -43,6 +43,7 @@ def _forces(js):
 
 @pytest.mark.parametrize("f_hz", [300.0, 500.0, 800.0])
 def test_one_sensor_converges_to_the_minimum_norm_forces(scn, f_hz):
+    assert scn.excitation.te_amplitude_m == scn.time.te_harmonics_m[0]   # the same TE on both sides
     js = fxlms_case(scn, "c3+c4", f_hz, snr_err_db=INF)
     assert not js["diverged"] and js["converged_s"] is not None
     F = _forces(js)
@@ -181,6 +182,6 @@ def test_runup_three_harmonics_multichannel_exact_te():
     # the loop's forces stay bounded: each within 3x the constant-speed min-norm force sum at 350 Hz
     for h, te in enumerate(scn3.time.te_harmonics_m):
         fd = combine_study(scn3, "c3+c4", "force", f_hz=np.array([(h + 1) * 350.0])).sum_force_n[0]
-        fd *= te / scn3.time.te_harmonics_m[0]     # combine_study: the first TE harmonic's amplitude
+        fd *= te / scn3.excitation.te_amplitude_m   # combine_study prices excitation.te_amplitude_m of TE
         assert js["totals"]["force_n"][h] < 3 * fd
     assert len(js["actuators"]) == 2 and all(len(a["force_n"]) == 3 for a in js["actuators"])
