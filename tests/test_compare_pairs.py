@@ -40,7 +40,7 @@ def test_pair_rows_and_the_frequency_domain(cmp):
 def test_pair_verdicts_state_the_db(cmp):
     singles = [r for r in cmp.rows if r["concept"] != "absorber" and r["within_limits"] and r["converged"]]
     for p in cmp.pairs:
-        v = [s for s in cmp.verdicts if s.startswith(f"{SHORT[p['concept']]} pair at {p['mesh_hz']:.4g} Hz")]
+        v = [s for s in cmp.pair_verdicts if s.startswith(f"{SHORT[p['concept']]} pair at {p['mesh_hz']:.4g} Hz")]
         assert len(v) == 1, v
         if not p["converged"]:
             assert "not counted" in v[0]

@@ -78,6 +78,8 @@ def pair_table_lines(cmp: Comparison) -> list:
             elif a["power_fd_va"] is None:
                 t += ", ideal actuator (no stack modelled)"
             lines.append(t)
+    if cmp.pair_verdicts:
+        lines += ["", "pair verdicts:"] + [f"  - {v}" for v in cmp.pair_verdicts]
     return lines
 
 
@@ -143,6 +145,7 @@ def report_md(cmp: Comparison, plots: list, command: str) -> str:
                          f"{_fmt(r['force_n'], '.4g')} | {_fmt(r['force_fd_n'], '.4g')} | {_fmt(r['power_va'], '.3g')} | "
                          f"{_fmt(r['power_fd_va'], '.3g')} | {_fmt(r['power_min_fd_va'], '.3g')} | {split_text(r)} | "
                          f"{_fmt(r['converged_s'], '.3f')} | {'yes' if r['within_limits'] else 'no'} |")
+        lines += [""] + [f"* {v}" for v in cmp.pair_verdicts]
     lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
               "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
               "included in the change); against the same mass locked it is "

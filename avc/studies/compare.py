@@ -31,7 +31,8 @@ class Comparison:
     verdicts, the band study, the absorber study and the closed-loop results behind the active rows.
     ``pairs``: one row per (combination, mesh frequency), two actuators driven by one multichannel
     FxLMS (force_n and power_va the sums over the actuators, ``actuators`` the split, ``*_fd`` the
-    frequency-domain minimum-norm forces beside); ``pair_results`` their closed-loop results.
+    frequency-domain minimum-norm forces beside); ``pair_verdicts``: does a pair beat the best single
+    concept on force and on piezo power, by how much; ``pair_results`` their closed-loop results.
     The files and plots are made from it by :mod:`avc.report.compare`."""
 
     settings: dict
@@ -42,12 +43,13 @@ class Comparison:
     results: dict = field(default_factory=dict)   # (concept, mesh_hz) -> ClosedLoopResult
     pairs: list = field(default_factory=list)
     pair_results: dict = field(default_factory=dict)
+    pair_verdicts: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """The JSON-ready summary (what summary.json holds): settings, rows, verdicts, the band's
         cross-point and the absorber study without its per-point list."""
-        return to_jsonable({"settings": self.settings, "rows": self.rows, "pairs": self.pairs,
-                            "verdicts": self.verdicts,
+        return to_jsonable({"settings": self.settings, "rows": self.rows, "verdicts": self.verdicts,
+                            "pairs": self.pairs, "pair_verdicts": self.pair_verdicts,
                             "crosspoint_hz": self.band.crosspoint_hz,
                             "absorber": {k: v for k, v in self.absorber.items() if k != "points"}})
 
@@ -159,7 +161,7 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                 "at_floor_db": AT_FLOOR_DB}
     cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results,
                      pairs=prows, pair_results=presults)
-    return replace(cmp, verdicts=verdicts(cmp) + pair_verdicts(cmp))
+    return replace(cmp, verdicts=verdicts(cmp), pair_verdicts=pair_verdicts(cmp))
 
 
 def _active_row(c, f, js, force_fd):
