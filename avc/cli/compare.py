@@ -47,7 +47,7 @@ def cmd_compare(args) -> int:
     mesh = parse_hz_list(args.mesh_hz)
     check_settings(mesh, args.duration_s, args.snr_err_db)
     n_pts = len(compare_mesh_hz(scn, mesh, args.absorber_target)[0])
-    n_units = 1 + 5 * n_pts + 2 * n_pts + 2
+    n_units = 1 + 5 * n_pts + 2 * n_pts + 2 * n_pts   # band, concepts, pairs, absorber
     from avc.cli.progress import Progress
 
     t0 = time.perf_counter()
