@@ -61,7 +61,7 @@ def study_figures(study, piezo=None) -> dict:
     ax.semilogy(f, np.abs(study.mesh_force_n), "k", label=f"|F_mesh|, {te_um:g} um TE (peak)")
     ax.set_xlabel("mesh frequency [Hz]")
     ax.set_ylabel("dynamic mesh force, peak [N]")
-    ax.set_title(f"Fig. 8 analogue: dynamic mesh force (Eq. 10), no control (common to all concepts), {band}",
+    ax.set_title(f"Fig. 8 analogue: dynamic mesh force (Eq. 10), {band},\nno control (common to all concepts)",
                  fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     legend_outside(ax)
