@@ -82,17 +82,68 @@ def to_jsonable(obj):
     return obj
 
 
+def _exchange(a, b) -> bool:
+    """Swap two paths atomically (Linux renameat2 RENAME_EXCHANGE); False where unsupported."""
+    import ctypes
+    import errno
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV, errno.EPERM):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _carry_over(old: Path, stage: Path) -> None:
+    """Hard-link into ``stage`` what ``old`` holds and the new set does not write (a user's files)."""
+    import shutil
+
+    try:
+        entries = list(old.iterdir())
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    for e in entries:
+        dst = stage / e.name
+        if dst.exists() or dst.is_symlink():
+            continue
+        try:
+            if e.is_dir() and not e.is_symlink():
+                shutil.copytree(e, dst, symlinks=True, copy_function=os.link)
+            elif e.is_symlink():
+                os.symlink(os.readlink(e), dst)
+            else:
+                os.link(e, dst, follow_symlinks=False)
+        except FileNotFoundError:          # a concurrent writer moved it away: nothing to keep
+            pass
+        except OSError:                    # no hard links here: copy instead
+            if e.is_dir():
+                shutil.copytree(e, dst, symlinks=True, dirs_exist_ok=True)
+            else:
+                shutil.copy2(e, dst)
+
+
 class atomic_dir:
-    """Build a folder's files in a temporary sibling and move them into place on success.
+    """Build a folder's files in a temporary sibling and swap the whole folder in on success.
 
     ``with atomic_dir(out) as tmp: write files into tmp``. On an exception the temporary folder is
-    removed and ``out`` is left as it was. On success a new ``out`` appears with one rename; an
-    existing ``out`` gets each file by one ``os.replace`` (whole or not at all) and keeps any other
-    files it holds: a user's folder passed as ``--out`` is never wiped.
+    removed and ``out`` is left as it was. On success the staged folder replaces ``out`` in one step:
+    a new ``out`` appears with one rename; an existing one is exchanged with the stage atomically
+    (Linux ``renameat2(RENAME_EXCHANGE)``; elsewhere the old folder is renamed aside and the new one
+    renamed in) and the old one removed. Files of the old folder that the new set does not write
+    (a user's files in a folder passed as ``--out``) are hard-linked into the stage first, so they are
+    kept. Readers and concurrent writers see either the old complete set or one new complete set,
+    never a mix: with two writers the last to swap wins, and neither fails.
     """
 
     def __init__(self, path):
-        self.path = Path(path)
+        self.path = Path(os.path.realpath(path))
 
     def __enter__(self) -> Path:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -104,12 +155,46 @@ class atomic_dir:
 
         try:
             if exc_type is None:
-                if not self.path.exists():
-                    os.chmod(self.tmp, 0o777 & ~_UMASK)
-                    os.rename(self.tmp, self.path)
-                    return False
-                for f in sorted(self.tmp.iterdir()):
-                    os.replace(f, self.path / f.name)
+                self._commit()
         finally:
             shutil.rmtree(self.tmp, ignore_errors=True)
         return False
+
+    def _commit(self) -> None:
+        import errno
+        import shutil
+
+        os.chmod(self.tmp, 0o777 & ~_UMASK)
+        for _ in range(100):                       # each retry means another writer swapped meanwhile
+            if not os.path.lexists(self.path):
+                try:
+                    os.rename(self.tmp, self.path)
+                    return
+                except OSError as e:               # created by another writer meanwhile
+                    if e.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                        raise
+                    continue
+            if not self.path.is_dir():
+                raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(self.path))
+            _carry_over(self.path, self.tmp)
+            try:
+                os.chmod(self.tmp, self.path.stat().st_mode & 0o7777)
+            except FileNotFoundError:
+                continue
+            if _exchange(self.tmp, self.path):     # self.tmp now holds the old folder: removed below
+                return
+            aside = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.old.", dir=self.path.parent))
+            try:
+                os.rename(self.path, aside / "d")
+            except FileNotFoundError:              # another writer moved it aside first
+                shutil.rmtree(aside, ignore_errors=True)
+                continue
+            try:
+                os.rename(self.tmp, self.path)
+                return
+            except OSError as e:
+                if e.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                    raise
+            finally:
+                shutil.rmtree(aside, ignore_errors=True)
+        raise OSError(errno.EBUSY, "too many concurrent writers", str(self.path))
