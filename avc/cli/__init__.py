@@ -8,6 +8,7 @@ import sys
 
 from avc.cli import absorber, bench, compare, fxlms, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
+from avc.cli.validate import check_args
 from avc.errors import AvcError
 
 # Modules that contribute sub-commands, in the order they appear in --help.
@@ -37,6 +38,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_args(args)
         rc = args.func(args)
     except AvcError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__

@@ -9,7 +9,7 @@ from pathlib import Path
 from avc.cli.common import parse_hz_list
 from avc.scenario import load_absorber_scenario
 from avc.errors import InputError
-from avc.io import atomic_write_json, to_jsonable
+from avc.io import atomic_dir, atomic_write_json, to_jsonable
 
 
 def _scenario_args(p):
@@ -117,9 +117,9 @@ def cmd_slowflow(args) -> int:
     scn = load_absorber_scenario(args.scenario, args.overrides)
     st = dict(slowflow_study(scn, model, args.sigma_min, args.sigma_max, args.sigma_step))
     if args.out:
-        out = Path(args.out)
-        st["plots"] = [str(p) for p in slowflow_plots(scn, st, out)]
-        atomic_write_json(out / "slowflow.json", to_jsonable(st))
+        with atomic_dir(args.out) as stage:      # the whole set appears at once, or none of it
+            st["plots"] = [str(Path(args.out) / Path(p).name) for p in slowflow_plots(scn, st, stage)]
+            atomic_write_json(stage / "slowflow.json", to_jsonable(st))
     if args.json:
         _print_json(st)
         return 0
@@ -154,9 +154,10 @@ def cmd_simulate(args) -> int:
     scn = load_absorber_scenario(args.scenario, args.overrides)
     res = dict(simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=not args.json))
     if args.out:
-        out = Path(args.out)
-        res["files"] = [str(p) for p in simulate_outputs(res, out)]
-        atomic_write_json(out / f"simulate_{args.case}.json", to_jsonable({k: v for k, v in res.items() if k != "_series"}))
+        with atomic_dir(args.out) as stage:      # the whole set appears at once, or none of it
+            res["files"] = [str(Path(args.out) / Path(p).name) for p in simulate_outputs(res, stage)]
+            atomic_write_json(stage / f"simulate_{args.case}.json",
+                              to_jsonable({k: v for k, v in res.items() if k != "_series"}))
     res.pop("_series")
     if args.json:
         _print_json(res)

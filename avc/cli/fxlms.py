@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from avc.cli.common import add_scenario_args
+from avc.cli.validate import parse_snrs_db
 from avc.errors import InputError
 from avc.io import atomic_savefig, atomic_savez, atomic_write_json, to_jsonable
 
@@ -197,10 +198,7 @@ def cmd_noise(args) -> int:
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
-    try:
-        snrs = [float(s) for s in args.snrs_db.split(",") if s.strip()]
-    except ValueError:
-        raise InputError(f"--snrs-db must be comma-separated numbers, got {args.snrs_db!r}") from None
+    snrs = parse_snrs_db(args.snrs_db)
     js = noise_sweep(scn, args.concept, args.mesh_hz, snrs, args.duration_s, args.form, args.taps, args.seed,
                      args.variant, seeds=args.seeds)
     if args.out:
@@ -209,20 +207,22 @@ def cmd_noise(args) -> int:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        d = Path(args.out)
-        atomic_write_json(d / "noise.json", js)
-        fig, ax = plt.subplots(figsize=(7, 4))
-        for which, mk in (("reference", "o"), ("sensor", "s")):
-            rr = [r for r in js["rows"] if r["noise"] == which]
-            ax.plot([r["snr_db"] for r in rr], [r["residual_db"] for r in rr], mk + "-", label=f"{which}: simulated")
-            ax.plot([r["snr_db"] for r in rr], [r["eq21_db"] for r in rr], mk + "--", label=f"{which}: Eq. 21 per bin")
-            if all(r["loop_db"] is not None for r in rr):
-                ax.plot([r["snr_db"] for r in rr], [r["loop_db"] for r in rr], mk + ":", label=f"{which}: loop")
-        ax.set(xlabel="SNR [dB]", ylabel="line residual [dB re 1 m/s^2]")
-        ax.legend()
-        ax.grid(True)
-        atomic_savefig(fig, d / "noise.png", dpi=110)
-        plt.close(fig)
+        from avc.io import atomic_dir
+
+        with atomic_dir(args.out) as d:          # noise.json and noise.png appear together, or neither
+            atomic_write_json(d / "noise.json", js)
+            fig, ax = plt.subplots(figsize=(7, 4))
+            for which, mk in (("reference", "o"), ("sensor", "s")):
+                rr = [r for r in js["rows"] if r["noise"] == which]
+                ax.plot([r["snr_db"] for r in rr], [r["residual_db"] for r in rr], mk + "-", label=f"{which}: simulated")
+                ax.plot([r["snr_db"] for r in rr], [r["eq21_db"] for r in rr], mk + "--", label=f"{which}: Eq. 21 per bin")
+                if all(r["loop_db"] is not None for r in rr):
+                    ax.plot([r["snr_db"] for r in rr], [r["loop_db"] for r in rr], mk + ":", label=f"{which}: loop")
+            ax.set(xlabel="SNR [dB]", ylabel="line residual [dB re 1 m/s^2]")
+            ax.legend()
+            ax.grid(True)
+            atomic_savefig(fig, d / "noise.png", dpi=110)
+            plt.close(fig)
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
     else:

@@ -10,7 +10,7 @@ import numpy as np
 
 from avc.cli.common import add_scenario_args
 from avc.errors import InputError
-from avc.io import atomic_write_json, atomic_write_text, to_jsonable
+from avc.io import atomic_dir, atomic_write_json, atomic_write_text, to_jsonable
 from avc.scenario import key_table, load_scenario
 from plant.rotor import CONCEPTS, CONCEPT_TITLES, VARIANTS
 
@@ -135,10 +135,10 @@ def cmd_concepts(args) -> int:
     if args.out:
         from avc.report.plots import study_plots
 
-        out = Path(args.out)
-        study_plots(study, out)
-        atomic_write_text(out / "concepts.csv", _concepts_csv(js))
-        atomic_write_json(out / "concepts.json", js)
+        with atomic_dir(args.out) as out:        # the whole set appears at once, or none of it
+            study_plots(study, out)
+            atomic_write_text(out / "concepts.csv", _concepts_csv(js))
+            atomic_write_json(out / "concepts.json", js)
     if args.json:
         print(json.dumps(js, allow_nan=False))
         return 0
@@ -209,10 +209,10 @@ def cmd_combine(args) -> int:
     if args.out:
         from avc.report.plots import combine_plot
 
-        out = Path(args.out)
-        combine_plot(res, out / "combine.png")
-        atomic_write_text(out / "combine.csv", _combine_csv(js["combine"]))
-        atomic_write_json(out / "combine.json", js)
+        with atomic_dir(args.out) as out:        # the whole set appears at once, or none of it
+            combine_plot(res, out / "combine.png")
+            atomic_write_text(out / "combine.csv", _combine_csv(js["combine"]))
+            atomic_write_json(out / "combine.json", js)
     if args.json:
         print(json.dumps(js, allow_nan=False))
         return 0
@@ -302,8 +302,9 @@ def cmd_parametric(args) -> int:
     if args.out:
         from avc.report.plots import parametric_plot
 
-        parametric_plot(rows, args.out)
-        atomic_write_json(Path(args.out) / "parametric.json", js)
+        with atomic_dir(args.out) as out:        # the whole set appears at once, or none of it
+            parametric_plot(rows, out)
+            atomic_write_json(out / "parametric.json", js)
     if args.json:
         print(json.dumps(js, allow_nan=False))
         return 0

@@ -64,6 +64,26 @@ def parse_concepts(concept) -> tuple:
     return cs
 
 
+# Peak memory per simulated sample of one run (excitation, noise, records): ~160 B measured with
+# /usr/bin/time on `avc fxlms --concept c4` at 10 s and 40 s (one harmonic); 256 B leaves room for more
+# harmonics and sensors.
+BYTES_PER_SAMPLE = 256
+MIN_SAMPLES = 16
+
+
+def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
+    """``duration_s`` [s] at ``fs_hz`` must hold one period of ``mesh_hz`` (the slowest) and
+    MIN_SAMPLES samples, and its samples must fit the memory budget (avc.memory)."""
+    from avc.memory import check_memory
+
+    t_min = max(1.0 / mesh_hz, MIN_SAMPLES / fs_hz)
+    if duration_s < t_min * (1 - 1e-9):
+        raise InputError(f"--duration-s must be at least one mesh period and {MIN_SAMPLES} samples, "
+                         f"{t_min:.4g} s here (mesh {mesh_hz:g} Hz, fs {fs_hz:g} Hz), got {duration_s:g}")
+    n = duration_s * fs_hz
+    check_memory(n * BYTES_PER_SAMPLE, f"--duration-s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
+
+
 def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, mesh_hz_end=None,
                sensors=("housing",)) -> RotorLoop:
     """Validate a rotor case and build its loop plant and drive (see :class:`RotorLoop`).
@@ -86,6 +106,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
         raise InputError(f"--mesh-hz-end must be in (0, fs/2 = {fs / 2:.0f}) Hz, got {mesh_hz_end}")
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"--duration-s must be > 0, got {duration_s}")
+    check_duration(duration_s, fs, min(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end))
     sensors = tuple(sensors)
     if not sensors or sensors[0] != "housing" or len(set(sensors)) != len(sensors):
         raise InputError(f"--sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}")

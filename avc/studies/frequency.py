@@ -49,14 +49,26 @@ class RotorFRF:
         return v
 
 
+# The band's upper bound, as the scenario key study.f_max_hz allows (the FE rotor means nothing far above).
+F_MAX_HZ = 5e4
+# Peak memory per frequency point of `avc concepts` (75-DOF receptances of every concept): ~4 kB
+# measured with /usr/bin/time at 20000 and 60000 points; 6 kB with room.
+BYTES_PER_POINT = 6144
+
+
 def validate_band(f_min_hz, f_max_hz, points):
     for name, v in (("--f-min-hz", f_min_hz), ("--f-max-hz", f_max_hz)):
         if not np.isfinite(v) or v <= 0:
             raise InputError(f"{name} must be a finite frequency > 0 Hz, got {v}")
     if not f_max_hz > f_min_hz:
         raise InputError(f"empty band: --f-max-hz ({f_max_hz:g}) must exceed --f-min-hz ({f_min_hz:g})")
+    if f_max_hz > F_MAX_HZ:
+        raise InputError(f"--f-max-hz must be at most {F_MAX_HZ:g} Hz (the study.f_max_hz range), got {f_max_hz:g}")
     if int(points) != points or points < 2:
         raise InputError(f"--points must be a whole number >= 2, got {points}")
+    from avc.memory import check_memory
+
+    check_memory(float(points) * BYTES_PER_POINT, f"--points {int(points)}")
 
 
 @dataclass(frozen=True)

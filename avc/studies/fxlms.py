@@ -35,6 +35,11 @@ class FxLMSCase:
         return json.dumps(self.data, allow_nan=False)
 
 
+# Upper bound of the FIR length: 4096 taps on a 2 s run take about 2 s (`avc fxlms --concept c4 --form fir
+# --taps 4096`), so a run of the default length stays well under a minute.
+MAX_TAPS = 4096
+
+
 def fxlms_study(scn, concept, **kw) -> FxLMSCase:
     """:func:`fxlms_case` as a result object (same arguments)."""
     js, r = fxlms_case(scn, concept, keep_result=True, **kw)
@@ -87,6 +92,9 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 
     if model not in MODEL_KINDS:
         raise InputError(f"--model must be one of {', '.join(MODEL_KINDS)}, got {model!r}")
+    if int(taps) != taps or not 1 <= int(taps) <= MAX_TAPS:
+        raise InputError(f"--taps must be a whole number in 1..{MAX_TAPS} (FIR length; a run costs taps x samples), "
+                         f"got {taps}")
     if int(harmonics) != harmonics or int(harmonics) < 1:
         raise InputError(f"--harmonics must be a whole number >= 1, got {harmonics}")
     if not (force_limit_n > 0):

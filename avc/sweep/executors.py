@@ -119,17 +119,63 @@ def _iter_local(pool, jobs, scenario_path, owned: bool):
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss")
+DASK_TIMEOUT_ENV = "AVC_DASK_CONNECT_TIMEOUT_S"
+
+
+def check_dask_address(address, timeout_s: float) -> None:
+    """``address`` must be SCHEME://HOST:PORT (scheme one of DASK_SCHEMES) or HOST:PORT, and a TCP
+    connection to it must open within ``timeout_s``; InputError naming --dask otherwise."""
+    import socket
+    from urllib.parse import urlsplit
+
+    text = str(address).strip()
+    form = f"expected {'|'.join(DASK_SCHEMES)}://HOST:PORT or HOST:PORT, e.g. tcp://10.0.0.5:8786"
+    u = urlsplit(text if "://" in text else "tcp://" + text)
+    try:
+        host, port = u.hostname, u.port
+    except ValueError:
+        host, port = None, None
+    if u.scheme not in DASK_SCHEMES or not host or port is None or u.path not in ("", "/") or u.query:
+        raise InputError(f"--dask {text!r}: not a scheduler address; {form}")
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise InputError(f"--dask {text}: cannot connect to the scheduler at {host}:{port} within "
+                         f"{timeout_s:g} s ({why}; {DASK_TIMEOUT_ENV} sets the wait)") from None
+
+
 def dask_client(address):
     """``dask.distributed.Client(address)`` (not made the default client); InputError if dask is not
-    installed or the scheduler cannot be reached (timeout: distributed.comm.timeouts.connect)."""
+    installed, the address is malformed or the scheduler cannot be reached within
+    AVC_DASK_CONNECT_TIMEOUT_S seconds (default 5)."""
     try:
         from dask.distributed import Client
     except ImportError:
         raise InputError("--dask: dask.distributed is not installed; pip install avc[dask]") from None
+    text = os.environ.get(DASK_TIMEOUT_ENV, "").strip() or "5"
     try:
-        return Client(address, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise InputError(f"--dask {address}: cannot connect to the scheduler ({exc})") from None
+        timeout_s = float(text)
+    except ValueError:
+        timeout_s = float("nan")
+    if not (0 < timeout_s < float("inf")):
+        raise InputError(f"{DASK_TIMEOUT_ENV} must be a number of seconds > 0, got {text!r}")
+    check_dask_address(address, timeout_s)
+    import gc
+    import sys
+
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda _u: None   # a half-made Client's __del__ would print a traceback
+    try:
+        try:
+            return Client(address, set_as_default=False, timeout=timeout_s)
+        except Exception as exc:           # anything answering there that is not a Dask scheduler
+            why = (str(exc).splitlines() or [""])[0][:160] or type(exc).__name__
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
+    raise InputError(f"--dask {address}: no Dask scheduler answered there ({why})")
 
 
 def _iter_dask(client, jobs, scenario_path, digest):
