@@ -151,6 +151,36 @@ def _write_files(d: Path, js, r):
     plt.close(fig)
 
 
+class _NA(float):
+    """A missing (null) number that any float format prints as 'n/a' of the same width."""
+
+    def __new__(cls):
+        return super().__new__(cls, math.nan)
+
+    def __format__(self, spec):
+        import re
+
+        m = re.match(r"^(?:.?[<>=^])?[+\- ]?#?0?(\d*)", spec)
+        return "n/a".rjust(int(m.group(1)) if m and m.group(1) else 0)
+
+
+def _null_as_na(js):
+    """``js`` with every None inside a list (a per-harmonic figure) replaced by :class:`_NA`; top-level
+    None fields stay None (the text output tests them)."""
+    def fix(v):
+        if isinstance(v, list):
+            return [_NA() if x is None else fix(x) for x in v]
+        if isinstance(v, dict):
+            return {k: fix(x) for k, x in v.items()}
+        return v
+
+    out = {k: fix(v) for k, v in js.items()}
+    for k in ("mu", "diverged_at_s"):
+        if out.get(k, 0) is None:
+            out[k] = _NA()
+    return out
+
+
 def cmd_fxlms(args) -> int:
     from avc.scenario import load_scenario
 
@@ -167,6 +197,7 @@ def cmd_fxlms(args) -> int:
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
     else:
+        js = _null_as_na(js)        # a null figure of a harmonic prints as n/a
         h = js["harmonics"]
         print(f"{js['concept']} ({js['variant']}), mesh {js['mesh_hz']:.1f} Hz, fs {js['fs_hz']:.0f} Hz, "
               f"{js['form']} FxLMS, model {js['model']}, delay {js['delay_samples']} sample(s), mu {js['mu']:.3g}"
