@@ -129,6 +129,20 @@ def _carry_over(old: Path, stage: Path) -> None:
                 shutil.copy2(e, dst)
 
 
+def _swappable(path: Path) -> bool:
+    """A folder is swapped whole unless it holds subfolders, is a mount point or holds the current
+    folder (e.g. ``--out .`` or ``--out ~``): such a folder is the user's, and gets each file replaced."""
+    if os.path.ismount(path):
+        return False
+    cwd = os.path.realpath(os.getcwd())
+    if cwd == str(path) or cwd.startswith(str(path) + os.sep):
+        return False
+    try:
+        return not any(e.is_dir(follow_symlinks=False) for e in os.scandir(path))
+    except FileNotFoundError:
+        return True
+
+
 class atomic_dir:
     """Build a folder's files in a temporary sibling and swap the whole folder in on success.
 
@@ -139,7 +153,9 @@ class atomic_dir:
     renamed in) and the old one removed. Files of the old folder that the new set does not write
     (a user's files in a folder passed as ``--out``) are hard-linked into the stage first, so they are
     kept. Readers and concurrent writers see either the old complete set or one new complete set,
-    never a mix: with two writers the last to swap wins, and neither fails.
+    never a mix: with two writers the last to swap wins, and neither fails. A folder that holds
+    subfolders, is a mount point or holds the current folder is not swapped: each file is replaced in
+    it by one ``os.replace`` (whole files, but concurrent writers may mix there).
     """
 
     def __init__(self, path):
@@ -176,6 +192,10 @@ class atomic_dir:
                     continue
             if not self.path.is_dir():
                 raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(self.path))
+            if not _swappable(self.path):
+                for f in sorted(self.tmp.iterdir()):
+                    os.replace(f, self.path / f.name)
+                return
             _carry_over(self.path, self.tmp)
             try:
                 os.chmod(self.tmp, self.path.stat().st_mode & 0o7777)

@@ -72,3 +72,22 @@ def test_an_existing_file_is_refused_and_kept(tmp_path):
         with atomic_dir(out) as d:
             (d / "a.txt").write_text("x")
     assert out.read_text() == "not a folder" and os.listdir(tmp_path) == ["out"]
+
+
+def test_a_user_folder_with_subfolders_or_the_cwd_is_updated_in_place(tmp_path, monkeypatch):
+    """Not swapped (its inode stays, its subfolder and files stay): each file replaced whole."""
+    out = tmp_path / "home"
+    (out / "projects").mkdir(parents=True)
+    (out / "notes.txt").write_text("mine")
+    ino = out.stat().st_ino
+    with atomic_dir(out) as d:
+        (d / "a.txt").write_text("new")
+    assert out.stat().st_ino == ino and (out / "a.txt").read_text() == "new"
+    assert sorted(os.listdir(out)) == ["a.txt", "notes.txt", "projects"]
+    flat = tmp_path / "flat"
+    flat.mkdir()
+    monkeypatch.chdir(flat)
+    with atomic_dir(".") as d:
+        (d / "a.txt").write_text("here")
+    assert flat.stat().st_ino == os.stat(".").st_ino and (flat / "a.txt").read_text() == "here"
+    assert sorted(os.listdir(tmp_path)) == ["flat", "home"]
