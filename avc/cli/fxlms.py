@@ -14,6 +14,7 @@ import numpy as np
 
 from avc.cli.common import add_scenario_args
 from avc.cli.progress import Progress, add_quiet_arg
+from avc.cli.validate import parse_snrs_db
 from avc.errors import InputError
 from avc.io import atomic_savefig, atomic_savez, atomic_write_json, to_jsonable
 
@@ -211,6 +212,36 @@ def noise_figure(js):
     return fig
 
 
+class _NA(float):
+    """A missing (null) number that any float format prints as 'n/a' of the same width."""
+
+    def __new__(cls):
+        return super().__new__(cls, math.nan)
+
+    def __format__(self, spec):
+        import re
+
+        m = re.match(r"^(?:.?[<>=^])?[+\- ]?#?0?(\d*)", spec)
+        return "n/a".rjust(int(m.group(1)) if m and m.group(1) else 0)
+
+
+def _null_as_na(js):
+    """``js`` with every None inside a list (a per-harmonic figure) replaced by :class:`_NA`; top-level
+    None fields stay None (the text output tests them)."""
+    def fix(v):
+        if isinstance(v, list):
+            return [_NA() if x is None else fix(x) for x in v]
+        if isinstance(v, dict):
+            return {k: fix(x) for k, x in v.items()}
+        return v
+
+    out = {k: fix(v) for k, v in js.items()}
+    for k in ("mu", "diverged_at_s"):
+        if out.get(k, 0) is None:
+            out[k] = _NA()
+    return out
+
+
 def cmd_fxlms(args) -> int:
     from avc.scenario import load_scenario
 
@@ -228,6 +259,7 @@ def cmd_fxlms(args) -> int:
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
     else:
+        js = _null_as_na(js)        # a null figure of a harmonic prints as n/a
         h = js["harmonics"]
         print(f"{js['concept']} ({js['variant']}), mesh {js['mesh_hz']:.1f} Hz, fs {js['fs_hz']:.0f} Hz, "
               f"{js['form']} FxLMS, model {js['model']}, delay {js['delay_samples']} sample(s), mu {js['mu']:.3g}"
@@ -304,24 +336,22 @@ def cmd_noise(args) -> int:
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
-    try:
-        snrs = [float(s) for s in args.snrs_db.split(",") if s.strip()]
-    except ValueError:
-        raise InputError(f"--snrs-db must be comma-separated numbers, got {args.snrs_db!r}") from None
+    snrs = parse_snrs_db(args.snrs_db)
     n_runs = 2 * len(snrs) * max(int(args.seeds), 0)
     with Progress("avc noise", total=n_runs, unit="run", quiet=args.quiet) as bar:
         js = noise_sweep(scn, args.concept, args.mesh_hz, snrs, args.duration_s, args.form, args.taps, args.seed,
                          args.variant, seeds=args.seeds, progress=bar if bar.active else None)
     if args.out:
+        from avc.io import atomic_dir
         from avc.report.plots import _fig
 
         plt = _fig()
-        d = Path(args.out)
-        atomic_write_json(d / "noise.json", js)
-        fig = noise_figure(js)
-        fig.tight_layout()
-        atomic_savefig(fig, d / "noise.png", dpi=110)
-        plt.close(fig)
+        with atomic_dir(args.out) as d:          # noise.json and noise.png appear together, or neither
+            atomic_write_json(d / "noise.json", js)
+            fig = noise_figure(js)
+            fig.tight_layout()
+            atomic_savefig(fig, d / "noise.png", dpi=110)
+            plt.close(fig)
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
     else:
