@@ -15,8 +15,13 @@ from avc.api import FxLMSRun, fxlms  # noqa: E402
 from avc.engine.rotor import rotor_plant  # noqa: E402
 from avc.errors import AvcError, InputError, ScenarioError, StabilityError  # noqa: E402
 from avc.scenario import load_scenario  # noqa: E402
+from avc.studies.combine import combine_study  # noqa: E402
+from avc.studies.compare import run_compare as compare  # noqa: E402
+from avc.studies.frequency import concept_study  # noqa: E402
 from avc.studies.fxlms import fxlms_case, fxlms_study, noise_sweep  # noqa: E402
+from avc.sweep import run_sweep as sweep  # noqa: E402
 from plant.loop import Plant  # noqa: E402
 
 __all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",
-           "noise_sweep", "AvcError", "InputError", "ScenarioError", "StabilityError", "__version__"]
+           "noise_sweep", "concept_study", "combine_study", "compare", "sweep", "AvcError", "InputError",
+           "ScenarioError", "StabilityError", "__version__"]

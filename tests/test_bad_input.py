@@ -181,3 +181,11 @@ def test_out_accepts_a_new_nested_folder_and_an_existing_one(cli, tmp_path):
     r = cli("concepts", "--points", "11", "--out", str(out))
     assert r.returncode == 0, r.stderr[-1000:]
     assert sorted(os.listdir(out)) == sorted(first + ["mine.txt"]) and os.listdir(out.parent) == ["b"]
+
+
+def test_non_utf8_sweep_spec_is_one_line(cli, tmp_path):
+    spec = tmp_path / "bad.toml"
+    spec.write_bytes(b'[sweep]\nname = "caf\xe9"\n')
+    r = cli("sweep", str(spec), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "UTF-8" in r.stderr, r.stderr
+    assert not (tmp_path / "o").exists()

@@ -165,7 +165,9 @@ def test_bad_input_names_the_parameter(plants, kw, match):
 def test_result_to_json_and_exports():
     import json
 
-    assert {"Plant", "fxlms", "rotor_plant", "load_scenario", "fxlms_case", "AvcError"} <= set(avc.__all__)
+    assert {"Plant", "fxlms", "rotor_plant", "load_scenario", "fxlms_case", "concept_study", "compare", "sweep",
+            "AvcError"} <= set(avc.__all__)
+    assert all(callable(getattr(avc, n)) for n in ("compare", "sweep", "concept_study", "fxlms_case"))
     p = avc.rotor_plant(avc.load_scenario(), "c4")
     assert p.input_names == ("te", "c4") and p.n_blocks == 75
     pl = avc.Plant.from_statespace(_two_mode_ss(), fs_hz=FS, disturbance_inputs=[0], actuator_inputs=[1],

@@ -152,6 +152,9 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
                 data = tomllib.load(fh)
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"spec {path}: not valid TOML ({exc})") from None
+        except UnicodeDecodeError as exc:
+            raise InputError(f"spec {path}: not UTF-8 text (byte {exc.start}); a sweep spec is a UTF-8 TOML file") \
+                from None
         base = path.resolve().parent
     elif isinstance(spec, dict):
         data = spec
