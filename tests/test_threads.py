@@ -56,3 +56,18 @@ def test_results_identical_for_one_and_two_threads(baseline, what, monkeypatch):
         with threadpool_limits(limits=n):
             out.append(compute())
     assert np.array_equal(out[0], out[1])
+
+
+def test_refined_rotor_modes_do_not_depend_on_the_thread_count():
+    """The eigen-solution of a refined rotor (273 DOF) is bit-identical with the caller's BLAS pools at
+    1 and 2 threads: plant.modal.modal_solution runs its LAPACK on one thread itself (a threaded eigh
+    had moved the modes by 3e-8 Hz and broken the element-refinement test on a clean CI run)."""
+    from plant.modal import modal_solution
+    from plant.rotor import RotorParams, build_rotor
+
+    m = build_rotor(RotorParams(element_refinement=4))
+    out = []
+    for n in (1, 2):
+        with threadpool_limits(limits=n):
+            out.append(modal_solution(m.M, m.K).f_hz)
+    assert np.array_equal(out[0], out[1])
