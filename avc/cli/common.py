@@ -25,8 +25,9 @@ def add_scenario_args(parser: argparse.ArgumentParser) -> None:
                              "(repeatable; `avc modes --list-keys` lists the keys)")
 
 
-def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
-    """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
+def parse_number_list(text, name: str, plural: str, ok, must_be: str, at_least_one: str) -> list:
+    """A comma-separated list of numbers: each must pass ``ok``; empty entries are skipped; messages
+    name ``name`` ("{name}: {must_be}, got X", "{name}: {at_least_one}")."""
     out = []
     for part in str(text).split(","):
         part = part.strip()
@@ -35,10 +36,16 @@ def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
         try:
             v = float(part)
         except ValueError:
-            raise InputError(f"{name}: {part!r} is not a number; expected comma-separated frequencies in Hz") from None
-        if not math.isfinite(v) or v <= 0:
-            raise InputError(f"{name}: every frequency must be finite and > 0 Hz, got {part}")
+            raise InputError(f"{name}: {part!r} is not a number; expected comma-separated {plural}") from None
+        if not ok(v):
+            raise InputError(f"{name}: {must_be}, got {part}")
         out.append(v)
     if not out:
-        raise InputError(f"{name}: give at least one frequency in Hz")
+        raise InputError(f"{name}: {at_least_one}")
     return out
+
+
+def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
+    """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
+    return parse_number_list(text, name, "frequencies in Hz", lambda v: math.isfinite(v) and v > 0,
+                             "every frequency must be finite and > 0 Hz", "give at least one frequency in Hz")

@@ -58,18 +58,7 @@ def check_args(args) -> None:
 
 def parse_snrs_db(text) -> list:
     """'0,10,20' -> [0.0, 10.0, 20.0]; at least one finite SNR in dB."""
-    out = []
-    for part in str(text).split(","):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            v = float(part)
-        except ValueError:
-            raise InputError(f"--snrs-db: {part!r} is not a number; expected comma-separated SNRs in dB") from None
-        if not math.isfinite(v):
-            raise InputError(f"--snrs-db: every SNR must be a finite number of dB, got {part}")
-        out.append(v)
-    if not out:
-        raise InputError(f"--snrs-db: give at least one SNR in dB, got {str(text)!r}")
-    return out
+    from avc.cli.common import parse_number_list
+
+    return parse_number_list(text, "--snrs-db", "SNRs in dB", math.isfinite, "every SNR must be a finite number of dB",
+                             f"give at least one SNR in dB, got {str(text)!r}")

@@ -11,7 +11,7 @@ Units: SI; phase in rad; base frequency in Hz (the frequency of order 1).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,7 +39,6 @@ class Drive:
     xref: np.ndarray | None = None
     line_amplitude: dict | None = None
     label: str = ""
-    extra: dict = field(default_factory=dict)
 
     @property
     def n_samples(self) -> int:

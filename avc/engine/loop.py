@@ -133,8 +133,6 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
         The controller's model instead of ``config.model``: another plant's secondary path, per-line
         gains, or FIR paths (the narrowband form then filters its references through them).
     """
-    from avc.engine.result import ClosedLoopResult  # noqa: F401  (type of the return value)
-
     _to_input_error(config.validate)
     if int(delay_samples) != delay_samples or delay_samples < 1:
         raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}")
@@ -225,7 +223,7 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
             shat0 = np.ascontiguousarray(np.asarray(val, dtype=float))
             M = shat0.shape[2]
             shat_fir = fir_given = True
-    if fir_given:
+    if fir_given:              # the model came as FIR paths: nothing to identify or to match
         pass
     elif model.kind in ID_KINDS:
         id_mode, shat_fir = ID_KINDS[model.kind], True
