@@ -32,6 +32,11 @@ FORMS = ("fir", "narrowband")
 class FxLMSRun:
     """The result of :func:`fxlms`.
 
+    The per-sample records and the weights come straight from the loop; the figures judged against
+    the uncontrolled error (``attenuation_db``, ``verdict``, ``result``) are assembled at the first
+    access: only then is the open-loop reference pass run (once), so a run whose figures are not
+    asked for costs the loop alone.
+
     Attributes
     ----------
     error : ndarray, shape (N, K)
@@ -42,12 +47,14 @@ class FxLMSRun:
         The final weights (FIR: taps; narrowband: cos block then sin block per line).
     weight_history : ndarray, shape (n, J, nw)
         The weights every ``weight_every`` samples.
-    attenuation_db : list of float
-        Per line (``frequencies_hz``) the level of the uncontrolled minus the controlled error at sensor
-        0 over the steady tail [dB]; for an FIR run without lines, one broadband figure.
     frequencies_hz : tuple
     mu, mu_max : float
         The step size used and the computed bound (None when not computed).
+    diverged : bool
+        The error or the command left the guard band (the records stop there).
+    attenuation_db : list of float
+        Per line (``frequencies_hz``) the level of the uncontrolled minus the controlled error at sensor
+        0 over the steady tail [dB]; for an FIR run without lines, one broadband figure.
     verdict : str
     result : avc.engine.result.ClosedLoopResult
         The engine's full result (levels per sensor and actuator, convergence, histories).
@@ -57,13 +64,24 @@ class FxLMSRun:
     command: np.ndarray
     weights: np.ndarray
     weight_history: np.ndarray
-    attenuation_db: list
     frequencies_hz: tuple
     mu: float
     mu_max: float | None
-    verdict: str
     diverged: bool
-    result: object = field(repr=False)
+    pending: object = field(repr=False)
+
+    @property
+    def result(self):
+        """The engine's ClosedLoopResult (assembled at the first access, with the reference pass)."""
+        return self.pending.result()
+
+    @property
+    def attenuation_db(self) -> list:
+        return self.result.attenuation_db
+
+    @property
+    def verdict(self) -> str:
+        return self.result.verdict
 
     def to_dict(self) -> dict:
         r = self.result
@@ -169,7 +187,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     (True, (20000, 1))
     """
     from avc.engine.drive import array_drive
-    from avc.engine.loop import run_closed_loop
+    from avc.engine.loop import start_closed_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
     from plant.loop import Plant
 
@@ -210,10 +228,12 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     engine_kw = {}
     if kind is not None:
         engine_kw["model_override"] = kind
-    r = run_closed_loop(plant, drv, cfg, delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
-                        leaks=None if leaks.size == 1 else leaks, initial_weights=initial_weights,
-                        weight_history=int(weight_every), check_stability=check_stability, full_records=True,
-                        tail_s=None, **engine_kw)
-    return FxLMSRun(error=r.e_dec, command=r.f_dec, weights=r.weights, weight_history=r.weight_history,
-                    attenuation_db=r.attenuation_db, frequencies_hz=tuple(f.tolist()), mu=r.mu, mu_max=r.mu_max,
-                    verdict=r.verdict, diverged=r.diverged, result=r)
+    pend = start_closed_loop(plant, drv, cfg, delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
+                             leaks=None if leaks.size == 1 else leaks, initial_weights=initial_weights,
+                             weight_history=int(weight_every), check_stability=check_stability, full_records=True,
+                             tail_s=None, lazy_reference=True, **engine_kw)
+    rec = pend.records
+    n_done = int(rec[10])
+    return FxLMSRun(error=rec[1][:n_done], command=rec[2][:n_done], weights=np.asarray(rec[8]),
+                    weight_history=np.asarray(rec[13]), frequencies_hz=tuple(f.tolist()), mu=pend.mu,
+                    mu_max=None if pend.bound is None else pend.bound.mu_max, diverged=bool(rec[11]), pending=pend)

@@ -36,9 +36,9 @@ def default_threads() -> int:
 @contextmanager
 def blas_threads(n: int | None = None):
     """Limit BLAS/OpenMP thread pools to ``n`` threads (default :func:`default_threads`) inside the block."""
-    from threadpoolctl import threadpool_limits
+    from plant._blas import limited
 
-    with threadpool_limits(limits=default_threads() if n is None else int(n)):
+    with limited(default_threads() if n is None else int(n)):
         yield
 
 

@@ -2,8 +2,15 @@
 
 The golden files in tests/golden/ were written by the old kernel (``avc/closedloop.py`` after the
 physics corrections of issue 8; regenerate with ``python tests/golden/make_golden.py``). Every number
-of each JSON must agree to 1e-11 relative (the two kernels round differently in the last bit: the
-actuator's ZOH gain is g1 b_act f instead of g1 (b_act f); measured <= 1.2e-13), every string exactly;
+of each JSON must agree to REL = 1e-7 relative, every string exactly. On the CPU where the goldens were
+taken the two kernels agreed to 1.2e-13 (they round differently in the last bit: the actuator's ZOH gain
+is g1 b_act f instead of g1 (b_act f)) and the test held 1e-11. On another CPU (an AMD EPYC, OpenBLAS
+picking its Haswell kernels) LAPACK's eigen-solution of the rotor rounds differently: the lowest modes
+carry a round-off of eps lambda_max / lambda ~ 1e-8 relative, measured 3.5e-11 in the absorber's tuning
+frequency and 5e-11 in c4's force at 300 Hz, and the loop amplifies it where a line is cancelled deep
+(2.2e-8 in the attenuation of compare's c4 row at the tuning point, 1.7e-8 in the 0.1 dB attenuation of
+the c1_torque run with reference noise). 1e-7 is 5x the largest seen and still far below any change of
+the physics or of the loop (those move figures by 1e-4 and more);
 the predicted noise floors in dB to 1e-5 dB (see FLOOR_DB_ABS). Before the goldens were taken the old
 kernel's line_noise_power was given the eigen closed form of avc/engine/noise.py: its Lyapunov solve had
 been 1.3 dB off on the stiff c1_torque loop at 150 Hz (a doubling-algorithm covariance and the direct sum
@@ -23,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).parent / "golden"))
 from make_golden import CASES, run  # noqa: E402
 
 GOLDEN = Path(__file__).parent / "golden"
-REL = 1e-11
+REL = 1e-7      # the cross-CPU LAPACK round-off, amplified (see the docstring)
 # the predicted noise floors (residual_floor_db, above_floor_db, line_floor_db) come from an eigen-
 # decomposition of the loop matrix whose eigenvectors have a condition number ~1e9, so the last-bit
 # differences of mu and the weights reach them amplified to ~1e-7 relative (measured 1.4e-7 dB)

@@ -172,7 +172,15 @@ def test_element_refinement_leaves_low_modes_unchanged():
     assert len(f[0]) == len(f[1]) == len(f[2])
     # converged from above; the paper's node count is within 0.05 Hz below 1 kHz
     assert np.all(np.abs(f[0] - f[2]) < 0.05), f[0] - f[2]
-    assert np.all(f[0] >= f[2] - 1e-9)
+    # Rayleigh-Ritz: the refined mesh's modes lie at or below the coarse ones, up to the eigensolver's
+    # round-off, which for mode i is eps lambda_max / lambda_i relative in lambda (half that in f): the
+    # lowest modes move by less than it under refinement (25.35 Hz: 7e-8 Hz, on the order of the
+    # round-off, whose sign differs between CPUs), so those are judged within it; a mode that rises by more
+    # than its round-off fails
+    m4 = build_rotor(RotorParams(element_refinement=4))
+    f_max = modal_solution(m4.M, m4.K).f_hz.max()
+    tol = np.where(f[2] > 0, 0.5 * np.finfo(float).eps * (f_max / np.maximum(f[2], 1e-300)) ** 2 * f[2], 1e-9)
+    assert np.all(f[0] >= f[2] - tol), (f[0] - f[2], tol)
 
 
 def test_concept2_modes():

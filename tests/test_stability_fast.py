@@ -97,7 +97,10 @@ def test_phase_error_beyond_90_deg_gives_zero(rotor_plants, small_plant, phase_d
 def test_notch_branch_rate_against_dense_eigenvalues(rotor_plants):
     """The inward speed of the notch root per unit mu: Re(S conj(Shat))/2 for one harmonic (the real
     form adapts at half the phasor rate; 1e-9 relative), and (1 - |z_h|)/mu of the dense matrix's root
-    next to e^{j w_h} at a small mu (1e-3 relative), for three harmonics."""
+    next to e^{j w_h} at a small mu (1e-3 relative), for three harmonics. The small mu is 1e-5 mu_max:
+    there the first-order rate holds to ~1e-6 and the dense eigenvalue's round-off (1 - |z| ~ 1e-9 of a
+    matrix of norm ~2) stays near 1e-5; at 1e-7 mu_max the round-off alone reached 1.2e-3 on an AMD EPYC
+    (OpenBLAS Haswell kernels) where another CPU had passed."""
     dp = rotor_plants["c4"]
     lp = arrays(dp)
     om, sh = _case(dp, 300.0, 1, 1, 40.0)
@@ -107,7 +110,7 @@ def test_notch_branch_rate_against_dense_eigenvalues(rotor_plants):
     om, sh = _case(dp, 300.0, 3, 2, 20.0)
     b = ST.narrowband_bound(*siso_arrays(lp), 2, om, sh)
     for h in range(3):
-        mu = 1e-7 * b.mu_max
+        mu = 1e-5 * b.mu_max
         ev = np.linalg.eigvals(notch_loop_matrix(lp, om, sh, mu, 2))
         z = ev[np.argmin(np.abs(ev - np.exp(1j * om[h])))]
         assert (1 - abs(z)) / mu == pytest.approx(b.branch_rates[h], rel=1e-3)

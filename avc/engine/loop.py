@@ -81,13 +81,81 @@ def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
     return kp, lo, hi, out
 
 
-def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=None, delay_samples: int = 1,
+class PendingRun:
+    """A finished kernel run (``records``: the kernel's output tuple; ``mu``, ``bound``) whose
+    :class:`~avc.engine.result.ClosedLoopResult` is assembled at the first :meth:`result` call (with a
+    lazy reference, only then is the open-loop reference pass run)."""
+
+    __slots__ = ("records", "mu", "bound", "_finish", "_result")
+
+    def __init__(self, records, mu, bound, finish):
+        self.records, self.mu, self.bound, self._finish, self._result = records, mu, bound, finish, None
+
+    def result(self):
+        """The run's ClosedLoopResult (computed once)."""
+        if self._result is None:
+            self._result = self._finish()
+            self._finish = None
+        return self._result
+
+
+def run_closed_loop(plant, drive, config: FxLMSConfig, **kw):
+    """Run the FxLMS loop on ``plant`` driven by ``drive``; returns :class:`avc.engine.result.ClosedLoopResult`
+    (the keywords of :func:`start_closed_loop`, the result assembled at once)."""
+    return start_closed_loop(plant, drive, config, **kw).result()
+
+
+def disturbance_peak_bound(arrays, d) -> np.ndarray:
+    """(K,) upper bound of max_n |P d(n)| at each error output: max |d_m| times the l1 norm of each
+    disturbance-to-error impulse response, per real 2x2 block from its eigenvalues (sum_n |h(n)| <=
+    sum_l |rho_l| / (1 - |lambda_l|), rho_l the residues; equal eigenvalues: the Jordan form's
+    |c||b| (1/(1 - r) + |A - r I|/(1 - r)^2)), plus the feedthrough. inf where a block is not stable."""
+    a11, a12, a21, a22 = arrays.a
+    tr, det = a11 + a22, a11 * a22 - a12 * a21
+    disc = (tr * tr - 4 * det).astype(complex)
+    sq = np.sqrt(disc)
+    lam = np.stack([(tr + sq) / 2, (tr - sq) / 2])                       # (2, nb)
+    r = np.abs(lam)
+    dmax = np.max(np.abs(d), axis=0) if len(d) else np.zeros(arrays.bd.shape[0])   # (nd,)
+    K = arrays.ce.shape[0]
+    out = np.abs(arrays.ded) @ dmax if arrays.ded.size else np.zeros(K)
+    if not arrays.a.shape[1]:
+        return out
+    if np.any(r >= 1.0):
+        return np.full(K, math.inf)
+    b0, b1 = arrays.bd[:, 0], arrays.bd[:, 1]                            # (nd, nb)
+    c0, c1 = arrays.ce[:, 0], arrays.ce[:, 1]                            # (K, nb)
+    close = np.abs(lam[0] - lam[1]) <= 1e-6 * np.maximum(r[0], 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # right eigenvectors v_l = (a12, lam_l - a11) (or (lam_l - a22, a21)); rho_l = (c v_l)(w_l b)
+        use1 = np.abs(a12) >= np.abs(a21)
+        v0 = np.where(use1, a12, lam - a22)
+        v1 = np.where(use1, lam - a11, a21)
+        det_v = v0[0] * v1[1] - v0[1] * v1[0]
+        w00, w01 = v1[1] / det_v, -v0[1] / det_v                          # rows of V^-1
+        w10, w11 = -v1[0] / det_v, v0[0] / det_v
+        cv0 = c0[:, None, :] * v0[0] + c1[:, None, :] * v1[0]           # (K, 1, nb)
+        cv1 = c0[:, None, :] * v0[1] + c1[:, None, :] * v1[1]
+        wb0 = w00 * b0 + w01 * b1                                          # (nd, nb)
+        wb1 = w10 * b0 + w11 * b1
+        l1 = np.abs(cv0 * wb0[None]) / (1 - r[0]) + np.abs(cv1 * wb1[None]) / (1 - r[1])   # (K, nd, nb)
+        rr = np.maximum(r[0], r[1])
+        nil = np.sqrt((a11 - lam.mean(0).real) ** 2 + a12 ** 2 + a21 ** 2 + (a22 - lam.mean(0).real) ** 2)
+        jordan = (np.hypot(c0, c1)[:, None, :] * np.hypot(b0, b1)[None]
+                  * (1 / (1 - rr) + nil / (1 - rr) ** 2))
+    l1 = np.where(close[None, None] | ~np.isfinite(l1), jordan, l1)
+    return out + np.einsum("knb,n->k", np.where(np.isfinite(l1), l1, math.inf), dmax)
+
+
+def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=None, delay_samples: int = 1,
                     snr_ref_db: float = math.inf, snr_err_db: float = math.inf, seed: int = 0,
                     f_sat_n=math.inf, v_window_v=None, k_p_n_per_m=None, d33_m_per_v=None, leaks=None,
                     track_model: bool = True, tail_s: float | None = None, max_history: int = 20000,
                     weight_history: int = 0, initial_weights=None, check_stability: bool = True,
-                    bound_method: str = "exact", kernel=None, full_records: bool = False, model_override=None):
-    """Run the FxLMS loop on ``plant`` driven by ``drive``; returns :class:`avc.engine.result.ClosedLoopResult`.
+                    bound_method: str = "exact", kernel=None, full_records: bool = False, model_override=None,
+                    lazy_reference: bool = False) -> PendingRun:
+    """Run the FxLMS loop on ``plant`` driven by ``drive``; returns a :class:`PendingRun` (its
+    ``result()`` the :class:`avc.engine.result.ClosedLoopResult`).
 
     Parameters
     ----------
@@ -132,6 +200,13 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
     model_override : ("plant", Plant) or ("gains", (K, J, H) complex) or ("fir", (K, J, M)), optional
         The controller's model instead of ``config.model``: another plant's secondary path, per-line
         gains, or FIR paths (the narrowband form then filters its references through them).
+    lazy_reference : bool
+        Run the open-loop reference pass (the uncontrolled error, for the levels and the attenuation)
+        only when the result is first asked for, not before the loop. It is run first anyway where the
+        loop needs the uncontrolled power (sensor noise at an SNR, an identification probe) or the
+        drive carries exact tones; otherwise the divergence guard is set from
+        :func:`disturbance_peak_bound` instead of the uncontrolled peak (a looser guard: a diverging
+        run is stopped a little later).
     """
     _to_input_error(config.validate)
     if int(delay_samples) != delay_samples or delay_samples < 1:
@@ -185,14 +260,25 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
     def signals(m1, m2, v):
         return LoopSignals(d=drive.d, phase=phase, harm=harm, xref=xref, m1=m1, m2=m2, v=v)
 
-    # ---- open-loop pass: the uncontrolled error
+    # ---- open-loop pass: the uncontrolled error (now, or when the result is asked for)
     no_model = LoopModel(g_re=np.zeros((K, J, nh, 1)), g_im=np.zeros((K, J, nh, 1)), shat=np.zeros((K, J, 1)),
                          w0=np.zeros((J, 1)))
-    out0 = kernel(arr, signals(np.zeros((1, 0)), np.zeros((0, K)), empty_j), no_model, settings())
-    tail_d = out0[7]                                          # physical tail (K columns)
-    d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
-    d_peak = max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
-                 float(np.max(np.abs(tail_d))) if tail_n else 0.0, 1e-30)
+
+    def reference_pass():
+        return kernel(arr, signals(np.zeros((1, 0)), np.zeros((0, K)), empty_j), no_model, settings())
+
+    d_peak = math.inf
+    if lazy_reference and not (snr_err_db < math.inf or model.kind in ID_KINDS or arr.tone.shape[0]
+                               or arr.tone_grid.shape[0]):
+        out0 = None
+        d_power = np.zeros(K)
+        d_peak = max(float(np.max(disturbance_peak_bound(arr, drive.d))), 1e-30)
+    if not math.isfinite(d_peak):
+        out0 = reference_pass()
+        tail_d = out0[7]                                          # physical tail (K columns)
+        d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
+        d_peak = max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
+                     float(np.max(np.abs(tail_d))) if tail_n else 0.0, 1e-30)
 
     # ---- the secondary paths and the controller's models
     ss = np.random.SeedSequence([int(seed), 7])
@@ -328,8 +414,11 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=N
     mo = LoopModel(g_re=np.ascontiguousarray(g_run.real), g_im=np.ascontiguousarray(g_run.imag),
                    shat=np.ascontiguousarray(shat0), w0=w0)
     out = kernel(arr, signals(m1, m2, v), mo, st)
-    return metrics.assemble(
-        plant=plant, arrays=arr, drive=drive, config=config, out=out, out0=out0, mu=float(mu), bound=bound,
-        n_on=n_on, n_tail=n_tail, tail_n=tail_n, dec=dec, nb=nb, delay=dc, f_sat=f_sat, windows=vwins,
-        kp=kp_, s_lo=s_lo, s_hi=s_hi, m1_rms=m1_rms, m2_rms=m2_rms, m2=m2, g_est=g_est, tracking=tracking,
-        betas=betas)
+
+    def finish():
+        return metrics.assemble(
+            plant=plant, arrays=arr, drive=drive, config=config, out=out,
+            out0=reference_pass() if out0 is None else out0, mu=float(mu), bound=bound, n_on=n_on, n_tail=n_tail,
+            tail_n=tail_n, dec=dec, nb=nb, delay=dc, f_sat=f_sat, windows=vwins, kp=kp_, s_lo=s_lo, s_hi=s_hi,
+            m1_rms=m1_rms, m2_rms=m2_rms, m2=m2, g_est=g_est, tracking=tracking, betas=betas)
+    return PendingRun(out, float(mu), bound, finish)

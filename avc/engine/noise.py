@@ -51,9 +51,9 @@ def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
         raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}")
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     A = notch_loop_matrix(arrays, om, shat_gains, mu, delay_samples, k, j)
-    from threadpoolctl import threadpool_limits
+    from plant._blas import limited
 
-    with threadpool_limits(limits=1):    # small dense LAPACK: one thread, so the figure never depends on it
+    with limited(1):    # small dense LAPACK: one thread, so the figure never depends on it
         lam, V = np.linalg.eig(A)
         cy, bs, bc = notch_output_rows(arrays, len(om), delay_samples, k, j)
         beta = np.linalg.solve(V, bs if inject == "sensor" else bc)   # the noise input in the eigenbasis
