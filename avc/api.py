@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from avc.errors import InputError
-from avc.threads import single_threaded
 
 FORMS = ("fir", "narrowband")
 
@@ -123,7 +122,6 @@ def _model(model, plant, J, K, nh):
     return ("fir", np.ascontiguousarray(fir))
 
 
-@single_threaded
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
           model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
@@ -218,9 +216,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         nn = len(np.asarray(disturbance))
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
     drv = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
-                      n_disturbance=len(plant.disturbance_inputs))
-    drv = type(drv)(fs_hz=drv.fs_hz, d=drv.d, phase_rad=drv.phase_rad * base, base_hz=np.full(drv.n_samples, base),
-                    xref=drv.xref, label=drv.label)
+                      n_disturbance=len(plant.disturbance_inputs), base_hz=base)
     leaks = np.atleast_1d(np.asarray(leak, dtype=float))
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
                       normalized=bool(normalized), leak=float(leaks[0]) if leaks.size == 1 else 0.0,

@@ -195,7 +195,7 @@ def run(quick: bool = False) -> list:
                 meets_target=bool(sps >= target and sps / sps_np >= 50), macs_per_sample=macs_per_sample(nb, form),
                 attenuation_db=att, ref_err=ref_err, numpy_err=np_err, n_samples=n_fast))
     rows.extend(_multichannel_rows(quick))
-    rows.append(_library_row(quick))
+    rows.extend(_library_row(quick, *p) for p in _library_plants())
     # open-loop plant alone: the kernel (controller off, TE held as control.forced_response holds it)
     P, S, Mo, St, rl = _inputs(("c3",), n_fast, "narrowband")
     Ph = P._replace(bd=np.ascontiguousarray(rl.plant.b[list(rl.plant.disturbance_inputs)]),
@@ -276,45 +276,86 @@ def _multichannel_rows(quick):
     return rows
 
 
-def _library_row(quick):
-    """avc.fxlms on a user plant given as a python-control system (2 modes), a 2 s run, against the
-    fused loop alone on the same arrays: the library's overhead (open-loop reference pass for the
-    attenuation, bound, metrics) as a ratio. Answer: the line attenuated > 60 dB."""
+def _library_plants():
+    """(label, plant, tone Hz, disturbance amplitude) of the library rows: a user plant given as a
+    python-control system (2 modes) and the 75-mode rotor (concept 4) through avc.rotor_plant."""
     import control
 
     import avc
-    import avc.engine.loop as engine_loop
 
-    fs, f0 = 20_000.0, 230.0
+    fs = 20_000.0
     w1, w2, z = 2 * np.pi * 120.0, 2 * np.pi * 410.0, 0.04
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.diag([w1 ** 2, w2 ** 2]), -np.diag([2 * z * w1, 2 * z * w2])]])
     sys = control.ss(A, [[0, 0], [0, 0], [1.0, 0.3], [0.4, 1.0]], [[1e3, -7e2, 0, 0]], [[0, 0]])
     t0 = time.perf_counter()
-    plant = avc.Plant.from_statespace(sys, fs_hz=fs, disturbance_inputs=[0], actuator_inputs=[1], error_outputs=[0])
+    user = avc.Plant.from_statespace(sys, fs_hz=fs, disturbance_inputs=[0], actuator_inputs=[1], error_outputs=[0])
     setup_s = time.perf_counter() - t0
+    return [("a python-control 2-mode plant", user, 230.0, 1.0, setup_s),
+            ("the rotor, concept 4 (avc.rotor_plant)", avc.rotor_plant(avc.load_scenario(), "c4"), MESH_HZ, 1e-6,
+             None)]
+
+
+def _library_row(quick, label, plant, f0, amp, setup_s):
+    """avc.fxlms on ``plant`` (narrowband, a 2 s run at 20 kHz) against the fused loop alone on the
+    very arguments that call hands it (captured from the call): the library's overhead (validation,
+    drive, loop arrays, bound, the divergence guard, the run's record) as a ratio, the best of
+    ``repeat`` calls each, with the garbage collector off and the previous run freed outside the timing.
+    Beside it: the first call on a fresh copy of the plant (nothing kept on it yet) and a call that also
+    asks for the attenuation (which runs the reference pass, a second loop). Answer: the line > 60 dB
+    down, and the captured kernel call gives the run's error bit for bit."""
+    import dataclasses
+    import gc
+
+    import avc
+    import avc.engine.loop as engine_loop
+
+    fs = plant.fs_hz
     n = int(2 * fs)
-    d = np.cos(2 * np.pi * f0 * np.arange(n) / fs)
-    avc.fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[f0])        # warm
-    spent = []
+    d = amp * np.cos(2 * np.pi * f0 * np.arange(n) / fs)
+    repeat = 5 if quick else 15
+
+    def call(p=plant):
+        return avc.fxlms(p, disturbance=d, form="narrowband", frequencies_hz=[f0])
+
+    captured = []
     k0 = engine_loop.loop_kernel
 
-    def timed(*a):
-        t = time.perf_counter()
-        out = k0(*a)
-        spent.append(time.perf_counter() - t)
-        return out
+    def capture(*a):
+        captured.append(a)
+        return k0(*a)
 
-    engine_loop.loop_kernel = timed
+    engine_loop.loop_kernel = capture
     try:
-        t_api, run = _time(lambda: avc.fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[f0]), 3)
+        run = call()
     finally:
         engine_loop.loop_kernel = k0
-    t_kernel = min(spent[i] + spent[i + 1] for i in range(0, len(spent), 2)) / 2   # the controlled pass
-    return dict(name="library: avc.fxlms on a python-control 2-mode plant (narrowband, 2 s run)",
-                samples_per_s=n / t_api, realtime_factor=n / t_api / fs, baseline="the fused loop alone",
+    args = captured[0]
+    ok_args = len(captured) == 1 and np.array_equal(k0(*args)[1][:len(run.error)], run.error)
+
+    def best(fn):
+        out, t_best = None, math.inf
+        gc.disable()
+        try:
+            for _ in range(repeat):
+                out = None                       # free the previous run outside the timing
+                t = time.perf_counter()
+                out = fn()
+                t_best = min(t_best, time.perf_counter() - t)
+        finally:
+            gc.enable()
+        return t_best, out
+
+    t_kernel, _ = best(lambda: k0(*args))
+    t_api, run = best(call)
+    t_fresh, _ = best(lambda: call(dataclasses.replace(plant)))
+    t_att, att = best(lambda: call().attenuation_db[0])
+    return dict(name=f"library: avc.fxlms on {label} (narrowband, 2 s run)",
+                samples_per_s=n / t_api, realtime_factor=n / t_api / fs, baseline="the fused loop alone (same call)",
                 baseline_samples_per_s=n / t_kernel, ratio=t_api / t_kernel, compile_s=0.0,
-                ok=bool(run.attenuation_db[0] > 60.0), overhead_vs_kernel=t_api / t_kernel - 1.0,
-                plant_from_statespace_s=setup_s, attenuation_db=run.attenuation_db[0])
+                ok=bool(ok_args and att is not None and att > 60.0), overhead_vs_kernel=t_api / t_kernel - 1.0,
+                target_overhead=0.10, meets_target=bool(t_api / t_kernel - 1.0 <= 0.10),
+                kernel_s=t_kernel, call_s=t_api, first_call_on_new_plant_s=t_fresh, call_with_attenuation_s=t_att,
+                plant_from_statespace_s=setup_s, attenuation_db=att, n_samples=n)
 
 
 def _describe(r) -> str:
@@ -322,7 +363,10 @@ def _describe(r) -> str:
             f"{r['baseline']}: {r['baseline_samples_per_s']:.3g} samples/s, ratio {r['ratio']:.2f}x, "
             f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
             f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
-            + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else ""))
+            + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else "")
+            + (f"\n    overhead {100 * r['overhead_vs_kernel']:.1f} % (target <= 10 %): kernel {1e3 * r['kernel_s']:.2f} ms, "
+               f"call {1e3 * r['call_s']:.2f} ms, first call on a new plant {1e3 * r['first_call_on_new_plant_s']:.2f} ms, "
+               f"call + attenuation {1e3 * r['call_with_attenuation_s']:.2f} ms" if "overhead_vs_kernel" in r else ""))
 
 
 def main(argv=None) -> int:

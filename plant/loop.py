@@ -40,6 +40,16 @@ from plant._validate import _index, _int_at_least, _names, _positive_finite, _re
 from plant.realize import DEFECTIVE_COND, DEFECTIVE_RESIDUAL, PlantConstructors  # noqa: F401 (re-exported)
 
 
+MEMO_SIZE = 256   # derived values kept per plant (:meth:`Plant.memo`)
+
+
+def _frozen(x: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``x`` (a plant's arrays never change after construction)."""
+    y = np.array(x, dtype=float, order="C", copy=True)
+    y.flags.writeable = False
+    return y
+
+
 @dataclass(frozen=True)
 class Plant(PlantConstructors):
     """A linear time-invariant plant, discrete at fs_hz, in real 2x2 blocks (block-diagonal A).
@@ -139,7 +149,7 @@ class Plant(PlantConstructors):
         if d.shape != (n_out, n_in):
             raise ValueError(f"d: expected shape (n_out, n_in) = ({n_out}, {n_in}), got {d.shape}")
         for k, v in (("a", a), ("b", b), ("c", c), ("d", d)):
-            put(k, v)
+            put(k, _frozen(v))
         if (self.ac is None) != (self.bc is None):
             raise ValueError("ac, bc: give both (a continuous plant) or neither (a discrete-only plant)")
         if self.ac is not None:
@@ -149,15 +159,15 @@ class Plant(PlantConstructors):
                 raise ValueError(f"ac: expected shape (4, {nb}), got {ac.shape}")
             if bc.shape != (n_in, 2, nb):
                 raise ValueError(f"bc: expected shape ({n_in}, 2, {nb}), got {bc.shape}")
-            put("ac", ac)
-            put("bc", bc)
+            put("ac", _frozen(ac))
+            put("bc", _frozen(bc))
         for k in ("block_f_hz", "block_zeta"):
             v = getattr(self, k)
             if v is not None:
                 v = _real_array(v, k, ndim=1)
                 if v.shape != (nb,):
                     raise ValueError(f"{k}: expected shape ({nb},), got {v.shape}")
-                put(k, v)
+                put(k, _frozen(v))
         put("input_names", _names(self.input_names, n_in, "input_names"))
         put("output_names", _names(self.output_names, n_out, "output_names"))
         dist = self._resolve(self.disturbance_inputs, "disturbance_inputs", self.input_names, n_in, "input")
@@ -181,6 +191,18 @@ class Plant(PlantConstructors):
             raise ValueError(f"source: expected a str, got {self.source!r}")
 
     _resolve = staticmethod(_resolve)
+
+    def memo(self, key, make):
+        """A value derived from this plant, computed once: ``make()`` at the first call with ``key`` (a
+        hashable description of what is derived), the stored value after. The plant is immutable (its
+        arrays are read-only copies), so a stored value never goes stale; a copy made with
+        ``dataclasses.replace`` starts empty."""
+        store = self.__dict__.setdefault("_memo", {})
+        if key not in store:
+            if len(store) >= MEMO_SIZE:
+                store.clear()
+            store[key] = make()
+        return store[key]
 
     # ------------------------------------------------------------------ sizes and names
     @property

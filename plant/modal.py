@@ -64,11 +64,11 @@ def modal_solution(M: np.ndarray, K: np.ndarray, zeta: float = 0.05, rigid_below
     """Solve K phi = w^2 M phi with scipy.linalg.eigh (on one BLAS thread); mass-normalised; modes below
     ``rigid_below_hz`` are rigid-body (omega = 0, zeta = 0); the others get modal damping ``zeta``."""
     from scipy.linalg import eigh
-    from threadpoolctl import threadpool_limits
+    from plant._blas import limited
 
     # one BLAS thread: a multi-threaded LAPACK sums in another order, and the eigenvalues of a refined
     # rotor then move by ~1e-8 Hz with the machine's core count (results must not depend on it)
-    with threadpool_limits(limits=1):
+    with limited(1):
         lam, phi = eigh(K, M)
     lam = np.where(lam < 0, 0.0, lam)
     omega = np.sqrt(lam)

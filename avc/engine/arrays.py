@@ -78,7 +78,19 @@ def loop_arrays(plant, displacement_outputs=None, tones=(), base_hz=None) -> Loo
     Returns
     -------
     LoopPlantArrays
+        Made once per plant for a fixed speed (:meth:`plant.loop.Plant.memo`): nothing may write into
+        them. They are writeable copies of the plant's read-only arrays, so that the fused loop is
+        compiled for one array type only (numba types a read-only array apart).
     """
+    runup = base_hz is not None and np.ndim(base_hz) > 0
+    if runup:
+        return _loop_arrays(plant, displacement_outputs, tones, base_hz)
+    key = ("loop_arrays", None if displacement_outputs is None else tuple(displacement_outputs), tuple(tones),
+           None if base_hz is None else float(base_hz))
+    return plant.memo(key, lambda: _loop_arrays(plant, displacement_outputs, tones, base_hz))
+
+
+def _loop_arrays(plant, displacement_outputs, tones, base_hz) -> LoopPlantArrays:
     err, act, dist = list(plant.error_outputs), list(plant.actuator_inputs), list(plant.disturbance_inputs)
     J, nb = len(act), plant.n_blocks
     if displacement_outputs is None:
@@ -92,7 +104,8 @@ def loop_arrays(plant, displacement_outputs=None, tones=(), base_hz=None) -> Loo
     tone_rows, orders, grid, u0, du = _tone_arrays(plant, tones, base_hz)
     for t in tones:
         bd[_dist_index(plant, t.input)] = 0.0
-    c = np.ascontiguousarray
+    def c(x):   # a writeable C-contiguous float64 copy
+        return np.array(x, dtype=float, order="C", copy=True)
     return LoopPlantArrays(a=c(plant.a), bu=c(plant.b[act]), bd=c(bd), ce=c(plant.c[err]),
                            deu=c(plant.d[np.ix_(err, act)]), ded=c(plant.d[np.ix_(err, dist)]),
                            cx=c(cx), dxu=c(dxu), dxd=c(dxd), tone=c(tone_rows), tone_order=c(orders),

@@ -5,15 +5,14 @@ phasor rule beside it, the FIR form's conservative bound, and the classical mode
 """
 from __future__ import annotations
 
-import hashlib
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from avc.engine.paths import secondary_path, siso_arrays
 from avc.errors import InputError, StabilityError
+from avc.threads import blas_threads
 from controllers.fxlms import phasor_a_max
 from controllers.stability import StabilityInputError, narrowband_mu_max
 
@@ -144,45 +143,24 @@ def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -
     return lo
 
 
-#: bounds already computed, by a digest of everything they depend on (the loop's arrays, the lines,
-#: the model gains, the controller's settings): a second run on the same plant and lines (another seed,
-#: disturbance record or step size) does not solve for the same bound again
-_BOUNDS: OrderedDict = OrderedDict()
-BOUND_CACHE_SIZE = 256
-
-
-def _bound_key(plant, arrays, config, f_hz, delay_samples, shat_gains, method, ref_noise_power) -> bytes:
-    h = hashlib.blake2b(digest_size=20)
-    for x in (arrays.a, arrays.bu, arrays.ce, arrays.deu):
-        x = np.ascontiguousarray(x, dtype=float)
-        h.update(repr(x.shape).encode())
-        h.update(x.tobytes())
-    if shat_gains is not None:
-        g = np.ascontiguousarray(shat_gains, dtype=complex)
-        h.update(repr(g.shape).encode())
-        h.update(g.tobytes())
-    m = config.model
-    h.update(repr((float(plant.fs_hz), float(f_hz), int(delay_samples), method, float(ref_noise_power),
-                   config.form, tuple(float(x) for x in config.harmonics), int(config.taps),
-                   bool(config.normalized), float(config.eps), float(config.mu_fraction),
-                   None if shat_gains is not None else (complex(m.perturbation), int(m.extra_delay)))).encode())
-    return h.digest()
-
-
 def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,
                     method: str = "exact", ref_noise_power: float = 0.0) -> StabilityBound:
-    """:func:`compute_stability_bound`, memoised on a digest of its inputs (the arrays' bytes, the lines,
-    the model gains and the settings; the last ``BOUND_CACHE_SIZE``); a refused loop is not cached."""
-    key = _bound_key(plant, arrays, config, f_hz, delay_samples, shat_gains, method, ref_noise_power)
-    b = _BOUNDS.get(key)
-    if b is None:
-        b = compute_stability_bound(plant, arrays, config, f_hz, delay_samples, shat_gains, method, ref_noise_power)
-        _BOUNDS[key] = b
-        if len(_BOUNDS) > BOUND_CACHE_SIZE:
-            _BOUNDS.popitem(last=False)
-    else:
-        _BOUNDS.move_to_end(key)
-    return b
+    """:func:`compute_stability_bound`, kept per plant (:meth:`plant.loop.Plant.memo`, keyed by the lines,
+    the model gains and the settings): a second run on the same plant and lines (another seed,
+    disturbance record or step size) does not solve for the same bound again. ``arrays`` must be the
+    plant's own (:func:`avc.engine.arrays.loop_arrays`); a refused loop is not kept."""
+    m = config.model
+    sh = None if shat_gains is None else np.ascontiguousarray(shat_gains, dtype=complex)
+    key = ("stability_bound", float(f_hz), int(delay_samples), method, float(ref_noise_power), config.form,
+           tuple(float(x) for x in config.harmonics), int(config.taps), bool(config.normalized), float(config.eps),
+           float(config.mu_fraction),
+           (complex(m.perturbation), int(m.extra_delay)) if sh is None else (sh.shape, sh.tobytes()))
+
+    def make():
+        with blas_threads():     # the multichannel bound's dense eigenvalues: never dependent on the thread count
+            return compute_stability_bound(plant, arrays, config, f_hz, delay_samples, shat_gains, method,
+                                           ref_noise_power)
+    return plant.memo(key, make)
 
 
 def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,

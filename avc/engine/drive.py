@@ -39,6 +39,16 @@ class Drive:
     xref: np.ndarray | None = None
     line_amplitude: dict | None = None
     label: str = ""
+    constant_hz: float | None = None   # the base frequency when it is known to be constant (else None)
+    d_absmax: np.ndarray | None = None  # (nd,) max |d| of each disturbance channel, when already known
+
+    def d_peak(self) -> np.ndarray:
+        """(nd,) max |d| of each disturbance channel."""
+        if self.d_absmax is not None:
+            return self.d_absmax
+        if not len(self.d):
+            return np.zeros(self.d.shape[1])
+        return np.maximum(self.d.max(axis=0), -self.d.min(axis=0))
 
     @property
     def n_samples(self) -> int:
@@ -46,6 +56,8 @@ class Drive:
 
     @property
     def constant_speed(self) -> bool:
+        if self.constant_hz is not None:
+            return True
         return bool(np.all(self.base_hz == self.base_hz[0]))
 
     @property
@@ -55,7 +67,7 @@ class Drive:
     def check_lines(self, harmonics) -> None:
         """Refuse a controlled harmonic that carries no disturbance: at/above fs/2, or (when known)
         zero amplitude there."""
-        f_top = float(np.max(self.base_hz))
+        f_top = float(self.constant_hz if self.constant_hz is not None else np.max(self.base_hz))
         for h in harmonics:
             if h * f_top >= self.fs_hz / 2:
                 raise InputError(f"harmonic {h:g}: {h:g} x {f_top:.6g} Hz = {h * f_top:.6g} Hz is at or above "
@@ -79,11 +91,11 @@ def mesh_drive(exc, te_input="te") -> Drive:
                  label="gear mesh (TE)")
 
 
-def array_drive(fs_hz, disturbance=None, reference=None, frequencies_hz=None, n_disturbance=1) -> Drive:
+def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_hz: float = 1.0) -> Drive:
     """A Drive from user arrays: ``disturbance`` (N,) or (N, nd) samples entering the plant's
-    disturbance inputs (held over each sample), ``reference`` (N,) FIR reference samples, and for the
-    narrowband form ``frequencies_hz`` (the lines: phase 2 pi n / fs, harmonic orders = the
-    frequencies in Hz)."""
+    disturbance inputs (held over each sample), ``reference`` (N,) FIR reference samples; the
+    reference phase 2 pi base_hz n / fs at the constant base frequency ``base_hz`` [Hz] (default 1 Hz:
+    the harmonic orders are then the line frequencies in Hz)."""
     fs = float(fs_hz)
     n = None
     d = None
@@ -94,8 +106,12 @@ def array_drive(fs_hz, disturbance=None, reference=None, frequencies_hz=None, n_
         if d.ndim != 2 or d.shape[1] != n_disturbance:
             raise InputError(f"disturbance: expected shape (N,) or (N, {n_disturbance}) for the plant's "
                              f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}")
-        if not np.all(np.isfinite(d)):
+        flat = d.ravel() if d.shape[1] == 1 else None
+        hi = np.atleast_1d(flat.max() if flat is not None else d.max(axis=0)) if len(d) else np.zeros(d.shape[1])
+        lo = np.atleast_1d(flat.min() if flat is not None else d.min(axis=0)) if len(d) else np.zeros(d.shape[1])
+        if not (np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):      # (max/min propagate NaN; no temporary)
             raise InputError("disturbance: every sample must be finite")
+        d_absmax = np.maximum(hi, -lo)
         n = d.shape[0]
     x = None
     if reference is not None:
@@ -109,8 +125,10 @@ def array_drive(fs_hz, disturbance=None, reference=None, frequencies_hz=None, n_
         raise InputError("give the disturbance (and for the FIR form the reference) as arrays")
     if d is None:
         d = np.zeros((n, n_disturbance))
+        d_absmax = np.zeros(n_disturbance)
     if n < 2:
         raise InputError(f"the run needs at least 2 samples, got {n}")
-    phase = 2.0 * math.pi * np.arange(n) / fs   # order f [Hz] of this phase is the line at f Hz
-    return Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, base_hz=np.ones(n), xref=x,
-                 label="user arrays")
+    phase = np.arange(n, dtype=float)
+    phase *= 2.0 * math.pi * float(base_hz) / fs       # order h of this phase: the line h base_hz
+    return Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, base_hz=np.broadcast_to(float(base_hz), (n,)), xref=x,
+                 label="user arrays", constant_hz=float(base_hz), d_absmax=d_absmax)

@@ -25,6 +25,7 @@ from avc.engine.bounds import stability_bound
 from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
 from avc.engine.paths import impulse_responses, secondary_path
 from avc.errors import InputError, StabilityError
+from avc.threads import blas_threads
 from controllers.fxlms import ControllerInputError, FxLMSConfig, fir_matching, fir_response
 from plant.excitation import noise_rms_for_snr
 
@@ -94,7 +95,8 @@ class PendingRun:
     def result(self):
         """The run's ClosedLoopResult (computed once)."""
         if self._result is None:
-            self._result = self._finish()
+            with blas_threads():     # the metrics' small LAPACK (noise theory, fits) on the default threads
+                self._result = self._finish()
             self._finish = None
         return self._result
 
@@ -105,46 +107,58 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, **kw):
     return start_closed_loop(plant, drive, config, **kw).result()
 
 
-def disturbance_peak_bound(arrays, d) -> np.ndarray:
-    """(K,) upper bound of max_n |P d(n)| at each error output: max |d_m| times the l1 norm of each
-    disturbance-to-error impulse response, per real 2x2 block from its eigenvalues (sum_n |h(n)| <=
-    sum_l |rho_l| / (1 - |lambda_l|), rho_l the residues; equal eigenvalues: the Jordan form's
-    |c||b| (1/(1 - r) + |A - r I|/(1 - r)^2)), plus the feedthrough. inf where a block is not stable."""
+def disturbance_l1(arrays) -> np.ndarray:
+    """(K, nd): the l1 norm sum_n>=1 |h(n)| of each disturbance-to-error impulse response (the held
+    disturbance, without the feedthrough), an upper bound per real 2x2 block from its eigenvalues:
+    sum_n |c A^(n-1) b| <= sum_l |rho_l| / (1 - |lambda_l|), rho_l = (c v_l)(w_l b) the residues; for
+    (nearly) equal eigenvalues, from A = m I + M (m = tr A / 2, M^2 a multiple of I),
+    |c b|/(1 - r) + |c M b|/(1 - r)^2. A block with |lambda| >= 1 that the output sees and the input
+    drives makes it inf (a rigid-body mode the sensor does not see, c b = c M b = 0, counts nothing)."""
+    return _disturbance_l1(arrays)
+
+
+def _disturbance_l1(arrays) -> np.ndarray:
     a11, a12, a21, a22 = arrays.a
     tr, det = a11 + a22, a11 * a22 - a12 * a21
-    disc = (tr * tr - 4 * det).astype(complex)
-    sq = np.sqrt(disc)
+    sq = np.sqrt((tr * tr - 4 * det).astype(complex))
     lam = np.stack([(tr + sq) / 2, (tr - sq) / 2])                       # (2, nb)
     r = np.abs(lam)
-    dmax = np.max(np.abs(d), axis=0) if len(d) else np.zeros(arrays.bd.shape[0])   # (nd,)
-    K = arrays.ce.shape[0]
-    out = np.abs(arrays.ded) @ dmax if arrays.ded.size else np.zeros(K)
-    if not arrays.a.shape[1]:
-        return out
-    if np.any(r >= 1.0):
-        return np.full(K, math.inf)
     b0, b1 = arrays.bd[:, 0], arrays.bd[:, 1]                            # (nd, nb)
     c0, c1 = arrays.ce[:, 0], arrays.ce[:, 1]                            # (K, nb)
-    close = np.abs(lam[0] - lam[1]) <= 1e-6 * np.maximum(r[0], 1e-300)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # right eigenvectors v_l = (a12, lam_l - a11) (or (lam_l - a22, a21)); rho_l = (c v_l)(w_l b)
-        use1 = np.abs(a12) >= np.abs(a21)
-        v0 = np.where(use1, a12, lam - a22)
-        v1 = np.where(use1, lam - a11, a21)
-        det_v = v0[0] * v1[1] - v0[1] * v1[0]
-        w00, w01 = v1[1] / det_v, -v0[1] / det_v                          # rows of V^-1
-        w10, w11 = -v1[0] / det_v, v0[0] / det_v
-        cv0 = c0[:, None, :] * v0[0] + c1[:, None, :] * v1[0]           # (K, 1, nb)
-        cv1 = c0[:, None, :] * v0[1] + c1[:, None, :] * v1[1]
-        wb0 = w00 * b0 + w01 * b1                                          # (nd, nb)
-        wb1 = w10 * b0 + w11 * b1
-        l1 = np.abs(cv0 * wb0[None]) / (1 - r[0]) + np.abs(cv1 * wb1[None]) / (1 - r[1])   # (K, nd, nb)
-        rr = np.maximum(r[0], r[1])
-        nil = np.sqrt((a11 - lam.mean(0).real) ** 2 + a12 ** 2 + a21 ** 2 + (a22 - lam.mean(0).real) ** 2)
-        jordan = (np.hypot(c0, c1)[:, None, :] * np.hypot(b0, b1)[None]
-                  * (1 / (1 - rr) + nil / (1 - rr) ** 2))
-    l1 = np.where(close[None, None] | ~np.isfinite(l1), jordan, l1)
-    return out + np.einsum("knb,n->k", np.where(np.isfinite(l1), l1, math.inf), dmax)
+    nb = arrays.a.shape[1]
+    l1 = np.zeros((c0.shape[0], b0.shape[0], nb))
+    if nb:
+        close = np.abs(lam[0] - lam[1]) <= 1e-6 * np.maximum(r[0], 1e-300)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # right eigenvectors v_l = (a12, lam_l - a11) (or (lam_l - a22, a21)); rows w_l of V^-1
+            use1 = np.abs(a12) >= np.abs(a21)
+            v0 = np.where(use1, a12, lam - a22)
+            v1 = np.where(use1, lam - a11, a21)
+            det_v = v0[0] * v1[1] - v0[1] * v1[0]
+            w00, w01, w10, w11 = v1[1] / det_v, -v0[1] / det_v, -v1[0] / det_v, v0[0] / det_v
+            cv0 = c0[:, None, :] * v0[0] + c1[:, None, :] * v1[0]       # (K, 1, nb)
+            cv1 = c0[:, None, :] * v0[1] + c1[:, None, :] * v1[1]
+            wb0 = (w00 * b0 + w01 * b1)[None]                             # (1, nd, nb)
+            wb1 = (w10 * b0 + w11 * b1)[None]
+            eig = np.abs(cv0 * wb0) / (1 - r[0]) + np.abs(cv1 * wb1) / (1 - r[1])
+            rr = np.maximum(r[0], r[1])
+            m = tr / 2
+            # A = m I + M with M^2 = (disc/4) I: A^k = s_k I + t_k M, |s_k| <= r^k, |t_k| <= k r^(k-1)
+            mb0, mb1 = (a11 - m) * b0 + a12 * b1, a21 * b0 + (a22 - m) * b1
+            cb = np.abs(c0[:, None, :] * b0[None] + c1[:, None, :] * b1[None])      # (K, nd, nb)
+            cmb = np.abs(c0[:, None, :] * mb0[None] + c1[:, None, :] * mb1[None])
+            jordan = cb / (1 - rr) + cmb / (1 - rr) ** 2
+        l1 = np.where(close[None, None] | ~np.isfinite(eig), jordan, eig)
+        unseen = (cb == 0) & (cmb == 0)          # then c A^k b = 0 for every k
+        l1 = np.where(unseen, 0.0, np.where((rr < 1)[None, None] & np.isfinite(l1), l1, math.inf))
+    return l1.sum(axis=2)
+
+
+def disturbance_peak_bound(arrays, d_absmax, l1=None) -> np.ndarray:
+    """(K,) upper bound of max_n |P d(n)| at each error output for held disturbance samples whose
+    channels peak at ``d_absmax`` (nd,): the l1 norms of :func:`disturbance_l1` (or ``l1``, those
+    already computed) and the feedthrough, times max |d_m|."""
+    return ((disturbance_l1(arrays) if l1 is None else l1) + np.abs(arrays.ded)) @ np.asarray(d_absmax, dtype=float)
 
 
 def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=None, delay_samples: int = 1,
@@ -237,7 +251,8 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
     nh = len(harm)
     model = config.model
     dc = int(delay_samples)
-    arr = loop_arrays(plant, displacement_outputs, drive.tones, base if not drive.constant_speed else float(base[0]))
+    constant = drive.constant_speed
+    arr = loop_arrays(plant, displacement_outputs, drive.tones, float(base[0]) if constant else base)
     if not np.all(1.0 + kp_ * np.diag(arr.dxu) > 0):
         raise InputError("the stack stiffness and the plant's displacement feedthrough give 1 + K_p x_f <= 0")
     tail_n = int(round((tail_s if tail_s is not None else max(0.2 * (N - 1) / fs, 0.05)) * fs))
@@ -272,7 +287,9 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
                                or arr.tone_grid.shape[0]):
         out0 = None
         d_power = np.zeros(K)
-        d_peak = max(float(np.max(disturbance_peak_bound(arr, drive.d))), 1e-30)
+        l1 = plant.memo(("disturbance_l1", None if displacement_outputs is None else tuple(displacement_outputs)),
+                        lambda: disturbance_l1(arr))       # (no tones here: bd is the plant's)
+        d_peak = max(float(np.max(disturbance_peak_bound(arr, drive.d_peak(), l1))), 1e-30)
     if not math.isfinite(d_peak):
         out0 = reference_pass()
         tail_d = out0[7]                                          # physical tail (K columns)
@@ -281,8 +298,8 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
                      float(np.max(np.abs(tail_d))) if tail_n else 0.0, 1e-30)
 
     # ---- the secondary paths and the controller's models
-    ss = np.random.SeedSequence([int(seed), 7])
-    s_m1, s_m2, s_v = [np.random.default_rng(s) for s in ss.spawn(3)]
+    def rng(i):   # the seeded streams (0: reference noise, 1: sensor noise, 2: probe), made when drawn
+        return np.random.default_rng(np.random.SeedSequence([int(seed), 7]).spawn(3)[i])
     f_lines = harm * f_end
     om = 2 * np.pi * f_lines / fs
     s_true = np.moveaxis(secondary_path(plant, f_lines, dc), 0, -1)       # (K, J, H)
@@ -320,23 +337,32 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
         if probe is None:   # probe response at the sensors probe_snr_db above the disturbance
             probe = math.sqrt(float(np.max(d_power)) * 10 ** (model.probe_snr_db / 10)) / max(
                 float(np.max(np.linalg.norm(ir, axis=2))), 1e-300)
-        v = probe * s_v.standard_normal((N, J))
+        v = probe * rng(2).standard_normal((N, J))
         if model.kind == "identified":
             v[n_on:] = 0.0
         else:
             v[n_on:] *= 0.1   # auxiliary noise during control: -20 dB of the probe
     elif config.form == "fir":
         shat_fir = True
-        for k in range(K):
-            for j in range(J):
-                ir_m = np.concatenate([np.zeros(model.extra_delay), ir_model[k, j]])[:M] * (1 + model.gain_error)
-                shat0[k, j] = fir_matching(ir_m, M, om, g[k, j])
+
+        def match():       # the FIR model matched to the gains at the lines (the same for every run)
+            out = np.zeros((K, J, M))
+            for k in range(K):
+                for j in range(J):
+                    ir_m = np.concatenate([np.zeros(model.extra_delay), ir_model[k, j]])[:M] * (1 + model.gain_error)
+                    out[k, j] = fir_matching(ir_m, M, om, g[k, j])
+            return out
+        if model_override is None:
+            shat0 = plant.memo(("fir_model", M, om.tobytes(), dc, int(model.extra_delay), float(model.gain_error),
+                                np.ascontiguousarray(g).tobytes()), match).copy()
+        else:
+            shat0 = match()
     if (config.form == "fir" and model.kind not in ID_KINDS) or fir_given:
         g_est = np.stack([np.stack([fir_response(shat0[k, j], om) for j in range(J)]) for k in range(K)])
     else:
         g_est = g   # identified models are judged by the exact model's bound (they approximate it)
     g_run = g_est[..., None]                                               # (K, J, H, 1)
-    runup = not drive.constant_speed
+    runup = not constant
     bound_f = [f_end]
     tracking = "constant speed"
     if runup:
@@ -360,9 +386,9 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
     if drive.xref is not None:
         ref_power = float(np.mean(xref ** 2))
     m1_rms = noise_rms_for_snr(ref_power, snr_ref_db)
-    m1 = m1_rms * s_m1.standard_normal((ref_ch, N)) if m1_rms > 0 else np.zeros((1, 0))
+    m1 = m1_rms * rng(0).standard_normal((ref_ch, N)) if m1_rms > 0 else np.zeros((1, 0))
     m2_rms = np.array([noise_rms_for_snr(float(p), snr_err_db) for p in d_power])
-    m2 = (s_m2.standard_normal((N, K)) * m2_rms[None, :]) if np.any(m2_rms > 0) else np.zeros((0, K))
+    m2 = (rng(1).standard_normal((N, K)) * m2_rms[None, :]) if np.any(m2_rms > 0) else np.zeros((0, K))
 
     # ---- step size (a run-up: the smallest bound over 5 frequencies of the ramp)
     bound = None

@@ -13,10 +13,19 @@ import numpy as np
 
 
 def secondary_path(plant, f_hz, delay_samples: int = 1) -> np.ndarray:
-    """S (n_f, K, J), complex: the ZOH response of the error outputs to the actuator inputs, delayed."""
+    """S (n_f, K, J), complex: the ZOH response of the error outputs to the actuator inputs, delayed
+    (read-only; up to 16 frequencies kept per plant, :meth:`plant.loop.Plant.memo`)."""
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    if f.size > 16:
+        return _secondary_path(plant, f, delay_samples)
+    return plant.memo(("S", f.tobytes(), int(delay_samples)), lambda: _secondary_path(plant, f, delay_samples))
+
+
+def _secondary_path(plant, f, delay_samples):
     h = plant.frequency_response(f, inputs=list(plant.actuator_inputs), outputs=list(plant.error_outputs))
-    return h * np.exp(-2j * np.pi * f / plant.fs_hz * delay_samples)[:, None, None]
+    s = h * np.exp(-2j * np.pi * f / plant.fs_hz * delay_samples)[:, None, None]
+    s.flags.writeable = False
+    return s
 
 
 def primary_path(plant, f_hz) -> np.ndarray:
@@ -26,13 +35,17 @@ def primary_path(plant, f_hz) -> np.ndarray:
 
 
 def impulse_responses(plant, n_taps: int, delay_samples: int = 1) -> np.ndarray:
-    """(K, J, n_taps): impulse response of each secondary path S_kj = z^{-D_c} H_kj."""
-    K, J = len(plant.error_outputs), len(plant.actuator_inputs)
-    out = np.zeros((K, J, int(n_taps)))
-    for k, o in enumerate(plant.error_outputs):
-        for j, i in enumerate(plant.actuator_inputs):
-            out[k, j] = plant.impulse_response(int(n_taps), i, o, delay_samples)
-    return out
+    """(K, J, n_taps): impulse response of each secondary path S_kj = z^{-D_c} H_kj (read-only, made once
+    per plant, :meth:`plant.loop.Plant.memo`)."""
+    def make():
+        K, J = len(plant.error_outputs), len(plant.actuator_inputs)
+        out = np.zeros((K, J, int(n_taps)))
+        for k, o in enumerate(plant.error_outputs):
+            for j, i in enumerate(plant.actuator_inputs):
+                out[k, j] = plant.impulse_response(int(n_taps), i, o, delay_samples)
+        out.flags.writeable = False
+        return out
+    return plant.memo(("impulse_responses", int(n_taps), int(delay_samples)), make)
 
 
 def siso_arrays(arrays, k: int = 0, j: int = 0):
