@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _te(t, amp, ph, wm, kind):
     if kind == 1:
         return amp[0]
@@ -32,7 +32,7 @@ def _te(t, amp, ph, wm, kind):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k, c, locked,
            dq, dqd, out):
     """Fills dq (=q'), dqd (=q''); returns x'' and writes [theta_g', T_a] into out."""
@@ -59,7 +59,7 @@ def _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k,
     return (-c * xd - k * x + m * (r + x) * thd * thd) / m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm, kind,
                        m, r, k, c, locked, h, n_steps, save_every):
     """Integrate n_steps of size h; save every ``save_every`` steps (and the first sample).

@@ -110,3 +110,18 @@ def test_python_dash_m_and_help(cli):
         r = cli(cmd, "--help")
         assert r.returncode == 0 and "usage: avc" in r.stdout, (cmd, r.stderr)
     assert "[Hz]" in cli("compare", "--help").stdout
+
+
+def test_absorber_thread_changes_nothing():
+    """run_compare integrates the absorber on a second thread beside the FxLMS runs: its summary is
+    identical, bit for bit, to the same run done one after the other (the two share no state, and both
+    run on one BLAS thread), and the progress reports the same units."""
+    from avc.scenario import load_scenario
+    from avc.studies.compare import run_compare
+
+    scn = load_scenario()
+    seen = {True: [], False: []}
+    out = {t: run_compare(scn, mesh_hz=(300.0,), duration_s=0.2, pairs=(), absorber_thread=t,
+                          progress=seen[t].append).to_json() for t in (True, False)}
+    assert out[True] == out[False]
+    assert seen[True] == seen[False] and seen[True].count("absorber") == 4   # 300 Hz and the tuning point

@@ -118,3 +118,25 @@ def test_the_loop_is_compiled_for_writeable_arrays_only():
     fxlms_case(avc.load_scenario(), "c4", 300.0, duration_s=0.1)
     assert loop_kernel.signatures
     assert not any("readonly" in str(s) for s in loop_kernel.signatures)
+
+
+def test_rotor_set_up_kept_per_parameters():
+    """The rotor's modal plant, discretisation and loop Plant are made once per set-up (a study runs one
+    concept at many mesh frequencies): the same parameters give the same read-only objects, a changed
+    parameter a new plant whose modes differ; the kept set-up equals a freshly built one bit for bit."""
+    import avc.engine.rotor as rotor_mod
+    from plant.discrete import discretize
+    from plant.rotor import modal_plant
+
+    scn = avc.load_scenario()
+    a = rotor_mod.rotor_loop(scn, "c4", 300.0, 0.01)
+    b = rotor_mod.rotor_loop(scn, "c4", 500.0, 0.02)
+    assert a.plant is b.plant and a.discrete is b.discrete and a.modal is b.modal
+    assert not a.discrete.a11.flags.writeable and not a.modal.omega_rad_s.flags.writeable
+    stiff = avc.load_scenario(overrides=["rotor.bearing_k_n_per_m=2e8"])
+    c = rotor_mod.rotor_loop(stiff, "c4", 300.0, 0.01)
+    assert c.plant is not a.plant and not np.array_equal(c.plant.block_f_hz, a.plant.block_f_hz)
+    fresh = discretize(modal_plant(scn.rotor, ("c4",), scn.study.variant), scn.time.fs_hz)
+    A, B, C, D = fresh.state_space_matrices("acc")
+    A2, B2, C2, D2 = a.discrete.state_space_matrices("acc")
+    assert np.array_equal(A, A2) and np.array_equal(B, B2) and np.array_equal(C, C2)

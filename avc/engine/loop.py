@@ -437,8 +437,10 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
                   mu_online=float(model.online_mu if model.kind == "online" else model.id_mu),
                   f_sat=f_sat, e_lim=1e3 * d_peak + 10 * (float(np.max(m2_rms)) * 6), u_lim=1e6 * f_req + 1e-300,
                   v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo, s_hi=s_hi)
-    mo = LoopModel(g_re=np.ascontiguousarray(g_run.real), g_im=np.ascontiguousarray(g_run.imag),
-                   shat=np.ascontiguousarray(shat0), w0=w0)
+    # (copies: a view of a read-only path, even one of size 1 that counts as contiguous, would make numba
+    # compile the loop again for read-only arrays)
+    mo = LoopModel(g_re=np.array(g_run.real, order="C"), g_im=np.array(g_run.imag, order="C"),
+                   shat=np.array(shat0, dtype=float, order="C"), w0=w0)
     out = kernel(arr, signals(m1, m2, v), mo, st)
 
     def finish():

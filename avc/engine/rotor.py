@@ -8,6 +8,7 @@ discretisation, the :class:`plant.loop.Plant` with its roles, the mesh excitatio
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,6 +85,46 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
     check_memory(n * BYTES_PER_SAMPLE, f"--duration-s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
 
 
+_PARTS: OrderedDict = OrderedDict()
+PARTS_KEPT = 16
+
+
+def _actuator_outputs(concepts) -> tuple:
+    return ("actuator",) if len(concepts) == 1 else tuple(f"actuator:{c}" for c in concepts)
+
+
+def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
+    """(modal plant, its ZOH discretisation, the loop Plant) of one rotor set-up, made once per process
+    for the last PARTS_KEPT set-ups (a study runs the same concept at many mesh frequencies and seeds).
+    Their arrays are made read-only, so a kept set-up cannot be changed behind a later run's back; the
+    Plant's own memo (paths, bounds) is then kept with it."""
+    from plant.discrete import discretize
+    from plant.loop import Plant
+    from plant.rotor import modal_plant
+
+    key = (rotor, concepts, variant, sensors, float(fs_hz), cutoff_hz)
+    parts = _PARTS.get(key)
+    if parts is not None:
+        _PARTS.move_to_end(key)
+        return parts
+    try:
+        modal = modal_plant(rotor, concepts, variant, extra_outputs=sensors[1:])
+        dp = discretize(modal, fs_hz, cutoff_hz=cutoff_hz)
+    except ValueError as exc_:
+        raise InputError(str(exc_).replace("cutoff_hz", "time.truncate_above_hz")) from exc_
+    outs = [("housing", "acc")] + [(s, "acc") for s in sensors[1:]] + [(a, "disp") for a in _actuator_outputs(concepts)]
+    plant = Plant.from_discrete_modal(dp, outputs=outs, disturbance_inputs=("te",), actuator_inputs=concepts,
+                                      error_outputs=[f"{s}_acc" for s in sensors])
+    for obj in (modal, dp):
+        for v in vars(obj).values():
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+    _PARTS[key] = parts = (modal, dp, plant)
+    while len(_PARTS) > PARTS_KEPT:
+        _PARTS.popitem(last=False)
+    return parts
+
+
 def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, mesh_hz_end=None,
                sensors=("housing",)) -> RotorLoop:
     """Validate a rotor case and build its loop plant and drive (see :class:`RotorLoop`).
@@ -91,10 +132,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
     ``concept``: a concept or a combination ("c3+c4"); ``sensors``: "housing" and further rotor DOF
     names (e.g. "dvn4.uz"), their accelerations being the error signals; ``mesh_hz`` [Hz] (and
     ``mesh_hz_end`` for a linear run-up), ``duration_s`` [s]."""
-    from plant.discrete import discretize
     from plant.excitation import mesh_excitation
-    from plant.loop import Plant
-    from plant.rotor import modal_plant
 
     concepts = parse_concepts(concept)
     if not (isinstance(mesh_hz, (int, float)) and math.isfinite(mesh_hz) and mesh_hz > 0):
@@ -111,10 +149,9 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
     if not sensors or sensors[0] != "housing" or len(set(sensors)) != len(sensors):
         raise InputError(f"--sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}")
     variant = variant or getattr(scn.study, "variant", "single")
+    cut = scn.time.truncate_above_hz
+    modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, fs, cut if cut > 0 else None)
     try:
-        modal = modal_plant(scn.rotor, concepts, variant, extra_outputs=sensors[1:])
-        cut = scn.time.truncate_above_hz
-        dp = discretize(modal, fs, cutoff_hz=cut if cut > 0 else None)
         te = tuple(scn.time.te_harmonics_m)
         ph = tuple(np.deg2rad(scn.time.te_phases_deg)) if len(scn.time.te_phases_deg) == len(te) else None
         speed = mesh_hz if mesh_hz_end is None or mesh_hz_end == mesh_hz else (mesh_hz, mesh_hz_end)
@@ -123,10 +160,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
     except ValueError as exc_:
         msg = str(exc_).replace("cutoff_hz", "time.truncate_above_hz")
         raise InputError(msg) from exc_
-    act_out = ("actuator",) if len(concepts) == 1 else tuple(f"actuator:{c}" for c in concepts)
-    outs = [("housing", "acc")] + [(s, "acc") for s in sensors[1:]] + [(a, "disp") for a in act_out]
-    plant = Plant.from_discrete_modal(dp, outputs=outs, disturbance_inputs=("te",), actuator_inputs=concepts,
-                                      error_outputs=[f"{s}_acc" for s in sensors])
+    act_out = _actuator_outputs(concepts)
     return RotorLoop(concepts=concepts, sensors=sensors, variant=variant, modal=modal, discrete=dp, plant=plant,
                      displacement_outputs=tuple(f"{a}_disp" for a in act_out), exc=exc, drive=mesh_drive(exc))
 

@@ -17,6 +17,7 @@ import numpy as np
 from avc.errors import InputError
 from avc.io import to_jsonable
 from avc.scenario import Scenario
+from avc.threads import default_threads, single_threaded
 from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
@@ -98,21 +99,58 @@ def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
     return sorted(mesh), f_t
 
 
+@single_threaded
 def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
                 seed: int = 0, form: str = "narrowband", progress=None,
-                absorber_target: str = DEFAULT_ABSORBER_TARGET, pairs=PAIRS) -> Comparison:
+                absorber_target: str = DEFAULT_ABSORBER_TARGET, pairs=PAIRS, absorber_thread: bool = True) -> Comparison:
     """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
     ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
     that mode joins ``mesh_hz`` (all concepts run there too). ``pairs``: the combinations run at every
-    mesh frequency (default c3+c4 and c1_force+c4; () for none)."""
+    mesh frequency (default c3+c4 and c1_force+c4; () for none). ``absorber_thread``: integrate the
+    absorber on a second thread while the FxLMS runs go on (both kernels release the GIL; on a busy or
+    one-core machine it costs nothing); the results are the same either way (the two share no state;
+    tests/test_compare.py). Only with one BLAS thread (the default): the BLAS thread limits are
+    process-wide, and a LAPACK result may depend on its thread count."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from avc.studies.absorber_rotor import absorber_rotor_study
-    from avc.studies.combine import combine_study
-    from avc.studies.fxlms import fxlms_case
-    from avc.studies.frequency import concept_study, study_on_grid
 
     check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
     mesh_hz, f_target = compare_mesh_hz(scn, mesh_hz, absorber_target)
     tick = progress or (lambda label: None)
+    ab_ticks = []         # the absorber's progress, reported from this thread once it is done
+
+    def absorber():
+        return absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: ab_ticks.append(1),
+                                    transient=False)   # (the report shows the steady lines only)
+    threaded = absorber_thread and default_threads() == 1
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="avc-absorber") if threaded else None
+    try:
+        ab_future = pool.submit(absorber) if pool else None
+        active = _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick)
+        ab = ab_future.result() if pool else absorber()
+    finally:
+        if pool:
+            pool.shutdown(wait=True, cancel_futures=True)
+    for _ in ab_ticks:
+        tick("absorber")
+    settings = {"scenario": scn.name, "mesh_hz": mesh_hz, "duration_s": duration_s, "snr_err_db": snr_err_db,
+                "snr_ref_db": math.inf, "seed": seed, "form": form, "model": "exact",
+                "fs_hz": scn.time.fs_hz, "delay_samples": scn.time.delay_samples, "variant": scn.study.variant,
+                "te_harmonics_m": list(scn.time.te_harmonics_m), "absorber_target": ab["target_mode"],
+                "absorber_target_f_hz": ab["target_f_hz"], "absorber_point_hz": f_target,
+                "fixed_mesh_hz": [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})],
+                "at_floor_db": AT_FLOOR_DB}
+    return _with_absorber(settings, active, ab, f_target)
+
+
+def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick):
+    """The frequency-domain study and the FxLMS runs of :func:`run_compare` (single concepts and pairs):
+    (band, at_mesh, rows, results, prows, presults)."""
+    from avc.studies.combine import combine_study
+    from avc.studies.fxlms import fxlms_case
+    from avc.studies.frequency import concept_study, study_on_grid
+
     band = concept_study(scn)
     at_mesh = study_on_grid(scn, mesh_hz, scn.study.variant)
     tick("frequency-domain study")
@@ -139,8 +177,12 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                                       "power_va": {c: float(at_mesh.piezo[c].power_va[i]) for c in at_mesh.piezo}}
             prows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
             tick(f"FxLMS {pair} at {f:g} Hz")
-    ab = absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: tick("absorber"),
-                              transient=False)   # (the report shows the steady lines only)
+    return band, at_mesh, rows, results, prows, presults
+
+
+def _with_absorber(settings, active, ab, f_target) -> Comparison:
+    """The Comparison of the active runs and the absorber study: its rows and the verdicts."""
+    band, at_mesh, rows, results, prows, presults = active
     bare_db = 20 * np.log10(np.abs(at_mesh.housing_accel_te["baseline"]))
     for p, bare in zip(ab["points"], bare_db):
         # attenuation against the bare rotor (what fitting the absorber does, its mass included);
@@ -153,13 +195,6 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                      "residual_floor_db": None, "above_floor_db": None, "at_floor": None, "converged": None,
                      "on_absorber_tuning": bool(abs(p["mesh_hz"] - f_target) <= 0.1),
                      "why": f"passive, no actuator; stroke {p['absorber_stroke_max_m'] * 1e6:.3g} um"})
-    settings = {"scenario": scn.name, "mesh_hz": mesh_hz, "duration_s": duration_s, "snr_err_db": snr_err_db,
-                "snr_ref_db": math.inf, "seed": seed, "form": form, "model": "exact",
-                "fs_hz": scn.time.fs_hz, "delay_samples": scn.time.delay_samples, "variant": scn.study.variant,
-                "te_harmonics_m": list(scn.time.te_harmonics_m), "absorber_target": ab["target_mode"],
-                "absorber_target_f_hz": ab["target_f_hz"], "absorber_point_hz": f_target,
-                "fixed_mesh_hz": [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})],
-                "at_floor_db": AT_FLOOR_DB}
     cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results,
                      pairs=prows, pair_results=presults)
     return replace(cmp, verdicts=verdicts(cmp), pair_verdicts=pair_verdicts(cmp))
