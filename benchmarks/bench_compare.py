@@ -1,6 +1,7 @@
 """Benchmark: ``avc compare`` end to end (the main job: study + report folder), warm, and the share of
 its time spent in the simulation kernels (the fused FxLMS loop and the absorber's RK4), measured by
-timing every kernel call in the same run. The answer is checked: the compare table's c4 force at
+timing every kernel call in the same run. The absorber integrates on a second thread beside the FxLMS
+runs, so the kernels' summed time can approach or pass the wall time on two free cores. The answer is checked: the compare table's c4 force at
 300 Hz equals the frequency-domain F_r within 1 %, and its cross-point equals the concept study's.
 
     python benchmarks/bench_compare.py [--json] [--quick]
@@ -66,7 +67,7 @@ def run(quick: bool = False) -> list:
 
 def _describe(r) -> str:
     return (f"{r['name']}\n    {r['seconds']:.2f} s (study {r['study_s']:.2f} s, report {r['report_s']:.2f} s); "
-            f"simulation kernels {r['kernel_s']:.2f} s = {100 * r['kernel_share']:.0f} % of it "
+            f"simulation kernels (both threads) {r['kernel_s']:.2f} s = {100 * r['kernel_share']:.0f} % of it "
             f"(FxLMS loop {r['fxlms_kernel_s']:.2f} s, absorber RK4 {r['absorber_kernel_s']:.2f} s); "
             f"ok={r['ok']}, meets target ({r['target_s']:g} s)={r['meets_target']}")
 

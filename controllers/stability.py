@@ -39,6 +39,14 @@ Im k(theta) = 0, with mu = R/Re k; theta = 0 and pi (real roots at z = +-1) alwa
 
 Cost: O(n_grid n_modes) with n_grid ~ 2 sum_i log(cell_i/sigma_i)/log(1 + c) + (D + H + 2) pi/c over
 the plant poles not shadowed by a closer one (about 500 points on the 75-mode rotor: ~3 ms).
+
+Several actuators (J) and sensors (K), :func:`multichannel_bound`: G_jk = -mu sum_h N_kjh/D_h (N_kjh from
+Shat_kjh as above), the loop det(I - S G) = 0 with S = z^{-D} H (K x J). With Q = sum_h N_h prod_{k!=h} R_k
+(J x K), a root is at e^{j theta} for a real mu exactly where the M x M matrix (M = min(J, K))
+K(theta) = -z^{-D-1} H Q (K <= J; -z^{-D-1} Q H else) has a real eigenvalue kappa: mu = R/kappa (M = 1:
+the k above). The notch roots start inward iff eig(S Shat^H) at each line have Re > 0 (the classical
+condition). Crossings of the real axis by eigenvalues are counted and refined as :func:`_multi_roots`
+says, so branches that swap order do not matter (rotor, J = 2: ~4 ms with K = 1, ~8 ms with K = 2).
 """
 from __future__ import annotations
 
@@ -270,14 +278,7 @@ def narrowband_bound(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, ome
         raise StabilityInputError("omegas_rad and shat_gains must be finite")
     if not (math.isfinite(float(d_f))):
         raise StabilityInputError(f"d_f must be finite, got {d_f}")
-    if not (0.0 < grid_factor <= 0.5):
-        raise StabilityInputError(f"grid_factor must be in (0, 0.5], got {grid_factor}")
-    cw = np.cos(om)
-    th_h = np.arccos(np.clip(cw, -1.0, 1.0))           # notch angles folded into [0, pi]
-    if np.any(np.sin(th_h) < 1e-9):
-        raise StabilityInputError("omegas_rad must not be 0 or pi (mod 2 pi): the notch would be a double pole")
-    if len(om) > 1 and np.min(np.diff(np.sort(th_h))) < 1e-9:
-        raise StabilityInputError("omegas_rad must be distinct after folding into [0, pi] (mod 2 pi, w ~ -w)")
+    cw, th_h = _notch_angles(om, grid_factor)
     D = int(delay)
     p = np.exp(1j * om)
     n1 = np.real(np.conj(sh) * p)
@@ -287,52 +288,77 @@ def narrowband_bound(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, ome
     nh = len(om)
     # notch branches at mu -> 0+
     k_h, _ = loop.k_r(th_h)
+    rates, refused = _notch_start(k_h[:, None], cw, th_h, poles)
+    if refused is not None:
+        return refused
+
+    # crossings
+    xr, n_grid = _circle_roots(loop.im_k, crossing_grid(poles, D, nh, grid_factor))
+    kx, Rx = loop.k_r(xr)
+    ke, Re = loop.k_r(np.array([0.0, math.pi]))            # theta = 0, pi: Im k = 0 always
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = np.concatenate([Rx / kx.real, Re / ke.real])
+    return _first(mu, np.concatenate([xr, [0.0, math.pi]]), rates, n_grid)
+
+
+def _notch_start(kap, cw, th_h, poles):
+    """(rates, refused): per harmonic the slowest inward speed of the notch roots per unit mu from the
+    eigenvalues kap (H, M) of k (K) at the notch angles; refused: the bound 0 if the plant is unstable
+    or a branch moves outward, else None."""
+    nh = len(cw)
     rates = []
     for h in range(nh):
         others = float(np.prod([2.0 * (cw[h] - cw[k]) for k in range(nh) if k != h]))
-        rates.append(float(-k_h[h].imag / (2.0 * math.sin(th_h[h]) * others)))
+        rates.append(float(np.min(-kap[h].imag / (2.0 * math.sin(th_h[h]) * others))))
     if len(poles) and np.max(np.abs(poles)) >= 1.0:
-        return NarrowbandBound(0.0, math.nan, "plant unstable", tuple(rates), 0)
+        return rates, NarrowbandBound(0.0, math.nan, "plant unstable", tuple(rates), 0)
     for h in range(nh):
         if not rates[h] > 0.0:
-            return NarrowbandBound(0.0, float(th_h[h]), f"notch branch outward at harmonic {h}", tuple(rates), 0)
+            return rates, NarrowbandBound(0.0, float(th_h[h]), f"notch branch outward at harmonic {h}",
+                                          tuple(rates), 0)
+    return rates, None
 
-    # crossings
-    grid = crossing_grid(poles, D, nh, grid_factor)
-    k, R = loop.k_r(grid)
-    f = k.imag
-    f[0] = 0.0 if grid[0] == 0.0 else f[0]                 # Im k(0) = Im k(pi) = 0 exactly
-    f[-1] = 0.0 if grid[-1] == math.pi else f[-1]
-    extra = []
-    for i in _dips(grid, f):
-        extra.append(np.linspace(grid[i - 1], grid[i + 1], 66)[1:-1])
+
+def _notch_angles(om, grid_factor):
+    """(cos w_h, the notch angles folded into [0, pi]), after checking them and the grid factor."""
+    if not (0.0 < grid_factor <= 0.5):
+        raise StabilityInputError(f"grid_factor must be in (0, 0.5], got {grid_factor}")
+    cw = np.cos(om)
+    th_h = np.arccos(np.clip(cw, -1.0, 1.0))
+    if np.any(np.sin(th_h) < 1e-9):
+        raise StabilityInputError("omegas_rad must not be 0 or pi (mod 2 pi): the notch would be a double pole")
+    if len(om) > 1 and np.min(np.diff(np.sort(th_h))) < 1e-9:
+        raise StabilityInputError("omegas_rad must be distinct after folding into [0, pi] (mod 2 pi, w ~ -w)")
+    return cw, th_h
+
+
+def _circle_roots(fun, grid):
+    """The zeros in (0, pi) of the real indicator ``fun`` (zero at 0 and pi by symmetry): its sign changes
+    on ``grid`` (plus 64x resampled dips, :func:`_dips`) refined by :func:`_illinois`. Returns (roots,
+    the number of grid points)."""
+    def values(g):
+        f = fun(g)
+        f[0] = 0.0 if g[0] == 0.0 else f[0]                 # the indicator is 0 at 0 and pi exactly
+        f[-1] = 0.0 if g[-1] == math.pi else f[-1]
+        return f
+    f = values(grid)
+    extra = [np.linspace(grid[i - 1], grid[i + 1], 66)[1:-1] for i in _dips(grid, f)]
     if extra:
         grid = np.unique(np.concatenate([grid] + extra))
-        k, R = loop.k_r(grid)
-        f = k.imag
-        f[0] = 0.0 if grid[0] == 0.0 else f[0]
-        f[-1] = 0.0 if grid[-1] == math.pi else f[-1]
+        f = values(grid)
     sc = np.nonzero(f[:-1] * f[1:] < 0.0)[0]
-    cands_mu = []
-    cands_th = []
-    if len(sc):
-        xr = _illinois(loop.im_k, grid[sc], grid[sc + 1], f[sc], f[sc + 1])
-        kx, Rx = loop.k_r(xr)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mu = Rx / kx.real
-        cands_mu.append(mu)
-        cands_th.append(xr)
-    ke, Re = loop.k_r(np.array([0.0, math.pi]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cands_mu.append(Re / ke.real)
-    cands_th.append(np.array([0.0, math.pi]))
-    mu = np.concatenate(cands_mu)
-    th = np.concatenate(cands_th)
+    if len(sc) == 0:
+        return np.zeros(0), len(grid)
+    return _illinois(fun, grid[sc], grid[sc + 1], f[sc], f[sc + 1]), len(grid)
+
+
+def _first(mu, th, rates, n_grid):
+    """The bound from the candidate crossings (mu, theta): the smallest finite mu > 0, else inf."""
     ok = np.isfinite(mu) & (mu > 0.0)
     if not ok.any():
-        return NarrowbandBound(math.inf, math.nan, "no crossing", tuple(rates), len(grid))
+        return NarrowbandBound(math.inf, math.nan, "no crossing", tuple(rates), n_grid)
     j = np.argmin(np.where(ok, mu, np.inf))
-    return NarrowbandBound(float(mu[j]), float(th[j]), "crossing", tuple(rates), len(grid))
+    return NarrowbandBound(float(mu[j]), float(th[j]), "crossing", tuple(rates), n_grid)
 
 
 def narrowband_mu_max(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, omegas_rad, shat_gains,
@@ -340,3 +366,169 @@ def narrowband_mu_max(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, om
     """mu_max of :func:`narrowband_bound` (0: no mu > 0 stable; inf: every mu > 0 stable)."""
     return narrowband_bound(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, omegas_rad, shat_gains,
                             grid_factor).mu_max
+
+
+# ---------------------------------------------------------------- several actuators and sensors
+
+def multichannel_sections(a, bu, ce):
+    """Per path and mode the second-order section of H_kj(z) = D_kj + sum_i (beta1 z + beta0)/(z^2 - t z + d),
+    over the modes some sensor sees and some actuator drives. ``a`` (4, n_b): the ZOH blocks [a11, a12,
+    a21, a22]; ``bu`` (J, 2, n_b): each actuator's block input; ``ce`` (K, 2, n_b): each sensor's row.
+    Returns beta1, beta0 (K, J, n_kept), t, d (n_kept,) (for K = J = 1 :func:`modal_coefficients`)."""
+    a, bu, ce = (np.asarray(x, dtype=float) for x in (a, bu, ce))
+    keep = np.any(ce != 0, axis=(0, 1)) & np.any(bu != 0, axis=(0, 1))
+    a11, a12, a21, a22 = a[:, keep]
+    b0, b1 = bu[None, :, 0, keep], bu[None, :, 1, keep]           # (1, J, n)
+    c0, c1 = ce[:, None, 0, keep], ce[:, None, 1, keep]           # (K, 1, n)
+    beta0 = c0 * (a12 * b1 - a22 * b0) + c1 * (a21 * b0 - a11 * b1)
+    return c0 * b0 + c1 * b1, beta0, a11 + a22, a11 * a22 - a12 * a21
+
+
+def stack_eigvals(m) -> np.ndarray:
+    """(n, M) eigenvalues of the stack m (n, M, M): M <= 2 in closed form (for M = 2 the root of larger
+    modulus first, the other det/kappa_1, so that both keep their relative accuracy), else LAPACK."""
+    M = m.shape[-1]
+    if M == 1:
+        return m[:, :, 0].copy()
+    if M > 2:
+        return np.linalg.eigvals(m)
+    tr = m[:, 0, 0] + m[:, 1, 1]
+    de = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+    sq = np.sqrt(0.25 * tr * tr - de)
+    k1 = 0.5 * tr + np.where((np.conj(tr) * sq).real >= 0.0, sq, -sq)
+    safe = np.where(k1 != 0, k1, 1.0)
+    return np.stack([k1, np.where(k1 != 0, de / safe, 0.0)], axis=1)
+
+
+def real_eig_indicator(ev) -> np.ndarray:
+    """(n,) real from the eigenvalues ev (n, M): F = prod_l Im kappa_l prod_{l<q} |kappa_l - conj(kappa_q)|^2,
+    Res(p, conj p) up to a constant (p the characteristic polynomial): a polynomial in the matrix
+    entries and their conjugates, so continuous in theta whatever the order of the eigenvalues; zero
+    where an eigenvalue is real, sign (-1)^(M - #{Im kappa > 0}) elsewhere."""
+    f = np.prod(ev.imag, axis=1)
+    for i in range(ev.shape[1]):
+        for q in range(i + 1, ev.shape[1]):
+            f = f * np.abs(ev[:, i] - np.conj(ev[:, q])) ** 2
+    return f
+
+
+class _MultiLoop:
+    """K(theta) (M x M, M = min(J, K)) and R(theta) of the multichannel loop (module docstring)."""
+
+    def __init__(self, beta1, beta0, t, d, deu, delay, n1, n0, cw):
+        K, J, n = beta1.shape
+        self.b1, self.b0 = beta1.reshape(K * J, n).T, beta0.reshape(K * J, n).T
+        self.t, self.d, self.deu, self.D = t, d, deu, int(delay)
+        self.n1, self.n0, self.cw = n1.transpose(2, 1, 0), n0.transpose(2, 1, 0), cw   # (H, J, K)
+        self.scale = 1.0
+
+    def k_r(self, theta):
+        th = np.asarray(theta, dtype=float)
+        z = np.exp(1j * th)[:, None]
+        w = 1.0 / ((z - self.t) * z + self.d)                                  # (n_th, n_modes)
+        K, J = self.deu.shape
+        h = ((z * w) @ self.b1 + w @ self.b0).reshape(-1, K, J) + self.deu      # H(e^{j theta})
+        Rh = 2.0 * (np.cos(th)[:, None] - self.cw[None, :])
+        q = np.zeros((len(th), J, K), dtype=complex)
+        for i in range(len(self.cw)):
+            others = np.prod(np.delete(Rh, i, axis=1), axis=1)[:, None, None]
+            q += (self.n1[i] * z[:, :, None] + self.n0[i]) * others
+        m = h @ q if K <= J else q @ h
+        return -np.exp(-1j * (self.D + 1) * th)[:, None, None] * m, np.prod(Rh, axis=1)
+
+    def eig(self, theta):
+        """(eigenvalues of K/scale (n, M), F, #{Im kappa > 0}) at the angles ``theta``."""
+        ev = stack_eigvals(self.k_r(theta)[0] / self.scale)
+        return ev, real_eig_indicator(ev), np.sum(ev.imag > 0.0, axis=1)
+
+    def f(self, theta):
+        return self.eig(theta)[1]
+
+
+def _multi_roots(loop, grid):
+    """The angles in (0, pi) where an eigenvalue of K crosses the real axis. Found by the count of
+    eigenvalues above the axis on the grid (the M eigenvalues share the factor z^{-D-1}, so they turn
+    together and often cross within one grid cell: the count sees both, a product of signs would not);
+    a cell whose count changes by 2 or more is halved until each part holds one change (or is 1e-13
+    wide: a double crossing, taken at its middle), then each single change is refined by Illinois
+    on the continuous :func:`real_eig_indicator`. Dips of the indicator (a pair of crossings in
+    opposite senses within a cell) are resampled 64x first, as in :func:`narrowband_bound`.
+    Returns (roots, the number of grid points)."""
+    _, f, cnt = loop.eig(grid)
+    extra = [np.linspace(grid[i - 1], grid[i + 1], 66)[1:-1] for i in _dips(grid, f)]
+    if extra:
+        grid = np.unique(np.concatenate([grid] + extra))
+        _, f, cnt = loop.eig(grid)
+    cnt[0], cnt[-1] = cnt[1], cnt[-2]          # at 0 and pi K is real: its real eigenvalues are the ends'
+    ch = np.nonzero(cnt[1:] != cnt[:-1])[0]
+    a, b, na, nb = grid[ch], grid[ch + 1], cnt[ch], cnt[ch + 1]
+    while True:
+        split = (np.abs(nb - na) >= 2) & (b - a > 1e-13)
+        if not split.any():
+            break
+        mid = 0.5 * (a[split] + b[split])
+        nm = loop.eig(mid)[2]
+        a, b = np.r_[a[~split], a[split], mid], np.r_[b[~split], mid, b[split]]
+        na, nb = np.r_[na[~split], na[split], nm], np.r_[nb[~split], nm, nb[split]]
+    one = np.abs(nb - na) == 1
+    roots = [0.5 * (a + b)[np.abs(nb - na) >= 2]]
+    a, b = a[one], b[one]
+    fa, fb = loop.f(a), loop.f(b)
+    ok = fa * fb < 0.0                      # else an end is a root itself (F = 0 there)
+    roots.append(np.where(np.abs(fa) <= np.abs(fb), a, b)[~ok])
+    if ok.any():
+        roots.append(_illinois(loop.f, a[ok], b[ok], fa[ok], fb[ok]))
+    return np.concatenate(roots), len(grid)
+
+
+def multichannel_bound(a, bu, ce, deu, delay, omegas_rad, shat_gains,
+                       grid_factor: float = GRID_FACTOR) -> NarrowbandBound:
+    """mu_max of the J x K real two-weight narrowband FxLMS loop on the discrete modal plant, exact.
+
+    ``a`` (4, n_b), ``bu`` (J, 2, n_b), ``ce`` (K, 2, n_b): see :func:`multichannel_sections`; ``deu``
+    (K, J) the errors' feedthrough of the actuator forces; ``delay`` D >= 0 samples (S = z^{-D} H);
+    ``omegas_rad`` (H,) the harmonics [rad/sample] (as in :func:`narrowband_bound`); ``shat_gains``
+    (K, J, H) the model gains. Stable iff 0 < mu < mu_max. A root is on the circle at e^{j theta} for
+    a real mu exactly where K(theta) (M x M, M = min(J, K), module docstring) has a real eigenvalue
+    kappa, mu = R/kappa: the crossings of :func:`_multi_roots` on the grid of :func:`crossing_grid`
+    with the grid factor divided by M (M branches), and the real eigenvalues at theta = 0 and pi.
+    Notch branches: the M roots at e^{j w_h} leave at the rates -Im(kappa_l(w_h))/(2 sin w_h
+    prod_{k!=h} R_k(w_h)) (exact model: eig(S Shat^H)/2); ``branch_rates``: per harmonic the slowest."""
+    a, bu, ce = (np.asarray(x, dtype=float) for x in (a, bu, ce))
+    deu = np.atleast_2d(np.asarray(deu, dtype=float))
+    if a.ndim != 2 or a.shape[0] != 4 or bu.ndim != 3 or ce.ndim != 3 or bu.shape[1:] != (2, a.shape[1]) \
+            or ce.shape[1:] != (2, a.shape[1]) or deu.shape != (ce.shape[0], bu.shape[0]):
+        raise StabilityInputError("a (4, n_b), bu (J, 2, n_b), ce (K, 2, n_b) and deu (K, J) must agree")
+    K, J = deu.shape
+    if int(delay) != delay or delay < 0:
+        raise StabilityInputError(f"delay must be an integer >= 0 samples, got {delay}")
+    om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
+    sh = np.asarray(shat_gains, dtype=complex)
+    if om.ndim != 1 or len(om) == 0 or sh.shape != (K, J, len(om)):
+        raise StabilityInputError(f"omegas_rad must be 1-D (H >= 1) and shat_gains ({K}, {J}, H)")
+    if not (np.all(np.isfinite(om)) and np.all(np.isfinite(sh)) and np.all(np.isfinite(deu))):
+        raise StabilityInputError("omegas_rad, shat_gains and deu must be finite")
+    cw, th_h = _notch_angles(om, grid_factor)
+    beta1, beta0, t, d = multichannel_sections(a, bu, ce)
+    D, nh, M = int(delay), len(om), min(J, K)
+    n1 = np.real(np.conj(sh) * np.exp(1j * om))
+    loop = _MultiLoop(beta1, beta0, t, d, deu, D, n1, -np.real(sh), cw)
+    poles = plant_poles(t, d)
+    k_h, _ = loop.k_r(th_h)
+    rates, refused = _notch_start(np.linalg.eigvals(k_h), cw, th_h, poles)
+    if refused is not None:
+        return refused
+    loop.scale = float(np.max(np.abs(k_h)))           # > 0: the branches move
+    xr, n_grid = _multi_roots(loop, crossing_grid(poles, D, nh, grid_factor / M))
+    ends = np.array([0.0, math.pi])
+    kx, Rx = loop.k_r(np.concatenate([xr, ends]))
+    kx[-2:] = kx[-2:].real                             # K(0), K(pi) are real
+    ev = np.linalg.eigvals(kx)                         # (n_roots + 2, M)
+    rel = np.abs(ev.imag) / np.maximum(np.abs(ev), 1e-300)
+    # at a root its most real eigenvalue and any other real to 1e-9 (two crossing at one theta); at 0, pi all real
+    real = (rel <= 1e-9) | np.concatenate([rel[:-2] == np.min(rel[:-2], axis=1, keepdims=True),
+                                           np.zeros((2, M), dtype=bool)])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = np.where(real, Rx[:, None] / ev.real, np.nan)
+    th = np.repeat(np.concatenate([xr, ends])[:, None], M, axis=1)
+    return _first(mu.ravel(), th.ravel(), rates, n_grid)

@@ -72,12 +72,13 @@ def _display_points(artist, ax):
     return pts[keep]
 
 
-def check_legends(name, fig):
+def check_legends(name, fig, layout=None):
+    """``layout(fig)``: the layout the command applies before saving (default tight_layout)."""
     if not hasattr(fig.canvas, "get_renderer"):   # closed by pyplot after saving: a fresh Agg canvas
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
         FigureCanvasAgg(fig)
-    fig.tight_layout()
+    (layout or (lambda f: f.tight_layout()))(fig)
     fig.canvas.draw()
     r = fig.canvas.get_renderer()
     legends = [a.get_legend() for a in fig.axes if a.get_legend() is not None]
@@ -95,12 +96,12 @@ def check_legends(name, fig):
                 assert not inside.any(), f"{name}: legend covers {art.get_label()!r} of {ax.get_title()!r}"
 
 
-def check_all(figs, who=("concept", "absorber")):
+def check_all(figs, who=("concept", "absorber"), layout=None):
     assert figs
     for name, fig in figs.items():
         check_labels(name, fig)
         check_title(name, fig, who)
-        check_legends(name, fig)
+        check_legends(name, fig, layout)
 
 
 def _by_gid(fig, gid):
@@ -181,7 +182,9 @@ def test_compare_figures(compare_figs, scn):
     cmp, figs = compare_figs
     assert set(figs) == {"convergence.png", "force_vs_frequency.png", "piezo_vs_frequency.png",
                          "residual_spectra.png", "absorber_vs_active.png"}
-    check_all(figs)
+    from avc.report.plots import fit_layout
+
+    check_all(figs, layout=lambda f: fit_layout(f, 110))     # the layout compare_plots saves them with
     assert len(_by_gid(figs["force_vs_frequency.png"], "crosspoint")) == len(cmp.band.crosspoints_hz) >= 1
     pz = figs["piezo_vs_frequency.png"]
     assert len(_by_gid(pz, "voltage_limit")) == 1 and len(_by_gid(pz, "stroke_limit")) == 1

@@ -142,9 +142,8 @@ def _write_files(d: Path, js, r):
 
 def fxlms_figures(js, r) -> dict:
     """learning_curve.png, signals.png and spectra.png of one run as Figures {file name: Figure}."""
-    from scipy.signal import welch
-
     from avc.report.plots import STYLE, _fig, legend_outside
+    from avc.report.spectrum import welch_psd
 
     plt = _fig()
     name = STYLE.get(js["concept"], (None, None, js["concept"]))[2]
@@ -171,8 +170,8 @@ def fxlms_figures(js, r) -> dict:
     figs["signals.png"] = fig
     fig, ax = plt.subplots(figsize=(8.5, 4))
     n = min(len(r.tail_e), 4096)
-    f, p0 = welch(r.tail_e_uncontrolled_measured[:, 0], fs=r.fs_hz, nperseg=n)
-    _, p1 = welch(r.tail_e_measured[:, 0], fs=r.fs_hz, nperseg=n)
+    f, p0 = welch_psd(r.tail_e_uncontrolled_measured[:, 0], r.fs_hz, n)
+    _, p1 = welch_psd(r.tail_e_measured[:, 0], r.fs_hz, n)
     pos = f > 0                               # log frequency axis: the mesh line stands clear of the band
     ax.semilogx(f[pos], 10 * np.log10(np.maximum(p0[pos], 1e-300)), color="grey",
                 label="uncontrolled\n(same sensor noise)")

@@ -1,7 +1,8 @@
-"""Step-size bounds of the loop: the exact narrowband bound (one actuator, one sensor: the unit-circle
-crossing of :mod:`controllers.stability`; several: the poles of the multichannel notch loop), the
-phasor rule beside it, the FIR form's conservative bound, and the classical model-error condition
-(every eigenvalue of Shat^H S with a positive real part) of a multichannel loop.
+"""Step-size bounds of the loop: the exact narrowband bound (the unit-circle crossing of
+:mod:`controllers.stability`, for one actuator and one sensor and for several; the dense poles of the
+multichannel notch loop are its check and its reference), the phasor rule beside it, the FIR form's
+conservative bound, and the classical model-error condition (every eigenvalue of Shat^H S with a
+positive real part) of a multichannel loop.
 """
 from __future__ import annotations
 
@@ -14,7 +15,10 @@ from avc.engine.paths import secondary_path, siso_arrays
 from avc.errors import InputError, StabilityError
 from avc.threads import blas_threads
 from controllers.fxlms import phasor_a_max
-from controllers.stability import StabilityInputError, narrowband_mu_max
+from controllers.stability import StabilityInputError, multichannel_bound, narrowband_mu_max
+
+#: the structured multichannel mu_max is accepted if the dense loop is stable at (1 - VERIFY_REL) mu_max
+VERIFY_REL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,8 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
     keep = seen & driven
     n = int(keep.sum())
     D = int(delay_samples)
+    if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
+        raise ValueError(f"delay_samples must be >= 1 (the computational delay), got {delay_samples}")
     om = np.atleast_1d(omegas_rad)
     nh = len(om)
     per_sensor = K <= J
@@ -118,7 +124,8 @@ def _radius(A) -> float:
 
 
 def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -> float:
-    """Bisection of the multichannel loop's spectral radius on mu (to ``rel``)."""
+    """Bisection of the multichannel loop's spectral radius on mu (to ``rel``, from below; about 15 dense
+    eigenvalue problems at rel = 1e-3): the slow reference of :func:`multichannel_mu_max`."""
     def stable(mu):
         return _radius(multichannel_loop_matrix(arrays, om, shat, mu, delay)) < 1.0 - 1e-12
 
@@ -141,6 +148,27 @@ def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
     return lo
+
+
+def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float) -> float:
+    """mu_max of the J x K narrowband loop, exact: the unit-circle crossing of
+    :func:`controllers.stability.multichannel_bound` (75-mode rotor: ~4 ms, 2 sensors ~8 ms), checked by ONE dense
+    eigenvalue problem: the loop of :func:`multichannel_loop_matrix` must be stable at (1 - VERIFY_REL)
+    mu_max (a crossing the grid missed would show here). A bound that fails the check, or "no
+    crossing" (only a guard: see the module docstring of :mod:`controllers.stability`), falls back to
+    the dense bisection :func:`_dense_mu_max` (to 0.1 %, ~100 ms); 0 ("plant unstable", or a notch
+    branch that moves outward) is exact as it stands. ``om`` (H,) [rad/sample], ``shat`` (K, J, H)."""
+    try:
+        b = multichannel_bound(arrays.a, arrays.bu, arrays.ce, arrays.deu, int(delay), om, shat)
+    except StabilityInputError as exc:
+        raise InputError(str(exc)) from exc
+    if b.mu_max == 0.0:
+        return 0.0
+    if math.isfinite(b.mu_max):
+        below = multichannel_loop_matrix(arrays, om, shat, b.mu_max * (1.0 - VERIFY_REL), delay)
+        if _radius(below) < 1.0 - 1e-12:          # the criterion of _dense_mu_max
+            return b.mu_max
+    return _dense_mu_max(arrays, om, shat, delay, mu_guess=mu_guess)     # the structured bound failed its check
 
 
 def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,
@@ -173,8 +201,9 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
       as gain plus delay, so on a resonant plant it can be an order of magnitude optimistic.
     * ``method="exact"`` (default): the two-weight form with a tonal reference is exactly an LTI notch
       filter, so the loop's poles give mu_max: for one actuator and one sensor by the unit-circle
-      crossing condition (:func:`controllers.stability.narrowband_mu_max`, exact), for several by the
-      poles of :func:`multichannel_loop_matrix` (bisection to 0.1 %).
+      crossing condition (:func:`controllers.stability.narrowband_mu_max`, exact), for several by its
+      multichannel form (:func:`multichannel_mu_max`, exact, checked against the dense poles of
+      :func:`multichannel_loop_matrix`).
     * FIR form (a stated conservative bound): L taps act like the two-weight form with mu_nb = mu L/2;
       we take half: mu_max_fir = 0.5 (2/L) mu_max_nb, and at most 2/trR_hat,
       trR_hat = L (sum |Shat|^2/2 + m1 power sum |Shat|^2).
@@ -226,7 +255,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
             except StabilityInputError as exc:
                 raise InputError(str(exc)) from exc
         else:
-            mu_nb = _dense_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor)
+            mu_nb = multichannel_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor)
             radius = _radius(multichannel_loop_matrix(arrays, om, sh, config.mu_fraction * mu_nb, delay_samples))
         if mu_nb <= 0:
             raise StabilityError("no mu > 0 keeps the loop stable (the model's phase error, or the path's "

@@ -73,6 +73,8 @@ def notch_loop_matrix(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
     keep = ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0))
     n = int(keep.sum())
     D = int(delay_samples)
+    if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
+        raise ValueError(f"delay_samples must be >= 1 (the computational delay), got {delay_samples}")
     om = np.atleast_1d(omegas_rad)
     shg = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
     nh = len(om)
@@ -112,6 +114,8 @@ def notch_output_rows(arrays, n_harm: int, delay_samples: int = 1, k: int = 0, j
     keep = ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0))
     n = int(keep.sum())
     D = int(delay_samples)
+    if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
+        raise ValueError(f"delay_samples must be >= 1 (the computational delay), got {delay_samples}")
     ns = 2 * n + D + 2 * n_harm
     cy = np.zeros(ns)
     cy[:n], cy[n:2 * n] = c0[keep], c1[keep]

@@ -7,7 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from avc.io import atomic_savefig
-from avc.report.plots import STYLE, _band, _fig, draw_piezo_limits, legend_outside
+from avc.report.plots import (PNG_KW, STYLE, _band, _fig, draw_piezo_limits, envelope, fit_layout, legend_outside,
+                              light_log_axis)
+from avc.report.spectrum import welch_psd
 
 
 def compare_plots(cmp, out_dir, piezo=None) -> list:
@@ -15,8 +17,8 @@ def compare_plots(cmp, out_dir, piezo=None) -> list:
     plt = _fig()
     made = []
     for name, caption, fig in compare_figures(cmp, piezo):
-        fig.tight_layout()
-        atomic_savefig(fig, Path(out_dir) / name, dpi=110)
+        fit_layout(fig, 110)
+        atomic_savefig(fig, Path(out_dir) / name, dpi=110, **PNG_KW)
         plt.close(fig)
         made.append((name, caption))
     return made
@@ -25,8 +27,6 @@ def compare_plots(cmp, out_dir, piezo=None) -> list:
 def compare_figures(cmp, piezo=None) -> list:
     """[(file name, caption, Figure)] of the compare report (not saved). ``piezo``: the stack's
     PiezoParams (its +-v_max/2 and stroke limits are drawn on the piezo figure)."""
-    from scipy.signal import welch
-
     from plant.piezo import PiezoParams
 
     piezo = piezo or PiezoParams()
@@ -41,9 +41,9 @@ def compare_figures(cmp, piezo=None) -> list:
         for c in concepts:
             r = cmp.results[(c, f)]
             col, ls, lab = STYLE[c]
-            ax.plot(r.lc_t_s, r.lc_db, color=col, ls=ls, label=lab)
+            ax.plot(*envelope(r.lc_t_s, r.lc_db), color=col, ls=ls, label=lab)
             if r.lc_db_uncontrolled is not None:
-                ax.plot(r.lc_t_s, r.lc_db_uncontrolled, color=col, ls=":", lw=0.7)
+                ax.plot(*envelope(r.lc_t_s, r.lc_db_uncontrolled), color=col, ls=":", lw=0.7)
         ax.set_ylabel("mean square (rms^2)\n[dB re 1 (m/s^2)^2]", fontsize=8)
         ax.set_title(f"concepts {names}, mesh {f:.4g} Hz", fontsize=9)
         ax.grid(True, alpha=0.3)
@@ -70,6 +70,7 @@ def compare_figures(cmp, piezo=None) -> list:
     ax.set_xlabel("mesh frequency [Hz]")
     ax.set_ylabel("actuator force, peak [N]\n(torque as T/R_g)")
     ax.set_title(f"Force against frequency (Fig. 10 analogue), concepts {names}, {_band(band.f_hz)}", fontsize=10)
+    light_log_axis(ax)
     ax.grid(True, which="both", alpha=0.3)
     legend_outside(ax, fontsize=7)
     made.append(("force_vs_frequency.png", "Required force: frequency domain (lines) and FxLMS (circles)", fig))
@@ -98,6 +99,7 @@ def compare_figures(cmp, piezo=None) -> list:
     for ax, lab in zip(axes, ("voltage, peak [V]", "stroke |x_r|, peak [um]", "current, peak [mA]",
                               "apparent power\n(peak amplitudes) [VA]")):
         ax.set_ylabel(lab, fontsize=9)
+        light_log_axis(ax)
         ax.grid(True, which="both", alpha=0.3)
     for ax in axes[:2]:
         legend_outside(ax, fontsize=7)
@@ -112,11 +114,14 @@ def compare_figures(cmp, piezo=None) -> list:
     for ax, c in zip(axes[:, 0], concepts):
         r = cmp.results[(c, f_sp)]
         n = min(len(r.tail_e), 4096)
-        fq, p0 = welch(r.tail_e_uncontrolled_measured[:, 0], fs=r.fs_hz, nperseg=n)
-        _, p1 = welch(r.tail_e_measured[:, 0], fs=r.fs_hz, nperseg=n)
-        ax.plot(fq, 10 * np.log10(np.maximum(p0, 1e-300)), color="grey", label="uncontrolled (same sensor noise)")
-        ax.plot(fq, 10 * np.log10(np.maximum(p1, 1e-300)), color=STYLE[c][0], label="controlled")
-        ax.set_xlim(0, min(4 * f_sp, r.fs_hz / 2))
+        fq, p0 = welch_psd(r.tail_e_uncontrolled_measured[:, 0], r.fs_hz, n)
+        _, p1 = welch_psd(r.tail_e_measured[:, 0], r.fs_hz, n)
+        f_max = min(4 * f_sp, r.fs_hz / 2)
+        k = min(int(np.searchsorted(fq, f_max, side="right")) + 1, len(fq))   # the bins shown, and one past
+        ax.plot(fq[:k], 10 * np.log10(np.maximum(p0[:k], 1e-300)), color="grey",
+                label="uncontrolled (same sensor noise)")
+        ax.plot(fq[:k], 10 * np.log10(np.maximum(p1[:k], 1e-300)), color=STYLE[c][0], label="controlled")
+        ax.set_xlim(0, f_max)
         ax.set_ylabel("PSD (rms^2/Hz)\n[dB re 1 (m/s^2)^2/Hz]", fontsize=7)
         ax.set_title(f"{STYLE[c][2]}, mesh {f_sp:.4g} Hz", fontsize=8)
         ax.grid(True, alpha=0.3)

@@ -1,6 +1,8 @@
 """Plots of the frequency-domain study, one per paper figure (matplotlib, Agg, atomic PNGs)."""
 from __future__ import annotations
 
+import functools
+import re
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +26,126 @@ def _fig():
 def legend_outside(ax, fontsize=8, **kw):
     """A legend to the right of the axes, so it never covers data (tight_layout makes room)."""
     return ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
+PNG_KW = {"pil_kwargs": {"compress_level": 3}}   # zlib level 3: ~40 % less encoding time than 6, ~3 % larger
+
+
+def fit_layout(fig, dpi, pad_in=None):
+    """Margins and panel gaps of a one-column grid of panels made just wide enough for what sits
+    around the axes: each panel's y axis (tick labels, label, offset text) on the left, its legend
+    (:func:`legend_outside`) on the right, titles and legends above, x axes below, and the suptitle.
+
+    What ``fig.tight_layout()`` does, measured with the renderer the save at ``dpi`` then draws
+    with (the figure is set to ``dpi``), so the draw reuses the measured ticks and text: about as
+    cheap as no layout at all, where tight_layout costs 0.05-0.4 s more per figure. Any other
+    arrangement of axes gets ``tight_layout``. ``pad_in``: the space at the edges and between the
+    rows, tight_layout's default 1.08 font sizes if not given."""
+    import matplotlib
+    from matplotlib.transforms import Bbox
+
+    if pad_in is None:
+        pad_in = 1.08 * matplotlib.rcParams["font.size"] / 72.0
+
+    axes = [a for a in fig.axes if a.get_visible()]
+    specs = [a.get_subplotspec() for a in axes]
+    if not axes or any(s is None for s in specs) or len({id(s.get_gridspec()) for s in specs}) != 1 \
+            or specs[0].get_gridspec().ncols != 1:
+        fig.tight_layout()
+        return
+    fig.set_dpi(dpi)
+    r = fig.canvas.get_renderer()
+    w_in, h_in = fig.get_size_inches()
+    n = specs[0].get_gridspec().nrows
+    above, below = [0.0] * n, [0.0] * n            # inches sticking out of each row's axes box
+    left = right = 0.0
+    for ax, s in zip(axes, specs):
+        box = ax.get_window_extent(r)
+        parts = [ax.xaxis.get_tightbbox(r), ax.yaxis.get_tightbbox(r)]
+        parts += [t.get_window_extent(r) for t in (ax.title, ax._left_title, ax._right_title) if t.get_text()]
+        if ax.get_legend() is not None:
+            parts.append(ax.get_legend().get_window_extent(r))
+        u = Bbox.union([box] + [b for b in parts if b is not None and np.all(np.isfinite(b.get_points()))])
+        left = max(left, (box.x0 - u.x0) / dpi)
+        right = max(right, (u.x1 - box.x1) / dpi)
+        above[s.rowspan.start] = max(above[s.rowspan.start], (u.y1 - box.y1) / dpi)
+        below[s.rowspan.stop - 1] = max(below[s.rowspan.stop - 1], (box.y0 - u.y0) / dpi)
+    top = above[0] + pad_in
+    sup = fig._suptitle
+    if sup is not None and sup.get_text():
+        sup.set_y(1.0 - pad_in / h_in)
+        sup.set_verticalalignment("top")
+        top += sup.get_window_extent(r).height / dpi + pad_in
+    bottom = below[-1] + pad_in
+    gap = max([below[i] + above[i + 1] + pad_in for i in range(n - 1)], default=0.0)
+    h_ax = (h_in - top - bottom - (n - 1) * gap) / n
+    l_in, r_in = left + pad_in, right + pad_in
+    if h_ax <= 0.2 or w_in - l_in - r_in <= 0.2:   # the texts leave no room: let matplotlib squeeze
+        fig.tight_layout()
+        return
+    fig.subplots_adjust(left=l_in / w_in, right=1.0 - r_in / w_in, bottom=bottom / h_in, top=1.0 - top / h_in,
+                        hspace=gap / h_ax)
+
+
+_SUP = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+_MATHTEXT_POW = re.compile(r"^\$\\mathdefault\{(-?)(?:([0-9.]+)\\times)?(\d+)\^\{(-?\d+)\}\}\$$")
+
+
+@functools.cache
+def _log_classes():
+    from matplotlib.ticker import LogFormatterSciNotation, LogLocator
+
+    class Log125Locator(LogLocator):
+        """Minor ticks at 2 and 5 times each decade on an axis spanning more than two decades, at
+        2-9 (matplotlib's 'auto') on a narrower one, where they carry the tick labels."""
+
+        def tick_values(self, vmin, vmax):
+            lo, hi = sorted((vmin, vmax))
+            self._subs = np.array([2.0, 5.0]) if lo > 0 and hi / lo > 100.0 else "auto"
+            return super().tick_values(vmin, vmax)
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        """matplotlib's log tick labels (the same ticks labelled) as plain text, 10\u207b\u00b3 for
+        $10^{-3}$: no mathtext parsing and layout per label. Anything else stays mathtext."""
+
+        def __call__(self, x, pos=None):
+            s = super().__call__(x, pos)
+            m = _MATHTEXT_POW.match(s)
+            if m is None:
+                return s
+            sign, coeff, base, exp = m.groups()
+            return ("\u2212" if sign else "") + (f"{coeff}\u00d7" if coeff else "") + base + exp.translate(_SUP)
+
+    return Log125Locator, PlainLogFormatter
+
+
+def light_log_axis(ax, axis="y"):
+    """A log axis that is cheaper to lay out and draw, showing the same: minor ticks (and their
+    grid lines) at 2 and 5 of each decade where it spans more than two decades (a quarter of the
+    tick artists of 2-9), tick labels as plain text (10\u00b2) instead of mathtext."""
+    loc, fmt = _log_classes()
+    a = getattr(ax, f"{axis}axis")
+    a.set_minor_locator(loc(base=10.0))
+    a.set_major_formatter(fmt(base=10.0))
+    a.set_minor_formatter(fmt(base=10.0, labelOnlyBase=False))
+
+
+def envelope(x, y, n_bins=800):
+    """(x, y) of a line with more points than an axes has pixel columns (2 * ``n_bins`` or more), cut
+    to the lowest and the highest point of each of ``n_bins`` runs of samples, in their order, and
+    the first and last point: the line covers the same pixels (peaks and dips stay) with a fraction
+    of the vertices. Shorter lines, and lines with non-finite values (gaps), come back as they are."""
+    x, y = np.asarray(x), np.asarray(y)
+    n = len(y)
+    if n <= 2 * n_bins or not np.all(np.isfinite(y)):
+        return x, y
+    m = -(-n // n_bins)                                    # samples per run
+    runs = -(-n // m)
+    yy = np.concatenate([y, np.full(runs * m - n, y[-1])]).reshape(runs, m)
+    start = np.arange(runs) * m
+    keep = np.concatenate([[0, n - 1], start + yy.argmin(axis=1), start + yy.argmax(axis=1)])
+    keep = np.unique(np.minimum(keep, n - 1))
+    return x[keep], y[keep]
 
 
 def _save(plt, fig, path, dpi=120):
