@@ -1,5 +1,3 @@
-import sys
+from avc.cli import run
 
-from avc.cli import main
-
-sys.exit(main())
+run()

@@ -255,3 +255,19 @@ def test_legend_check_can_fail():
     with pytest.raises(AssertionError, match="legend covers"):
         check_legends("probe", fig)
     assert math.isfinite(ax.get_ylim()[0])
+
+
+def test_compare_plots_in_two_processes_write_the_same_files(compare_figs, scn, tmp_path):
+    """compare_plots draws two of its figures in a forked process: the PNG files and the captions are
+    byte for byte those of drawing all five in this one."""
+    from avc.report.compare_plots import FIGURES, compare_plots
+
+    cmp, _ = compare_figs
+    out = {}
+    for w in (1, 2):
+        d = tmp_path / f"w{w}"
+        d.mkdir()
+        made = compare_plots(cmp, d, scn.piezo, workers=w)
+        out[w] = (made, {p.name: p.read_bytes() for p in d.iterdir()})
+    assert [n for n, _ in out[1][0]] == list(FIGURES) and out[1][0] == out[2][0]
+    assert set(out[1][1]) == set(FIGURES) and out[1][1] == out[2][1]

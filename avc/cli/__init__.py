@@ -59,5 +59,22 @@ def main(argv=None) -> int:
     return int(rc or 0)
 
 
+def run() -> None:
+    """The ``avc`` command (console script and ``python -m avc``): :func:`main`, then leave at once.
+    Every command has closed its files and ended its workers when main returns; the interpreter's
+    teardown would still free numba's compiled code one LLVM object at a time (0.4 s of a 6 s
+    compare), so the process ends with os._exit after flushing its output."""
+    import os
+
+    rc = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (BrokenPipeError, ValueError, OSError):
+            pass
+    os._exit(rc)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
