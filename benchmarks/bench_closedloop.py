@@ -298,8 +298,9 @@ def _library_plants():
 def _library_row(quick, label, plant, f0, amp, setup_s):
     """avc.fxlms on ``plant`` (narrowband, a 2 s run at 20 kHz) against the fused loop alone on the
     very arguments that call hands it (captured from the call): the library's overhead (validation,
-    drive, loop arrays, bound, the divergence guard, the run's record) as a ratio, the best of
-    ``repeat`` calls each, with the garbage collector off and the previous run freed outside the timing.
+    drive, loop arrays, bound, the divergence guard, the run's record) as a ratio of the medians of
+    ``repeat`` calls each, the kernel and the call timed in turn (the ratio of the minima beside), with the
+    garbage collector off.
     Beside it: the first call on a fresh copy of the plant (nothing kept on it yet) and a call that also
     asks for the attenuation (which runs the reference pass, a second loop). Answer: the line > 60 dB
     down, and the captured kernel call gives the run's error bit for bit."""
@@ -312,7 +313,7 @@ def _library_row(quick, label, plant, f0, amp, setup_s):
     fs = plant.fs_hz
     n = int(2 * fs)
     d = amp * np.cos(2 * np.pi * f0 * np.arange(n) / fs)
-    repeat = 5 if quick else 15
+    repeat = 7 if quick else 41
 
     def call(p=plant):
         return avc.fxlms(p, disturbance=d, form="narrowband", frequencies_hz=[f0])
@@ -332,28 +333,35 @@ def _library_row(quick, label, plant, f0, amp, setup_s):
     args = captured[0]
     ok_args = len(captured) == 1 and np.array_equal(k0(*args)[1][:len(run.error)], run.error)
 
-    def best(fn):
-        out, t_best = None, math.inf
+    def interleaved(*fns):
+        """(min, median) seconds of each fn, timed in turn ``repeat`` times (alternating, so that a
+        drift of the machine's speed falls on both alike), the garbage collector off. Each result is
+        kept until the next call of its fn returns, as ``run = avc.fxlms(...)`` in a user's loop does:
+        freeing it just before the call hands its pages back to the OS (glibc trims the heap) and the
+        call then faults them in again, +1.4 ms on the 2-mode plant's call (measured; with
+        MALLOC_TRIM_THRESHOLD_ and MALLOC_MMAP_THRESHOLD_ raised the difference goes)."""
+        ts = [[] for _ in fns]
+        out = [None] * len(fns)
         gc.disable()
         try:
             for _ in range(repeat):
-                out = None                       # free the previous run outside the timing
-                t = time.perf_counter()
-                out = fn()
-                t_best = min(t_best, time.perf_counter() - t)
+                for i, fn in enumerate(fns):
+                    t = time.perf_counter()
+                    out[i] = fn()
+                    ts[i].append(time.perf_counter() - t)
         finally:
             gc.enable()
-        return t_best, out
+        return [(min(t), float(np.median(t))) for t in ts], out
 
-    t_kernel, _ = best(lambda: k0(*args))
-    t_api, run = best(call)
-    t_fresh, _ = best(lambda: call(dataclasses.replace(plant)))
-    t_att, att = best(lambda: call().attenuation_db[0])
+    (k_t, api_t), (_, run) = interleaved(lambda: k0(*args), call)
+    (fresh_t, att_t), (_, att) = interleaved(lambda: call(dataclasses.replace(plant)), lambda: call().attenuation_db[0])
+    t_kernel, t_api, t_fresh, t_att = k_t[1], api_t[1], fresh_t[1], att_t[1]       # medians
     return dict(name=f"library: avc.fxlms on {label} (narrowband, 2 s run)",
                 samples_per_s=n / t_api, realtime_factor=n / t_api / fs, baseline="the fused loop alone (same call)",
                 baseline_samples_per_s=n / t_kernel, ratio=t_api / t_kernel, compile_s=0.0,
                 ok=bool(ok_args and att is not None and att > 60.0), overhead_vs_kernel=t_api / t_kernel - 1.0,
                 target_overhead=0.10, meets_target=bool(t_api / t_kernel - 1.0 <= 0.10),
+                overhead_of_minima=api_t[0] / k_t[0] - 1.0,
                 kernel_s=t_kernel, call_s=t_api, first_call_on_new_plant_s=t_fresh, call_with_attenuation_s=t_att,
                 plant_from_statespace_s=setup_s, attenuation_db=att, n_samples=n)
 
@@ -364,7 +372,8 @@ def _describe(r) -> str:
             f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
             f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
             + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else "")
-            + (f"\n    overhead {100 * r['overhead_vs_kernel']:.1f} % (target <= 10 %): kernel {1e3 * r['kernel_s']:.2f} ms, "
+            + (f"\n    overhead {100 * r['overhead_vs_kernel']:.1f} % of medians, {100 * r['overhead_of_minima']:.1f} % of minima "
+               f"(target <= 10 %): kernel {1e3 * r['kernel_s']:.2f} ms, "
                f"call {1e3 * r['call_s']:.2f} ms, first call on a new plant {1e3 * r['first_call_on_new_plant_s']:.2f} ms, "
                f"call + attenuation {1e3 * r['call_with_attenuation_s']:.2f} ms" if "overhead_vs_kernel" in r else ""))
 
