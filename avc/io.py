@@ -179,6 +179,7 @@ class atomic_dir:
     def _commit(self) -> None:
         import errno
         import shutil
+        import stat
 
         os.chmod(self.tmp, 0o777 & ~_UMASK)
         for _ in range(100):                       # each retry means another writer swapped meanwhile
@@ -190,7 +191,11 @@ class atomic_dir:
                     if e.errno not in (errno.EEXIST, errno.ENOTEMPTY):
                         raise
                     continue
-            if not self.path.is_dir():
+            try:
+                mode = os.lstat(self.path).st_mode
+            except FileNotFoundError:               # moved aside by another writer since lexists
+                continue
+            if not stat.S_ISDIR(mode):
                 raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(self.path))
             if not _swappable(self.path):
                 for f in sorted(self.tmp.iterdir()):

@@ -257,6 +257,7 @@ def test_legend_check_can_fail():
     assert math.isfinite(ax.get_ylim()[0])
 
 
+@pytest.mark.filterwarnings("ignore:More than 20 figures")   # (the module's figures, kept open for its checks)
 def test_compare_plots_in_two_processes_write_the_same_files(compare_figs, scn, tmp_path):
     """compare_plots draws two of its figures in a forked process: the PNG files and the captions are
     byte for byte those of drawing all five in this one."""

@@ -179,7 +179,9 @@ def test_element_refinement_leaves_low_modes_unchanged():
     # than its round-off fails
     m4 = build_rotor(RotorParams(element_refinement=4))
     f_max = modal_solution(m4.M, m4.K).f_hz.max()
-    tol = np.where(f[2] > 0, 0.5 * np.finfo(float).eps * (f_max / np.maximum(f[2], 1e-300)) ** 2 * f[2], 1e-9)
+    flex = f[2] > 0                  # (rigid-body modes, 0 Hz, are judged to 1e-9 Hz)
+    tol = np.full(f[2].shape, 1e-9)
+    tol[flex] = 0.5 * np.finfo(float).eps * (f_max / f[2][flex]) ** 2 * f[2][flex]
     assert np.all(f[0] >= f[2] - tol), (f[0] - f[2], tol)
 
 
