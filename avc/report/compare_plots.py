@@ -47,6 +47,9 @@ def compare_plots(cmp, out_dir, piezo=None, workers=None) -> list:
         return _save(cmp, out_dir, piezo, None)
     import multiprocessing as mp
 
+    _fig()   # matplotlib fully imported here first: a fork during another thread's import would leave the
+    #          child waiting on an import lock that no thread of its own holds (avc compare imports it early)
+
     def child():       # (only in the forked process: draw, save, and leave without running atexit hooks)
         import os
         try:
