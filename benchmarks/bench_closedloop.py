@@ -372,10 +372,14 @@ def _describe(r) -> str:
             f"compile/first call {r['compile_s']:.2f} s, {r.get('macs_per_sample', 0)} MAC/sample, "
             f"ok={r['ok']}" + (f", meets target={r['meets_target']}" if "meets_target" in r else "")
             + (f", cold compile (empty cache) {r['compile_cold_s']:.2f} s" if "compile_cold_s" in r else "")
-            + (f"\n    overhead {100 * r['overhead_vs_kernel']:.1f} % of medians, {100 * r['overhead_of_minima']:.1f} % of minima "
-               f"(target <= 10 %): kernel {1e3 * r['kernel_s']:.2f} ms, "
-               f"call {1e3 * r['call_s']:.2f} ms, first call on a new plant {1e3 * r['first_call_on_new_plant_s']:.2f} ms, "
-               f"call + attenuation {1e3 * r['call_with_attenuation_s']:.2f} ms" if "overhead_vs_kernel" in r else ""))
+            + (_library_text(r) if "overhead_vs_kernel" in r else ""))
+
+
+def _library_text(r) -> str:
+    return (f"\n    overhead {100 * r['overhead_vs_kernel']:.1f} % of medians, "
+            f"{100 * r['overhead_of_minima']:.1f} % of minima (target <= 10 %): kernel {1e3 * r['kernel_s']:.2f} ms, "
+            f"call {1e3 * r['call_s']:.2f} ms, first call on a new plant {1e3 * r['first_call_on_new_plant_s']:.2f} ms, "
+            f"call + attenuation {1e3 * r['call_with_attenuation_s']:.2f} ms")
 
 
 def main(argv=None) -> int:

@@ -130,5 +130,5 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
         raise InputError(f"the run needs at least 2 samples, got {n}")
     phase = np.arange(n, dtype=float)
     phase *= 2.0 * math.pi * float(base_hz) / fs       # order h of this phase: the line h base_hz
-    return Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, base_hz=np.broadcast_to(float(base_hz), (n,)), xref=x,
-                 label="user arrays", constant_hz=float(base_hz), d_absmax=d_absmax)
+    return Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, xref=x, label="user arrays",
+                 base_hz=np.broadcast_to(float(base_hz), (n,)), constant_hz=float(base_hz), d_absmax=d_absmax)

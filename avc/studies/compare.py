@@ -101,8 +101,8 @@ def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
 
 @single_threaded
 def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
-                seed: int = 0, form: str = "narrowband", progress=None,
-                absorber_target: str = DEFAULT_ABSORBER_TARGET, pairs=PAIRS, absorber_thread: bool = True) -> Comparison:
+                seed: int = 0, form: str = "narrowband", progress=None, absorber_target: str = DEFAULT_ABSORBER_TARGET,
+                pairs=PAIRS, absorber_thread: bool = True) -> Comparison:
     """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
     ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
     that mode joins ``mesh_hz`` (all concepts run there too). ``pairs``: the combinations run at every
