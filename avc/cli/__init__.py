@@ -65,8 +65,8 @@ def run() -> None:
     teardown would still free numba's compiled code one LLVM object at a time (0.4 s of a 6 s
     compare), so the process runs its atexit handlers, flushes its output and ends with os._exit;
     if a thread or a child process still runs, it exits normally instead (waiting for them)."""
+    import atexit
     import os
-
     import threading
 
     rc = main()
@@ -74,8 +74,6 @@ def run() -> None:
     others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
     if others or (mp is not None and mp.active_children()):
         sys.exit(rc)          # something still runs: the normal exit, which waits for it
-    import atexit
-
     atexit._run_exitfuncs()   # (multiprocessing's clean-up of its semaphores among them: 0.00 s)
     for stream in (sys.stdout, sys.stderr):
         try:

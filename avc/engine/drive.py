@@ -44,11 +44,7 @@ class Drive:
 
     def d_peak(self) -> np.ndarray:
         """(nd,) max |d| of each disturbance channel."""
-        if self.d_absmax is not None:
-            return self.d_absmax
-        if not len(self.d):
-            return np.zeros(self.d.shape[1])
-        return np.maximum(self.d.max(axis=0), -self.d.min(axis=0))
+        return self.d_absmax if self.d_absmax is not None else channel_peaks(self.d)
 
     @property
     def n_samples(self) -> int:
@@ -91,6 +87,16 @@ def mesh_drive(exc, te_input="te") -> Drive:
                  label="gear mesh (TE)")
 
 
+def channel_peaks(d) -> np.ndarray:
+    """(nd,) max |d[:, m]| of an (N, nd) array, from its max and min (no |d| temporary); NaN where a
+    channel holds a NaN, inf where it holds an inf."""
+    if not len(d):
+        return np.zeros(d.shape[1])
+    if d.shape[1] == 1:          # (a flat reduction: faster than along axis 0 of a column)
+        d = d.ravel()
+    return np.atleast_1d(np.maximum(d.max(axis=0), -d.min(axis=0)))
+
+
 def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_hz: float = 1.0) -> Drive:
     """A Drive from user arrays: ``disturbance`` (N,) or (N, nd) samples entering the plant's
     disturbance inputs (held over each sample), ``reference`` (N,) FIR reference samples; the
@@ -106,12 +112,9 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
         if d.ndim != 2 or d.shape[1] != n_disturbance:
             raise InputError(f"disturbance: expected shape (N,) or (N, {n_disturbance}) for the plant's "
                              f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}")
-        flat = d.ravel() if d.shape[1] == 1 else None
-        hi = np.atleast_1d(flat.max() if flat is not None else d.max(axis=0)) if len(d) else np.zeros(d.shape[1])
-        lo = np.atleast_1d(flat.min() if flat is not None else d.min(axis=0)) if len(d) else np.zeros(d.shape[1])
-        if not (np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):      # (max/min propagate NaN; no temporary)
+        d_absmax = channel_peaks(d)
+        if not np.all(np.isfinite(d_absmax)):       # (max/min propagate NaN and inf)
             raise InputError("disturbance: every sample must be finite")
-        d_absmax = np.maximum(hi, -lo)
         n = d.shape[0]
     x = None
     if reference is not None:

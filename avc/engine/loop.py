@@ -114,10 +114,6 @@ def disturbance_l1(arrays) -> np.ndarray:
     (nearly) equal eigenvalues, from A = m I + M (m = tr A / 2, M^2 a multiple of I),
     |c b|/(1 - r) + |c M b|/(1 - r)^2. A block with |lambda| >= 1 that the output sees and the input
     drives makes it inf (a rigid-body mode the sensor does not see, c b = c M b = 0, counts nothing)."""
-    return _disturbance_l1(arrays)
-
-
-def _disturbance_l1(arrays) -> np.ndarray:
     a11, a12, a21, a22 = arrays.a
     tr, det = a11 + a22, a11 * a22 - a12 * a21
     sq = np.sqrt((tr * tr - 4 * det).astype(complex))

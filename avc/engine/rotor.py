@@ -7,8 +7,8 @@ discretisation, the :class:`plant.loop.Plant` with its roles, the mesh excitatio
 """
 from __future__ import annotations
 
+import functools
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,7 +85,6 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
     check_memory(n * BYTES_PER_SAMPLE, f"--duration-s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
 
 
-_PARTS: OrderedDict = OrderedDict()
 PARTS_KEPT = 16
 
 
@@ -93,6 +92,7 @@ def _actuator_outputs(concepts) -> tuple:
     return ("actuator",) if len(concepts) == 1 else tuple(f"actuator:{c}" for c in concepts)
 
 
+@functools.lru_cache(maxsize=PARTS_KEPT)
 def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
     """(modal plant, its ZOH discretisation, the loop Plant) of one rotor set-up, made once per process
     for the last PARTS_KEPT set-ups (a study runs the same concept at many mesh frequencies and seeds).
@@ -102,11 +102,6 @@ def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
     from plant.loop import Plant
     from plant.rotor import modal_plant
 
-    key = (rotor, concepts, variant, sensors, float(fs_hz), cutoff_hz)
-    parts = _PARTS.get(key)
-    if parts is not None:
-        _PARTS.move_to_end(key)
-        return parts
     try:
         modal = modal_plant(rotor, concepts, variant, extra_outputs=sensors[1:])
         dp = discretize(modal, fs_hz, cutoff_hz=cutoff_hz)
@@ -119,10 +114,7 @@ def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
         for v in vars(obj).values():
             if isinstance(v, np.ndarray):
                 v.flags.writeable = False
-    _PARTS[key] = parts = (modal, dp, plant)
-    while len(_PARTS) > PARTS_KEPT:
-        _PARTS.popitem(last=False)
-    return parts
+    return modal, dp, plant
 
 
 def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, mesh_hz_end=None,
@@ -150,7 +142,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
         raise InputError(f"--sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}")
     variant = variant or getattr(scn.study, "variant", "single")
     cut = scn.time.truncate_above_hz
-    modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, fs, cut if cut > 0 else None)
+    modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, float(fs), cut if cut > 0 else None)
     try:
         te = tuple(scn.time.te_harmonics_m)
         ph = tuple(np.deg2rad(scn.time.te_phases_deg)) if len(scn.time.te_phases_deg) == len(te) else None
@@ -158,8 +150,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
         exc = mesh_excitation(fs, duration_s, mesh_hz=speed, teeth=scn.time.gear_teeth, te_amp_m=te,
                               te_phase_rad=ph)
     except ValueError as exc_:
-        msg = str(exc_).replace("cutoff_hz", "time.truncate_above_hz")
-        raise InputError(msg) from exc_
+        raise InputError(str(exc_)) from exc_
     act_out = _actuator_outputs(concepts)
     return RotorLoop(concepts=concepts, sensors=sensors, variant=variant, modal=modal, discrete=dp, plant=plant,
                      displacement_outputs=tuple(f"{a}_disp" for a in act_out), exc=exc, drive=mesh_drive(exc))
