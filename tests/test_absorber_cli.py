@@ -1,19 +1,17 @@
-"""``avc absorber`` as a subprocess: JSON keys and values against plant.absorber, bad input -> exit 2
-with exactly one stderr line, outputs written with --out."""
+"""``avc absorber`` as the command line runs it (conftest.run_cli): JSON keys and values against
+plant.absorber, bad input -> exit 2 with exactly one stderr line, outputs written with --out."""
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from conftest import run_cli
 from plant import absorber as A
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "avc", "absorber", *args], capture_output=True, text=True,
-                          timeout=120)
+    return run_cli("absorber", *args)
 
 
 def test_params_json_keys_and_values():

@@ -1,11 +1,11 @@
-"""`avc fxlms` and `avc noise` as the user runs them: subprocesses, JSON keys, determinism, exit codes."""
+"""`avc fxlms` and `avc noise` as the user runs them (conftest.run_cli): JSON keys, determinism, exit codes."""
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+
+from conftest import run_cli
 
 BASE = ["fxlms", "--concept", "c4", "--duration-s", "0.3"]
 KEYS = ("concept", "mesh_hz", "fs_hz", "attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v",
@@ -13,7 +13,7 @@ KEYS = ("concept", "mesh_hz", "fs_hz", "attenuation_db", "residual_db", "uncontr
 
 
 def _run(args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "avc", *args], capture_output=True, text=True, timeout=timeout)
+    return run_cli(*args, timeout=timeout)
 
 
 def _no_nan(obj):

@@ -1,4 +1,4 @@
-"""The plant commands as a user runs them (subprocess): JSON shape, files, bad input -> one line, exit 2."""
+"""The plant commands as a user runs them (conftest.run_cli): JSON shape, files, bad input -> one line, exit 2."""
 import json
 
 import numpy as np

@@ -106,6 +106,10 @@ def test_atomic_dir_keeps_the_old_folder_on_failure(tmp_path):
 
 
 def test_python_dash_m_and_help(cli):
+    from conftest import run_cli_subprocess
+
+    r = run_cli_subprocess("--help")          # the real entry point once, in its own interpreter
+    assert r.returncode == 0 and "usage: avc" in r.stdout and "compare" in r.stdout, r.stderr
     for cmd in ("compare", "concepts", "modes", "parametric", "fxlms", "noise", "absorber", "sweep", "bench"):
         r = cli(cmd, "--help")
         assert r.returncode == 0 and "usage: avc" in r.stdout, (cmd, r.stderr)

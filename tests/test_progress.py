@@ -81,17 +81,14 @@ def _commands(tmp_path):
 
 
 def test_no_bar_when_stderr_is_a_pipe(tmp_path):
+    """Every long command in its own process with stderr a real pipe: no bar. (--quiet is checked where it
+    has something to silence, on a terminal: test_bar_on_a_terminal_and_quiet_silences_it.)"""
     for name, args in _commands(tmp_path).items():
-        for extra in ([], ["--quiet"]):
-            if name == "sweep":                  # a new, empty output folder for each run
-                args = args[:-1] + [str(tmp_path / f"sw{len(extra)}")]
-            if name == "compare":
-                args = args[:-1] + [str(tmp_path / f"cmp{len(extra)}")]
-            p = subprocess.run([sys.executable, "-m", "avc", *args, *extra], capture_output=True, text=True,
-                               timeout=600, env=_env())
-            assert p.returncode in (0, 1), (name, p.stderr[-2000:])
-            bad = [m for m in BAR_MARKS if m in p.stderr]
-            assert not bad, (name, extra, bad, p.stderr[-500:])
+        p = subprocess.run([sys.executable, "-m", "avc", *args], capture_output=True, text=True,
+                           timeout=600, env=_env())
+        assert p.returncode in (0, 1), (name, p.stderr[-2000:])
+        bad = [m for m in BAR_MARKS if m in p.stderr]
+        assert not bad, (name, bad, p.stderr[-500:])
 
 
 def _run_on_pty(args):

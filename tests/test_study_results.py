@@ -1,5 +1,5 @@
 """Every study returns a frozen result with ``to_json()``; what the command line prints is that result's
-JSON (the CLI run in a subprocess is the reference), so the library and the CLI cannot drift apart."""
+JSON (the CLI, run as conftest.run_cli runs it, is the reference), so the library and the CLI cannot drift apart."""
 import dataclasses
 import json
 
