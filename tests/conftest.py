@@ -11,11 +11,6 @@ from avc.scenario import load_scenario
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-# Commands that always run in a child process: the sweep installs signal handlers and starts worker
-# processes, bench starts its own subprocesses; every other command runs in this process (below).
-SUBPROCESS_COMMANDS = {"sweep", "bench"}
-
-
 @pytest.fixture(scope="session")
 def baseline():
     return load_scenario()
@@ -34,12 +29,10 @@ def run_cli(*args, timeout=3600):
     """``avc ARGS``, as the command line runs it: :func:`avc.cli.main` in this process (the interpreter
     start and the imports of a subprocess cost about 1.2 s a call), its stdout and stderr captured and
     its exit status returned as a CompletedProcess. An exception that escapes main is what a user
-    would see as a traceback: exit status 1 with the traceback on stderr. The sweep and bench, and
-    whatever needs a real process (signals, pty, ``python -m``), run as a subprocess
-    (:func:`run_cli_subprocess`)."""
+    would see as a traceback: exit status 1 with the traceback on stderr. (The sweep's signal handlers
+    are put back when it returns, as run_sweep's own tests check.) What needs a real process (a
+    signal, a pty, ``python -m``, the exit itself) uses :func:`run_cli_subprocess` or its own."""
     args = [str(a) for a in args]
-    if args and args[0] in SUBPROCESS_COMMANDS:
-        return run_cli_subprocess(*args, timeout=timeout)
     from avc.cli import main
 
     out, err = io.StringIO(), io.StringIO()
