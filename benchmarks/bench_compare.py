@@ -1,8 +1,10 @@
 """Benchmark: ``avc compare`` end to end (the main job: study + report folder), warm, and the share of
 its time spent in the simulation kernels (the fused FxLMS loop and the absorber's RK4), measured by
-timing every kernel call in the same run. The absorber integrates on a second thread beside the FxLMS
-runs, so the kernels' summed time can approach or pass the wall time on two free cores. The answer is checked: the compare table's c4 force at
-300 Hz equals the frequency-domain F_r within 1 %, and its cross-point equals the concept study's.
+timing every kernel call in the same run. It runs what the command runs (avc.report.compare.compare_report):
+the absorber integrates on a second thread beside the FxLMS runs (so the kernels' summed time can approach
+or pass the wall time on two free cores), and a forked process draws two figures while the pairs run.
+The answer is checked: the compare table's c4 force at 300 Hz equals the frequency-domain F_r within 1 %,
+and its cross-point equals the concept study's.
 
     python benchmarks/bench_compare.py [--json] [--quick]
 
@@ -19,7 +21,7 @@ TARGET_S = 5.0
 def run(quick: bool = False) -> list:
     import avc.engine.loop as engine_loop
     import plant._absorber_rotor_kernels as abs_kern
-    from avc.report.compare import write_report
+    from avc.report.compare import compare_report
     from avc.scenario import load_scenario
     from avc.studies.compare import run_compare
     from avc.studies.frequency import concept_study, study_on_grid
@@ -42,12 +44,13 @@ def run(quick: bool = False) -> list:
     engine_loop.loop_kernel = timed(k_loop, "fxlms loop")
     abs_kern.rk4_rotor_absorber = timed(k_abs, "absorber RK4")
     try:
-        t0 = time.perf_counter()
-        cmp = run_compare(scn, duration_s=duration)
-        t1 = time.perf_counter()
+        last_tick = []
         with tempfile.TemporaryDirectory() as d:
-            write_report(cmp, scn, d, "avc compare")
-        t2 = time.perf_counter()
+            t0 = time.perf_counter()      # what avc compare runs: the study, its report drawn alongside
+            cmp, _, _ = compare_report(scn, f"{d}/report", progress=lambda label: last_tick.append(time.perf_counter()),
+                                       duration_s=duration)
+            t2 = time.perf_counter()
+        t1 = last_tick[-1]                # the study's last unit done (the report's rest follows)
     finally:
         engine_loop.loop_kernel, abs_kern.rk4_rotor_absorber = k_loop, k_abs
     total = t2 - t0
@@ -66,7 +69,8 @@ def run(quick: bool = False) -> list:
 
 
 def _describe(r) -> str:
-    return (f"{r['name']}\n    {r['seconds']:.2f} s (study {r['study_s']:.2f} s, report {r['report_s']:.2f} s); "
+    return (f"{r['name']}\n    {r['seconds']:.2f} s (study {r['study_s']:.2f} s, then the report's rest "
+            f"{r['report_s']:.2f} s); "
             f"simulation kernels (both threads) {r['kernel_s']:.2f} s = {100 * r['kernel_share']:.0f} % of it "
             f"(FxLMS loop {r['fxlms_kernel_s']:.2f} s, absorber RK4 {r['absorber_kernel_s']:.2f} s); "
             f"ok={r['ok']}, meets target ({r['target_s']:g} s)={r['meets_target']}")

@@ -129,3 +129,45 @@ def test_absorber_thread_changes_nothing():
                           progress=seen[t].append).to_json() for t in (True, False)}
     assert out[True] == out[False]
     assert seen[True] == seen[False] and seen[True].count("absorber") == 4   # 300 Hz and the tuning point
+
+
+def test_pipelined_report_is_the_report_of_the_finished_comparison(tmp_path):
+    """compare_report (what avc compare runs) draws the convergence and spectra figures in a forked
+    process from the partial Comparison handed over after the single concepts, while the pairs and the
+    absorber go on: every file, byte for byte, is what write_report makes from the finished Comparison,
+    and on_singles saw exactly the single concepts' rows and results."""
+    import filecmp
+
+    from avc.report.compare import compare_report, write_report
+    from avc.report.compare_plots import SECOND_WORKER
+    from avc.scenario import load_scenario
+    from avc.studies.compare import run_compare
+
+    scn = load_scenario()
+    cmp, files, command = compare_report(scn, tmp_path / "a", mesh_hz=(300.0,), duration_s=0.2)
+    write_report(cmp, scn, tmp_path / "b", command)
+    assert set(SECOND_WORKER) <= set(files) and "report.md" in files
+    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == files
+    assert [f for f in files if not filecmp.cmp(tmp_path / "a" / f, tmp_path / "b" / f, shallow=False)] == []
+    seen = []
+    full = run_compare(scn, mesh_hz=(300.0,), duration_s=0.2, on_singles=seen.append, absorber_thread=False)
+    (part,) = seen
+    singles = [r for r in full.rows if r["concept"] != "absorber"]
+    assert part.rows == singles and set(part.results) == set(full.results) and not part.pairs
+    assert part.settings == {k: full.settings[k] for k in ("mesh_hz", "fixed_mesh_hz")}
+
+
+def test_pipelined_report_leaves_nothing_when_the_study_fails_after_the_fork(tmp_path, monkeypatch):
+    """A failure after the plotting process started (here in the pairs) stops that process and leaves
+    no report folder and no staging folder behind."""
+    import avc.studies.combine as combine
+    from avc.errors import InputError
+    from avc.report.compare import compare_report
+    from avc.scenario import load_scenario
+
+    def boom(*a, **k):
+        raise InputError("pairs: refused for the test")
+    monkeypatch.setattr(combine, "combine_study", boom)
+    with pytest.raises(InputError, match="refused for the test"):
+        compare_report(load_scenario(), tmp_path / "rep", mesh_hz=(300.0,), duration_s=0.2)
+    assert list(tmp_path.iterdir()) == []

@@ -43,14 +43,14 @@ def _import_plotting() -> None:
         from avc.report.plots import _fig
 
         _fig()
-    except Exception:     # (write_report imports it again and reports any failure itself)
+    except Exception:     # (the report imports it again and reports any failure itself)
         pass
 
 
 def cmd_compare(args) -> int:
     from avc.cli.common import parse_hz_list
-    from avc.report.compare import reproduce_command, summary_json, table_lines, write_report
-    from avc.studies.compare import check_settings, compare_mesh_hz, run_compare
+    from avc.report.compare import compare_report, summary_json, table_lines
+    from avc.studies.compare import check_settings, compare_mesh_hz
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
@@ -62,16 +62,15 @@ def cmd_compare(args) -> int:
 
     t0 = time.perf_counter()
     # matplotlib's import (0.5 s) on a second thread while the study runs: the study's kernels and
-    # LAPACK release the GIL; write_report's own import then finds it done (Python's import lock)
+    # LAPACK release the GIL; the report's own import then finds it done (Python's import lock)
     threading.Thread(target=_import_plotting, name="avc-import-matplotlib", daemon=True).start()
     with Progress("avc compare", total=n_units, unit="run", quiet=args.quiet) as bar:
         def tick(label):
             bar(1, label=label)
 
-        cmp = run_compare(scn, mesh, args.duration_s, args.snr_err_db, args.seed, args.form, progress=tick,
-                          absorber_target=args.absorber_target)
-    command = reproduce_command(cmp.settings, args.out)
-    files = write_report(cmp, scn, args.out, command)
+        cmp, files, command = compare_report(scn, args.out, progress=tick, mesh_hz=mesh, duration_s=args.duration_s,
+                                             snr_err_db=args.snr_err_db, seed=args.seed, form=args.form,
+                                             absorber_target=args.absorber_target)
     wall = time.perf_counter() - t0
     if args.json:
         print(json.dumps(summary_json(cmp), allow_nan=False))

@@ -103,13 +103,43 @@ def summary_csv(cmp: Comparison) -> str:
 def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
     """Write the report folder atomically (a failed run leaves the old folder, or none)."""
     with atomic_dir(out_dir) as tmp:
-        plots = compare_plots(cmp, tmp, piezo=scn.piezo)
-        atomic_write_json(tmp / "summary.json", summary_json(cmp))
-        atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
-        atomic_write_text(tmp / "scenario.toml", to_toml(scn))
-        atomic_write_text(tmp / "report.md", report_md(cmp, plots, command))
-        names = sorted(p.name for p in tmp.iterdir())
-    return names
+        return _write_files(cmp, scn, tmp, command)
+
+
+def _write_files(cmp, scn, tmp, command, drawn=None) -> list:
+    plots = compare_plots(cmp, tmp, piezo=scn.piezo, drawn=drawn)
+    atomic_write_json(tmp / "summary.json", summary_json(cmp))
+    atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
+    atomic_write_text(tmp / "scenario.toml", to_toml(scn))
+    atomic_write_text(tmp / "report.md", report_md(cmp, plots, command))
+    return sorted(p.name for p in tmp.iterdir())
+
+
+def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
+    """:func:`avc.studies.compare.run_compare` and its report folder in one go, what ``avc compare``
+    does: (Comparison, file names, the command that repeats it). The folder is staged before the study
+    starts; once the single concepts have run, a forked process draws the convergence and spectra
+    figures into it while the pairs and the absorber go on (:func:`avc.report.compare_plots.start_plots`,
+    where a process can be forked); the files are those :func:`write_report` writes from the finished
+    Comparison (tests/test_compare.py). A failed run leaves the old folder, or none."""
+    from avc.report.compare_plots import SECOND_WORKER, start_plots
+    from avc.studies.compare import run_compare
+
+    with atomic_dir(out_dir) as tmp:
+        early = []
+
+        def on_singles(partial):
+            early.append(start_plots(partial, tmp, scn.piezo, SECOND_WORKER))
+        try:
+            cmp = run_compare(scn, progress=progress, on_singles=on_singles, **compare_kw)
+        except BaseException:
+            for d in early:
+                if d is not None:
+                    d.cancel()
+            raise
+        command = reproduce_command(cmp.settings, out_dir)
+        files = _write_files(cmp, scn, tmp, command, drawn=early[0] if early else None)
+    return cmp, files, command
 
 
 def report_md(cmp: Comparison, plots: list, command: str) -> str:

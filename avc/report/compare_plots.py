@@ -37,14 +37,35 @@ def plot_workers() -> int:
     return 2 if (os.cpu_count() or 1) >= 2 and "fork" in mp.get_all_start_methods() else 1
 
 
-def compare_plots(cmp, out_dir, piezo=None, workers=None) -> list:
-    """Write the PNGs into ``out_dir``; returns [(file name, caption)] in FIGURES order. ``workers``:
-    1, or 2 (default :func:`plot_workers`): a forked process draws SECOND_WORKER while this one draws
-    the rest (matplotlib holds the GIL, so threads would not help); the files are the same either way
-    (tests/test_plots.py). A failure in the second process raises here, so the report is not made."""
-    workers = plot_workers() if workers is None else int(workers)
-    if workers < 2:
-        return _save(cmp, out_dir, piezo, None)
+class _Forked:
+    """The figures ``names`` being drawn into ``out_dir`` by a forked process (:func:`start_plots`)."""
+
+    def __init__(self, proc, names):
+        self.proc, self.names = proc, tuple(names)
+
+    def join(self) -> None:
+        """Wait for the process; a failure there raises here (so no report is made without them)."""
+        self.proc.join()
+        if self.proc.exitcode != 0:
+            raise RuntimeError(f"the second plotting process failed (exit status {self.proc.exitcode}); its "
+                               f"figures {', '.join(self.names)} were not written")
+
+    def cancel(self) -> None:
+        """Stop the process (the run that feeds the report failed) and wait for it."""
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join()
+
+
+def start_plots(cmp, out_dir, piezo=None, names=SECOND_WORKER):
+    """Fork a process that draws the figures ``names`` of ``cmp`` into ``out_dir`` while this one goes on
+    (matplotlib holds the GIL, so a thread would not help); returns a handle for :func:`compare_plots`'s
+    ``drawn``, or None where no second process can be forked (:func:`plot_workers`). ``cmp`` needs only
+    what those figures read: SECOND_WORKER reads the single concepts' rows and results and the mesh
+    frequencies (see :func:`avc.studies.compare.run_compare`'s ``on_singles``, which hands over such a
+    partial Comparison before the pairs and the absorber are done)."""
+    if plot_workers() < 2:
+        return None
     import multiprocessing as mp
 
     _fig()   # matplotlib fully imported here first: a fork during another thread's import would leave the
@@ -53,21 +74,34 @@ def compare_plots(cmp, out_dir, piezo=None, workers=None) -> list:
     def child():       # (only in the forked process: draw, save, and leave without running atexit hooks)
         import os
         try:
-            _save(cmp, out_dir, piezo, SECOND_WORKER)
+            _save(cmp, out_dir, piezo, names)
         except BaseException:
             os._exit(1)
         os._exit(0)
 
     proc = mp.get_context("fork").Process(target=child, name="avc-plots", daemon=True)
     proc.start()
+    return _Forked(proc, names)
+
+
+def compare_plots(cmp, out_dir, piezo=None, workers=None, drawn=None) -> list:
+    """Write the PNGs into ``out_dir``; returns [(file name, caption)] in FIGURES order. ``workers``:
+    1, or 2 (default :func:`plot_workers`): a forked process draws SECOND_WORKER while this one draws
+    the rest; ``drawn``: a :func:`start_plots` handle already drawing some of them (this process draws
+    the others and waits for it). The files are the same either way (tests/test_plots.py). A failure in
+    the second process raises here, so the report is not made."""
+    workers = plot_workers() if workers is None else int(workers)
+    if drawn is None and workers >= 2:
+        drawn = start_plots(cmp, out_dir, piezo, SECOND_WORKER)
+    if drawn is None:
+        return _save(cmp, out_dir, piezo, None)
     try:
-        mine = _save(cmp, out_dir, piezo, [n for n in FIGURES if n not in SECOND_WORKER])
-    finally:
-        proc.join()
-    if proc.exitcode != 0:
-        raise RuntimeError(f"the second plotting process failed (exit status {proc.exitcode}); its figures "
-                           f"{', '.join(SECOND_WORKER)} were not written")
-    done = {n for n, _ in mine} | set(SECOND_WORKER)
+        mine = _save(cmp, out_dir, piezo, [n for n in FIGURES if n not in drawn.names])
+    except BaseException:
+        drawn.cancel()
+        raise
+    drawn.join()
+    done = {n for n, _ in mine} | set(drawn.names)
     return [(n, caption(cmp, n)) for n in FIGURES if n in done]
 
 

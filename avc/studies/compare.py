@@ -102,7 +102,7 @@ def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
 @single_threaded
 def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
                 seed: int = 0, form: str = "narrowband", progress=None, absorber_target: str = DEFAULT_ABSORBER_TARGET,
-                pairs=PAIRS, absorber_thread: bool = True) -> Comparison:
+                pairs=PAIRS, absorber_thread: bool = True, on_singles=None) -> Comparison:
     """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
     ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
     that mode joins ``mesh_hz`` (all concepts run there too). ``pairs``: the combinations run at every
@@ -110,7 +110,11 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     absorber on a second thread while the FxLMS runs go on (both kernels release the GIL; on a busy or
     one-core machine it costs nothing); the results are the same either way (the two share no state;
     tests/test_compare.py). Only with one BLAS thread (the default): the BLAS thread limits are
-    process-wide, and a LAPACK result may depend on its thread count."""
+    process-wide, and a LAPACK result may depend on its thread count. ``on_singles(partial)``: called
+    once the single concepts have run, before the pairs (and before the absorber is waited for), with a
+    partial Comparison of those runs (settings holding only mesh_hz and fixed_mesh_hz, the rows of the
+    single concepts, their results and the band study): what the report's convergence and spectra
+    figures need, so they can be drawn meanwhile (avc.report.compare.compare_report)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from avc.studies.absorber_rotor import absorber_rotor_study
@@ -127,7 +131,7 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="avc-absorber") if threaded else None
     try:
         ab_future = pool.submit(absorber) if pool else None
-        active = _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick)
+        active = _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick, on_singles)
         ab = ab_future.result() if pool else absorber()
     finally:
         if pool:
@@ -139,12 +143,17 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
                 "fs_hz": scn.time.fs_hz, "delay_samples": scn.time.delay_samples, "variant": scn.study.variant,
                 "te_harmonics_m": list(scn.time.te_harmonics_m), "absorber_target": ab["target_mode"],
                 "absorber_target_f_hz": ab["target_f_hz"], "absorber_point_hz": f_target,
-                "fixed_mesh_hz": [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})],
+                "fixed_mesh_hz": _fixed_mesh_hz(mesh_hz, f_target),
                 "at_floor_db": AT_FLOOR_DB}
     return _with_absorber(settings, active, ab, f_target)
 
 
-def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick):
+def _fixed_mesh_hz(mesh_hz, f_target) -> list:
+    """The mesh frequencies asked for (without the absorber's tuning point), ascending."""
+    return [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})]
+
+
+def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick, on_singles=None):
     """The frequency-domain study and the FxLMS runs of :func:`run_compare` (single concepts and pairs):
     (band, at_mesh, rows, results, prows, presults)."""
     from avc.studies.combine import combine_study
@@ -163,6 +172,9 @@ def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pair
             rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[i])))
             rows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
             tick(f"FxLMS {c} at {f:g} Hz")
+    if on_singles is not None:
+        on_singles(Comparison(settings={"mesh_hz": list(mesh_hz), "fixed_mesh_hz": _fixed_mesh_hz(mesh_hz, f_target)},
+                              rows=list(rows), verdicts=[], band=band, absorber={}, results=dict(results)))
     prows, presults = [], {}
     for pair in pairs:
         fd_min = combine_study(scn, pair, "force", f_hz=np.asarray(mesh_hz, dtype=float))
