@@ -139,14 +139,14 @@ def test_pipelined_report_is_the_report_of_the_finished_comparison(tmp_path):
     import filecmp
 
     from avc.report.compare import compare_report, write_report
-    from avc.report.compare_plots import SECOND_WORKER
+    from avc.report.compare_plots import EARLY
     from avc.scenario import load_scenario
     from avc.studies.compare import run_compare
 
     scn = load_scenario()
     cmp, files, command = compare_report(scn, tmp_path / "a", mesh_hz=(300.0,), duration_s=0.2)
     write_report(cmp, scn, tmp_path / "b", command)
-    assert set(SECOND_WORKER) <= set(files) and "report.md" in files
+    assert set(EARLY) <= set(files) and "report.md" in files
     assert sorted(p.name for p in (tmp_path / "b").iterdir()) == files
     assert [f for f in files if not filecmp.cmp(tmp_path / "a" / f, tmp_path / "b" / f, shallow=False)] == []
     seen = []

@@ -199,3 +199,28 @@ def test_line_noise_closed_form_equals_the_direct_sum():
                 v = A @ v
                 acc += 2 * (N - m) * float(cy @ v) * math.cos(om[0] * m)
             assert fast == pytest.approx(4 * acc / N ** 2, rel=1e-6), (concept, inject)
+
+
+def test_line_noise_powers_from_precomputed_modes_is_the_same_figure():
+    """_floors takes one eigen-decomposition per noise input for all the lines (noise_modes): the powers
+    from it equal, bit for bit, those line_noise_powers computes on its own, for each line of a
+    two-line loop (c4 at 300 Hz, harmonics 1 and 2, mu the default of the bound) and both noise inputs."""
+    from avc.engine.bounds import stability_bound
+    from avc.engine.noise import line_noise_powers, noise_modes
+    from avc.engine.paths import secondary_path
+    from avc.engine.rotor import rotor_loop
+    from avc.scenario import load_scenario
+    from controllers.fxlms import FxLMSConfig
+
+    rl = rotor_loop(load_scenario(), "c4", 300.0, 0.1)
+    arr = loop_arrays(rl.plant, rl.displacement_outputs)
+    f = np.array([300.0, 600.0])
+    om = 2 * np.pi * f / FS
+    s = secondary_path(rl.plant, f, 1)[:, 0, 0]
+    mu = stability_bound(rl.plant, arr, FxLMSConfig(harmonics=(1, 2)), 300.0, 1, shat_gains=s).mu_default
+    for inject in ("sensor", "command"):
+        modes = noise_modes(arr, om, s, mu, 1, inject)
+        for h in range(2):
+            alone = line_noise_powers(arr, om, s, mu, 1, (200, 4000), inject, h)
+            assert line_noise_powers(arr, om, s, mu, 1, (200, 4000), inject, h, modes=modes) == alone
+            assert all(p > 0 for p in alone)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from avc.engine.noise import line_noise_powers
+from avc.engine.noise import line_noise_powers, noise_modes
 from avc.engine.result import ClosedLoopResult
 from avc.errors import StabilityError
 
@@ -167,7 +167,7 @@ def _floors(arrays, drive, config, harm, base, mu, delay, g_est, weights, m1_rms
     physical tail, S w m1 being broadband). An envelope window spans n_w_dec samples of the record
     decimated by ``dec``: the loop's noise at the line is narrowband (the notch's bandwidth), so its bin is
     that of the full-rate record of that span; white noise in the decimated record has the bin power
-    4 sigma^2 / n_w_dec."""
+    4 sigma^2 / n_w_dec. One eigen-decomposition per noise input serves all the lines."""
     nh = len(harm)
     floor_p, tail_p, exact_w = np.zeros(nh), np.zeros(nh), np.zeros(nh, bool)
     if not (m2_rms > 0 or m1_rms > 0):
@@ -176,6 +176,12 @@ def _floors(arrays, drive, config, harm, base, mu, delay, g_est, weights, m1_rms
              and arrays.bu.shape[0] == 1 and arrays.ce.shape[0] == 1)
     om = 2 * np.pi * harm * base / drive.fs_hz
     n_w = int(round(n_w_dec * dec))
+    modes = {}
+
+    def mode(inject):      # the eigen-decomposition of this noise input, once for all the lines
+        if inject not in modes:
+            modes[inject] = noise_modes(arrays, om, g_est[0, 0], mu, delay, inject)
+        return modes[inject]
     for h in range(nh):
         p = None
         if exact:
@@ -183,10 +189,11 @@ def _floors(arrays, drive, config, harm, base, mu, delay, g_est, weights, m1_rms
                 p = np.zeros(2)
                 if m2_rms > 0:
                     p += m2_rms ** 2 * np.array(line_noise_powers(arrays, om, g_est[0, 0], mu, delay, (n_w, n_tw),
-                                                                  "sensor", h))
+                                                                  "sensor", h, modes=mode("sensor")))
                 if m1_rms > 0:
                     p += (m1_rms ** 2 * float(np.sum(np.asarray(weights) ** 2))
-                          * np.array(line_noise_powers(arrays, om, g_est[0, 0], mu, delay, (n_w, n_tw), "command", h)))
+                          * np.array(line_noise_powers(arrays, om, g_est[0, 0], mu, delay, (n_w, n_tw), "command", h,
+                                                       modes=mode("command"))))
                 p = [float(p[0]), float(p[1])]
                 if not min(p) > 0:
                     p = None

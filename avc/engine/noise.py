@@ -45,10 +45,33 @@ def line_noise_power(arrays, omegas_rad, shat_gains, mu: float, delay_samples: i
 
 
 def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: int, windows,
-                      inject: str = "sensor", harmonic_index: int = 0, k: int = 0, j: int = 0) -> list:
-    """:func:`line_noise_power` for several window lengths from one eigen-decomposition."""
+                      inject: str = "sensor", harmonic_index: int = 0, k: int = 0, j: int = 0,
+                      modes=None) -> list:
+    """:func:`line_noise_power` for several window lengths from one eigen-decomposition. ``modes``: what
+    :func:`noise_modes` returned for these arguments (computed here if not given)."""
     if inject not in ("sensor", "command"):
         raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}")
+    om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
+    lam, alpha = noise_modes(arrays, om, shat_gains, mu, delay_samples, inject, k, j) if modes is None else modes
+    if np.max(np.abs(lam)) >= 1.0:
+        raise StabilityError(f"mu={mu:.4g}: the loop is unstable, no steady noise level")
+    w0 = float(om[harmonic_index])
+    e = np.exp(1j * w0)
+    r0 = float(np.sum(alpha).real)
+    out = []
+    for N in windows:
+        N = int(N)
+        s = np.sum(alpha * (_weighted_geometric(lam * e, N) + _weighted_geometric(lam / e, N))).real  # 2 sum cos
+        out.append(4.0 * (N * r0 + s) / (N * N))
+    return out
+
+
+def noise_modes(arrays, omegas_rad, shat_gains, mu: float, delay_samples: int, inject: str = "sensor",
+                k: int = 0, j: int = 0):
+    """(lambda, alpha): the eigenvalues of the notch loop matrix and the weights with which they make
+    the output autocovariance, R(m) = Re sum_i alpha_i lambda_i^m, for unit white noise at ``inject``:
+    the costly part of :func:`line_noise_powers` (one dense eigen-decomposition), the same for every
+    line and window of a run."""
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     A = notch_loop_matrix(arrays, om, shat_gains, mu, delay_samples, k, j)
     from plant._blas import limited
@@ -62,14 +85,4 @@ def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
         # R(m) = c A^m P c = sum_i gam_i lam_i^m (P~ conj(gam))_i  (P = V P~ V^H, c real)
         Pt = np.outer(beta, beta.conj()) / (1.0 - np.outer(lam, lam.conj()))
         alpha = gam * (Pt @ gam.conj())          # R(m) = Re sum_i alpha_i lam_i^m
-    if np.max(np.abs(lam)) >= 1.0:
-        raise StabilityError(f"mu={mu:.4g}: the loop is unstable, no steady noise level")
-    w0 = float(om[harmonic_index])
-    e = np.exp(1j * w0)
-    r0 = float(np.sum(alpha).real)
-    out = []
-    for N in windows:
-        N = int(N)
-        s = np.sum(alpha * (_weighted_geometric(lam * e, N) + _weighted_geometric(lam / e, N))).real  # 2 sum cos
-        out.append(4.0 * (N * r0 + s) / (N * N))
-    return out
+    return lam, alpha

@@ -119,17 +119,17 @@ def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
     """:func:`avc.studies.compare.run_compare` and its report folder in one go, what ``avc compare``
     does: (Comparison, file names, the command that repeats it). The folder is staged before the study
     starts; once the single concepts have run, a forked process draws the convergence and spectra
-    figures into it while the pairs and the absorber go on (:func:`avc.report.compare_plots.start_plots`,
+    figures (EARLY) into it while the pairs and the absorber go on (:func:`avc.report.compare_plots.start_plots`,
     where a process can be forked); the files are those :func:`write_report` writes from the finished
     Comparison (tests/test_compare.py). A failed run leaves the old folder, or none."""
-    from avc.report.compare_plots import SECOND_WORKER, start_plots
+    from avc.report.compare_plots import EARLY, start_plots
     from avc.studies.compare import run_compare
 
     with atomic_dir(out_dir) as tmp:
         early = []
 
         def on_singles(partial):
-            early.append(start_plots(partial, tmp, scn.piezo, SECOND_WORKER))
+            early.append(start_plots(partial, tmp, scn.piezo, EARLY))
         try:
             cmp = run_compare(scn, progress=progress, on_singles=on_singles, **compare_kw)
         except BaseException:

@@ -16,6 +16,9 @@ FIGURES = ("convergence.png", "force_vs_frequency.png", "piezo_vs_frequency.png"
            "absorber_vs_active.png")
 # drawn by a forked second process when compare_plots has two workers (about half the drawing time)
 SECOND_WORKER = ("convergence.png", "residual_spectra.png")
+# what avc compare has a forked process draw while the pairs run (everything but the absorber's figure could be
+# drawn from the single concepts' runs; these two, about 1.2 s, balance the pairs and the three left here)
+EARLY = SECOND_WORKER
 
 
 def _save(cmp, out_dir, piezo, only) -> list:
@@ -61,8 +64,8 @@ def start_plots(cmp, out_dir, piezo=None, names=SECOND_WORKER):
     """Fork a process that draws the figures ``names`` of ``cmp`` into ``out_dir`` while this one goes on
     (matplotlib holds the GIL, so a thread would not help); returns a handle for :func:`compare_plots`'s
     ``drawn``, or None where no second process can be forked (:func:`plot_workers`). ``cmp`` needs only
-    what those figures read: SECOND_WORKER reads the single concepts' rows and results and the mesh
-    frequencies (see :func:`avc.studies.compare.run_compare`'s ``on_singles``, which hands over such a
+    what those figures read: all but absorber_vs_active.png read only the single concepts' rows and
+    results, the band study and the mesh frequencies (see :func:`avc.studies.compare.run_compare`'s ``on_singles``, which hands over such a
     partial Comparison before the pairs and the absorber are done)."""
     if plot_workers() < 2:
         return None

@@ -113,8 +113,8 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     process-wide, and a LAPACK result may depend on its thread count. ``on_singles(partial)``: called
     once the single concepts have run, before the pairs (and before the absorber is waited for), with a
     partial Comparison of those runs (settings holding only mesh_hz and fixed_mesh_hz, the rows of the
-    single concepts, their results and the band study): what the report's convergence and spectra
-    figures need, so they can be drawn meanwhile (avc.report.compare.compare_report)."""
+    single concepts, their results and the band study): what all the report's figures but the
+    absorber's need, so they can be drawn meanwhile (avc.report.compare.compare_report)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from avc.studies.absorber_rotor import absorber_rotor_study
