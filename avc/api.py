@@ -198,9 +198,10 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         raise InputError("frequencies_hz: give the line frequencies [Hz] (the narrowband references; for the "
                          "FIR form the lines where the model is matched and the attenuation is taken)")
     f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
-    if not np.all(np.isfinite(f) & (f > 0)) or len(set(f.tolist())) != len(f):
+    fl = f.tolist()          # (a few lines: checked in Python, cheaper than numpy on tiny arrays)
+    if not all(math.isfinite(x) and x > 0 for x in fl) or len(set(fl)) != len(fl):
         raise InputError(f"frequencies_hz: distinct finite frequencies > 0 Hz, got {list(f)}")
-    if np.any(f >= plant.fs_hz / 2):
+    if any(x >= plant.fs_hz / 2 for x in fl):
         raise InputError(f"frequencies_hz: every line must lie below fs/2 = {plant.fs_hz / 2:g} Hz, got {list(f)}")
     if disturbance is None:
         raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)")
@@ -209,8 +210,8 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     if int(weight_every) != weight_every or weight_every < 0:
         raise InputError(f"weight_every: a whole number >= 0 (0: no weight history), got {weight_every}")
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
-    base = float(np.min(f))
-    orders = tuple(float(x) / base for x in f)   # lines as orders of the lowest: phase 2 pi f_min n T
+    base = min(fl)
+    orders = tuple(x / base for x in fl)   # lines as orders of the lowest: phase 2 pi f_min n T
     kind = _model(model, plant, J, K, len(f))
     if form == "fir" and reference is None:
         nn = len(np.asarray(disturbance))
@@ -231,5 +232,5 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     rec = pend.records
     n_done = int(rec[10])
     return FxLMSRun(error=rec[1][:n_done], command=rec[2][:n_done], weights=np.asarray(rec[8]),
-                    weight_history=np.asarray(rec[13]), frequencies_hz=tuple(f.tolist()), mu=pend.mu,
+                    weight_history=np.asarray(rec[13]), frequencies_hz=tuple(fl), mu=pend.mu,
                     mu_max=None if pend.bound is None else pend.bound.mu_max, diverged=bool(rec[11]), pending=pend)

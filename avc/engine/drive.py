@@ -10,6 +10,7 @@ Units: SI; phase in rad; base frequency in Hz (the frequency of order 1).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -113,7 +114,7 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
             raise InputError(f"disturbance: expected shape (N,) or (N, {n_disturbance}) for the plant's "
                              f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}")
         d_absmax = channel_peaks(d)
-        if not np.all(np.isfinite(d_absmax)):       # (max/min propagate NaN and inf)
+        if not all(math.isfinite(x) for x in d_absmax.tolist()):     # (max/min propagate NaN and inf)
             raise InputError("disturbance: every sample must be finite")
         n = d.shape[0]
     x = None
@@ -131,7 +132,17 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
         d_absmax = np.zeros(n_disturbance)
     if n < 2:
         raise InputError(f"the run needs at least 2 samples, got {n}")
-    phase = np.arange(n, dtype=float)
-    phase *= 2.0 * math.pi * float(base_hz) / fs       # order h of this phase: the line h base_hz
+    phase, base = _constant_phase(n, float(base_hz), fs)
     return Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, xref=x, label="user arrays",
-                 base_hz=np.broadcast_to(float(base_hz), (n,)), constant_hz=float(base_hz), d_absmax=d_absmax)
+                 base_hz=base, constant_hz=float(base_hz), d_absmax=d_absmax)
+
+
+@functools.lru_cache(maxsize=8)
+def _constant_phase(n: int, base_hz: float, fs: float):
+    """(phase, base): the reference phase 2 pi base_hz k / fs, k = 0..n-1, and base_hz as an (n,) view,
+    kept for the last few (n, base_hz, fs): a library user runs the same length again and again, and a
+    fresh 2 s phase costs more than the rest of the set-up (its pages are new). Never written to: the
+    loop only reads it, and a Drive is frozen."""
+    phase = np.arange(n, dtype=float)
+    phase *= 2.0 * math.pi * base_hz / fs       # order h of this phase: the line h base_hz
+    return phase, np.broadcast_to(base_hz, (n,))

@@ -16,12 +16,14 @@ Units: SI (s, the plant's input and output units: N or N m, m, m/s^2); Hz and dB
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from avc.engine import metrics
 from avc.engine.arrays import loop_arrays
 from avc.engine.bounds import stability_bound
+from avc.engine.guard import disturbance_l1, disturbance_peak_bound  # noqa: F401 - re-exported
 from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
 from avc.engine.paths import impulse_responses, secondary_path
 from avc.errors import InputError, StabilityError
@@ -107,56 +109,6 @@ def run_closed_loop(plant, drive, config: FxLMSConfig, **kw):
     return start_closed_loop(plant, drive, config, **kw).result()
 
 
-def disturbance_l1(arrays) -> np.ndarray:
-    """(K, nd): the l1 norm sum_n>=1 |h(n)| of each disturbance-to-error impulse response (the held
-    disturbance, without the feedthrough), an upper bound per real 2x2 block from its eigenvalues:
-    sum_n |c A^(n-1) b| <= sum_l |rho_l| / (1 - |lambda_l|), rho_l = (c v_l)(w_l b) the residues; for
-    (nearly) equal eigenvalues, from A = m I + M (m = tr A / 2, M^2 a multiple of I),
-    |c b|/(1 - r) + |c M b|/(1 - r)^2. A block with |lambda| >= 1 that the output sees and the input
-    drives makes it inf (a rigid-body mode the sensor does not see, c b = c M b = 0, counts nothing)."""
-    a11, a12, a21, a22 = arrays.a
-    tr, det = a11 + a22, a11 * a22 - a12 * a21
-    sq = np.sqrt((tr * tr - 4 * det).astype(complex))
-    lam = np.stack([(tr + sq) / 2, (tr - sq) / 2])                       # (2, nb)
-    r = np.abs(lam)
-    b0, b1 = arrays.bd[:, 0], arrays.bd[:, 1]                            # (nd, nb)
-    c0, c1 = arrays.ce[:, 0], arrays.ce[:, 1]                            # (K, nb)
-    nb = arrays.a.shape[1]
-    l1 = np.zeros((c0.shape[0], b0.shape[0], nb))
-    if nb:
-        close = np.abs(lam[0] - lam[1]) <= 1e-6 * np.maximum(r[0], 1e-300)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # right eigenvectors v_l = (a12, lam_l - a11) (or (lam_l - a22, a21)); rows w_l of V^-1
-            use1 = np.abs(a12) >= np.abs(a21)
-            v0 = np.where(use1, a12, lam - a22)
-            v1 = np.where(use1, lam - a11, a21)
-            det_v = v0[0] * v1[1] - v0[1] * v1[0]
-            w00, w01, w10, w11 = v1[1] / det_v, -v0[1] / det_v, -v1[0] / det_v, v0[0] / det_v
-            cv0 = c0[:, None, :] * v0[0] + c1[:, None, :] * v1[0]       # (K, 1, nb)
-            cv1 = c0[:, None, :] * v0[1] + c1[:, None, :] * v1[1]
-            wb0 = (w00 * b0 + w01 * b1)[None]                             # (1, nd, nb)
-            wb1 = (w10 * b0 + w11 * b1)[None]
-            eig = np.abs(cv0 * wb0) / (1 - r[0]) + np.abs(cv1 * wb1) / (1 - r[1])
-            rr = np.maximum(r[0], r[1])
-            m = tr / 2
-            # A = m I + M with M^2 = (disc/4) I: A^k = s_k I + t_k M, |s_k| <= r^k, |t_k| <= k r^(k-1)
-            mb0, mb1 = (a11 - m) * b0 + a12 * b1, a21 * b0 + (a22 - m) * b1
-            cb = np.abs(c0[:, None, :] * b0[None] + c1[:, None, :] * b1[None])      # (K, nd, nb)
-            cmb = np.abs(c0[:, None, :] * mb0[None] + c1[:, None, :] * mb1[None])
-            jordan = cb / (1 - rr) + cmb / (1 - rr) ** 2
-        l1 = np.where(close[None, None] | ~np.isfinite(eig), jordan, eig)
-        unseen = (cb == 0) & (cmb == 0)          # then c A^k b = 0 for every k
-        l1 = np.where(unseen, 0.0, np.where((rr < 1)[None, None] & np.isfinite(l1), l1, math.inf))
-    return l1.sum(axis=2)
-
-
-def disturbance_peak_bound(arrays, d_absmax, l1=None) -> np.ndarray:
-    """(K,) upper bound of max_n |P d(n)| at each error output for held disturbance samples whose
-    channels peak at ``d_absmax`` (nd,): the l1 norms of :func:`disturbance_l1` (or ``l1``, those
-    already computed) and the feedthrough, times max |d_m|."""
-    return ((disturbance_l1(arrays) if l1 is None else l1) + np.abs(arrays.ded)) @ np.asarray(d_absmax, dtype=float)
-
-
 def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs=None, delay_samples: int = 1,
                     snr_ref_db: float = math.inf, snr_err_db: float = math.inf, seed: int = 0,
                     f_sat_n=math.inf, v_window_v=None, k_p_n_per_m=None, d33_m_per_v=None, leaks=None,
@@ -218,6 +170,145 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
         :func:`disturbance_peak_bound` instead of the uncontrolled peak (a looser guard: a diverging
         run is stopped a little later).
     """
+    opts = dict(displacement_outputs=displacement_outputs, delay_samples=delay_samples, snr_ref_db=snr_ref_db,
+                snr_err_db=snr_err_db, seed=seed, f_sat_n=f_sat_n, v_window_v=v_window_v, k_p_n_per_m=k_p_n_per_m,
+                d33_m_per_v=d33_m_per_v, leaks=leaks, track_model=track_model, tail_s=tail_s,
+                max_history=max_history, weight_history=weight_history, initial_weights=initial_weights,
+                check_stability=check_stability, bound_method=bound_method, full_records=full_records,
+                model_override=model_override, lazy_reference=lazy_reference)
+    key = _prepared_key(drive, config, opts)
+    if key is None:
+        prep = _prepare(plant, drive, config, kernel, **opts)
+    else:       # the same run again on new samples: its set-up as kept on the plant
+        prep = plant.memo(("prepared run",) + key, lambda: _prepare(plant, drive, config, kernel, **opts))
+    return _launch(plant, drive, config, prep, kernel)
+
+
+class _Prepared(NamedTuple):
+    """What a run needs besides the drive's samples (:func:`_prepare`): the loop's arrays, models and
+    settings (the divergence limits still open), the bound and mu, and what the metrics take."""
+
+    arr: object
+    harm: np.ndarray
+    K: int
+    J: int
+    n_on: int
+    n_tail: int
+    tail_n: int
+    dec: int
+    nb: int
+    dc: int
+    f_sat: np.ndarray
+    vwins: list
+    kp: np.ndarray
+    s_lo: np.ndarray
+    s_hi: np.ndarray
+    m1: np.ndarray
+    m2: np.ndarray
+    v: np.ndarray
+    m1_rms: float
+    m2_rms: np.ndarray
+    g_est: np.ndarray
+    tracking: str
+    betas: np.ndarray
+    mu: float
+    bound: object
+    st: LoopSettings
+    st_off: LoopSettings
+    mo: LoopModel
+    no_model: LoopModel
+    out0: tuple | None        # the reference pass when it ran first (else None: lazy)
+    d_peak: float | None      # its peak (None: lazy, from the samples in _launch)
+    l1d: np.ndarray | None    # l1 + |feedthrough| (disturbance_peak_bound: times the samples' peaks)
+    s_den: float
+    f_stack: float | None
+    noise_e: float
+
+
+def _hashable(v):
+    """``v`` with arrays and lists as nested tuples (None where that is not possible)."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        out = tuple(_hashable(x) for x in v)
+        return None if any(x is None and y is not None for x, y in zip(out, v)) else out
+    try:
+        hash(v)
+    except TypeError:
+        return None
+    return v
+
+
+def _prepared_key(drive, config, opts):
+    """The description of a run under which its set-up is kept on the plant, or None where it is not
+    kept: only a run whose set-up does not depend on the drive's samples (the lazy reference pass, no
+    sensor, reference or probe noise, no exact tones, constant speed, the plant's own model)."""
+    if not (opts["lazy_reference"] and opts["snr_err_db"] == math.inf and opts["snr_ref_db"] == math.inf
+            and config.model.kind not in ID_KINDS and not drive.tones and drive.constant_hz is not None
+            and opts["model_override"] is None):
+        return None
+    iw = opts["initial_weights"]
+    names = [k for k in opts if k not in ("initial_weights", "model_override")]
+    rest = tuple(opts[k] for k in names)
+    try:
+        hash(rest)
+    except TypeError:            # an array or a list among them (leaks, f_sat_n, a voltage window)
+        rest = tuple(_hashable(opts[k]) for k in names)
+        if any(r is None and opts[k] is not None for r, k in zip(rest, names)):
+            return None
+    iw_key = None if iw is None else (np.shape(iw), np.asarray(iw, dtype=float).tobytes())
+    try:
+        hash(config)
+    except TypeError:
+        return None
+    return (config, drive.n_samples, float(drive.fs_hz), float(drive.constant_hz), drive.xref is None,
+            drive.d.shape[1], iw_key, rest)
+
+
+def _launch(plant, drive, config, prep, kernel) -> PendingRun:
+    """The run of :func:`start_closed_loop` on ``drive``'s samples with its set-up ``prep``: the
+    divergence limits from the samples' peak (the l1 bound, or the reference pass), the loop, and the
+    result to be assembled."""
+    kernel = kernel or loop_kernel
+    p = prep
+    phase = np.ascontiguousarray(drive.phase_rad)
+    xref = np.zeros(0) if drive.xref is None else np.ascontiguousarray(drive.xref)
+
+    def signals(m1, m2, v):
+        return LoopSignals(d=drive.d, phase=phase, harm=p.harm, xref=xref, m1=m1, m2=m2, v=v)
+
+    def reference_pass():
+        return kernel(p.arr, signals(np.zeros((1, 0)), np.zeros((0, p.K)), np.zeros((0, p.J))), p.no_model, p.st_off)
+
+    out0, d_peak = p.out0, p.d_peak
+    if d_peak is None:
+        d_peak = max(float(np.max(p.l1d @ drive.d_peak())), 1e-30)   # (disturbance_peak_bound with l1 kept)
+        if not math.isfinite(d_peak):       # (no finite bound: the uncontrolled peak itself)
+            out0 = reference_pass()
+            tail_d = out0[7]
+            d_peak = max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
+                         float(np.max(np.abs(tail_d))) if p.tail_n else 0.0, 1e-30)
+    f_req = d_peak / p.s_den
+    if p.f_stack is not None:
+        f_req = max(f_req, p.f_stack)
+    st = p.st._replace(e_lim=1e3 * d_peak + p.noise_e, u_lim=1e6 * f_req + 1e-300)
+    out = kernel(p.arr, signals(p.m1, p.m2, p.v), p.mo, st)
+
+    def finish():
+        return metrics.assemble(
+            plant=plant, arrays=p.arr, drive=drive, config=config, out=out,
+            out0=reference_pass() if out0 is None else out0, mu=p.mu, bound=p.bound, n_on=p.n_on,
+            n_tail=p.n_tail, tail_n=p.tail_n, dec=p.dec, nb=p.nb, delay=p.dc, f_sat=p.f_sat, windows=p.vwins,
+            kp=p.kp, s_lo=p.s_lo, s_hi=p.s_hi, m1_rms=p.m1_rms, m2_rms=p.m2_rms, m2=p.m2, g_est=p.g_est,
+            tracking=p.tracking, betas=p.betas)
+    return PendingRun(out, p.mu, p.bound, finish)
+
+
+def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_samples, snr_ref_db, snr_err_db, seed,
+             f_sat_n, v_window_v, k_p_n_per_m, d33_m_per_v, leaks, track_model, tail_s, max_history,
+             weight_history, initial_weights, check_stability, bound_method, full_records, model_override,
+             lazy_reference) -> _Prepared:
+    """Everything of :func:`start_closed_loop` before the loop runs, with the checks of its arguments."""
     _to_input_error(config.validate)
     if int(delay_samples) != delay_samples or delay_samples < 1:
         raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}")
@@ -239,7 +330,7 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
     if not np.all(np.isfinite(betas) & (betas >= 0)):
         raise InputError(f"leaks: every beta_j must be finite and >= 0, got {leaks}")
     kp_, s_lo, s_hi, vwins = _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v)
-    kernel = kernel or loop_kernel
+    kernel = kernel or loop_kernel     # (the module's, looked up at each call)
     fs = plant.fs_hz
     N = drive.n_samples
     base = drive.base_hz
@@ -278,15 +369,15 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
     def reference_pass():
         return kernel(arr, signals(np.zeros((1, 0)), np.zeros((0, K)), empty_j), no_model, settings())
 
-    d_peak = math.inf
+    d_peak, l1 = math.inf, None
     if lazy_reference and not (snr_err_db < math.inf or model.kind in ID_KINDS or arr.tone.shape[0]
                                or arr.tone_grid.shape[0]):
         out0 = None
-        d_power = np.zeros(K)
+        d_power = np.zeros(K)      # (the sensor noise is off and nothing is identified: d_power is not used)
         l1 = plant.memo(("disturbance_l1", None if displacement_outputs is None else tuple(displacement_outputs)),
                         lambda: disturbance_l1(arr))       # (no tones here: bd is the plant's)
-        d_peak = max(float(np.max(disturbance_peak_bound(arr, drive.d_peak(), l1))), 1e-30)
-    if not math.isfinite(d_peak):
+        d_peak = None              # from the drive's samples and l1, in _launch
+    if d_peak is not None:
         out0 = reference_pass()
         tail_d = out0[7]                                          # physical tail (K columns)
         d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
@@ -422,27 +513,26 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
             raise InputError(f"initial_weights: expected finite ({J}, {nw}) (actuators x "
                              f"{'taps' if form == FORM_FIR else '2 x harmonics'}), got {np.shape(initial_weights)}")
         w0 = np.ascontiguousarray(w0)
-    # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it
-    f_req = d_peak / max(float(np.min(np.abs(s_true))), 1e-300)
+    # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it (the
+    # limits set in _launch, from these and the peak)
+    s_den = max(float(np.min(np.abs(s_true))), 1e-300)
+    f_stack = None
     if np.any(kp_ > 0):   # a clamped stack can demand |F| up to K_p (|x_r| + d33 |V|)
-        f_req = max(f_req, float(np.max(kp_ * (1e3 * np.maximum(np.abs(np.where(kp_ > 0, s_lo, 0.0)),
-                                                               np.abs(np.where(kp_ > 0, s_hi, 0.0)))) + 1e-3)))
+        f_stack = float(np.max(kp_ * (1e3 * np.maximum(np.abs(np.where(kp_ > 0, s_lo, 0.0)),
+                                                       np.abs(np.where(kp_ > 0, s_hi, 0.0)))) + 1e-3))
     st = settings(form=form, taps=L, normalized=bool(config.normalized), shat_fir=shat_fir, id_mode=id_mode,
                   n_on=n_on, w_dec=int(weight_history), mu=float(mu), leak=1.0 - float(mu) * betas,
                   eps=float(config.eps), mu_id=float(model.id_mu),
                   mu_online=float(model.online_mu if model.kind == "online" else model.id_mu),
-                  f_sat=f_sat, e_lim=1e3 * d_peak + 10 * (float(np.max(m2_rms)) * 6), u_lim=1e6 * f_req + 1e-300,
-                  v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo, s_hi=s_hi)
+                  f_sat=f_sat, e_lim=math.inf, u_lim=math.inf, v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo,
+                  s_hi=s_hi)
     # (copies: a view of a read-only path, even one of size 1 that counts as contiguous, would make numba
     # compile the loop again for read-only arrays)
     mo = LoopModel(g_re=np.array(g_run.real, order="C"), g_im=np.array(g_run.imag, order="C"),
                    shat=np.array(shat0, dtype=float, order="C"), w0=w0)
-    out = kernel(arr, signals(m1, m2, v), mo, st)
-
-    def finish():
-        return metrics.assemble(
-            plant=plant, arrays=arr, drive=drive, config=config, out=out,
-            out0=reference_pass() if out0 is None else out0, mu=float(mu), bound=bound, n_on=n_on, n_tail=n_tail,
-            tail_n=tail_n, dec=dec, nb=nb, delay=dc, f_sat=f_sat, windows=vwins, kp=kp_, s_lo=s_lo, s_hi=s_hi,
-            m1_rms=m1_rms, m2_rms=m2_rms, m2=m2, g_est=g_est, tracking=tracking, betas=betas)
-    return PendingRun(out, float(mu), bound, finish)
+    return _Prepared(arr=arr, harm=harm, K=K, J=J, n_on=n_on, n_tail=n_tail, tail_n=tail_n, dec=dec, nb=nb, dc=dc,
+                     f_sat=f_sat, vwins=vwins, kp=kp_, s_lo=s_lo, s_hi=s_hi, m1=m1, m2=m2, v=v, m1_rms=m1_rms,
+                     m2_rms=m2_rms, g_est=g_est, tracking=tracking, betas=betas, mu=float(mu), bound=bound,
+                     st=st, st_off=settings(), mo=mo, no_model=no_model, out0=out0, d_peak=d_peak,
+                     l1d=None if l1 is None else l1 + np.abs(arr.ded),
+                     s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6))
