@@ -170,17 +170,23 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
         :func:`disturbance_peak_bound` instead of the uncontrolled peak (a looser guard: a diverging
         run is stopped a little later).
     """
-    opts = dict(displacement_outputs=displacement_outputs, delay_samples=delay_samples, snr_ref_db=snr_ref_db,
-                snr_err_db=snr_err_db, seed=seed, f_sat_n=f_sat_n, v_window_v=v_window_v, k_p_n_per_m=k_p_n_per_m,
-                d33_m_per_v=d33_m_per_v, leaks=leaks, track_model=track_model, tail_s=tail_s,
-                max_history=max_history, weight_history=weight_history, initial_weights=initial_weights,
-                check_stability=check_stability, bound_method=bound_method, full_records=full_records,
-                model_override=model_override, lazy_reference=lazy_reference)
-    key = _prepared_key(drive, config, opts)
+    def opts():
+        return dict(displacement_outputs=displacement_outputs, delay_samples=delay_samples, snr_ref_db=snr_ref_db,
+                    snr_err_db=snr_err_db, seed=seed, f_sat_n=f_sat_n, v_window_v=v_window_v,
+                    k_p_n_per_m=k_p_n_per_m, d33_m_per_v=d33_m_per_v, leaks=leaks, track_model=track_model,
+                    tail_s=tail_s, max_history=max_history, weight_history=weight_history,
+                    initial_weights=initial_weights, check_stability=check_stability, bound_method=bound_method,
+                    full_records=full_records, model_override=model_override, lazy_reference=lazy_reference)
+    key = None
+    if (lazy_reference and snr_err_db == math.inf and snr_ref_db == math.inf and model_override is None
+            and config.model.kind not in ID_KINDS and not drive.tones and drive.constant_hz is not None):
+        key = _prepared_key(drive, config, initial_weights, (
+            displacement_outputs, delay_samples, seed, f_sat_n, v_window_v, k_p_n_per_m, d33_m_per_v, leaks,
+            track_model, tail_s, max_history, weight_history, check_stability, bound_method, full_records))
     if key is None:
-        prep = _prepare(plant, drive, config, kernel, **opts)
+        prep = _prepare(plant, drive, config, kernel, **opts())
     else:       # the same run again on new samples: its set-up as kept on the plant
-        prep = plant.memo(("prepared run",) + key, lambda: _prepare(plant, drive, config, kernel, **opts))
+        prep = plant.memo(("prepared run",) + key, lambda: _prepare(plant, drive, config, kernel, **opts()))
     return _launch(plant, drive, config, prep, kernel)
 
 
@@ -219,7 +225,7 @@ class _Prepared(NamedTuple):
     no_model: LoopModel
     out0: tuple | None        # the reference pass when it ran first (else None: lazy)
     d_peak: float | None      # its peak (None: lazy, from the samples in _launch)
-    l1d: np.ndarray | None    # l1 + |feedthrough| (disturbance_peak_bound: times the samples' peaks)
+    l1d: list | None          # l1 + |feedthrough|, (K, nd) (disturbance_peak_bound: times the samples' peaks)
     s_den: float
     f_stack: float | None
     noise_e: float
@@ -239,24 +245,20 @@ def _hashable(v):
     return v
 
 
-def _prepared_key(drive, config, opts):
-    """The description of a run under which its set-up is kept on the plant, or None where it is not
-    kept: only a run whose set-up does not depend on the drive's samples (the lazy reference pass, no
-    sensor, reference or probe noise, no exact tones, constant speed, the plant's own model)."""
-    if not (opts["lazy_reference"] and opts["snr_err_db"] == math.inf and opts["snr_ref_db"] == math.inf
-            and config.model.kind not in ID_KINDS and not drive.tones and drive.constant_hz is not None
-            and opts["model_override"] is None):
-        return None
-    iw = opts["initial_weights"]
-    names = [k for k in opts if k not in ("initial_weights", "model_override")]
-    rest = tuple(opts[k] for k in names)
+def _prepared_key(drive, config, initial_weights, rest):
+    """The description under which a run's set-up is kept on the plant (the caller keeps only runs whose
+    set-up does not depend on the drive's samples: the lazy reference pass, no sensor, reference or probe
+    noise, no exact tones, constant speed, the plant's own model), or None where ``rest`` (the other
+    arguments) cannot be made hashable."""
     try:
         hash(rest)
     except TypeError:            # an array or a list among them (leaks, f_sat_n, a voltage window)
-        rest = tuple(_hashable(opts[k]) for k in names)
-        if any(r is None and opts[k] is not None for r, k in zip(rest, names)):
+        hashed = tuple(_hashable(v) for v in rest)
+        if any(h is None and v is not None for h, v in zip(hashed, rest)):
             return None
-    iw_key = None if iw is None else (np.shape(iw), np.asarray(iw, dtype=float).tobytes())
+        rest = hashed
+    iw_key = None if initial_weights is None else (np.shape(initial_weights),
+                                                   np.asarray(initial_weights, dtype=float).tobytes())
     try:
         hash(config)
     except TypeError:
@@ -282,7 +284,8 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
 
     out0, d_peak = p.out0, p.d_peak
     if d_peak is None:
-        d_peak = max(float(np.max(p.l1d @ drive.d_peak())), 1e-30)   # (disturbance_peak_bound with l1 kept)
+        pk = drive.d_peak().tolist()          # (disturbance_peak_bound with l1 kept; a few numbers: in Python)
+        d_peak = max(max(math.fsum(a * b for a, b in zip(row, pk)) for row in p.l1d), 1e-30)
         if not math.isfinite(d_peak):       # (no finite bound: the uncontrolled peak itself)
             out0 = reference_pass()
             tail_d = out0[7]
@@ -534,5 +537,5 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                      f_sat=f_sat, vwins=vwins, kp=kp_, s_lo=s_lo, s_hi=s_hi, m1=m1, m2=m2, v=v, m1_rms=m1_rms,
                      m2_rms=m2_rms, g_est=g_est, tracking=tracking, betas=betas, mu=float(mu), bound=bound,
                      st=st, st_off=settings(), mo=mo, no_model=no_model, out0=out0, d_peak=d_peak,
-                     l1d=None if l1 is None else l1 + np.abs(arr.ded),
+                     l1d=None if l1 is None else (l1 + np.abs(arr.ded)).tolist(),
                      s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6))
