@@ -297,8 +297,9 @@ def _library_plants():
 
 def _library_row(quick, label, plant, f0, amp, setup_s):
     """avc.fxlms on ``plant`` (narrowband, a 2 s run at 20 kHz) against the fused loop alone on the
-    very arguments that call hands it (captured from the call): the library's overhead (validation,
-    drive, loop arrays, bound, the divergence guard, the run's record) as a ratio of the medians of
+    very arguments that call hands it (captured from the call): the library's overhead (validation, the
+    drive, the divergence guard from the samples, the run's record; the paths, bound and loop arrays are
+    kept on the plant after its first run of these settings) as a ratio of the medians of
     ``repeat`` calls each, the kernel and the call timed in turn (the ratio of the minima beside), with the
     garbage collector off.
     Beside it: the first call on a fresh copy of the plant (nothing kept on it yet) and a call that also
