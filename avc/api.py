@@ -22,7 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from avc.engine.drive import array_drive
+from avc.engine.loop import start_closed_loop
 from avc.errors import InputError
+from controllers.fxlms import FxLMSConfig, SecondaryPathModel
+from plant.loop import Plant
 
 FORMS = ("fir", "narrowband")
 
@@ -100,8 +104,6 @@ class FxLMSRun:
 def _model(model, plant, J, K, nh):
     """None for the exact model, else the engine's model_override: ("plant", Plant), ("gains", (K, J, H))
     or ("fir", (K, J, M))."""
-    from plant.loop import Plant
-
     if isinstance(model, str):
         if model != "exact":
             raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}")
@@ -184,20 +186,15 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     >>> bool(run.attenuation_db[0] > 60), run.command.shape
     (True, (20000, 1))
     """
-    from avc.engine.drive import array_drive
-    from avc.engine.loop import start_closed_loop
-    from controllers.fxlms import FxLMSConfig, SecondaryPathModel
-    from plant.loop import Plant
-
     if not isinstance(plant, Plant):
         raise InputError(f"plant: expected a plant.loop.Plant (Plant.from_statespace / from_modal / "
                          f"avc.rotor_plant), got {type(plant).__name__}")
     if form not in FORMS:
         raise InputError(f"form: one of {', '.join(FORMS)}, got {form!r}")
-    if frequencies_hz is None or len(np.atleast_1d(frequencies_hz)) == 0:
+    f = None if frequencies_hz is None else np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+    if f is None or f.size == 0:
         raise InputError("frequencies_hz: give the line frequencies [Hz] (the narrowband references; for the "
                          "FIR form the lines where the model is matched and the attenuation is taken)")
-    f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
     fl = f.tolist()          # (a few lines: checked in Python, cheaper than numpy on tiny arrays)
     if not all(math.isfinite(x) and x > 0 for x in fl) or len(set(fl)) != len(fl):
         raise InputError(f"frequencies_hz: distinct finite frequencies > 0 Hz, got {list(f)}")
@@ -218,15 +215,17 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
     drv = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
                       n_disturbance=len(plant.disturbance_inputs), base_hz=base)
-    leaks = np.atleast_1d(np.asarray(leak, dtype=float))
+    leaks = np.atleast_1d(np.asarray(leak, dtype=float)) if not isinstance(leak, (int, float)) else None
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
-                      normalized=bool(normalized), leak=float(leaks[0]) if leaks.size == 1 else 0.0,
+                      normalized=bool(normalized),
+                      leak=float(leak) if leaks is None else (float(leaks[0]) if leaks.size == 1 else 0.0),
                       model=SecondaryPathModel(kind="exact", seed=seed + 1))
     engine_kw = {}
     if kind is not None:
         engine_kw["model_override"] = kind
     pend = start_closed_loop(plant, drv, cfg, delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
-                             leaks=None if leaks.size == 1 else leaks, initial_weights=initial_weights,
+                             leaks=None if leaks is None or leaks.size == 1 else leaks,
+                             initial_weights=initial_weights,
                              weight_history=int(weight_every), check_stability=check_stability, full_records=True,
                              tail_s=None, lazy_reference=True, **engine_kw)
     rec = pend.records
