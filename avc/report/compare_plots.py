@@ -65,8 +65,9 @@ def start_plots(cmp, out_dir, piezo=None, names=SECOND_WORKER):
     (matplotlib holds the GIL, so a thread would not help); returns a handle for :func:`compare_plots`'s
     ``drawn``, or None where no second process can be forked (:func:`plot_workers`). ``cmp`` needs only
     what those figures read: all but absorber_vs_active.png read only the single concepts' rows and
-    results, the band study and the mesh frequencies (see :func:`avc.studies.compare.run_compare`'s ``on_singles``, which hands over such a
-    partial Comparison before the pairs and the absorber are done)."""
+    results, the band study and the mesh frequencies (see :func:`avc.studies.compare.run_compare`'s
+    ``on_singles``, which hands over such a partial Comparison before the pairs and the absorber are
+    done)."""
     if plot_workers() < 2:
         return None
     import multiprocessing as mp
