@@ -33,30 +33,28 @@ def _te(t, amp, ph, wm, kind):
 
 
 @njit(cache=True, nogil=True)
-def _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k, c, locked,
-           dq, dqd, out):
-    """Fills dq (=q'), dqd (=q''); returns x'' and writes [theta_g', T_a] into out."""
+def _accel(e, q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c, locked, dqd, out):
+    """q'' into dqd without the absorber's torque, which it returns (T_a; 0 when locked) with x'' in
+    out[2] and theta_g' in out[0], T_a in out[1]: the caller adds phi_g T_a to dqd in its next pass.
+    ``e``: the TE at this time."""
     n = q.shape[0]
-    e = _te(t, amp, ph, wm, kind)
     a0 = 0.0
     thd = 0.0
     for i in range(n):
         dqd[i] = -w2[i] * q[i] - tzw[i] * qd[i] + b_te[i] * e
         a0 += phi_g[i] * dqd[i]
         thd += phi_g[i] * qd[i]
-        dq[i] = qd[i]
+    out[0] = thd
     if locked:
-        out[0] = thd
         out[1] = 0.0
+        out[2] = 0.0
         return 0.0
     a = m * x * x + 2.0 * m * r * x
     b = 2.0 * m * (r + x) * xd * thd
     ta = -(a * a0 + b) / (1.0 + a * g)
-    for i in range(n):
-        dqd[i] += phi_g[i] * ta
-    out[0] = thd
     out[1] = ta
-    return (-c * xd - k * x + m * (r + x) * thd * thd) / m
+    out[2] = (-c * xd - k * x + m * (r + x) * thd * thd) / m
+    return ta
 
 
 @njit(cache=True, nogil=True)
@@ -66,6 +64,12 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
 
     Returns (t, housing displacement, housing acceleration, x, theta_g', T_a), each (n_save,),
     and the final state (q, q', x, x').
+
+    Each stage is :func:`_accel` plus phi_g T_a, added in the pass that forms the next stage; q' of a
+    stage is its velocity (not copied); the two half-step stages share one TE value; a saved sample
+    reuses the first stage of its step. The records and the final state equal the plain-Python RK4
+    (plant.absorber_rotor.rk4_reference) to 1e-12 (tests/test_absorber_rotor.py), and this form gave
+    the same numbers, bit for bit, as the earlier one that called a whole derivative per stage.
     """
     n = q0.shape[0]
     g = 0.0
@@ -82,18 +86,43 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
     xs = np.empty(n_save)
     ws = np.empty(n_save)
     tas = np.empty(n_save)
-    k1q = np.empty(n); k1v = np.empty(n); k2q = np.empty(n); k2v = np.empty(n)
-    k3q = np.empty(n); k3v = np.empty(n); k4q = np.empty(n); k4v = np.empty(n)
-    tq = np.empty(n); tv = np.empty(n)
-    out = np.empty(2)
+    k1v = np.empty(n); k2v = np.empty(n); k3v = np.empty(n); k4v = np.empty(n)
+    tq = np.empty(n); v2 = np.empty(n); v3 = np.empty(n); v4 = np.empty(n)
+    out = np.empty(3)
     j = 0
     t = 0.0
     for step in range(n_steps + 1):
-        if step % save_every == 0:
-            _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k, c, locked,
-                         k1q, k1v, out)
-            s_y = 0.0
-            s_a = 0.0
+        if step == n_steps:        # the last sample only
+            if step % save_every == 0:
+                ta = _accel(_te(t, amp, ph, wm, kind), q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c,
+                            locked, k1v, out)
+                s_y = 0.0
+                s_a = 0.0
+                for i in range(n):
+                    k1v[i] += phi_g[i] * ta
+                    s_y += c_h[i] * q[i]
+                    s_a += c_h[i] * k1v[i]
+                ts[j] = t
+                yh[j] = s_y
+                ah[j] = s_a
+                xs[j] = x
+                ws[j] = out[0]
+                tas[j] = out[1]
+                j += 1
+            break
+        t = step * h
+        # stage 1 (at t; also the saved sample of this step)
+        ta = _accel(_te(t, amp, ph, wm, kind), q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c, locked,
+                    k1v, out)
+        a1 = out[2]
+        save = step % save_every == 0
+        s_y = 0.0
+        s_a = 0.0
+        for i in range(n):
+            k1v[i] += phi_g[i] * ta
+            tq[i] = q[i] + 0.5 * h * qd[i]
+            v2[i] = qd[i] + 0.5 * h * k1v[i]
+        if save:
             for i in range(n):
                 s_y += c_h[i] * q[i]
                 s_a += c_h[i] * k1v[i]
@@ -104,35 +133,37 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
             ws[j] = out[0]
             tas[j] = out[1]
             j += 1
-        if step == n_steps:
-            break
-        t = step * h
-        a1 = _deriv(t, q, qd, x, xd, w2, tzw, b_te, phi_g, g, amp, ph, wm, kind, m, r, k, c, locked,
-                    k1q, k1v, out)
         v1 = xd
+        e_half = _te(t + 0.5 * h, amp, ph, wm, kind)
+        # stage 2 (at t + h/2)
+        ta = _accel(e_half, tq, v2, x + 0.5 * h * v1, xd + 0.5 * h * a1, w2, tzw, b_te, phi_g, g, m, r, k, c,
+                    locked, k2v, out)
+        a2 = out[2]
+        vx2 = xd + 0.5 * h * a1
         for i in range(n):
-            tq[i] = q[i] + 0.5 * h * k1q[i]
-            tv[i] = qd[i] + 0.5 * h * k1v[i]
-        a2 = _deriv(t + 0.5 * h, tq, tv, x + 0.5 * h * v1, xd + 0.5 * h * a1, w2, tzw, b_te, phi_g, g,
-                    amp, ph, wm, kind, m, r, k, c, locked, k2q, k2v, out)
-        v2 = xd + 0.5 * h * a1
+            k2v[i] += phi_g[i] * ta
+            tq[i] = q[i] + 0.5 * h * v2[i]
+            v3[i] = qd[i] + 0.5 * h * k2v[i]
+        # stage 3 (at t + h/2)
+        ta = _accel(e_half, tq, v3, x + 0.5 * h * vx2, xd + 0.5 * h * a2, w2, tzw, b_te, phi_g, g, m, r, k, c,
+                    locked, k3v, out)
+        a3 = out[2]
+        vx3 = xd + 0.5 * h * a2
         for i in range(n):
-            tq[i] = q[i] + 0.5 * h * k2q[i]
-            tv[i] = qd[i] + 0.5 * h * k2v[i]
-        a3 = _deriv(t + 0.5 * h, tq, tv, x + 0.5 * h * v2, xd + 0.5 * h * a2, w2, tzw, b_te, phi_g, g,
-                    amp, ph, wm, kind, m, r, k, c, locked, k3q, k3v, out)
-        v3 = xd + 0.5 * h * a2
+            k3v[i] += phi_g[i] * ta
+            tq[i] = q[i] + h * v3[i]
+            v4[i] = qd[i] + h * k3v[i]
+        # stage 4 (at t + h)
+        ta = _accel(_te(t + h, amp, ph, wm, kind), tq, v4, x + h * vx3, xd + h * a3, w2, tzw, b_te, phi_g, g,
+                    m, r, k, c, locked, k4v, out)
+        a4 = out[2]
+        vx4 = xd + h * a3
         for i in range(n):
-            tq[i] = q[i] + h * k3q[i]
-            tv[i] = qd[i] + h * k3v[i]
-        a4 = _deriv(t + h, tq, tv, x + h * v3, xd + h * a3, w2, tzw, b_te, phi_g, g,
-                    amp, ph, wm, kind, m, r, k, c, locked, k4q, k4v, out)
-        v4 = xd + h * a3
-        for i in range(n):
-            q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])
+            k4v[i] += phi_g[i] * ta
+            q[i] += h / 6.0 * (qd[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
             qd[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
         if not locked:
-            x += h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
+            x += h / 6.0 * (v1 + 2.0 * vx2 + 2.0 * vx3 + vx4)
             xd += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         t = (step + 1) * h
     return ts, yh, ah, xs, ws, tas, q, qd, x, xd

@@ -161,3 +161,42 @@ def test_locked_line_closed_form_equals_the_locked_simulation():
         tail = run.t_s >= run.t_s[-1] - 0.05
         a = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
         assert locked_line_amplitude(ra, 2 * np.pi * f, amps, ph) == pytest.approx(a, rel=1e-6), f
+
+
+@pytest.mark.parametrize("kind,locked", [(0, False), (1, False), (0, True)])
+def test_kernel_records_equal_the_plain_python_reference(ra_torsion, kind, locked):
+    """Every saved sample of the kernel (time, housing displacement and acceleration, absorber x, gear
+    rate, absorber torque) against the plain-Python reference: its state after that many steps, and
+    the derivative there (the kernel reuses a step's first stage for the sample it saves), to 1e-12;
+    with a harmonic TE and a TE step, absorber free and locked."""
+    ra = ra_torsion
+    n = len(ra.keep)
+    rng = np.random.default_rng(5)
+    q0, qd0, x0, xd0 = 1e-7 * rng.standard_normal(n), 1e-3 * rng.standard_normal(n), 1e-4, 0.02
+    amps, ph = np.array([10e-6, 2e-6]), np.array([0.3, -1.0])
+    h, steps, every, wm = 2e-6, 45, 7, 2 * np.pi * 300
+    from plant import _absorber_rotor_kernels as kern
+    w, z = ra.modes.omega_rad_s[ra.keep], ra.modes.zeta[ra.keep]
+    out = kern.rk4_rotor_absorber(q0, qd0, x0, xd0, w ** 2, 2 * z * w, ra.b_te, ra.phi_g, ra.phi_h, amps, ph, wm,
+                                  kind, ra.mass_kg, ra.radius_m, ra.k_n_per_m, ra.c_n_s_per_m, locked, h, steps, every)
+    ts, yh, ah, xs, ws, tas = out[:6]
+    assert len(ts) == steps // every + 1
+    m, r, k, pg = ra.mass_kg, ra.radius_m, ra.k_n_per_m, ra.phi_g
+    for j, s in enumerate(range(0, steps + 1, every)):
+        q, qd, x, xd = rk4_reference(ra, q0, qd0, x0, xd0, h, s, amps, ph, wm, kind=kind, locked=locked)
+        t = s * h
+        e = amps[0] if kind == 1 else sum(a * np.cos((i + 1) * wm * t + p) for i, (a, p) in enumerate(zip(amps, ph)))
+        qdd = -w ** 2 * q - 2 * z * w * qd + ra.b_te * e
+        thd = pg @ qd
+        ta = 0.0
+        if not locked:
+            a = m * x * x + 2 * m * r * x
+            ta = -(a * (pg @ qdd) + 2 * m * (r + x) * xd * thd) / (1 + a * (pg @ pg))
+        acc = ra.phi_h @ (qdd + pg * ta)
+        assert ts[j] == pytest.approx(t, rel=1e-15, abs=1e-300)
+        for got, want in ((yh[j], ra.phi_h @ q), (ah[j], acc), (xs[j], x), (ws[j], thd), (tas[j], ta)):
+            assert got == pytest.approx(want, rel=1e-12, abs=1e-12 * max(abs(want), 1e-300)), (j, got, want)
+    if locked:
+        assert np.all(xs == x0) and np.all(tas == 0.0)
+    else:
+        assert np.ptp(xs) > 0 and np.max(np.abs(tas)) > 0      # the absorber moved and pushed back
