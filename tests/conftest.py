@@ -31,7 +31,8 @@ def run_cli(*args, timeout=3600):
     its exit status returned as a CompletedProcess. An exception that escapes main is what a user
     would see as a traceback: exit status 1 with the traceback on stderr. (The sweep's signal handlers
     are put back when it returns, as run_sweep's own tests check.) What needs a real process (a
-    signal, a pty, ``python -m``, the exit itself) uses :func:`run_cli_subprocess` or its own."""
+    signal, a pty, ``python -m``, the exit itself) uses :func:`run_cli_subprocess` or its own.
+    (``timeout`` is the subprocess form's; a run in this process has none.)"""
     args = [str(a) for a in args]
     from avc.cli import main
 
