@@ -155,7 +155,9 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     mu_fraction : float
         In (0, 1): the default mu as a fraction of the bound (0.3).
     leak : float or sequence
-        Leakage beta >= 0, or one per actuator.
+        Leakage beta >= 0, or one per actuator, in absolute units: each update multiplies the weights
+        by 1 - mu beta, so mu beta must stay below 1 (refused otherwise); far less already costs
+        attenuation (on a two-mode plant, mu beta = 1.3e-4 held the line at 17 dB instead of 54 dB).
     normalized : bool
         NLMS-style step mu / (eps + ||r_hat||^2).
     initial_weights : array_like, shape (J, nw), optional

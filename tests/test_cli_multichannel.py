@@ -43,6 +43,7 @@ def test_single_concept_json_keeps_its_keys(cli):
     (("--concept", "c4", "--leak", "0,0.1"), "--leak"),
     (("--concept", "c3+c4", "--leak", "0,-1"), "--leak"),
     (("--concept", "c3+c4", "--leak", "0,x"), "--leak"),
+    (("--concept", "c4", "--leak", "1e30"), "--leak"),          # mu beta >= 1: the weights would flip sign
     (("--concept", "c3+c4", "--sensors", "dvn4.uz"), "--sensors"),
     (("--concept", "c3+c4", "--sensors", "housing,nosuch.uz"), "nosuch.uz"),
 ])

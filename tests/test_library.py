@@ -162,6 +162,19 @@ def test_bad_input_names_the_parameter(plants, kw, match):
         avc.fxlms(plants["continuous"], **args)
 
 
+def test_leakage_that_flips_the_weights_is_refused(plants):
+    """Every update multiplies the weights by 1 - mu beta: at mu beta >= 1 that factor is <= 0 and the
+    weights flip sign every sample (a run that diverged at once before this check). Refused, naming the
+    leakage and its limit 1/mu; just below the limit the run goes (and stays finite)."""
+    pl = plants["continuous"]
+    args = dict(disturbance=_tone(4000), form="narrowband", frequencies_hz=[F0])
+    mu = avc.fxlms(pl, **args).mu
+    with pytest.raises(InputError, match=r"leak.*below 1/mu = " + re.escape(f"{1.0 / mu:.3g}")):
+        avc.fxlms(pl, leak=1.0 / mu, **args)
+    run = avc.fxlms(pl, leak=0.5 / mu, **args)
+    assert not run.diverged and np.all(np.isfinite(run.weights))
+
+
 def test_result_to_json_and_exports():
     import json
 

@@ -504,6 +504,9 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     elif check_stability and bound is not None and mu > bound.mu_max:
         raise StabilityError(f"mu={mu:.4g} exceeds the stability bound mu_max={bound.mu_max:.4g} ({bound.rule})")
 
+    if np.any(float(mu) * betas >= 1.0):    # the update's factor 1 - mu beta would be <= 0: w flips sign each sample
+        raise InputError(f"leak: mu x beta = {float(np.max(float(mu) * betas)):.3g} >= 1 makes the weight factor "
+                         f"1 - mu beta <= 0; the leakage beta (--leak) must stay below 1/mu = {1.0 / float(mu):.3g}")
     form = FORM_FIR if config.form == "fir" else FORM_NB
     L = int(config.taps) if form == FORM_FIR else 1
     nw = L if form == FORM_FIR else 2 * nh
