@@ -168,6 +168,9 @@ def test_pipelined_report_leaves_nothing_when_the_study_fails_after_the_fork(tmp
     def boom(*a, **k):
         raise InputError("pairs: refused for the test")
     monkeypatch.setattr(combine, "combine_study", boom)
+    import multiprocessing as mp
+
     with pytest.raises(InputError, match="refused for the test"):
         compare_report(load_scenario(), tmp_path / "rep", mesh_hz=(300.0,), duration_s=0.2)
     assert list(tmp_path.iterdir()) == []
+    assert [p for p in mp.active_children() if p.name == "avc-plots"] == []     # stopped, not left drawing
