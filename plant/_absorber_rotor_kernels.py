@@ -90,39 +90,23 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
     tq = np.empty(n); v2 = np.empty(n); v3 = np.empty(n); v4 = np.empty(n)
     out = np.empty(3)
     j = 0
-    t = 0.0
     for step in range(n_steps + 1):
-        if step == n_steps:        # the last sample only
-            if step % save_every == 0:
-                ta = _accel(_te(t, amp, ph, wm, kind), q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c,
-                            locked, k1v, out)
-                s_y = 0.0
-                s_a = 0.0
-                for i in range(n):
-                    k1v[i] += phi_g[i] * ta
-                    s_y += c_h[i] * q[i]
-                    s_a += c_h[i] * k1v[i]
-                ts[j] = t
-                yh[j] = s_y
-                ah[j] = s_a
-                xs[j] = x
-                ws[j] = out[0]
-                tas[j] = out[1]
-                j += 1
+        last = step == n_steps
+        save = step % save_every == 0
+        if last and not save:
             break
         t = step * h
-        # stage 1 (at t; also the saved sample of this step)
+        # stage 1 (at t; also the saved sample of this step, and the last sample alone)
         ta = _accel(_te(t, amp, ph, wm, kind), q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c, locked,
                     k1v, out)
         a1 = out[2]
-        save = step % save_every == 0
-        s_y = 0.0
-        s_a = 0.0
         for i in range(n):
             k1v[i] += phi_g[i] * ta
             tq[i] = q[i] + 0.5 * h * qd[i]
             v2[i] = qd[i] + 0.5 * h * k1v[i]
         if save:
+            s_y = 0.0
+            s_a = 0.0
             for i in range(n):
                 s_y += c_h[i] * q[i]
                 s_a += c_h[i] * k1v[i]
@@ -133,6 +117,8 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
             ws[j] = out[0]
             tas[j] = out[1]
             j += 1
+        if last:
+            break
         v1 = xd
         e_half = _te(t + 0.5 * h, amp, ph, wm, kind)
         # stage 2 (at t + h/2)
@@ -165,5 +151,4 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
         if not locked:
             x += h / 6.0 * (v1 + 2.0 * vx2 + 2.0 * vx3 + vx4)
             xd += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        t = (step + 1) * h
     return ts, yh, ah, xs, ws, tas, q, qd, x, xd
