@@ -273,14 +273,9 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     result to be assembled."""
     kernel = kernel or loop_kernel
     p = prep
-    phase = np.ascontiguousarray(drive.phase_rad)
-    xref = np.zeros(0) if drive.xref is None else np.ascontiguousarray(drive.xref)
-
-    def signals(m1, m2, v):
-        return LoopSignals(d=drive.d, phase=phase, harm=p.harm, xref=xref, m1=m1, m2=m2, v=v)
 
     def reference_pass():
-        return kernel(p.arr, signals(np.zeros((1, 0)), np.zeros((0, p.K)), np.zeros((0, p.J))), p.no_model, p.st_off)
+        return _reference_pass(kernel, p.arr, drive, p.harm, p.no_model, p.st_off)
 
     out0, d_peak = p.out0, p.d_peak
     if d_peak is None:
@@ -288,14 +283,12 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
         d_peak = max(max(math.fsum(a * b for a, b in zip(row, pk)) for row in p.l1d), 1e-30)
         if not math.isfinite(d_peak):       # (no finite bound: the uncontrolled peak itself)
             out0 = reference_pass()
-            tail_d = out0[7]
-            d_peak = max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
-                         float(np.max(np.abs(tail_d))) if p.tail_n else 0.0, 1e-30)
+            d_peak = _uncontrolled_peak(out0, p.tail_n)
     f_req = d_peak / p.s_den
     if p.f_stack is not None:
         f_req = max(f_req, p.f_stack)
     st = p.st._replace(e_lim=1e3 * d_peak + p.noise_e, u_lim=1e6 * f_req + 1e-300)
-    out = kernel(p.arr, signals(p.m1, p.m2, p.v), p.mo, st)
+    out = kernel(p.arr, _signals(drive, p.harm, p.m1, p.m2, p.v), p.mo, st)
 
     def finish():
         return metrics.assemble(
@@ -305,6 +298,24 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
             kp=p.kp, s_lo=p.s_lo, s_hi=p.s_hi, m1_rms=p.m1_rms, m2_rms=p.m2_rms, m2=p.m2, g_est=p.g_est,
             tracking=p.tracking, betas=p.betas)
     return PendingRun(out, p.mu, p.bound, finish)
+
+
+def _signals(drive, harm, m1, m2, v) -> LoopSignals:
+    """The loop's signals: the drive's samples, phase and FIR reference, the lines, the noises."""
+    xref = np.zeros(0) if drive.xref is None else np.ascontiguousarray(drive.xref)
+    return LoopSignals(d=drive.d, phase=np.ascontiguousarray(drive.phase_rad), harm=harm, xref=xref, m1=m1, m2=m2, v=v)
+
+
+def _reference_pass(kernel, arr, drive, harm, no_model, st_off):
+    """The open-loop pass of ``drive`` (controller off, no noise): the uncontrolled error."""
+    K, J = arr.ce.shape[0], arr.bu.shape[0]
+    return kernel(arr, _signals(drive, harm, np.zeros((1, 0)), np.zeros((0, K)), np.zeros((0, J))), no_model, st_off)
+
+
+def _uncontrolled_peak(out0, tail_n) -> float:
+    """max |e| of the reference pass ``out0`` (its decimated record and its full-rate physical tail)."""
+    return max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
+               float(np.max(np.abs(out0[7]))) if tail_n else 0.0, 1e-30)
 
 
 def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_samples, snr_ref_db, snr_err_db, seed,
@@ -350,8 +361,6 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     n_tail = N - tail_n
     nb = max(int(round(fs * 0.005)), 1)
     dec = 1 if full_records else max(int(math.ceil(N / max_history)), 1)
-    phase = np.ascontiguousarray(drive.phase_rad)
-    xref = np.zeros(0) if drive.xref is None else np.ascontiguousarray(drive.xref)
     empty_j = np.zeros((0, J))
 
     def settings(**kw):
@@ -362,15 +371,9 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         base_kw.update(kw)
         return LoopSettings(**base_kw)
 
-    def signals(m1, m2, v):
-        return LoopSignals(d=drive.d, phase=phase, harm=harm, xref=xref, m1=m1, m2=m2, v=v)
-
     # ---- open-loop pass: the uncontrolled error (now, or when the result is asked for)
     no_model = LoopModel(g_re=np.zeros((K, J, nh, 1)), g_im=np.zeros((K, J, nh, 1)), shat=np.zeros((K, J, 1)),
                          w0=np.zeros((J, 1)))
-
-    def reference_pass():
-        return kernel(arr, signals(np.zeros((1, 0)), np.zeros((0, K)), empty_j), no_model, settings())
 
     d_peak, l1 = math.inf, None
     if lazy_reference and not (snr_err_db < math.inf or model.kind in ID_KINDS or arr.tone.shape[0]
@@ -381,11 +384,10 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                         lambda: disturbance_l1(arr))       # (no tones here: bd is the plant's)
         d_peak = None              # from the drive's samples and l1, in _launch
     if d_peak is not None:
-        out0 = reference_pass()
+        out0 = _reference_pass(kernel, arr, drive, harm, no_model, settings())
         tail_d = out0[7]                                          # physical tail (K columns)
         d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
-        d_peak = max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
-                     float(np.max(np.abs(tail_d))) if tail_n else 0.0, 1e-30)
+        d_peak = _uncontrolled_peak(out0, tail_n)
 
     # ---- the secondary paths and the controller's models
     def rng(i):   # the seeded streams (0: reference noise, 1: sensor noise, 2: probe), made when drawn
@@ -474,7 +476,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     ref_ch = 1 if config.form == "fir" else 2 * nh
     ref_power = nh / 2.0 if config.form == "fir" else 0.5
     if drive.xref is not None:
-        ref_power = float(np.mean(xref ** 2))
+        ref_power = float(np.mean(np.ascontiguousarray(drive.xref) ** 2))
     m1_rms = noise_rms_for_snr(ref_power, snr_ref_db)
     m1 = m1_rms * rng(0).standard_normal((ref_ch, N)) if m1_rms > 0 else np.zeros((1, 0))
     m2_rms = np.array([noise_rms_for_snr(float(p), snr_err_db) for p in d_power])
