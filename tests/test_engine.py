@@ -37,13 +37,17 @@ def _plant(J=1, K=1, seed=0, n_modes=5):
 
 
 def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=False, tones=0, grid=False,
-          clamps=False, seed=0, n=260):
+          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False):
     rng = np.random.default_rng(seed)
-    pl = _plant(J, K, seed)
+    pl = _plant(J, K, seed, modes)
     nh, M, L = 2, 6, 5
     base = 300.0 if not grid else np.linspace(300.0, 420.0, n)
     tl = [Tone(0, float(h + 1), complex(rng.standard_normal(), rng.standard_normal())) for h in range(tones)]
     arr = loop_arrays(pl, displacement_outputs=list(range(K, K + J)), tones=tl, base_hz=base)
+    if not held:     # the disturbance enters only as the exact tones (the rotor's TE): no held input
+        arr = arr._replace(bd=np.zeros_like(arr.bd))
+    if x_both:       # an actuator row reading both block coordinates (a velocity-like x)
+        arr = arr._replace(cx=arr.cx + 0.1 * rng.standard_normal(arr.cx.shape))
     phase = np.cumsum(2 * np.pi * np.broadcast_to(base, (n,)) / FS)
     S = LoopSignals(d=rng.standard_normal((n, 1)), phase=phase, harm=np.array([1.0, 2.0]), xref=np.zeros(0),
                     m1=0.1 * rng.standard_normal((1 if form == FORM_FIR else 2 * nh, n)),
@@ -88,6 +92,13 @@ CASES = {
     "fir-tones-on-a-run-up-grid": dict(form=FORM_FIR, shat_fir=True, tones=2, grid=True),
     "nb-clamps": dict(form=FORM_NB, clamps=True),
     "fir-clamps": dict(form=FORM_FIR, shat_fir=True, clamps=True),
+    # the one-pass loops run over zero blocks up to a multiple of 8: block counts at and around it, the
+    # one tone folded into the pass (no held input), x reading both coordinates, two actuators
+    "nb-one-tone-in-the-pass-9-modes": dict(form=FORM_NB, tones=1, held=False, modes=9),
+    "fir-one-tone-in-the-pass-16-modes": dict(form=FORM_FIR, shat_fir=True, tones=1, held=False, modes=16),
+    "nb-one-tone-in-the-pass-x-both-7-modes": dict(form=FORM_NB, tones=1, held=False, x_both=True, modes=7),
+    "nb-x-both-1-mode": dict(form=FORM_NB, x_both=True, modes=1),
+    "nb-J2-K1-one-tone-17-modes": dict(form=FORM_NB, J=2, K=1, tones=1, held=False, modes=17),
     "multichannel-nb-J2-K2": dict(form=FORM_NB, J=2, K=2, tones=1),
     "multichannel-fir-J3-K2-online": dict(form=FORM_FIR, J=3, K=2, shat_fir=True, id_mode=2),
     "multichannel-nb-J2-K1-clamps": dict(form=FORM_NB, J=2, K=1, clamps=True),

@@ -30,7 +30,8 @@ from numba import njit
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
-from avc.engine.passes import general_pass, tones_grid
+from avc.engine.passes import (PAD, general_pass, harmonic, harmonic_tones, held_inputs, padded_rows, tones_grid,
+                               window_gains)
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
                                 LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
 
@@ -68,50 +69,29 @@ def loop_kernel(P, S, Mo, St):
     g_ps = Mo.g_re.shape[3] > 1
     nw = Mo.w0.shape[1]
 
-    # one-sample displacement response of each stack to its own force (end-of-hold window)
-    b1 = np.zeros(J)
-    kx = np.ones(J)
-    kb = np.ones(J)
-    for j in range(J):
-        acc = 0.0
-        for i in range(nbk):
-            acc += P.cx[j, 0, i] * P.bu[j, 0, i] + P.cx[j, 1, i] * P.bu[j, 1, i]
-        b1[j] = acc
-        kx[j] = 1.0 + St.kp[j] * P.dxu[j, j]
-        kb[j] = 1.0 + St.kp[j] * acc
-
-    held = np.zeros(nd, dtype=np.bool_)     # disturbance inputs with a state input (tone inputs have none)
-    for dd in range(nd):
-        for i in range(nbk):
-            if P.bd[dd, 0, i] != 0.0 or P.bd[dd, 1, i] != 0.0:
-                held[dd] = True
-    s0 = np.zeros(nbk)
-    s1 = np.zeros(nbk)
-    ce00 = np.ascontiguousarray(P.ce[0, 0])   # C-layout rows, so the single-channel pass vectorises
-    ce01 = np.ascontiguousarray(P.ce[0, 1])
-    cx00 = np.ascontiguousarray(P.cx[0, 0])
-    cx01 = np.ascontiguousarray(P.cx[0, 1])
-    bu00 = np.ascontiguousarray(P.bu[0, 0])
-    bu01 = np.ascontiguousarray(P.bu[0, 1])
-    j2 = 1 if J > 1 else 0       # the second actuator's rows (the J = 2 pass)
-    cx10 = np.ascontiguousarray(P.cx[j2, 0])
-    cx11 = np.ascontiguousarray(P.cx[j2, 1])
-    bu10 = np.ascontiguousarray(P.bu[j2, 0])
-    bu11 = np.ascontiguousarray(P.bu[j2, 1])
+    b1, kx, kb = window_gains(P, St.kp)
+    held = held_inputs(P)
+    # The one-pass loops (J = 1 or 2 actuators, one sensor) run over zero blocks up to nbp, a multiple of
+    # PAD: no scalar remainder after the vector loop (1.2-1.5x on 75 blocks). The zero blocks stay 0.
+    nbp = (nbk + PAD - 1) // PAD * PAD
+    s0 = np.zeros(nbp)
+    s1 = np.zeros(nbp)
+    rows = padded_rows(P, nbp)
+    a11p, a12p, a21p, a22p = rows[0], rows[1], rows[2], rows[3]
+    ce00, ce01, cx00, cx01, bu00, bu01 = rows[4], rows[5], rows[6], rows[7], rows[8], rows[9]
+    cx10, cx11, bu10, bu11 = rows[10], rows[11], rows[12], rows[13]   # the second actuator's (J = 2)
+    gq0r, gq0i, gd0r, gd0i = rows[14], rows[15], rows[16], rows[17]   # the first tone's gains
     tone = np.ascontiguousarray(P.tone.reshape(nt * 4, nbk))
     siso = J == 1 and K == 1 and nd == 1
-    x_first_only = True
-    for i in range(nbk):
-        if P.cx[0, 1, i] != 0.0:
-            x_first_only = False
-    any_held = False
-    for dd in range(nd):
-        any_held = any_held or held[dd]
+    x_first_only = not np.any(P.cx[0, 1] != 0.0)
+    any_held = np.any(held)
     ded00 = P.ded[0, 0] if siso else 0.0
     deu00 = P.deu[0, 0]
     dxd00 = P.dxd[0, 0] if siso else 0.0
     dxu00 = P.dxu[0, 0]
     ng = P.tone_grid.shape[1]
+    h_tone = harmonic_tones(P.tone_order, S.harm)
+    fuse_tone = siso and nt == 1 and ng == 0 and not any_held   # the tone increment inside the block pass
     tgrid = np.ascontiguousarray(P.tone_grid.reshape(nt * ng * 4, nbk))
     ring = np.zeros((J, dc))
     f = np.zeros(J)
@@ -196,8 +176,12 @@ def loop_kernel(P, S, Mo, St):
     s_v = S.v
     mo_g_re = Mo.g_re
     mo_g_im = Mo.g_im
+    slot = -1       # n % dc, n // lc_block and n // dec as counters (no integer division per sample)
+    kl, nl, kd, nd_ = 0, 0, 0, 0
     for n in range(N):
-        slot = n % dc
+        slot += 1
+        if slot == dc:
+            slot = 0
         # 1. forces out of the delay lines, force clamp, start-of-hold voltage window
         for j in range(J):            # (a J = 1 loop costs ~1 ns: fine here)
             fj = ring[j, slot]
@@ -239,22 +223,32 @@ def loop_kernel(P, S, Mo, St):
             dn = s_d[n, 0] if has_d else 0.0
             yk = ded00 * dn + deu00 * f0
             xk = dxd00 * dn + dxu00 * f0
-            if x_first_only:       # a displacement row (the usual actuator output): no second component
-                for i in range(nbk):
+            if fuse_tone and x_first_only:   # + the one tone's exact increment, in the same pass
+                ct = tc[0]
+                st_ = ts[0]
+                for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
                     xk += cx00[i] * q0
-                    s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
-                    s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+                    s0[i] = (a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0) + (gq0r[i] * ct - gq0i[i] * st_)
+                    s1[i] = (a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0) + (gd0r[i] * ct - gd0i[i] * st_)
+            elif x_first_only:     # a displacement row (the usual actuator output): no second component
+                for i in range(nbp):
+                    q0 = s0[i]
+                    q1 = s1[i]
+                    yk += ce00[i] * q0 + ce01[i] * q1
+                    xk += cx00[i] * q0
+                    s0[i] = a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0
+                    s1[i] = a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0
             else:
-                for i in range(nbk):
+                for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
                     xk += cx00[i] * q0 + cx01[i] * q1
-                    s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0
-                    s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0
+                    s0[i] = a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0
+                    s1[i] = a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0
             y[0] = yk
             xr[0] = xk
         else:
@@ -280,14 +274,14 @@ def loop_kernel(P, S, Mo, St):
                 yk = y[0]
                 xk0 = xr[0]
                 xk1 = xr[1]
-                for i in range(nbk):
+                for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
                     xk0 += cx00[i] * q0 + cx01[i] * q1
                     xk1 += cx10[i] * q0 + cx11[i] * q1
-                    s0[i] = a11[i] * q0 + a12[i] * q1 + bu00[i] * f0 + bu10[i] * f1
-                    s1[i] = a21[i] * q0 + a22[i] * q1 + bu01[i] * f0 + bu11[i] * f1
+                    s0[i] = a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0 + bu10[i] * f1
+                    s1[i] = a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0 + bu11[i] * f1
                 y[0] = yk
                 xr[0] = xk0
                 xr[1] = xk1
@@ -303,7 +297,7 @@ def loop_kernel(P, S, Mo, St):
                     s1[i] += p_bd[dd, 1, i] * dn
         if ng > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
             tones_grid(s0, s1, tgrid, ng, nt, nbk, p_grid_u0 + n * p_grid_du, tc, ts)
-        else:        # exact increments of the continuous tones (own pass: keeps SIMD)
+        elif not (fuse_tone and x_first_only):   # exact increments of the continuous tones (own pass: keeps SIMD)
             for t in range(nt):
                 ct = tc[t]
                 st_ = ts[t]
@@ -391,7 +385,7 @@ def loop_kernel(P, S, Mo, St):
             else:
                 xn = 0.0
                 for h in range(nh):
-                    xn += math.cos(s_harm[h] * s_phase[n])
+                    xn += harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])[0]
             if has_m1:
                 xn += s_m1[0, n]
             px = push(xb, px, lx, xn)
@@ -428,9 +422,7 @@ def loop_kernel(P, S, Mo, St):
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                ph = s_harm[h] * s_phase[n]
-                c_ = math.cos(ph)
-                s_ = math.sin(ph)
+                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
                 if has_m1:
                     c_ += s_m1[2 * h, n]
                     s_ += s_m1[2 * h + 1, n]
@@ -450,9 +442,7 @@ def loop_kernel(P, S, Mo, St):
                     pc = M - 1
             nrm = 0.0
             for h in range(nh):
-                ph = s_harm[h] * s_phase[n]
-                c_ = math.cos(ph)
-                s_ = math.sin(ph)
+                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
                 if has_m1:
                     c_ += s_m1[2 * h, n]
                     s_ += s_m1[2 * h + 1, n]
@@ -507,16 +497,19 @@ def loop_kernel(P, S, Mo, St):
         # 6. commands (+ probe) into the delay lines; records
         if siso:
             ring[0, slot] = u[0] + vn[0]
-            lc[n // st_lc_block] += e[0] * e[0]
+            lc[kl] += e[0] * e[0]
         else:
             esq = 0.0
             for j in range(J):
                 ring[j, slot] = u[j] + vn[j]
             for k in range(K):
                 esq += e[k] * e[k]
-            lc[n // st_lc_block] += esq
-        if n % dec == 0:
-            kd = n // dec
+            lc[kl] += esq
+        nl += 1
+        if nl == st_lc_block:
+            nl = 0
+            kl += 1
+        if nd_ == 0:
             if siso:
                 e_dec[kd, 0] = e[0]
                 f_dec[kd, 0] = f[0]
@@ -527,6 +520,10 @@ def loop_kernel(P, S, Mo, St):
                 for j in range(J):
                     f_dec[kd, j] = f[j]
                     x_dec[kd, j] = xr[j]
+        nd_ += 1
+        if nd_ == dec:
+            nd_ = 0
+            kd += 1
         if n >= n_tail:
             kt = n - n_tail
             if siso:

@@ -1,6 +1,9 @@
-"""Inlined passes of the fused loop over the plant's blocks (numba ``inline="always"``: no call cost).
+"""Inlined passes and set-up of the fused loop over the plant's blocks (numba ``inline="always"``).
 
 * :func:`general_pass`: outputs and the exact one-sample state update for any J actuators, K sensors;
+* :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`: set-up, and the
+  reference harmonics' cos/sin shared with the tones';
+* :func:`padded_rows`: the rows the one-pass loops read, zero-padded to a multiple of :data:`PAD` blocks;
 * :func:`tones_grid`: the exact increments of continuous tones during a run-up (cubic Lagrange on the
   gain grid; the constant-speed pass stays in the kernel, where its rows are hoisted).
 """
@@ -8,9 +11,34 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from controllers.steps import INLINE
+
+PAD = 8   # blocks per vector-loop iteration (4 doubles a register x 2 interleaved) on AVX2
+
+
+@njit(**INLINE)
+def padded_rows(P, nbp):
+    """(18, nbp) C-contiguous rows, zero beyond the plant's nbk blocks: A's a11 a12 a21 a22; the
+    first sensor's c (2 rows); actuator 0's x row and b (2 + 2); actuator 1's (actuator 0's if J = 1);
+    the first tone's four gains (zeros without tones)."""
+    nbk = P.a.shape[1]
+    j2 = 1 if P.bu.shape[0] > 1 else 0
+    out = np.zeros((18, nbp))
+    for r in range(4):
+        out[r, :nbk] = P.a[r]
+    for c in range(2):
+        out[4 + c, :nbk] = P.ce[0, c]
+        out[6 + c, :nbk] = P.cx[0, c]
+        out[8 + c, :nbk] = P.bu[0, c]
+        out[10 + c, :nbk] = P.cx[j2, c]
+        out[12 + c, :nbk] = P.bu[j2, c]
+    if P.tone.shape[0] > 0:
+        for r in range(4):
+            out[14 + r, :nbk] = P.tone[0, r]
+    return out
 
 
 @njit(**INLINE)
@@ -72,3 +100,55 @@ def tones_grid(s0, s1, tgrid, ng, nt, nbk, ug, tc, ts):
             gdi = wa * tgrid[r0 + 3, i] + wb * tgrid[r0 + 7, i] + wc * tgrid[r0 + 11, i] + wd * tgrid[r0 + 15, i]
             s0[i] += gqr * ct - gqi * st_
             s1[i] += gdr * ct - gdi * st_
+
+
+@njit(**INLINE)
+def window_gains(P, kp):
+    """(b1, kx, kb) per actuator j: b1 the one-sample displacement response of stack j to its own force
+    (end-of-hold window), kx = 1 + kp_j dxu_jj, kb = 1 + kp_j b1_j."""
+    J = P.bu.shape[0]
+    b1 = np.zeros(J)
+    kx = np.ones(J)
+    kb = np.ones(J)
+    for j in range(J):
+        acc = 0.0
+        for i in range(P.a.shape[1]):
+            acc += P.cx[j, 0, i] * P.bu[j, 0, i] + P.cx[j, 1, i] * P.bu[j, 1, i]
+        b1[j] = acc
+        kx[j] = 1.0 + kp[j] * P.dxu[j, j]
+        kb[j] = 1.0 + kp[j] * acc
+    return b1, kx, kb
+
+
+@njit(**INLINE)
+def held_inputs(P):
+    """Which disturbance inputs enter the state through b_d (held over the sample; tone inputs have none)."""
+    nd = P.bd.shape[0]
+    held = np.zeros(nd, dtype=np.bool_)
+    for dd in range(nd):
+        for i in range(P.a.shape[1]):
+            if P.bd[dd, 0, i] != 0.0 or P.bd[dd, 1, i] != 0.0:
+                held[dd] = True
+    return held
+
+
+@njit(**INLINE)
+def harmonic_tones(tone_order, harm):
+    """For each reference harmonic h, the first tone t of the same order (-1 if none): that tone's cos
+    and sin, computed each sample from the same product order * phase, serve the reference too."""
+    nh = harm.shape[0]
+    out = np.full(nh, -1, dtype=np.int64)
+    for h in range(nh):
+        for t in range(tone_order.shape[0]):
+            if out[h] < 0 and tone_order[t] == harm[h]:
+                out[h] = t
+    return out
+
+
+@njit(**INLINE)
+def harmonic(t, tc, ts, ph):
+    """(cos, sin) of a reference harmonic's phase ph: tone t's of this sample when t >= 0 (the same
+    numbers: the same product, the same functions), else computed."""
+    if t >= 0:
+        return tc[t], ts[t]
+    return math.cos(ph), math.sin(ph)
