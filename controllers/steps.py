@@ -47,18 +47,20 @@ def push(buf, pos, length, x):
 @njit(**INLINE)
 def dot_buf(w, buf, pos, n):
     """sum_k w[k] buf[pos + k], k < n: an FIR output (w the taps, buf the input history)."""
+    b = buf[pos:pos + n]     # a view: b[k] with k >= 0 needs no wraparound test (buf[pos + k] does)
     acc = 0.0
     for k in range(n):
-        acc += w[k] * buf[pos + k]
+        acc += w[k] * b[k]
     return acc
 
 
 @njit(**INLINE)
 def energy_buf(buf, pos, n):
     """sum_k buf[pos + k]^2, k < n: the normaliser ||r_hat||^2 of an FIR history."""
+    b = buf[pos:pos + n]
     acc = 0.0
     for k in range(n):
-        v = buf[pos + k]
+        v = b[k]
         acc += v * v
     return acc
 
@@ -69,8 +71,9 @@ def lms_update(w, buf, pos, n, leak, g):
 
     For FxLMS g = mu_eff e and buf the filtered-reference history; leak = 1 - mu beta. For several
     error sensors call it once per sensor, with the leak on the first call only (1.0 after)."""
+    b = buf[pos:pos + n]
     for k in range(n):
-        w[k] = leak * w[k] - g * buf[pos + k]
+        w[k] = leak * w[k] - g * b[k]
 
 
 @njit(**INLINE)
@@ -110,5 +113,6 @@ def nb_update(w, nh, rc, rs, leak, ge):
 def nlms_update(sh, vbuf, pos, m, gain):
     """NLMS identification step of an FIR model: sh[k] <- sh[k] + gain vbuf[pos + k],
     gain = mu_id f / (eps + ||v||^2), f = y - sh . v the model's output error."""
+    b = vbuf[pos:pos + m]
     for k in range(m):
-        sh[k] = sh[k] + gain * vbuf[pos + k]
+        sh[k] = sh[k] + gain * b[k]
