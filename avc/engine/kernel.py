@@ -91,7 +91,8 @@ def loop_kernel(P, S, Mo, St):
     dxu00 = P.dxu[0, 0]
     ng = P.tone_grid.shape[1]
     h_tone = harmonic_tones(P.tone_order, S.harm)
-    fuse_tone = siso and nt == 1 and ng == 0 and not any_held   # the tone increment inside the block pass
+    # the one tone's increment inside a one-pass loop (J = 1, or J = 2 on one sensor), not a pass of its own
+    in_pass = nt == 1 and ng == 0 and not any_held and (siso or (J == 2 and K == 1))
     tgrid = np.ascontiguousarray(P.tone_grid.reshape(nt * ng * 4, nbk))
     ring = np.zeros((J, dc))
     f = np.zeros(J)
@@ -217,15 +218,16 @@ def loop_kernel(P, S, Mo, St):
             ph = p_tone_order[t] * s_phase[n]
             tc[t] = math.cos(ph)
             ts[t] = math.sin(ph)
-        # 2.-3. outputs at the sample instant and the exact one-sample state update, fused over blocks
+        # 2.-3. outputs at the sample instant and the exact one-sample state update, fused over blocks;
+        # the one-pass loops add the first tone's increment (zero unless in_pass)
+        ct = tc[0] if in_pass else 0.0
+        st_ = ts[0] if in_pass else 0.0
         if siso:                   # the single-channel case: scalars, one pass, as vectorisable as it gets
             f0 = f[0]
             dn = s_d[n, 0] if has_d else 0.0
             yk = ded00 * dn + deu00 * f0
             xk = dxd00 * dn + dxu00 * f0
-            if fuse_tone and x_first_only:   # + the one tone's exact increment, in the same pass
-                ct = tc[0]
-                st_ = ts[0]
+            if x_first_only:       # a displacement row (the usual actuator output): no second component
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
@@ -233,22 +235,14 @@ def loop_kernel(P, S, Mo, St):
                     xk += cx00[i] * q0
                     s0[i] = (a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0) + (gq0r[i] * ct - gq0i[i] * st_)
                     s1[i] = (a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0) + (gd0r[i] * ct - gd0i[i] * st_)
-            elif x_first_only:     # a displacement row (the usual actuator output): no second component
-                for i in range(nbp):
-                    q0 = s0[i]
-                    q1 = s1[i]
-                    yk += ce00[i] * q0 + ce01[i] * q1
-                    xk += cx00[i] * q0
-                    s0[i] = a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0
-                    s1[i] = a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0
             else:
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
                     xk += cx00[i] * q0 + cx01[i] * q1
-                    s0[i] = a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0
-                    s1[i] = a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0
+                    s0[i] = (a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0) + (gq0r[i] * ct - gq0i[i] * st_)
+                    s1[i] = (a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0) + (gd0r[i] * ct - gd0i[i] * st_)
             y[0] = yk
             xr[0] = xk
         else:
@@ -280,8 +274,10 @@ def loop_kernel(P, S, Mo, St):
                     yk += ce00[i] * q0 + ce01[i] * q1
                     xk0 += cx00[i] * q0 + cx01[i] * q1
                     xk1 += cx10[i] * q0 + cx11[i] * q1
-                    s0[i] = a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0 + bu10[i] * f1
-                    s1[i] = a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0 + bu11[i] * f1
+                    s0[i] = ((a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0 + bu10[i] * f1)
+                             + (gq0r[i] * ct - gq0i[i] * st_))
+                    s1[i] = ((a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0 + bu11[i] * f1)
+                             + (gd0r[i] * ct - gd0i[i] * st_))
                 y[0] = yk
                 xr[0] = xk0
                 xr[1] = xk1
@@ -297,7 +293,7 @@ def loop_kernel(P, S, Mo, St):
                     s1[i] += p_bd[dd, 1, i] * dn
         if ng > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
             tones_grid(s0, s1, tgrid, ng, nt, nbk, p_grid_u0 + n * p_grid_du, tc, ts)
-        elif not (fuse_tone and x_first_only):   # exact increments of the continuous tones (own pass: keeps SIMD)
+        elif not in_pass:   # exact increments of the continuous tones (own pass: keeps SIMD)
             for t in range(nt):
                 ct = tc[t]
                 st_ = ts[t]
