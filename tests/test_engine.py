@@ -92,8 +92,9 @@ CASES = {
     "fir-tones-on-a-run-up-grid": dict(form=FORM_FIR, shat_fir=True, tones=2, grid=True),
     "nb-clamps": dict(form=FORM_NB, clamps=True),
     "fir-clamps": dict(form=FORM_FIR, shat_fir=True, clamps=True),
-    # the one-pass loops run over zero blocks up to a multiple of 8: block counts at and around it, the
-    # one tone folded into the pass (no held input), x reading both coordinates, two actuators
+    # the one-pass loops run over zero blocks up to a multiple of 8 from 16 blocks on: block counts below,
+    # at and above that, the one tone folded into the pass (no held input), x reading both coordinates,
+    # two actuators
     "nb-one-tone-in-the-pass-9-modes": dict(form=FORM_NB, tones=1, held=False, modes=9),
     "fir-one-tone-in-the-pass-16-modes": dict(form=FORM_FIR, shat_fir=True, tones=1, held=False, modes=16),
     "nb-one-tone-in-the-pass-x-both-7-modes": dict(form=FORM_NB, tones=1, held=False, x_both=True, modes=7),

@@ -73,7 +73,8 @@ def loop_kernel(P, S, Mo, St):
     held = held_inputs(P)
     # The one-pass loops (J = 1 or 2 actuators, one sensor) run over zero blocks up to nbp, a multiple of
     # PAD: no scalar remainder after the vector loop (1.2-1.5x on 75 blocks). The zero blocks stay 0.
-    nbp = (nbk + PAD - 1) // PAD * PAD
+    # Below 2 PAD blocks the loop runs scalar anyway, and padding 2 blocks to 8 cost 1.3x on a 2-mode plant.
+    nbp = (nbk + PAD - 1) // PAD * PAD if nbk >= 2 * PAD else nbk
     s0 = np.zeros(nbp)
     s1 = np.zeros(nbp)
     rows = padded_rows(P, nbp)
