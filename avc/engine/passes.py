@@ -3,7 +3,8 @@
 * :func:`general_pass`: outputs and the exact one-sample state update for any J actuators, K sensors;
 * :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`: set-up, and the
   reference harmonics' cos/sin shared with the tones';
-* :func:`padded_rows`: the rows the one-pass loops read, zero-padded to a multiple of :data:`PAD` blocks;
+* :func:`padded_rows`: the rows the one-pass loops read, zero beyond the plant's blocks (the kernel pads
+  to a multiple of :data:`PAD` blocks from 2 PAD blocks on);
 * :func:`tones_grid`: the exact increments of continuous tones during a run-up (cubic Lagrange on the
   gain grid; the constant-speed pass stays in the kernel, where its rows are hoisted).
 """
