@@ -18,6 +18,11 @@ from numba import njit
 from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_output,  # noqa: F401
                                nb_update, nlms_update, push, step_size)
 
+# numba's cache checks only this file's stamp: what it inlines from steps.py is fingerprinted here, so that a
+# change there changes this file too (tests/test_numba_cache.py holds the two together)
+SOURCE_DEPENDENCIES = ("controllers/steps.py",)
+DEPENDENCY_DIGEST = "e48df127a4c8a3da"
+
 
 @njit(**JIT)
 def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):

@@ -35,6 +35,11 @@ from avc.engine.passes import (PAD, general_pass, harmonic, harmonic_tones, held
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
                                 LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
 
+# numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
+# a change there changes this file too (tests/test_numba_cache.py holds the two together)
+SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
+DEPENDENCY_DIGEST = "a4793f863da613da"
+
 
 @njit(**JIT)
 def loop_kernel(P, S, Mo, St):
@@ -103,8 +108,7 @@ def loop_kernel(P, S, Mo, St):
     ge = np.zeros(K)
     xr = np.zeros(J)
     vn = np.zeros(J)
-    tc = np.zeros(nt)
-    ts = np.zeros(nt)
+    tc, ts = np.zeros(nt), np.zeros(nt)
     w = Mo.w0.copy()
     sh = Mo.shat.copy()
     lx = max(L, M)
@@ -178,8 +182,7 @@ def loop_kernel(P, S, Mo, St):
     s_v = S.v
     mo_g_re = Mo.g_re
     mo_g_im = Mo.g_im
-    slot = -1       # n % dc, n // lc_block and n // dec as counters (no integer division per sample)
-    kl, nl, kd, nd_ = 0, 0, 0, 0
+    slot, kl, nl, kd, nd_ = -1, 0, 0, 0, 0   # n % dc, n // lc_block, n // dec as counters (no division)
     for n in range(N):
         slot += 1
         if slot == dc:
