@@ -54,7 +54,9 @@ class FxLMSRun:
     mu, mu_max : float
         The step size used and the computed bound (None when not computed).
     diverged : bool
-        The error or the command left the guard band (the records stop there).
+        The error or the command left the guard band (the records stop there): |e| above 1e3 times the
+        uncontrolled error's peak (without sensor noise or identification: an l1 bound of it from the
+        disturbance's peak so far), or |u| above 1e6 times the force that peak needs.
     attenuation_db : list of float
         Per line (``frequencies_hz``) the level of the uncontrolled minus the controlled error at sensor
         0 over the steady tail [dB]; for an FIR run without lines, one broadband figure.
@@ -216,7 +218,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         nn = len(np.asarray(disturbance))
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
     drv = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
-                      n_disturbance=len(plant.disturbance_inputs), base_hz=base)
+                      n_disturbance=len(plant.disturbance_inputs), base_hz=base, check_samples=False)
     leaks = np.atleast_1d(np.asarray(leak, dtype=float)) if not isinstance(leak, (int, float)) else None
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
                       normalized=bool(normalized),

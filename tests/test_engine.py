@@ -37,7 +37,7 @@ def _plant(J=1, K=1, seed=0, n_modes=5):
 
 
 def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=False, tones=0, grid=False,
-          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False):
+          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None):
     rng = np.random.default_rng(seed)
     pl = _plant(J, K, seed, modes)
     nh, M, L = 2, 6, 5
@@ -63,6 +63,11 @@ def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=Fals
                       leak=1.0 - mu * np.linspace(0.01, 0.03, J), eps=1e-3, mu_id=0.05, mu_online=0.02,
                       f_sat=np.full(J, math.inf), e_lim=1e12, u_lim=1e12, v_lim=False, kp=np.zeros(J),
                       s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+    if guard is not None:   # the causal limits, tight enough to end the run (or a NaN sample that does)
+        St = St._replace(g_l1=np.full((K, 1), 0.5), e_scale=guard, e_lim=0.0, u_scale=1e3, u_lim=1e-3)
+        if guard == 0.0:
+            S.d[150, 0] = math.nan
+            St = St._replace(e_scale=1e6)
     if clamps:   # a force clamp and a stroke window well inside the free motion: both must bite
         free = loop_kernel(arr, S, Mo, St)
         s = 0.3 * float(np.max(np.abs(free[3])))
@@ -100,6 +105,9 @@ CASES = {
     "nb-one-tone-in-the-pass-x-both-7-modes": dict(form=FORM_NB, tones=1, held=False, x_both=True, modes=7),
     "nb-x-both-1-mode": dict(form=FORM_NB, x_both=True, modes=1),
     "nb-J2-K1-one-tone-17-modes": dict(form=FORM_NB, J=2, K=1, tones=1, held=False, modes=17),
+    # the causal divergence limits (LoopSettings.g_l1): biting, and a NaN disturbance sample
+    "nb-causal-guard-ends-the-run": dict(form=FORM_NB, guard=10.0),
+    "fir-causal-guard-nan-sample": dict(form=FORM_FIR, shat_fir=True, guard=0.0, J=2, K=2),
     "multichannel-nb-J2-K2": dict(form=FORM_NB, J=2, K=2, tones=1),
     "multichannel-fir-J3-K2-online": dict(form=FORM_FIR, J=3, K=2, shat_fir=True, id_mode=2),
     "multichannel-nb-J2-K1-clamps": dict(form=FORM_NB, J=2, K=1, clamps=True),
@@ -112,6 +120,8 @@ def test_kernel_equals_python_reference(name):
     fast = loop_kernel(*args)
     slow = loop_reference(*args)
     _same(fast, slow)
+    if CASES[name].get("guard") is not None:   # it ended the run, at the NaN sample where there is one
+        assert fast[11] and (fast[10] == 150 if CASES[name]["guard"] == 0.0 else 0 < fast[10] < 260)
     if CASES[name].get("clamps"):
         assert fast[12][0] > 0 and fast[12][1] > 0   # both limits bit
 

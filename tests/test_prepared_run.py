@@ -75,16 +75,40 @@ def test_any_changed_argument_gets_its_own_set_up(plant):
 
 
 def test_the_divergence_guard_follows_each_runs_samples(plant, monkeypatch):
-    """The kept set-up leaves the divergence limits open: each run sets them from its own samples'
-    peak (1e3 x the l1 bound of the disturbance path times the peak)."""
+    """The kept set-up leaves the divergence limits to each run: the loop takes them from its own
+    samples' running peak (1e3 x the l1 bound of the disturbance path times the peak so far), so the
+    kept settings are the same for both runs and the limit reached at the end scales with the
+    amplitude: x4 here."""
     seen = []
     k0 = engine_loop.loop_kernel
-    monkeypatch.setattr(engine_loop, "loop_kernel", lambda *a: (seen.append(a[3].e_lim), k0(*a))[1])
+    monkeypatch.setattr(engine_loop, "loop_kernel", lambda *a: (seen.append(a[3]), k0(*a))[1])
     p = dataclasses.replace(plant)
     for amp in (1.0, 4.0):
         avc.fxlms(p, disturbance=_d(amp), form="narrowband", frequencies_hz=[230.0])
     assert len(_prepared(p)) == 1
-    assert seen[1] == pytest.approx(4.0 * seen[0], rel=1e-12) and seen[0] > 0
+    a, b = seen
+    assert a.g_l1.shape == (1, 1) and np.array_equal(a.g_l1, b.g_l1) and a.e_scale == b.e_scale == 1e3
+    final = [st.e_lim + st.e_scale * float(st.g_l1[0, 0]) * amp for st, amp in ((a, 1.0), (b, 4.0))]
+    assert final[1] == pytest.approx(4.0 * final[0], rel=1e-12) and final[0] > 0
+
+
+def test_a_disturbance_that_starts_late_does_not_trip_the_causal_guard(plant):
+    """The uncontrolled error up to sample n is bounded by the l1 bound times the peak of d up to n
+    (y(n) depends on d up to n only): silence, then the tone, converges as the tone alone does."""
+    d = _d(n=16000)
+    d[:8000] = 0.0
+    run = avc.fxlms(dataclasses.replace(plant), disturbance=d, form="narrowband", frequencies_hz=[230.0])
+    assert not run.diverged and len(run.error) == 16000 and run.attenuation_db[0] > 40.0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("snr_err_db", [np.inf, 30.0])      # the causal guard, and the reference pass first
+def test_a_non_finite_disturbance_sample_is_refused(plant, bad, snr_err_db):
+    d = _d()
+    d[5000] = bad
+    with pytest.raises(avc.AvcError, match="disturbance: every sample must be finite"):
+        avc.fxlms(dataclasses.replace(plant), disturbance=d, form="narrowband", frequencies_hz=[230.0],
+                  snr_err_db=snr_err_db)
 
 
 def test_sample_dependent_set_ups_are_not_kept(plant):

@@ -98,11 +98,20 @@ def channel_peaks(d) -> np.ndarray:
     return np.atleast_1d(np.maximum(d.max(axis=0), -d.min(axis=0)))
 
 
-def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_hz: float = 1.0) -> Drive:
+def check_finite(drive) -> None:
+    """InputError naming the disturbance if a sample of ``drive.d`` is not finite."""
+    if not all(math.isfinite(x) for x in drive.d_peak().tolist()):     # (max/min propagate NaN and inf)
+        raise InputError("disturbance: every sample must be finite")
+
+
+def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_hz: float = 1.0,
+                check_samples: bool = True) -> Drive:
     """A Drive from user arrays: ``disturbance`` (N,) or (N, nd) samples entering the plant's
     disturbance inputs (held over each sample), ``reference`` (N,) FIR reference samples; the
     reference phase 2 pi base_hz n / fs at the constant base frequency ``base_hz`` [Hz] (default 1 Hz:
-    the harmonic orders are then the line frequencies in Hz)."""
+    the harmonic orders are then the line frequencies in Hz). ``check_samples=False`` leaves the
+    disturbance's finiteness and peaks to the closed loop (:func:`check_finite`, or the kernel's
+    causal guard, which reads every sample anyway)."""
     fs = float(fs_hz)
     n = None
     d = None
@@ -113,8 +122,8 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
         if d.ndim != 2 or d.shape[1] != n_disturbance:
             raise InputError(f"disturbance: expected shape (N,) or (N, {n_disturbance}) for the plant's "
                              f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}")
-        d_absmax = channel_peaks(d)
-        if not all(math.isfinite(x) for x in d_absmax.tolist()):     # (max/min propagate NaN and inf)
+        d_absmax = channel_peaks(d) if check_samples else None
+        if check_samples and not all(math.isfinite(x) for x in d_absmax.tolist()):
             raise InputError("disturbance: every sample must be finite")
         n = d.shape[0]
     x = None

@@ -30,15 +30,15 @@ from numba import njit
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
-from avc.engine.passes import (PAD, general_pass, harmonic, harmonic_tones, held_inputs, padded_rows, tones_grid,
-                               window_gains)
+from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, padded_rows,
+                               tones_grid, track_peaks, window_gains)
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
                                 LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
 
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "a4793f863da613da"
+DEPENDENCY_DIGEST = "0fe951b6cb4cb6a8"
 
 
 @njit(**JIT)
@@ -145,48 +145,32 @@ def loop_kernel(P, S, Mo, St):
     diverged = False
     n_done = N
     # settings as locals (loads hoisted out of the sample loop)
-    st_f_sat = St.f_sat
-    st_v_lim = St.v_lim
-    st_kp = St.kp
-    st_s_lo = St.s_lo
-    st_s_hi = St.s_hi
-    st_id_mode = St.id_mode
-    st_mu_id = St.mu_id
-    st_mu_online = St.mu_online
-    st_eps = St.eps
-    st_normalized = St.normalized
-    st_mu = St.mu
-    st_leak = St.leak
-    st_u_lim = St.u_lim
-    st_e_lim = St.e_lim
-    st_lc_block = St.lc_block
-    st_w_dec = St.w_dec
-    st_shat_fir = St.shat_fir
-    p_dxd = P.dxd
-    p_dxu = P.dxu
-    p_ded = P.ded
-    p_deu = P.deu
-    p_cx = P.cx
-    p_ce = P.ce
-    p_bu = P.bu
-    p_bd = P.bd
-    p_tone_order = P.tone_order
-    p_grid_u0 = P.grid_u0
-    p_grid_du = P.grid_du
-    s_d = S.d
-    s_phase = S.phase
-    s_harm = S.harm
-    s_xref = S.xref
-    s_m1 = S.m1
-    s_m2 = S.m2
-    s_v = S.v
-    mo_g_re = Mo.g_re
-    mo_g_im = Mo.g_im
+    st_f_sat, st_v_lim, st_kp, st_s_lo, st_s_hi = St.f_sat, St.v_lim, St.kp, St.s_lo, St.s_hi
+    st_id_mode, st_mu_id, st_mu_online, st_eps = St.id_mode, St.mu_id, St.mu_online, St.eps
+    st_normalized, st_mu, st_leak, st_shat_fir = St.normalized, St.mu, St.leak, St.shat_fir
+    st_lc_block, st_w_dec = St.lc_block, St.w_dec
+    st_e_lim, st_u_lim = St.e_lim, St.u_lim
+    guard = St.g_l1.shape[0] > 0 and has_d   # the causal limits (records.LoopSettings)
+    run_pk = np.zeros(nd)                     # max |d_m| so far
+    if guard:
+        st_e_lim, st_u_lim = guard_limits(St.g_l1, run_pk, St.e_lim, St.e_scale, St.u_lim, St.u_scale)
+    p_dxd, p_dxu, p_ded, p_deu, p_cx, p_ce, p_bu, p_bd = P.dxd, P.dxu, P.ded, P.deu, P.cx, P.ce, P.bu, P.bd
+    p_tone_order, p_grid_u0, p_grid_du = P.tone_order, P.grid_u0, P.grid_du
+    s_d, s_phase, s_harm, s_xref, s_m1, s_m2, s_v = S.d, S.phase, S.harm, S.xref, S.m1, S.m2, S.v
+    mo_g_re, mo_g_im = Mo.g_re, Mo.g_im
     slot, kl, nl, kd, nd_ = -1, 0, 0, 0, 0   # n % dc, n // lc_block, n // dec as counters (no division)
     for n in range(N):
         slot += 1
         if slot == dc:
             slot = 0
+        if guard:
+            grew, finite = track_peaks(s_d, n, run_pk)
+            if not finite:         # a non-finite disturbance sample: stop here (the caller names it)
+                diverged = True
+                n_done = n
+                break
+            if grew:
+                st_e_lim, st_u_lim = guard_limits(St.g_l1, run_pk, St.e_lim, St.e_scale, St.u_lim, St.u_scale)
         # 1. forces out of the delay lines, force clamp, start-of-hold voltage window
         for j in range(J):            # (a J = 1 loop costs ~1 ns: fine here)
             fj = ring[j, slot]

@@ -23,6 +23,7 @@ import numpy as np
 from avc.engine import metrics
 from avc.engine.arrays import loop_arrays
 from avc.engine.bounds import stability_bound
+from avc.engine.drive import check_finite
 from avc.engine.guard import disturbance_l1, disturbance_peak_bound  # noqa: F401 - re-exported
 from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
 from avc.engine.paths import impulse_responses, secondary_path
@@ -225,7 +226,7 @@ class _Prepared(NamedTuple):
     no_model: LoopModel
     out0: tuple | None        # the reference pass when it ran first (else None: lazy)
     d_peak: float | None      # its peak (None: lazy, from the samples in _launch)
-    l1d: list | None          # l1 + |feedthrough|, (K, nd) (disturbance_peak_bound: times the samples' peaks)
+    g_l1: np.ndarray | None   # l1 + |feedthrough|, (K, nd), when finite: the kernel's causal guard
     s_den: float
     f_stack: float | None
     noise_e: float
@@ -269,26 +270,28 @@ def _prepared_key(drive, config, initial_weights, rest):
 
 def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     """The run of :func:`start_closed_loop` on ``drive``'s samples with its set-up ``prep``: the
-    divergence limits from the samples' peak (the l1 bound, or the reference pass), the loop, and the
-    result to be assembled."""
-    kernel = kernel or loop_kernel
-    p = prep
+    divergence limits (from the samples' running peak in the loop itself with a finite l1 bound: no pass
+    over d before it, and a non-finite sample ends the run there; else from the uncontrolled peak), the
+    loop, and the result to be assembled."""
+    kernel, p = kernel or loop_kernel, prep
 
     def reference_pass():
         return _reference_pass(kernel, p.arr, drive, p.harm, p.no_model, p.st_off)
 
     out0, d_peak = p.out0, p.d_peak
-    if d_peak is None:
-        pk = drive.d_peak().tolist()          # (disturbance_peak_bound with l1 kept; a few numbers: in Python)
-        d_peak = max(max(math.fsum(a * b for a, b in zip(row, pk)) for row in p.l1d), 1e-30)
-        if not math.isfinite(d_peak):       # (no finite bound: the uncontrolled peak itself)
+    u_floor = 1e6 * p.f_stack if p.f_stack is not None else 0.0
+    if d_peak is None and p.g_l1 is not None:
+        st = p.st._replace(e_lim=p.noise_e, u_lim=u_floor + 1e-300, g_l1=p.g_l1, e_scale=1e3,
+                           u_scale=1e6 / p.s_den)
+    else:
+        if d_peak is None:                    # (an l1 bound that is not finite: the uncontrolled peak itself)
+            check_finite(drive)
             out0 = reference_pass()
             d_peak = _uncontrolled_peak(out0, p.tail_n)
-    f_req = d_peak / p.s_den
-    if p.f_stack is not None:
-        f_req = max(f_req, p.f_stack)
-    st = p.st._replace(e_lim=1e3 * d_peak + p.noise_e, u_lim=1e6 * f_req + 1e-300)
+        st = p.st._replace(e_lim=1e3 * d_peak + p.noise_e, u_lim=max(1e6 * d_peak / p.s_den, u_floor) + 1e-300)
     out = kernel(p.arr, _signals(drive, p.harm, p.m1, p.m2, p.v), p.mo, st)
+    if out[11] and st.g_l1.shape[0] and out[10] < len(drive.d) and not np.all(np.isfinite(drive.d[out[10]])):
+        raise InputError("disturbance: every sample must be finite")
 
     def finish():
         return metrics.assemble(
@@ -384,6 +387,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                         lambda: disturbance_l1(arr))       # (no tones here: bd is the plant's)
         d_peak = None              # from the drive's samples and l1, in _launch
     if d_peak is not None:
+        check_finite(drive)
         out0 = _reference_pass(kernel, arr, drive, harm, no_model, settings())
         tail_d = out0[7]                                          # physical tail (K columns)
         d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
@@ -542,5 +546,5 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                      f_sat=f_sat, vwins=vwins, kp=kp_, s_lo=s_lo, s_hi=s_hi, m1=m1, m2=m2, v=v, m1_rms=m1_rms,
                      m2_rms=m2_rms, g_est=g_est, tracking=tracking, betas=betas, mu=float(mu), bound=bound,
                      st=st, st_off=settings(), mo=mo, no_model=no_model, out0=out0, d_peak=d_peak,
-                     l1d=None if l1 is None else (l1 + np.abs(arr.ded)).tolist(),
+                     g_l1=None if l1 is None or not np.all(np.isfinite(l1)) else np.ascontiguousarray(l1 + np.abs(arr.ded)),
                      s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6))

@@ -3,6 +3,7 @@
 * :func:`general_pass`: outputs and the exact one-sample state update for any J actuators, K sensors;
 * :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`: set-up, and the
   reference harmonics' cos/sin shared with the tones';
+* :func:`track_peaks`, :func:`guard_limits`: the causal divergence limits (records.LoopSettings.g_l1);
 * :func:`padded_rows`: the rows the one-pass loops read, zero beyond the plant's blocks (the kernel pads
   to a multiple of :data:`PAD` blocks from 2 PAD blocks on);
 * :func:`tones_grid`: the exact increments of continuous tones during a run-up (cubic Lagrange on the
@@ -153,3 +154,33 @@ def harmonic(t, tc, ts, ph):
     if t >= 0:
         return tc[t], ts[t]
     return math.cos(ph), math.sin(ph)
+
+
+@njit(**INLINE)
+def track_peaks(d, n, pk):
+    """pk[m] <- max(pk[m], |d[n, m]|); returns (any grew, every d[n, m] finite)."""
+    grew = False
+    finite = True
+    for m in range(pk.shape[0]):
+        a = abs(d[n, m])
+        if not (a <= 1.7976931348623157e308):
+            finite = False
+        elif a > pk[m]:
+            pk[m] = a
+            grew = True
+    return grew, finite
+
+
+@njit(**INLINE)
+def guard_limits(g_l1, pk, e0, e_scale, u0, u_scale):
+    """(e_lim, u_lim) = (e0 + e_scale D, max(u0, u_scale D + 1e-300)), D = max(max_k sum_m g_l1[k, m]
+    pk[m], 1e-30): the uncontrolled error cannot exceed D up to the sample whose peaks pk are (y(n)
+    depends on d up to n only), so D bounds it causally."""
+    D = 1e-30
+    for k in range(g_l1.shape[0]):
+        acc = 0.0
+        for m in range(g_l1.shape[1]):
+            acc += g_l1[k, m] * pk[m]
+        if acc > D:
+            D = acc
+    return e0 + e_scale * D, max(u0, u_scale * D + 1e-300)

@@ -73,3 +73,9 @@ class LoopSettings(NamedTuple):
     kp: np.ndarray         # (J,): stack stiffness [N/m] (0: not a stack)
     s_lo: np.ndarray       # (J,): d33 V_lo [m] (-inf: none)
     s_hi: np.ndarray       # (J,): d33 V_hi [m] (+inf: none)
+    # the causal guard (g_l1 with rows: on): from sample n, with P_m = max_{i<=n} |d_m(i)| and
+    # D = max(max_k sum_m g_l1[k, m] P_m, 1e-30), the limits are e_lim + e_scale D and
+    # max(u_lim, u_scale D + 1e-300); a non-finite d stops the run there (diverged)
+    g_l1: np.ndarray = np.zeros((0, 0))   # (K, nd): l1 + |feedthrough| of each disturbance path, or (0, 0)
+    e_scale: float = 0.0
+    u_scale: float = 0.0

@@ -64,8 +64,23 @@ def loop_reference(P, S, Mo, St):
     def done(n, div):
         return (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_y, w, sh, n, div, n_sat, w_hist)
 
+    guard = St.g_l1.shape[0] > 0 and has_d
+    pk = np.zeros(nd)
+    e_lim, u_lim = St.e_lim, St.u_lim
+
+    def limits():    # records.LoopSettings: the causal limits from the peaks so far
+        D = max(1e-30, max(float(St.g_l1[k] @ pk) for k in range(St.g_l1.shape[0])))
+        return St.e_lim + St.e_scale * D, max(St.u_lim, St.u_scale * D + 1e-300)
+
+    if guard:
+        e_lim, u_lim = limits()
     for n in range(N):
         dn = np.asarray(S.d[n]) if has_d else np.zeros(nd)
+        if guard:
+            if not np.all(np.isfinite(dn)):
+                return done(n, True)
+            pk = np.maximum(pk, np.abs(dn))
+            e_lim, u_lim = limits()
         f = np.array([cmd[j][n - dc] if n - dc >= 0 else 0.0 for j in range(J)])
         f0 = f.copy()
         f = np.clip(f, -np.asarray(St.f_sat), np.asarray(St.f_sat))
@@ -106,7 +121,7 @@ def loop_reference(P, S, Mo, St):
                     xr = xr + P.dxu[:, j] * df
                     f[j] = f2
         e = y + (np.asarray(S.m2[n]) if has_m2 else 0.0)
-        if not np.all(np.abs(e) <= St.e_lim):
+        if not np.all(np.abs(e) <= e_lim):
             return done(n, True)
         vn = np.asarray(S.v[n], dtype=float) if has_v else np.zeros(J)
         if St.id_mode > 0:
@@ -163,7 +178,7 @@ def loop_reference(P, S, Mo, St):
                     w[j, nh:] = St.leak[j] * w[j, nh:] - sum(g * e[k] * rs[k, j] for k in range(K))
             else:
                 u = np.zeros(J)
-        if not np.all(np.abs(u) <= St.u_lim):
+        if not np.all(np.abs(u) <= u_lim):
             return done(n, True)
         for j in range(J):
             cmd[j].append(u[j] + vn[j])
