@@ -18,6 +18,9 @@ Per sample n (the order defines the delays):
 5. the controller reads the reference and gives u_j(n); the weights update with e(n) (from n_on on):
    w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj;
 6. u_j(n) + v_j(n) enters the delay line.
+Before step 1, with the causal guard on (``LoopSettings.g_l1``), the running peak of each disturbance
+channel takes in d(n) and the divergence limits follow it; a non-finite d(n) ends the run at n. The run
+ends (diverged) wherever |e_k| or |u_j| leaves its limit.
 The records and their array layouts: :mod:`avc.engine.records`. Units: the plant's (SI).
 """
 from __future__ import annotations
