@@ -111,6 +111,7 @@ CASES = {
     "multichannel-nb-J2-K2": dict(form=FORM_NB, J=2, K=2, tones=1),
     "multichannel-fir-J3-K2-online": dict(form=FORM_FIR, J=3, K=2, shat_fir=True, id_mode=2),
     "multichannel-nb-J2-K1-clamps": dict(form=FORM_NB, J=2, K=1, clamps=True),
+    "multichannel-nb-J3-K1-per-sample-model-norm": dict(form=FORM_NB, J=3, K=1, per_sample=True, norm=True),
 }
 
 

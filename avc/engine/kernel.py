@@ -104,13 +104,8 @@ def loop_kernel(P, S, Mo, St):
     in_pass = nt == 1 and ng == 0 and not any_held and (siso or (J == 2 and K == 1))
     tgrid = np.ascontiguousarray(P.tone_grid.reshape(nt * ng * 4, nbk))
     ring = np.zeros((J, dc))
-    f = np.zeros(J)
-    u = np.zeros(J)
-    y = np.zeros(K)
-    e = np.zeros(K)
-    ge = np.zeros(K)
-    xr = np.zeros(J)
-    vn = np.zeros(J)
+    f, u, xr, vn = np.zeros(J), np.zeros(J), np.zeros(J), np.zeros(J)
+    y, e, ge = np.zeros(K), np.zeros(K), np.zeros(K)
     tc, ts = np.zeros(nt), np.zeros(nt)
     w = Mo.w0.copy()
     sh = Mo.shat.copy()
@@ -119,29 +114,21 @@ def loop_kernel(P, S, Mo, St):
     rb = np.zeros((K, J, 2 * L))
     vb = np.zeros((J, 2 * M))
     cb = np.zeros((nh, 2, 2 * M))
-    cn = np.zeros(nh)
-    sn = np.zeros(nh)
-    rc = np.zeros((K, J, nh))
-    rs = np.zeros((K, J, nh))
+    cn, sn = np.zeros(nh), np.zeros(nh)
+    rc, rs = np.zeros((K, J, nh)), np.zeros((K, J, nh))
     rb00 = rb[0, 0]              # single-channel views, made once
     sh00 = sh[0, 0]
     w0v = w[0]
     rc00 = rc[0, 0]
     rs00 = rs[0, 0]
-    px = 0
-    pr = 0
-    pv = 0
-    pc = 0
+    px, pr, pv, pc = 0, 0, 0, 0
     lc = np.zeros(N // St.lc_block + 1)
     ndc = N // dec + 1
     e_dec = np.zeros((ndc, K))
     f_dec = np.zeros((ndc, J))
     x_dec = np.zeros((ndc, J))
     ntl = max(N - n_tail, 0)
-    tail_e = np.zeros((ntl, K))
-    tail_f = np.zeros((ntl, J))
-    tail_x = np.zeros((ntl, J))
-    tail_y = np.zeros((ntl, K))
+    tail_e, tail_f, tail_x, tail_y = np.zeros((ntl, K)), np.zeros((ntl, J)), np.zeros((ntl, J)), np.zeros((ntl, K))
     nwh = N // St.w_dec + 1 if St.w_dec > 0 else 0
     w_hist = np.zeros((nwh, J, nw))
     n_sat = np.zeros(2, dtype=np.int64)
@@ -422,6 +409,27 @@ def loop_kernel(P, S, Mo, St):
                 u[0] = u0
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 nb_update(w0v, nh, rc00, rs00, st_leak[0], g * e[0])
+        elif form == FORM_NB and K == 1 and not st_shat_fir:   # one sensor, model gains: per actuator
+            nrm = 0.0
+            gk = n if g_ps else 0
+            for h in range(nh):
+                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                if has_m1:
+                    c_ += s_m1[2 * h, n]
+                    s_ += s_m1[2 * h + 1, n]
+                for j in range(J):
+                    u[j] += w[j, h] * c_ + w[j, nh + h] * s_
+                    rck, rsk = nb_filter(mo_g_re[0, j, h, gk], mo_g_im[0, j, h, gk], c_, s_)
+                    rc[0, j, h] = rck
+                    rs[0, j, h] = rsk
+                    nrm += rck * rck + rsk * rsk
+            if n >= n_on:
+                g = step_size(st_mu, st_normalized, st_eps, nrm)
+                for j in range(J):
+                    nb_update(w[j], nh, rc[0, j], rs[0, j], st_leak[j], g * e[0])
+            else:
+                for j in range(J):
+                    u[j] = 0.0
         elif form == FORM_NB:
             if st_shat_fir:
                 pc -= 1
