@@ -123,8 +123,6 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
             raise InputError(f"disturbance: expected shape (N,) or (N, {n_disturbance}) for the plant's "
                              f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}")
         d_absmax = channel_peaks(d) if check_samples else None
-        if check_samples and not all(math.isfinite(x) for x in d_absmax.tolist()):
-            raise InputError("disturbance: every sample must be finite")
         n = d.shape[0]
     x = None
     if reference is not None:
@@ -142,8 +140,11 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
     if n < 2:
         raise InputError(f"the run needs at least 2 samples, got {n}")
     phase, base = _constant_phase(n, float(base_hz), fs)
-    return Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, xref=x, label="user arrays",
-                 base_hz=base, constant_hz=float(base_hz), d_absmax=d_absmax)
+    drive = Drive(fs_hz=fs, d=np.ascontiguousarray(d), phase_rad=phase, xref=x, label="user arrays",
+                  base_hz=base, constant_hz=float(base_hz), d_absmax=d_absmax)
+    if check_samples:
+        check_finite(drive)
+    return drive
 
 
 @functools.lru_cache(maxsize=8)

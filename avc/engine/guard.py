@@ -1,6 +1,7 @@
-"""The divergence guard's scale without a reference pass: an upper bound of the peak the plant's
-disturbance path can give for held samples of a known peak (the l1 norm of its impulse response, from
-the 2x2 blocks' eigenvalues). Used by :mod:`avc.engine.loop` when the open-loop pass is deferred."""
+"""The divergence guard's scale without a reference pass: the l1 norm of the plant's disturbance-to-error
+impulse responses (from the 2x2 blocks' eigenvalues), which times the disturbance's peak so far bounds
+the uncontrolled error (the kernel's causal guard, records.LoopSettings.g_l1). Used by
+:mod:`avc.engine.loop` when the open-loop pass is deferred."""
 from __future__ import annotations
 
 import math
@@ -49,10 +50,3 @@ def disturbance_l1(arrays) -> np.ndarray:
         unseen = (cb == 0) & (cmb == 0)          # then c A^k b = 0 for every k
         l1 = np.where(unseen, 0.0, np.where((rr < 1)[None, None] & np.isfinite(l1), l1, math.inf))
     return l1.sum(axis=2)
-
-
-def disturbance_peak_bound(arrays, d_absmax, l1=None) -> np.ndarray:
-    """(K,) upper bound of max_n |P d(n)| at each error output for held disturbance samples whose
-    channels peak at ``d_absmax`` (nd,): the l1 norms of :func:`disturbance_l1` (or ``l1``, those
-    already computed) and the feedthrough, times max |d_m|."""
-    return ((disturbance_l1(arrays) if l1 is None else l1) + np.abs(arrays.ded)) @ np.asarray(d_absmax, dtype=float)

@@ -33,15 +33,15 @@ from numba import njit
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
-from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, padded_rows,
-                               tones_grid, track_peaks, window_gains)
+from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, nb_reference,
+                               padded_rows, tones_grid, track_peaks, window_gains)
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
                                 LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
 
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "0fe951b6cb4cb6a8"
+DEPENDENCY_DIGEST = "896fab860a864090"
 
 
 @njit(**JIT)
@@ -396,10 +396,7 @@ def loop_kernel(P, S, Mo, St):
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
-                if has_m1:
-                    c_ += s_m1[2 * h, n]
-                    s_ += s_m1[2 * h + 1, n]
+                c_, s_ = nb_reference(h, h_tone, tc, ts, s_harm, s_phase, s_m1, has_m1, n)
                 u0 += w0v[h] * c_ + w0v[nh + h] * s_
                 rck, rsk = nb_filter(mo_g_re[0, 0, h, gk], mo_g_im[0, 0, h, gk], c_, s_)
                 rc00[h] = rck
@@ -413,10 +410,7 @@ def loop_kernel(P, S, Mo, St):
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
-                if has_m1:
-                    c_ += s_m1[2 * h, n]
-                    s_ += s_m1[2 * h + 1, n]
+                c_, s_ = nb_reference(h, h_tone, tc, ts, s_harm, s_phase, s_m1, has_m1, n)
                 for j in range(J):
                     u[j] += w[j, h] * c_ + w[j, nh + h] * s_
                     rck, rsk = nb_filter(mo_g_re[0, j, h, gk], mo_g_im[0, j, h, gk], c_, s_)
@@ -437,10 +431,7 @@ def loop_kernel(P, S, Mo, St):
                     pc = M - 1
             nrm = 0.0
             for h in range(nh):
-                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
-                if has_m1:
-                    c_ += s_m1[2 * h, n]
-                    s_ += s_m1[2 * h + 1, n]
+                c_, s_ = nb_reference(h, h_tone, tc, ts, s_harm, s_phase, s_m1, has_m1, n)
                 cn[h] = c_
                 sn[h] = s_
                 for j in range(J):

@@ -24,7 +24,7 @@ from avc.engine import metrics
 from avc.engine.arrays import loop_arrays
 from avc.engine.bounds import stability_bound
 from avc.engine.drive import check_finite
-from avc.engine.guard import disturbance_l1, disturbance_peak_bound  # noqa: F401 - re-exported
+from avc.engine.guard import disturbance_l1
 from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
 from avc.engine.paths import impulse_responses, secondary_path
 from avc.errors import InputError, StabilityError
@@ -167,9 +167,9 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
         Run the open-loop reference pass (the uncontrolled error, for the levels and the attenuation)
         only when the result is first asked for, not before the loop. It is run first anyway where the
         loop needs the uncontrolled power (sensor noise at an SNR, an identification probe) or the
-        drive carries exact tones; otherwise the divergence guard is set from
-        :func:`disturbance_peak_bound` instead of the uncontrolled peak (a looser guard: a diverging
-        run is stopped a little later).
+        drive carries exact tones; otherwise the divergence limits follow the disturbance's running
+        peak times the l1 bound of its path (:func:`disturbance_l1`; the kernel's causal guard) instead of
+        the uncontrolled peak (a looser guard: a diverging run is stopped a little later).
     """
     def opts():
         return dict(displacement_outputs=displacement_outputs, delay_samples=delay_samples, snr_ref_db=snr_ref_db,

@@ -1,8 +1,8 @@
 """Inlined passes and set-up of the fused loop over the plant's blocks (numba ``inline="always"``).
 
 * :func:`general_pass`: outputs and the exact one-sample state update for any J actuators, K sensors;
-* :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`: set-up, and the
-  reference harmonics' cos/sin shared with the tones';
+* :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`, :func:`nb_reference`:
+  set-up, and the reference harmonics' cos/sin shared with the tones';
 * :func:`track_peaks`, :func:`guard_limits`: the causal divergence limits (records.LoopSettings.g_l1);
 * :func:`padded_rows`: the rows the one-pass loops read, zero beyond the plant's blocks (the kernel pads
   to a multiple of :data:`PAD` blocks from 2 PAD blocks on);
@@ -154,6 +154,17 @@ def harmonic(t, tc, ts, ph):
     if t >= 0:
         return tc[t], ts[t]
     return math.cos(ph), math.sin(ph)
+
+
+@njit(**INLINE)
+def nb_reference(h, h_tone, tc, ts, harm, phase, m1, has_m1, n):
+    """The narrowband reference pair of harmonic h at sample n: (cos, sin) of harm[h] phase[n]
+    (:func:`harmonic`), plus the reference noise m1[2h, n], m1[2h + 1, n] where there is some."""
+    c_, s_ = harmonic(h_tone[h], tc, ts, harm[h] * phase[n])
+    if has_m1:
+        c_ += m1[2 * h, n]
+        s_ += m1[2 * h + 1, n]
+    return c_, s_
 
 
 @njit(**INLINE)
