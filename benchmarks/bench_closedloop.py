@@ -77,7 +77,8 @@ def _inputs(concepts, n, form, n_h=1, taps=32, m=64, cutoff_hz=None, sensors=("h
                       normalized=False, shat_fir=form == "fir", id_mode=0, n_on=0, n_tail=max(n - 4000, 0),
                       dec=max(n // 2000, 1), lc_block=100, w_dec=0, delay=1, mu=mu, leak=np.ones(J), eps=1e-12,
                       mu_id=0.0, mu_online=0.0, f_sat=np.full(J, math.inf), e_lim=1e6, u_lim=1e12, v_lim=False,
-                      kp=np.zeros(J), s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+                      kp=np.zeros(J), s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf),
+                      phase_step=dr.phase_step())
     return arr, S, Mo, St, rl
 
 

@@ -2,6 +2,7 @@
 the plant step against independent references (scipy dlsim, the continuous FRF, the noise theory's
 direct sum), on small random cases: every form, model, identification mode, normalisation, both
 clamps, per-sample model gains, exact tones (fixed and on a run-up grid), several actuators/sensors."""
+import dataclasses
 import math
 
 import numpy as np
@@ -37,7 +38,7 @@ def _plant(J=1, K=1, seed=0, n_modes=5):
 
 
 def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=False, tones=0, grid=False,
-          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None):
+          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None, rotate=False):
     rng = np.random.default_rng(seed)
     pl = _plant(J, K, seed, modes)
     nh, M, L = 2, 6, 5
@@ -63,6 +64,8 @@ def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=Fals
                       leak=1.0 - mu * np.linspace(0.01, 0.03, J), eps=1e-3, mu_id=0.05, mu_online=0.02,
                       f_sat=np.full(J, math.inf), e_lim=1e12, u_lim=1e12, v_lim=False, kp=np.zeros(J),
                       s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+    if rotate:   # the tones' phasors rotated between resyncs (records.PHASOR_RESYNC = 256 < n)
+        St = St._replace(phase_step=2 * np.pi * 300.0 / FS)
     if guard is not None:   # the causal limits, tight enough to end the run (or a NaN sample that does)
         St = St._replace(g_l1=np.full((K, 1), 0.5), e_scale=guard, e_lim=0.0, u_scale=1e3, u_lim=1e-3)
         if guard == 0.0:
@@ -105,6 +108,12 @@ CASES = {
     "nb-one-tone-in-the-pass-x-both-7-modes": dict(form=FORM_NB, tones=1, held=False, x_both=True, modes=7),
     "nb-x-both-1-mode": dict(form=FORM_NB, x_both=True, modes=1),
     "nb-J2-K1-one-tone-17-modes": dict(form=FORM_NB, J=2, K=1, tones=1, held=False, modes=17),
+    # the tones' cos/sin rotated at a constant speed (LoopSettings.phase_step), through a resync at n = 256:
+    # the reference harmonics of the tones' orders share them (NB, FIR), with reference noise, J = 2
+    "nb-two-tones-rotated": dict(form=FORM_NB, tones=2, rotate=True),
+    "fir-one-tone-in-the-pass-rotated-16-modes": dict(form=FORM_FIR, shat_fir=True, tones=1, held=False, modes=16,
+                                                      rotate=True),
+    "nb-J2-K1-one-tone-rotated-17-modes": dict(form=FORM_NB, J=2, K=1, tones=1, held=False, modes=17, rotate=True),
     # the causal divergence limits (LoopSettings.g_l1): biting, and a NaN disturbance sample
     "nb-causal-guard-ends-the-run": dict(form=FORM_NB, guard=10.0),
     "fir-causal-guard-nan-sample": dict(form=FORM_FIR, shat_fir=True, guard=0.0, J=2, K=2),
@@ -125,6 +134,39 @@ def test_kernel_equals_python_reference(name):
         assert fast[11] and (fast[10] == 150 if CASES[name]["guard"] == 0.0 else 0 < fast[10] < 260)
     if CASES[name].get("clamps"):
         assert fast[12][0] > 0 and fast[12][1] > 0   # both limits bit
+
+
+def test_rotated_tone_phasors_equal_the_library_cos_sin():
+    """At a constant speed the loop rotates the tones' (cos, sin) by the phase step between resyncs every
+    PHASOR_RESYNC samples: against math.cos/sin of every sample (phase_step = 0) over 20000 samples of a
+    phase ramp (phi(n) = n dphi, as the mesh drive makes it) the records agree to 1e-11 of their peak (measured
+    9e-13: the rotation's round-off, ~eps a step over 256 steps at most, through the plant's gain), and the
+    final weights too."""
+    n = 20_000
+    arr, S, Mo, St = _case(FORM_NB, tones=2, n=n, modes=9)
+    S = S._replace(phase=2 * np.pi * 300.0 * np.arange(n) / FS, m1=np.zeros((4, 0)), m2=np.zeros((0, 1)))
+    St = St._replace(n_tail=n - 500, mu=1e-4, leak=np.ones(1))   # (a step at which the whole run stays bounded)
+    exact = loop_kernel(arr, S, Mo, St)
+    rot = loop_kernel(arr, S, Mo, St._replace(phase_step=2 * np.pi * 300.0 / FS))
+    assert exact[10] == rot[10] == n and not exact[11] and not rot[11]
+    for i in (1, 2, 3, 4, 7, 8):     # e_dec, f_dec, x_dec, tail_e, tail_y, w
+        a, b = np.asarray(rot[i]), np.asarray(exact[i])
+        assert np.max(np.abs(a - b)) <= 1e-11 * np.max(np.abs(b)), i
+    assert not np.array_equal(rot[1], exact[1])       # (the rotation did run)
+
+
+def test_drive_phase_step_only_for_a_ramp():
+    """Drive.phase_step: the step of a constant-speed mesh drive (2 pi f_mesh / fs), 0 for a run-up and
+    for a phase that is not a ramp to round-off (a user's reference phase with a 1e-9 rad jitter)."""
+    from avc.engine.drive import mesh_drive
+    from plant.excitation import mesh_excitation
+
+    d = mesh_drive(mesh_excitation(FS, 0.5, mesh_hz=300.0, teeth=20, te_amp_m=[1e-6]))
+    assert d.phase_step() == pytest.approx(2 * np.pi * 300.0 / FS, rel=1e-14)
+    run_up = mesh_drive(mesh_excitation(FS, 0.5, mesh_hz=(250.0, 350.0), teeth=20, te_amp_m=[1e-6]))
+    assert run_up.phase_step() == 0.0
+    jit = dataclasses.replace(d, phase_rad=d.phase_rad + 1e-9 * np.sin(np.arange(d.n_samples)))
+    assert jit.constant_speed and jit.phase_step() == 0.0
 
 
 def test_open_loop_equals_scipy_dlsim():

@@ -19,6 +19,8 @@ import numpy as np
 from avc.engine.arrays import Tone
 from avc.errors import InputError
 
+RAMP_TOL = 1e-13   # Drive.phase_step: the largest deviation from a ramp, relative to max |phi|, that is round-off
+
 
 @dataclass(frozen=True, eq=False)
 class Drive:
@@ -56,6 +58,17 @@ class Drive:
         if self.constant_hz is not None:
             return True
         return bool(np.all(self.base_hz == self.base_hz[0]))
+
+    def phase_step(self) -> float:
+        """phi(n + 1) - phi(n) [rad] where the reference phase is a ramp to round-off (a constant speed: the
+        loop then rotates the tones' phasors, avc.engine.passes.tone_phasors), else 0.0."""
+        ph = self.phase_rad
+        N = ph.shape[0]
+        if N < 2 or not self.constant_speed:
+            return 0.0
+        step = float(ph[-1] - ph[0]) / (N - 1)
+        dev = float(np.max(np.abs(ph - (ph[0] + step * np.arange(N)))))
+        return step if dev <= RAMP_TOL * max(1.0, float(np.max(np.abs(ph)))) else 0.0
 
     @property
     def t_s(self) -> np.ndarray:

@@ -33,15 +33,15 @@ from numba import njit
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
-from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, nb_reference,
-                               padded_rows, tones_grid, track_peaks, window_gains)
+from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, padded_rows,
+                               tones_grid, track_peaks, window_gains)
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
-                                LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
+                                PHASOR_RESYNC, LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
 
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "896fab860a864090"
+DEPENDENCY_DIGEST = "529064673e5c1651"
 
 
 @njit(**JIT)
@@ -149,6 +149,8 @@ def loop_kernel(P, S, Mo, St):
     s_d, s_phase, s_harm, s_xref, s_m1, s_m2, s_v = S.d, S.phase, S.harm, S.xref, S.m1, S.m2, S.v
     mo_g_re, mo_g_im = Mo.g_re, Mo.g_im
     slot, kl, nl, kd, nd_ = -1, 0, 0, 0, 0   # n % dc, n // lc_block, n // dec as counters (no division)
+    k_rot, rotating = 0, St.phase_step != 0.0   # samples since the tones' cos/sin came from the phase
+    rot_c, rot_s = np.cos(p_tone_order * St.phase_step), np.sin(p_tone_order * St.phase_step)
     for n in range(N):
         slot += 1
         if slot == dc:
@@ -192,10 +194,18 @@ def loop_kernel(P, S, Mo, St):
                 elif f[j] < flo:
                     f[j] = flo
                     n_sat[1] += 1
-        for t in range(nt):
-            ph = p_tone_order[t] * s_phase[n]
-            tc[t] = math.cos(ph)
-            ts[t] = math.sin(ph)
+        # the tones' cos/sin: from the phase, or (a ramp) rotated by (cos, sin)(order_t phase_step), exact but for
+        # round-off (~eps a step), and from the phase again every PHASOR_RESYNC samples (here: see passes.py)
+        if k_rot == 0:
+            for t in range(nt):
+                tc[t] = math.cos(p_tone_order[t] * s_phase[n])
+                ts[t] = math.sin(p_tone_order[t] * s_phase[n])
+        else:
+            for t in range(nt):
+                c_ = tc[t]
+                tc[t] = c_ * rot_c[t] - ts[t] * rot_s[t]
+                ts[t] = ts[t] * rot_c[t] + c_ * rot_s[t]
+        k_rot = k_rot + 1 if rotating and k_rot + 1 < PHASOR_RESYNC else 0
         # 2.-3. outputs at the sample instant and the exact one-sample state update, fused over blocks;
         # the one-pass loops add the first tone's increment (zero unless in_pass)
         ct = tc[0] if in_pass else 0.0
@@ -396,7 +406,9 @@ def loop_kernel(P, S, Mo, St):
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                c_, s_ = nb_reference(h, h_tone, tc, ts, s_harm, s_phase, s_m1, has_m1, n)
+                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                if has_m1:
+                    c_, s_ = c_ + s_m1[2 * h, n], s_ + s_m1[2 * h + 1, n]
                 u0 += w0v[h] * c_ + w0v[nh + h] * s_
                 rck, rsk = nb_filter(mo_g_re[0, 0, h, gk], mo_g_im[0, 0, h, gk], c_, s_)
                 rc00[h] = rck
@@ -410,7 +422,9 @@ def loop_kernel(P, S, Mo, St):
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                c_, s_ = nb_reference(h, h_tone, tc, ts, s_harm, s_phase, s_m1, has_m1, n)
+                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                if has_m1:
+                    c_, s_ = c_ + s_m1[2 * h, n], s_ + s_m1[2 * h + 1, n]
                 for j in range(J):
                     u[j] += w[j, h] * c_ + w[j, nh + h] * s_
                     rck, rsk = nb_filter(mo_g_re[0, j, h, gk], mo_g_im[0, j, h, gk], c_, s_)
@@ -431,7 +445,9 @@ def loop_kernel(P, S, Mo, St):
                     pc = M - 1
             nrm = 0.0
             for h in range(nh):
-                c_, s_ = nb_reference(h, h_tone, tc, ts, s_harm, s_phase, s_m1, has_m1, n)
+                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                if has_m1:
+                    c_, s_ = c_ + s_m1[2 * h, n], s_ + s_m1[2 * h + 1, n]
                 cn[h] = c_
                 sn[h] = s_
                 for j in range(J):

@@ -359,18 +359,18 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     arr = loop_arrays(plant, displacement_outputs, drive.tones, float(base[0]) if constant else base)
     if not np.all(1.0 + kp_ * np.diag(arr.dxu) > 0):
         raise InputError("the stack stiffness and the plant's displacement feedthrough give 1 + K_p x_f <= 0")
-    tail_n = int(round((tail_s if tail_s is not None else max(0.2 * (N - 1) / fs, 0.05)) * fs))
-    tail_n = min(max(tail_n, 1), N)
+    tail_n = min(max(int(round((tail_s if tail_s is not None else max(0.2 * (N - 1) / fs, 0.05)) * fs)), 1), N)
     n_tail = N - tail_n
     nb = max(int(round(fs * 0.005)), 1)
     dec = 1 if full_records else max(int(math.ceil(N / max_history)), 1)
     empty_j = np.zeros((0, J))
+    step = drive.phase_step() if arr.tone.shape[0] and not arr.tone_grid.shape[1] else 0.0  # (tones' rotation)
 
     def settings(**kw):
         base_kw = dict(form=FORM_OFF, taps=1, normalized=False, shat_fir=False, id_mode=0, n_on=N, n_tail=n_tail,
                        dec=dec, lc_block=nb, w_dec=0, delay=dc, mu=0.0, leak=np.ones(J), eps=1.0, mu_id=0.0,
                        mu_online=0.0, f_sat=np.full(J, math.inf), e_lim=math.inf, u_lim=math.inf, v_lim=False,
-                       kp=np.zeros(J), s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+                       kp=np.zeros(J), s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf), phase_step=step)
         base_kw.update(kw)
         return LoopSettings(**base_kw)
 

@@ -1,13 +1,19 @@
 """Inlined passes and set-up of the fused loop over the plant's blocks (numba ``inline="always"``).
 
 * :func:`general_pass`: outputs and the exact one-sample state update for any J actuators, K sensors;
-* :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`, :func:`nb_reference`:
+* :func:`window_gains`, :func:`held_inputs`, :func:`harmonic_tones`, :func:`harmonic`:
   set-up, and the reference harmonics' cos/sin shared with the tones';
 * :func:`track_peaks`, :func:`guard_limits`: the causal divergence limits (records.LoopSettings.g_l1);
 * :func:`padded_rows`: the rows the one-pass loops read, zero beyond the plant's blocks (the kernel pads
   to a multiple of :data:`PAD` blocks from 2 PAD blocks on);
 * :func:`tones_grid`: the exact increments of continuous tones during a run-up (cubic Lagrange on the
   gain grid; the constant-speed pass stays in the kernel, where its rows are hoisted).
+
+A trap of numba's ``inline="always"``: an array argument that the helper reads only in a branch, or a helper
+with a loop in each of two branches, keeps its reference counting at every call (an atomic incref/decref
+pair, which numba's pruning removes elsewhere). In the sample loop that cost 4 % (the reference noise m1 read
+under ``if has_m1`` in a helper: one pair a sample) to 40 % (the tones' cos/sin, exact or rotated, as one
+helper: six pairs), counted with gdb on NRT_incref; the kernel keeps those parts inline.
 """
 from __future__ import annotations
 
@@ -154,17 +160,6 @@ def harmonic(t, tc, ts, ph):
     if t >= 0:
         return tc[t], ts[t]
     return math.cos(ph), math.sin(ph)
-
-
-@njit(**INLINE)
-def nb_reference(h, h_tone, tc, ts, harm, phase, m1, has_m1, n):
-    """The narrowband reference pair of harmonic h at sample n: (cos, sin) of harm[h] phase[n]
-    (:func:`harmonic`), plus the reference noise m1[2h, n], m1[2h + 1, n] where there is some."""
-    c_, s_ = harmonic(h_tone[h], tc, ts, harm[h] * phase[n])
-    if has_m1:
-        c_ += m1[2 * h, n]
-        s_ += m1[2 * h + 1, n]
-    return c_, s_
 
 
 @njit(**INLINE)

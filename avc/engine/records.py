@@ -11,6 +11,9 @@ import numpy as np
 
 FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
 ID_NONE, ID_OFFLINE, ID_ONLINE = 0, 1, 2
+# with LoopSettings.phase_step set, the tones' cos/sin are taken from the phase every PHASOR_RESYNC samples
+# and rotated by the step in between (avc.engine.passes.tone_phasors)
+PHASOR_RESYNC = 256
 
 
 class LoopPlantArrays(NamedTuple):
@@ -79,3 +82,6 @@ class LoopSettings(NamedTuple):
     g_l1: np.ndarray = np.zeros((0, 0))   # (K, nd): l1 + |feedthrough| of each disturbance path, or (0, 0)
     e_scale: float = 0.0
     u_scale: float = 0.0
+    # phi(n + 1) - phi(n) [rad] when the reference phase is a ramp (constant speed; Drive.phase_step), else 0:
+    # the tones' phasors then rotate by order_t phase_step between resyncs (passes.tone_phasors)
+    phase_step: float = 0.0

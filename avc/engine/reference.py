@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from avc.engine.kernel import FORM_FIR, FORM_NB, ID_ONLINE
+from avc.engine.records import PHASOR_RESYNC
 
 
 def lagrange_grid(table, u):
@@ -56,6 +57,17 @@ def loop_reference(P, S, Mo, St):
     nwh = N // St.w_dec + 1 if St.w_dec > 0 else 0
     w_hist = np.zeros((nwh, J, w.shape[1]))
     n_sat = np.zeros(2, dtype=np.int64)
+    # the tones' (cos, sin) of this sample (passes.tone_phasors: rotated between resyncs at a constant speed);
+    # a reference harmonic of a tone's order takes that tone's (passes.harmonic)
+    rot = ([(math.cos(q * St.phase_step), math.sin(q * St.phase_step)) for q in P.tone_order]
+           if St.phase_step != 0.0 else None)
+    phasor = [(1.0, 0.0)] * nt
+    h_tone = [next((t for t in range(nt) if P.tone_order[t] == S.harm[h]), -1) for h in range(nh)]
+
+    def harmonic(h, n):
+        if h_tone[h] >= 0:
+            return phasor[h_tone[h]]
+        return math.cos(S.harm[h] * S.phase[n]), math.sin(S.harm[h] * S.phase[n])
 
     def out(rows, du, dd, f, dn):
         return np.array([float(np.sum(rows[r] * s)) + float(du[r] @ f) + (float(dd[r] @ dn) if has_d else 0.0)
@@ -101,7 +113,12 @@ def loop_reference(P, S, Mo, St):
         A = np.array([[a[0], a[1]], [a[2], a[3]]])        # (2, 2, nb)
         s = np.einsum("rcb,cb->rb", A, s) + np.einsum("jrb,j->rb", P.bu, f) + np.einsum("drb,d->rb", P.bd, dn)
         for t in range(nt):
-            c_, s_ = math.cos(P.tone_order[t] * S.phase[n]), math.sin(P.tone_order[t] * S.phase[n])
+            if rot is None or n % PHASOR_RESYNC == 0:
+                phasor[t] = (math.cos(P.tone_order[t] * S.phase[n]), math.sin(P.tone_order[t] * S.phase[n]))
+            else:
+                (c0, s0_), (rc_, rs_) = phasor[t], rot[t]
+                phasor[t] = (c0 * rc_ - s0_ * rs_, s0_ * rc_ + c0 * rs_)
+            c_, s_ = phasor[t]
             g = lagrange_grid(P.tone_grid[t], P.grid_u0 + n * P.grid_du) if P.tone_grid.shape[1] else P.tone[t]
             s = s + np.array([g[0] * c_ - g[1] * s_, g[2] * c_ - g[3] * s_])
         if St.v_lim:
@@ -137,7 +154,7 @@ def loop_reference(P, S, Mo, St):
                         sh[k, j] = sh[k, j] + mu_i * fk / en * vv[j]
         u = np.zeros(J)
         if St.form == FORM_FIR:
-            xn = float(S.xref[n]) if has_x else sum(math.cos(S.harm[h] * S.phase[n]) for h in range(nh))
+            xn = float(S.xref[n]) if has_x else sum(harmonic(h, n)[0] for h in range(nh))
             xn += float(S.m1[0, n]) if has_m1 else 0.0
             xs.append(xn)
             xv = _hist(xs, max(L, M))
@@ -152,8 +169,8 @@ def loop_reference(P, S, Mo, St):
                     u[j] = float(w[j] @ xv[:L])
                     w[j] = St.leak[j] * w[j] - sum(g * e[k] * rv[k][j] for k in range(K))
         elif St.form == FORM_NB:
-            ph = np.asarray(S.harm) * S.phase[n]
-            cn, sn = np.cos(ph), np.sin(ph)
+            cn = np.array([harmonic(h, n)[0] for h in range(nh)])
+            sn = np.array([harmonic(h, n)[1] for h in range(nh)])
             if has_m1:
                 cn = cn + S.m1[0::2, n]
                 sn = sn + S.m1[1::2, n]
