@@ -1,7 +1,8 @@
 """Benchmark: the one fused FxLMS loop (avc/engine/kernel.py) on the 75-mode rotor plant (and a
 truncated one), against the same loop as a plain numpy per-sample loop and the open-loop plant through
 ``control.forced_response``; several actuators at once against the same work as separate
-single-channel loops. Every row checks its answer.
+single-channel loops; the tones' cos/sin rotated at a constant speed against the library's every sample.
+Every row checks its answer.
 
     python benchmarks/bench_closedloop.py [--json] [--quick]
 
@@ -11,6 +12,7 @@ Targets (one core): narrowband (1 harmonic, Shat a complex gain) >= 8e6 samples/
 """
 from __future__ import annotations
 
+import gc
 import math
 import time
 
@@ -195,6 +197,7 @@ def run(quick: bool = False) -> list:
                 ok=bool(ref_err < 1e-12 and np_err < 1e-9 and att > 40.0), target_samples_per_s=target,
                 meets_target=bool(sps >= target and sps / sps_np >= 50), macs_per_sample=macs_per_sample(nb, form),
                 attenuation_db=att, ref_err=ref_err, numpy_err=np_err, n_samples=n_fast))
+    rows.append(_rotation_row(quick))
     rows.extend(_multichannel_rows(quick))
     rows.extend(_library_row(quick, *p) for p in _library_plants())
     # open-loop plant alone: the kernel (controller off, TE held as control.forced_response holds it)
@@ -296,6 +299,47 @@ def _library_plants():
              None)]
 
 
+def _interleaved(repeat, *fns):
+    """(min, median) seconds of each fn, timed in turn ``repeat`` times (alternating, so that a
+    drift of the machine's speed falls on both alike), the garbage collector off. Each result is
+    kept until the next call of its fn returns, as ``run = avc.fxlms(...)`` in a user's loop does:
+    freeing it just before the call hands its pages back to the OS (glibc trims the heap) and the
+    call then faults them in again, +1.4 ms on the 2-mode plant's call (measured; with
+    MALLOC_TRIM_THRESHOLD_ and MALLOC_MMAP_THRESHOLD_ raised the difference goes)."""
+    ts = [[] for _ in fns]
+    out = [None] * len(fns)
+    gc.disable()
+    try:
+        for _ in range(repeat):
+            for i, fn in enumerate(fns):
+                t = time.perf_counter()
+                out[i] = fn()
+                ts[i].append(time.perf_counter() - t)
+    finally:
+        gc.enable()
+    return [(min(t), float(np.median(t))) for t in ts], out
+
+
+def _rotation_row(quick):
+    """The tones' cos/sin rotated at the constant speed (LoopSettings.phase_step, what the engine runs on a
+    ramp phase) against math.cos/sin every sample (phase_step = 0), narrowband on the 75-mode rotor, the two
+    timed in turn (medians). Answer: the rotation ran, and the error records agree to 1e-9 of their peak."""
+    from avc.engine.kernel import loop_kernel
+
+    n = 200_000 if quick else 1_000_000
+    P, S, Mo, St, _ = _inputs(("c3",), n, "narrowband")
+    lib = St._replace(phase_step=0.0)
+    loop_kernel(P, S, Mo, St)
+    ((_, t_rot), (_, t_lib)), (o_rot, o_lib) = _interleaved(5 if quick else 9, lambda: loop_kernel(P, S, Mo, St),
+                                                            lambda: loop_kernel(P, S, Mo, lib))
+    err = float(np.max(np.abs(o_rot[1] - o_lib[1])) / np.max(np.abs(o_lib[1])))
+    return dict(name="tones' cos/sin rotated at a constant speed, narrowband, rotor c3, 75 modes",
+                samples_per_s=n / t_rot, realtime_factor=n / t_rot / FS,
+                baseline="math.cos/sin every sample (phase_step = 0)", baseline_samples_per_s=n / t_lib,
+                ratio=t_lib / t_rot, compile_s=0.0, ok=bool(St.phase_step > 0 and 0 < err < 1e-9),
+                macs_per_sample=macs_per_sample(P.a.shape[1], "narrowband"), rotation_err=err, n_samples=n)
+
+
 def _library_row(quick, label, plant, f0, amp, setup_s):
     """avc.fxlms on ``plant`` (narrowband, a 2 s run at 20 kHz) against the fused loop alone on the
     very arguments that call hands it (captured from the call): the library's overhead (validation, the
@@ -307,7 +351,6 @@ def _library_row(quick, label, plant, f0, amp, setup_s):
     asks for the attenuation (which runs the reference pass, a second loop). Answer: the line > 60 dB
     down, and the captured kernel call gives the run's error bit for bit."""
     import dataclasses
-    import gc
 
     import avc
     import avc.engine.loop as engine_loop
@@ -335,28 +378,9 @@ def _library_row(quick, label, plant, f0, amp, setup_s):
     args = captured[0]
     ok_args = len(captured) == 1 and np.array_equal(k0(*args)[1][:len(run.error)], run.error)
 
-    def interleaved(*fns):
-        """(min, median) seconds of each fn, timed in turn ``repeat`` times (alternating, so that a
-        drift of the machine's speed falls on both alike), the garbage collector off. Each result is
-        kept until the next call of its fn returns, as ``run = avc.fxlms(...)`` in a user's loop does:
-        freeing it just before the call hands its pages back to the OS (glibc trims the heap) and the
-        call then faults them in again, +1.4 ms on the 2-mode plant's call (measured; with
-        MALLOC_TRIM_THRESHOLD_ and MALLOC_MMAP_THRESHOLD_ raised the difference goes)."""
-        ts = [[] for _ in fns]
-        out = [None] * len(fns)
-        gc.disable()
-        try:
-            for _ in range(repeat):
-                for i, fn in enumerate(fns):
-                    t = time.perf_counter()
-                    out[i] = fn()
-                    ts[i].append(time.perf_counter() - t)
-        finally:
-            gc.enable()
-        return [(min(t), float(np.median(t))) for t in ts], out
-
-    (k_t, api_t), (_, run) = interleaved(lambda: k0(*args), call)
-    (fresh_t, att_t), (_, att) = interleaved(lambda: call(dataclasses.replace(plant)), lambda: call().attenuation_db[0])
+    (k_t, api_t), (_, run) = _interleaved(repeat, lambda: k0(*args), call)
+    (fresh_t, att_t), (_, att) = _interleaved(repeat, lambda: call(dataclasses.replace(plant)),
+                                              lambda: call().attenuation_db[0])
     t_kernel, t_api, t_fresh, t_att = k_t[1], api_t[1], fresh_t[1], att_t[1]       # medians
     return dict(name=f"library: avc.fxlms on {label} (narrowband, 2 s run)",
                 samples_per_s=n / t_api, realtime_factor=n / t_api / fs, baseline="the fused loop alone (same call)",
