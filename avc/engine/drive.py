@@ -61,7 +61,7 @@ class Drive:
 
     def phase_step(self) -> float:
         """phi(n + 1) - phi(n) [rad] where the reference phase is a ramp to round-off (a constant speed: the
-        loop then rotates the tones' phasors, avc.engine.passes.tone_phasors), else 0.0."""
+        loop then rotates the tones' cos/sin, LoopSettings.phase_step), else 0.0."""
         ph = self.phase_rad
         N = ph.shape[0]
         if N < 2 or not self.constant_speed:

@@ -13,6 +13,7 @@ Per sample n (the order defines the delays):
    actuator-coordinate displacements x_j(n);
 3. the plant state advances exactly over the sample: actuators and held disturbance inputs by their
    ZOH gains, tone inputs by their exact one-sample increments Re(G e^{j r phi(n)});
+   (at a constant speed the cos/sin of r phi(n) rotate from sample n - 1's: LoopSettings.phase_step);
 4. identification (offline before n_on, or online throughout): the FIR path models Shat_kj adapt
    on the probe noise v_j by NLMS;
 5. the controller reads the reference and gives u_j(n); the weights update with e(n) (from n_on on):
@@ -41,7 +42,7 @@ from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "529064673e5c1651"
+DEPENDENCY_DIGEST = "57fa31d6b294ccd7"
 
 
 @njit(**JIT)

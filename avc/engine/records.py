@@ -12,7 +12,7 @@ import numpy as np
 FORM_OFF, FORM_FIR, FORM_NB = -1, 0, 1
 ID_NONE, ID_OFFLINE, ID_ONLINE = 0, 1, 2
 # with LoopSettings.phase_step set, the tones' cos/sin are taken from the phase every PHASOR_RESYNC samples
-# and rotated by the step in between (avc.engine.passes.tone_phasors)
+# and rotated by the step in between (avc.engine.kernel, before the block pass)
 PHASOR_RESYNC = 256
 
 
@@ -83,5 +83,5 @@ class LoopSettings(NamedTuple):
     e_scale: float = 0.0
     u_scale: float = 0.0
     # phi(n + 1) - phi(n) [rad] when the reference phase is a ramp (constant speed; Drive.phase_step), else 0:
-    # the tones' phasors then rotate by order_t phase_step between resyncs (passes.tone_phasors)
+    # the tones' cos/sin then rotate by order_t phase_step between resyncs (PHASOR_RESYNC)
     phase_step: float = 0.0

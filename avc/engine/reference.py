@@ -57,7 +57,7 @@ def loop_reference(P, S, Mo, St):
     nwh = N // St.w_dec + 1 if St.w_dec > 0 else 0
     w_hist = np.zeros((nwh, J, w.shape[1]))
     n_sat = np.zeros(2, dtype=np.int64)
-    # the tones' (cos, sin) of this sample (passes.tone_phasors: rotated between resyncs at a constant speed);
+    # the tones' (cos, sin) of this sample (the kernel's step 2: rotated between resyncs at a constant speed);
     # a reference harmonic of a tone's order takes that tone's (passes.harmonic)
     rot = ([(math.cos(q * St.phase_step), math.sin(q * St.phase_step)) for q in P.tone_order]
            if St.phase_step != 0.0 else None)
