@@ -93,7 +93,6 @@ def loop_kernel(P, S, Mo, St):
     gq0r, gq0i, gd0r, gd0i = rows[14], rows[15], rows[16], rows[17]   # the first tone's gains
     tone = np.ascontiguousarray(P.tone.reshape(nt * 4, nbk))
     siso = J == 1 and K == 1 and nd == 1
-    x_first_only = not np.any(P.cx[0, 1] != 0.0)
     any_held = np.any(held)
     ded00 = P.ded[0, 0] if siso else 0.0
     deu00 = P.deu[0, 0]
@@ -216,12 +215,11 @@ def loop_kernel(P, S, Mo, St):
             dn = s_d[n, 0] if has_d else 0.0
             yk = ded00 * dn + deu00 * f0
             xk = dxd00 * dn + dxu00 * f0
-            if x_first_only:       # a displacement row (the usual actuator output): no second component
+            if not (nd_ == 0 or n >= n_tail):   # x_j(n) is read only where it is recorded: 2-4 % here
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
-                    xk += cx00[i] * q0
                     s0[i] = (a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0) + (gq0r[i] * ct - gq0i[i] * st_)
                     s1[i] = (a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0) + (gd0r[i] * ct - gd0i[i] * st_)
             else:
