@@ -1,8 +1,12 @@
-"""Benchmark: ``avc.engine.bounds.stability_bound`` (method exact) for the ``avc compare`` cases on the rotor
-(every concept at 150/300/500/800 Hz, 1 harmonic, the scenario's delay, exact model): the unit-circle
-crossing bound with the closed-form phasor rule, against the former dense-eigenvalue bisection with
-the root-based phasor bisection (tests/naive.py) in the same run. The answers are checked: the new
-mu_max lies within the former bisection's 0.1 % (it converged from below), the phasor values agree.
+"""Benchmark: ``avc.engine.bounds.compute_stability_bound`` (method exact; ``stability_bound`` without its
+per-plant memo, which would answer every call after the first from memory) for the ``avc compare`` cases on the rotor
+(every concept and the two pairs it runs at once, at 150/300/500/800 Hz, 1 harmonic, the scenario's delay,
+exact model): the unit-circle crossing bound (its multichannel form for the pairs, with its one dense check
+and the radius at the default mu) with the closed-form phasor rule, against the former dense-eigenvalue
+bisection (tests/naive.py; avc.engine.bounds._dense_mu_max for the pairs) with the root-based phasor
+bisection in the same run. The answers are checked: the new mu_max lies above the former bisection's and
+within its 0.1 % (it converges from below, so an equal answer means the two did not both run), the phasor
+values agree.
 
     python benchmarks/bench_stability.py [--json] [--quick]
 
@@ -33,12 +37,15 @@ def _former_bound():
     def dense(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, om, sh):
         return exact_mu_max_dense(_arrays, om, sh, delay, mu_guess=1.0 / np.max(np.abs(sh)) ** 2)
 
-    saved = BD.narrowband_mu_max, BD.phasor_a_max
-    BD.narrowband_mu_max, BD.phasor_a_max = dense, phasor_a_max_bisect
+    def dense_multi(arrays, om, shat, delay, mu_guess):
+        return BD._dense_mu_max(arrays, om, shat, delay, mu_guess)
+
+    saved = BD.narrowband_mu_max, BD.phasor_a_max, BD.multichannel_mu_max
+    BD.narrowband_mu_max, BD.phasor_a_max, BD.multichannel_mu_max = dense, phasor_a_max_bisect, dense_multi
     try:
         yield
     finally:
-        BD.narrowband_mu_max, BD.phasor_a_max = saved
+        BD.narrowband_mu_max, BD.phasor_a_max, BD.multichannel_mu_max = saved
 
 
 _arrays = None   # the loop arrays of the case being timed (for the former dense bisection)
@@ -58,15 +65,16 @@ def _best_ms(fn, repeat, number):
 def run(quick: bool = False) -> list:
     global _arrays
     from avc.engine.arrays import loop_arrays
-    from avc.engine.bounds import stability_bound
+    from avc.engine.bounds import compute_stability_bound
     from avc.engine.rotor import rotor_loop
     from avc.scenario import load_scenario
+    from avc.studies.compare import PAIRS
     from controllers.fxlms import FxLMSConfig
     from plant.rotor import CONCEPTS
 
     scn = load_scenario()
     dc = scn.time.delay_samples
-    concepts = ("c3", "c4") if quick else CONCEPTS
+    concepts = ("c3", "c4", PAIRS[0]) if quick else tuple(CONCEPTS) + tuple(PAIRS)
     cfg = FxLMSConfig()
     cases = []
     for c in concepts:
@@ -75,7 +83,7 @@ def run(quick: bool = False) -> list:
         lp = _arrays = loop_arrays(rl.plant, rl.displacement_outputs)
         for f in MESH_HZ:
             def new():
-                return stability_bound(rl.plant, lp, cfg, f, dc)
+                return compute_stability_bound(rl.plant, lp, cfg, f, dc)
 
             t_new, b_new = _best_ms(new, 3, 3 if quick else 5)
             with _former_bound():
@@ -91,10 +99,11 @@ def run(quick: bool = False) -> list:
     rel_ph = np.array([abs(x["mu_max_phasor"] / x["mu_max_phasor_old"] - 1) for x in cases])
     # the former bisection stops <= 0.1 % below the bound; the root-based phasor bisection is good to
     # ~1e-5 at D_eff ~ 200 (np.roots near the circle)
-    ok = bool(np.all((rel >= -1e-9) & (rel <= 1.001 * (1 + 1e-9) - 1)) and np.all(rel_ph < 1e-4))
+    ok = bool(np.all((rel > 0) & (rel <= 1.001 * (1 + 1e-9) - 1)) and np.all(rel_ph < 1e-4))
     calls_s, calls_s_old = 1e3 / new_ms.mean(), 1e3 / old_ms.mean()
     return [dict(
-        name=f"stability_bound exact, {len(cases)} compare cases ({len(concepts)} concepts x {len(MESH_HZ)} mesh Hz), "
+        name=f"stability_bound exact, {len(cases)} compare cases ({len(concepts)} concepts and pairs x {len(MESH_HZ)} "
+             "mesh Hz), "
              f"{cases[0]['n_modes']}-mode rotor",
         samples_per_s=calls_s, baseline="dense-eigvals bisection + np.roots phasor bisection (calls/s)",
         baseline_samples_per_s=calls_s_old, ratio=calls_s / calls_s_old, compile_s=0.0, ok=ok,

@@ -246,6 +246,29 @@ def test_stability_bound_uses_the_structured_bound(rotor):
     assert sb.radius_at_default == _rho(lp, om, s, cfg.mu_fraction * sb.mu_max, 1) < 1.0
 
 
+def test_radius_at_default_is_solved_only_when_read(monkeypatch):
+    """The radius at the default mu is one dense eigenvalue problem, as costly as the bound: a c3+c4 run
+    that does not report it (fxlms_case loop_radius=False, as compare runs its pairs) never solves it, and
+    one that does reports the dense radius at mu_fraction mu_max (< 1), solved once however often read."""
+    from avc.studies.fxlms import fxlms_case
+
+    calls = []
+    solve = BD._radius_at
+    monkeypatch.setattr(BD, "_radius_at", lambda *a: calls.append(1) or solve(*a))
+    scn = avc.load_scenario()
+    js = fxlms_case(scn, "c3+c4", 300.0, duration_s=0.05, loop_radius=False)
+    assert js["radius_at_default"] is None and calls == []
+    js, r = fxlms_case(scn, "c3+c4", 300.0, duration_s=0.05, keep_result=True)
+    assert len(calls) <= 1      # (0 if a bound of the same plant, kept by its memo, was read before)
+    p = avc.rotor_plant(scn, "c3+c4")
+    om, s = _lines(p, 300.0)
+    assert js["radius_at_default"] == _rho(loop_arrays(p), om, s, 0.3 * r.mu_max, 1) < 1.0
+    n0 = len(calls)
+    sb = BD.compute_stability_bound(p, loop_arrays(p), FxLMSConfig(), 300.0, 1)   # (not the plant's memo)
+    assert len(calls) == n0
+    assert sb.radius_at_default == sb.radius_at_default == js["radius_at_default"] and len(calls) == n0 + 1
+
+
 def test_a_bound_that_fails_its_check_falls_back_to_the_bisection(rotor, monkeypatch):
     """If the structured bound were 2x too large (a missed crossing), the dense check at (1 - 1e-6)
     mu_max fails and multichannel_mu_max returns the dense bisection instead (0.1 %, from below)."""

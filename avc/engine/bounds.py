@@ -7,7 +7,8 @@ positive real part) of a multichannel loop.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property, partial
 
 import numpy as np
 
@@ -27,7 +28,10 @@ class StabilityBound:
 
     ``mu_max`` is the bound used (``method``); ``mu_max_phasor`` the phasor-rule value beside it;
     ``model_eigs`` per harmonic the eigenvalues of Shat^H S (multichannel: all must have Re > 0);
-    ``radius_at_default`` the spectral radius of the loop at the default mu (multichannel, exact)."""
+    ``radius_at_default`` (multichannel) the spectral radius of the loop at mu_fraction times the narrowband
+    mu_max, exact: one dense eigenvalue problem (~10 ms on the 75-mode rotor, as much as the bound itself),
+    solved at its first reading and kept; ``radius_of`` the function that solves it (None: one actuator
+    and one sensor)."""
 
     mu_max: float
     mu_default: float
@@ -39,7 +43,11 @@ class StabilityBound:
     phase_error_deg: tuple
     rule: str
     model_eigs: tuple = ()
-    radius_at_default: float | None = None
+    radius_of: object = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def radius_at_default(self) -> float | None:
+        return None if self.radius_of is None else float(self.radius_of())
 
 
 def _group_delay_samples(plant, f_hz) -> np.ndarray:
@@ -121,6 +129,12 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
 
 def _radius(A) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
+def _radius_at(arrays, om, shat, mu: float, delay: int) -> float:
+    """Spectral radius of the multichannel loop at mu (one BLAS thread: never dependent on the count)."""
+    with blas_threads():
+        return _radius(multichannel_loop_matrix(arrays, om, shat, mu, delay))
 
 
 def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -> float:
@@ -256,7 +270,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
                 raise InputError(str(exc)) from exc
         else:
             mu_nb = multichannel_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor)
-            radius = _radius(multichannel_loop_matrix(arrays, om, sh, config.mu_fraction * mu_nb, delay_samples))
+            radius = partial(_radius_at, arrays, om, sh, config.mu_fraction * mu_nb, delay_samples)
         if mu_nb <= 0:
             raise StabilityError("no mu > 0 keeps the loop stable (the model's phase error, or the path's "
                                  "phase at the line, puts a notch branch outside the unit circle)")
@@ -283,7 +297,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
                           delay_samples=int(delay_samples),
                           effective_delay_samples=tuple(int(x) for x in d_eff.ravel()),
                           phase_error_deg=tuple(np.rad2deg(phi).ravel().tolist()), rule=rule,
-                          model_eigs=tuple(eigs), radius_at_default=radius)
+                          model_eigs=tuple(eigs), radius_of=radius)
 
 
 

@@ -370,7 +370,6 @@ def assemble(*, plant, arrays, drive, config, out, out0, mu, bound, n_on, n_tail
         not_converged_why=why_h, saturated_at_end=clamped, line_floor_db=floor_db_l, residual_floor=floor_label,
         residual_floor_db=resid_floor_db, bound_rule="" if bound is None else bound.rule,
         model_eigs=[] if bound is None else [[complex(x) for x in e] for e in bound.model_eigs],
-        radius_at_default=None if bound is None else bound.radius_at_default,
         t_dec_s=np.arange(n_dec) * dec / fs, e_dec=e_dec[:n_dec], f_dec=f_dec[:n_dec], x_dec=x_dec[:n_dec],
         lc_t_s=lc_t, lc_db=lc_db, tail_t_s=(n_tail + np.arange(tail_n)) / fs, tail_e=tail_y, tail_f=tail_f,
         tail_x=tail_x, tail_phase_rad=phase[n_tail:], tail_e_uncontrolled=tail_d, tail_e_measured=tail_e,

@@ -63,7 +63,6 @@ class ClosedLoopResult:
     residual_floor_db: list = field(default_factory=list)   # predicted noise floor of residual_db (same window)
     bound_rule: str = ""
     model_eigs: list = field(default_factory=list)    # multichannel: eigenvalues of Shat^H S per harmonic
-    radius_at_default: float | None = None            # multichannel: loop spectral radius at the default mu
     # histories
     t_dec_s: np.ndarray = field(repr=False, default=None)
     e_dec: np.ndarray = field(repr=False, default=None)          # (n, K) measured error

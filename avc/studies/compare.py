@@ -182,7 +182,7 @@ def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pair
                   if any(c in ("c3", "c4") for c in pair.split("+")) else None)
         for i, f in enumerate(mesh_hz):
             js, r = fxlms_case(scn, pair, f, duration_s=duration_s, snr_err_db=snr_err_db, seed=seed, form=form,
-                               keep_result=True)
+                               keep_result=True, loop_radius=False)   # (the table has no use for it)
             presults[(pair, f)] = r
             prows.append(_pair_row(pair, f, js, fd_min, fd_pow, i))
             prows[-1]["single_fd"] = {"force_n": {c: float(at_mesh.force_n(c)[i]) for c in CONCEPTS},

@@ -63,7 +63,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                snr_err_db: float = math.inf, seed: int = 0, variant=None, keep_result: bool = False,
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
                mesh_hz_end: float | None = None, check_stability: bool = True, track_model: bool = True,
-               sensors=("housing",), mu_fraction: float | None = None, kernel=None):
+               sensors=("housing",), mu_fraction: float | None = None, kernel=None,
+               loop_radius: bool = True):
     """One closed-loop run on the rotor plant of ``concept`` (a concept, or a combination "c3+c4" of
     actuators driven together by one multichannel FxLMS). Returns the JSON-ready dict (and the
     ``ClosedLoopResult`` too if ``keep_result``). Keys: concept, variant, mesh_hz, fs_hz, harmonics,
@@ -85,8 +86,10 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``voltage_limit_v`` [V] (stack concepts): the dynamic stack voltage clamped to +-voltage_limit_v
     every sample (a 0..2 limit range about a bias of limit; 500 V is the stack's 0-1000 V range).
     ``mesh_hz_end`` [Hz]: linear run-up from ``mesh_hz``; metrics at the end of the ramp.
-    ``mu_fraction``: the default mu as this fraction of the computed bound (default 0.3)."""
-    from avc.engine.loop import run_closed_loop
+    ``mu_fraction``: the default mu as this fraction of the computed bound (default 0.3).
+    ``loop_radius`` (a combination): report ``radius_at_default``, the loop's spectral radius at the
+    default mu (one dense eigenvalue problem, as costly as the bound; null when False or with mu given)."""
+    from avc.engine.loop import start_closed_loop
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 
@@ -124,11 +127,13 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
         pair = (-float(voltage_limit_v), float(voltage_limit_v))
         vw = [pair if c in STACK else None for c in concepts] if J > 1 else pair
     dp, exc = rl.discrete, rl.exc
-    r = run_closed_loop(rl.plant, rl.drive, cfg, displacement_outputs=rl.displacement_outputs,
-                        delay_samples=scn.time.delay_samples, snr_ref_db=snr_ref_db, snr_err_db=snr_err_db,
-                        seed=seed, f_sat_n=force_limit_n, v_window_v=vw, k_p_n_per_m=scn.piezo.stiffness_n_per_m,
-                        d33_m_per_v=scn.piezo.d33_m_per_v, check_stability=check_stability, track_model=track_model,
-                        leaks=None if leaks.size == 1 else leaks, kernel=kernel)
+    pend = start_closed_loop(rl.plant, rl.drive, cfg, displacement_outputs=rl.displacement_outputs,
+                             delay_samples=scn.time.delay_samples, snr_ref_db=snr_ref_db, snr_err_db=snr_err_db,
+                             seed=seed, f_sat_n=force_limit_n, v_window_v=vw,
+                             k_p_n_per_m=scn.piezo.stiffness_n_per_m, d33_m_per_v=scn.piezo.d33_m_per_v,
+                             check_stability=check_stability, track_model=track_model,
+                             leaks=None if leaks.size == 1 else leaks, kernel=kernel)
+    r = pend.result()
     mesh_hz = r.mesh_hz
     scales = [1.0 / scn.rotor.gear_base_radius_m if c in TORQUE else 1.0 for c in concepts]
     scale = scales[0]
@@ -189,7 +194,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                                power_va=[sum(a["power_va"][h] for a in acts if a["power_va"] is not None)
                                          for h in range(nh)] if not r.diverged else None),
                    model_eigs=[[{"re": z.real, "im": z.imag} for z in e] for e in r.model_eigs],
-                   radius_at_default=r.radius_at_default)
+                   radius_at_default=pend.bound.radius_at_default if loop_radius and pend.bound is not None
+                   else None)
     if len(rl.sensors) > 1:
         out["sensors"] = [dict(sensor=s, **lv) for s, lv in zip(rl.sensors, r.sensors)]
     out = to_jsonable(out)
