@@ -139,6 +139,20 @@ def test_signal_stops_then_resume_completes(signum, to_group, status, slow_spec,
     assert [x["snr_err_db"] for x in doc["rows"]] == [40.0, "inf"] * 4
 
 
+def test_the_resource_tracker_does_not_write_to_our_stderr():
+    """A sweep's pool starts multiprocessing's resource tracker with /dev/null for stderr: a process that
+    ends at once, with the pool's semaphores not yet unregistered (as a sweep stopped by a signal can:
+    the "leaked semaphore" warnings of CPython gh-114062 after the one line it prints, seen once in a
+    default run of this suite), leaves its stderr with nothing but its own. The semaphores are leaked
+    on purpose here (os._exit); the tracker still removes them. (Without the fix: 4 lines of warnings.)"""
+    code = ("import os, sys; from avc.sweep import local_pool; from multiprocessing import resource_tracker as rt\n"
+            "pool = local_pool(1)   # (no worker started: the pool's queues hold the named semaphores)\n"
+            "print(os.readlink(f'/proc/{rt._resource_tracker._pid}/fd/2'))\n"
+            "sys.stderr.write('the one line\\n'); sys.stderr.flush(); sys.stdout.flush(); os._exit(0)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == os.devnull and r.stderr == "the one line\n", r.stderr
+
+
 def test_kill_9_of_the_parent_leaves_no_worker(slow_spec, tmp_path):
     out = tmp_path / "o"
     proc = _start(slow_spec, out)

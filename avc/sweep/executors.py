@@ -90,8 +90,36 @@ def local_pool(workers: int):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    quiet_resource_tracker()
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init, initargs=(os.getpid(),))
+
+
+def quiet_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker (if it does not run yet) without this process's stderr.
+
+    The tracker is a process of its own that outlives its parent by a moment and, on CPython 3.11, can
+    find a pool's semaphore that the parent has unlinked but not yet unregistered when the parent stops
+    at once (a sweep stopped by a signal: its workers terminated): it then warns of "1 leaked semaphore"
+    and of the missing file on the stderr it was given (CPython gh-114062), after the one line a stopped
+    sweep prints. Its stderr is /dev/null (it still unlinks what is left): fd 2 points there for the
+    moment the tracker is started (a child keeps fds 0-2 whatever it is passed)."""
+    from multiprocessing import resource_tracker
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (AttributeError, OSError, ValueError):           # no stderr to keep: nothing to hide it from
+        resource_tracker.ensure_running()
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        resource_tracker.ensure_running()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 
 _PR_SET_PDEATHSIG = 1
