@@ -132,7 +132,7 @@ def test_absorber_thread_changes_nothing():
 
 
 def test_pipelined_report_is_the_report_of_the_finished_comparison(tmp_path):
-    """compare_report (what avc compare runs) draws the convergence and spectra figures in a forked
+    """compare_report (what avc compare runs) draws the convergence, spectra and force figures in a forked
     process from the partial Comparison handed over after the single concepts, while the pairs and the
     absorber go on: every file, byte for byte, is what write_report makes from the finished Comparison,
     and on_singles saw exactly the single concepts' rows and results."""

@@ -118,8 +118,8 @@ def _write_files(cmp, scn, tmp, command, drawn=None) -> list:
 def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
     """:func:`avc.studies.compare.run_compare` and its report folder in one go, what ``avc compare``
     does: (Comparison, file names, the command that repeats it). The folder is staged before the study
-    starts; once the single concepts have run, a forked process draws the convergence and spectra
-    figures (EARLY) into it while the pairs and the absorber go on
+    starts; once the single concepts have run, a forked process draws the convergence, spectra and
+    force figures (EARLY) into it while the pairs and the absorber go on
     (:func:`avc.report.compare_plots.start_plots`, where a process can be forked); the files are those
     :func:`write_report` writes from the finished Comparison (tests/test_compare.py). A failed run
     leaves the old folder, or none."""

@@ -14,11 +14,14 @@ from avc.report.spectrum import welch_psd
 
 FIGURES = ("convergence.png", "force_vs_frequency.png", "piezo_vs_frequency.png", "residual_spectra.png",
            "absorber_vs_active.png")
-# drawn by a forked second process when compare_plots has two workers (about half the drawing time)
+# drawn by a forked second process when compare_plots has two workers (about half the drawing time: 1.4 s
+# against 1.5 s for the other three on the default report)
 SECOND_WORKER = ("convergence.png", "residual_spectra.png")
 # what avc compare has a forked process draw while the pairs run (everything but the absorber's figure could be
-# drawn from the single concepts' runs; these two, about 1.2 s, balance the pairs and the three left here)
-EARLY = SECOND_WORKER
+# drawn from the single concepts' runs): these three (0.9 + 0.5 + 0.3 s on this project's machine) against the
+# pairs (0.8 s) and the two left to this process (0.8 + 0.3 s); with the force figure here the pairs and
+# the three would take 2.3 s against 1.4 s there
+EARLY = ("convergence.png", "residual_spectra.png", "force_vs_frequency.png")
 
 
 def _save(cmp, out_dir, piezo, only) -> list:
