@@ -22,3 +22,18 @@ def test_bench_json_shape_and_answers(cli):
 def test_bench_unknown_name_exit_2(cli):
     r = cli("bench", "--only", "bench_warp")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "bench_warp" in r.stderr
+
+
+def test_bench_stability_times_both_bounds_and_checks_them(cli):
+    """bench_stability's rows compare two computations that both ran: the structured mu_max lies strictly
+    above the former dense bisection's (which stops below the bound) and within its 0.1 %, for the single
+    concepts and the pair. (Before: the plant's memo answered every call after the first, the 'former'
+    one included, so it printed 0 ms against 0 ms and compared the new bound with itself.)"""
+    r = cli("bench", "--only", "bench_stability", "--quick", "--json")
+    assert r.returncode == 0, r.stderr
+    (row,) = json.loads(r.stdout)["results"]
+    cases = row["cases"]
+    assert row["ok"] is True and {c["concept"] for c in cases} == {"c3", "c4", "c3+c4"}
+    for c in cases:
+        assert c["new_ms"] > 0 and c["old_ms"] > 0
+        assert 0 < c["mu_max"] / c["mu_max_old"] - 1 <= 1e-3
