@@ -1,8 +1,9 @@
 """Benchmark: ``avc.engine.bounds.compute_stability_bound`` (method exact; ``stability_bound`` without its
-per-plant memo, which would answer every call after the first from memory) for the ``avc compare`` cases on the rotor
-(every concept and the two pairs it runs at once, at 150/300/500/800 Hz, 1 harmonic, the scenario's delay,
-exact model): the unit-circle crossing bound (its multichannel form for the pairs, with its one dense check
-and the radius at the default mu) with the closed-form phasor rule, against the former dense-eigenvalue
+per-plant memo, which would answer every call after the first from memory) for the ``avc compare`` cases on
+the rotor (every concept and the two pairs it runs at once, at 150/300/500/800 Hz, 1 harmonic, the scenario's
+delay, exact model): the unit-circle crossing bound (its multichannel form for the pairs, with its one dense
+check; the radius at the default mu, solved only when read, is not) with the closed-form phasor rule, against
+the former dense-eigenvalue
 bisection (tests/naive.py; avc.engine.bounds._dense_mu_max for the pairs) with the root-based phasor
 bisection in the same run. The answers are checked: the new mu_max lies above the former bisection's and
 within its 0.1 % (it converges from below, so an equal answer means the two did not both run), the phasor
