@@ -144,7 +144,8 @@ def test_the_resource_tracker_does_not_write_to_our_stderr():
     ends at once, with the pool's semaphores not yet unregistered (as a sweep stopped by a signal can:
     the "leaked semaphore" warnings of CPython gh-114062 after the one line it prints, seen once in a
     default run of this suite), leaves its stderr with nothing but its own. The semaphores are leaked
-    on purpose here (os._exit); the tracker still removes them. (Without the fix: 4 lines of warnings.)"""
+    on purpose here (os._exit); the tracker still removes them. (Without the fix: 2 lines warning of 5
+    leaked semaphores, and the tracker's fd 2 the pipe.)"""
     code = ("import os, sys; from avc.sweep import local_pool; from multiprocessing import resource_tracker as rt\n"
             "pool = local_pool(1)   # (no worker started: the pool's queues hold the named semaphores)\n"
             "print(os.readlink(f'/proc/{rt._resource_tracker._pid}/fd/2'))\n"
