@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 
 
 def bench_main(run, describe, doc: str, argv=None, quick_help: str = "shorter runs (a smoke test)") -> int:
@@ -13,9 +15,13 @@ def bench_main(run, describe, doc: str, argv=None, quick_help: str = "shorter ru
     ap.add_argument("--quick", action="store_true", help=quick_help)
     a = ap.parse_args(argv)
     rows = run(quick=a.quick)
-    if a.json:
-        print(json.dumps(rows, indent=2))
-    else:
-        for r in rows:
-            print(describe(r))
+    try:
+        if a.json:
+            print(json.dumps(rows, indent=2))
+        else:
+            for r in rows:
+                print(describe(r))
+        sys.stdout.flush()
+    except BrokenPipeError:          # the reader went away (``... | head``): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0 if all(r["ok"] for r in rows) else 1

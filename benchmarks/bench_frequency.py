@@ -38,15 +38,19 @@ def run(quick: bool = False) -> list:
     w = 2 * np.pi * f
     systems = {c: state_space(modal_plant(scn.rotor, c)) for c in CONCEPTS}
 
+    # (--quick: on every 10th point, its rate scaled to the 901; each point costs the same solve)
+    sub_c = np.arange(0, n, 10) if quick else np.arange(n)
+
     def ctrl_sweep():
         out = {}
         for c, s in systems.items():
-            H = np.asarray(control.frequency_response(s, w).complex)
+            H = np.asarray(control.frequency_response(s, w[sub_c]).complex)
             out[c] = -H[0, 0] * study.te_m / H[0, 1]
         return out
 
     t_ctrl, F_ctrl = _best(ctrl_sweep, 1 if quick else 3)
-    err_ctrl = max(np.max(np.abs(F_ctrl[c] - study.force[c]) / np.abs(study.force[c])) for c in CONCEPTS)
+    t_ctrl *= n / len(sub_c)
+    err_ctrl = max(np.max(np.abs(F_ctrl[c] - study.force[c][sub_c]) / np.abs(study.force[c][sub_c])) for c in CONCEPTS)
 
     # baseline 2: direct damped solve at every frequency (one concept plant, 75 DOF), on a subset
     pl = RotorFRF.build(scn.rotor)

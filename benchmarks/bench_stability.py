@@ -11,6 +11,8 @@ values agree.
 
     python benchmarks/bench_stability.py [--json] [--quick]
 
+(--quick: concepts 3 and 4 and the pair c3+c4, at 150 and 300 Hz.)
+
 Target: <= 20 ms per call on the 75-mode rotor.
 """
 from __future__ import annotations
@@ -82,7 +84,7 @@ def run(quick: bool = False) -> list:
         rl = rotor_loop(scn, c, 300.0, 0.01)
         dp = rl.discrete
         lp = _arrays = loop_arrays(rl.plant, rl.displacement_outputs)
-        for f in MESH_HZ:
+        for f in MESH_HZ[:2] if quick else MESH_HZ:      # (--quick: 150 and 300 Hz)
             def new():
                 return compute_stability_bound(rl.plant, lp, cfg, f, dc)
 
@@ -103,7 +105,7 @@ def run(quick: bool = False) -> list:
     ok = bool(np.all((rel > 0) & (rel <= 1.001 * (1 + 1e-9) - 1)) and np.all(rel_ph < 1e-4))
     calls_s, calls_s_old = 1e3 / new_ms.mean(), 1e3 / old_ms.mean()
     return [dict(
-        name=f"stability_bound exact, {len(cases)} compare cases ({len(concepts)} concepts and pairs x {len(MESH_HZ)} "
+        name=f"stability_bound exact, {len(cases)} compare cases ({len(concepts)} concepts and pairs x {len(cases) // len(concepts)} "
              "mesh Hz), "
              f"{cases[0]['n_modes']}-mode rotor",
         samples_per_s=calls_s, baseline="dense-eigvals bisection + np.roots phasor bisection (calls/s)",

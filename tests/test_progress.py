@@ -73,22 +73,40 @@ def _commands(tmp_path):
     return {
         "compare": ["compare", "--mesh-hz", "300", "--duration-s", "0.2", "--out", str(tmp_path / "cmp")],
         "noise": ["noise", "--concept", "c4", "--snrs-db", "20", "--seeds", "1", "--duration-s", "0.2"],
-        "bench": ["bench", "--quick", "--only", "bench_stability"],
+        "bench": ["bench", "--quick", "--only", "bench_absorber"],
         "absorber simulate": ["absorber", "simulate", "--case", "fig5", "--t-end", "0.05"],
         "absorber rotor": ["absorber", "rotor", "--mesh-hz", "300"],
         "sweep": ["sweep", str(spec), "--workers", "1", "--out", str(tmp_path / "sw")],
     }
 
 
+# every command of _commands, one after the other in one process (its stderr the pipe), each framed by markers
+_DRIVER = """import json, sys
+from avc.cli import main
+for name, args in json.loads(sys.argv[1]).items():
+    sys.stderr.write(f"\\n<<start {name}>>\\n"); sys.stderr.flush()
+    rc = main(args)
+    sys.stderr.write(f"\\n<<end {name} {rc}>>\\n"); sys.stderr.flush()
+"""
+
+
 def test_no_bar_when_stderr_is_a_pipe(tmp_path):
-    """Every long command in its own process with stderr a real pipe: no bar. (--quiet is checked where it
-    has something to silence, on a terminal: test_bar_on_a_terminal_and_quiet_silences_it.)"""
-    for name, args in _commands(tmp_path).items():
-        p = subprocess.run([sys.executable, "-m", "avc", *args], capture_output=True, text=True,
-                           timeout=600, env=_env())
-        assert p.returncode in (0, 1), (name, p.stderr[-2000:])
-        bad = [m for m in BAR_MARKS if m in p.stderr]
-        assert not bad, (name, bad, p.stderr[-500:])
+    """Every long command with stderr a real pipe: no bar. They run in one process, one after the other
+    (avc.cli.main, as ``avc`` runs it; a process each would add an interpreter start and avc's imports,
+    about 1 s, six times). (--quiet is checked where it has something to silence, on a terminal:
+    test_bar_on_a_terminal_and_quiet_silences_it.)"""
+    import json
+
+    cmds = _commands(tmp_path)
+    p = subprocess.run([sys.executable, "-c", _DRIVER, json.dumps(cmds)], capture_output=True, text=True,
+                       timeout=600, env=_env())
+    assert p.returncode == 0, p.stderr[-2000:]
+    for name in cmds:
+        start, end = p.stderr.index(f"<<start {name}>>"), p.stderr.index(f"<<end {name} ")
+        rc = int(p.stderr[end:].split(">>")[0].split()[-1])
+        assert rc in (0, 1), (name, p.stderr[start:end][-2000:])
+        bad = [m for m in BAR_MARKS if m in p.stderr[start:end]]
+        assert not bad, (name, bad, p.stderr[start:end][-500:])
 
 
 def _run_on_pty(args):

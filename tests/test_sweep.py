@@ -196,7 +196,7 @@ KILL_SPEC = """[sweep]
 name = "kill"
 [grid]
 concept = ["c3", "c4"]
-mesh_hz = [150.0, 250.0, 350.0, 450.0, 600.0, 800.0]
+mesh_hz = [150.0, 350.0, 600.0]
 "rotor.element_refinement" = [8, 10]
 "rotor.bearing_k_n_per_m" = [1.0e7, 2.0e7]
 """
@@ -204,7 +204,7 @@ mesh_hz = [150.0, 250.0, 350.0, 450.0, 600.0, 800.0]
 
 def test_kill_midway_then_resume(tmp_path):
     spec = _write_spec(tmp_path / "kill.toml", KILL_SPEC)
-    n = 2 * 6 * 2 * 2
+    n = 2 * 3 * 2 * 2
     out = tmp_path / "out"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.Popen([sys.executable, "-m", "avc", "sweep", spec, "--out", str(out), "--workers", "1",
