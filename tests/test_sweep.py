@@ -235,7 +235,8 @@ def test_kill_midway_then_resume(tmp_path):
     after = _journal_lines(journal)
     assert len(after) == n and len({rec["id"] for rec in after}) == n  # every case exactly once
     assert after[:len(before)] == before                            # nothing lost or rewritten
-    ref = run_sweep(spec, tmp_path / "ref", workers=2, progress=False)  # uninterrupted
+    with ThreadPoolExecutor(1) as pool:                             # uninterrupted (in this process: no spawn)
+        ref = run_sweep(spec, tmp_path / "ref", executor=pool, progress=False)
     assert doc["rows"] == ref.rows
     # a second resume has nothing left to run and changes nothing
     r2 = run_cli("sweep", spec, "--out", str(out), "--resume", "--json")
