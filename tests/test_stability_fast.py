@@ -212,8 +212,9 @@ def test_bad_input():
 @pytest.mark.parametrize("D", [0, 1, 2, 3, 5, 10, 50])
 def test_phasor_a_max_closed_form(D):
     """Closed form == the former root-radius bisection to 1e-6 relative (the bisection's own error:
-    np.roots near the circle); the largest root radius straddles 1 at a_max (1 -+ 1e-6)."""
-    for phi in np.linspace(-1.55, 1.55, 23):
+    np.roots near the circle); the largest root radius straddles 1 at a_max (1 -+ 1e-6). (D = 50 on 9 phases,
+    not 23: its bisection on degree-51 polynomials took 3 s of the default run.)"""
+    for phi in np.linspace(-1.55, 1.55, 23 if D < 50 else 9):
         a = phasor_a_max(D, phi)
         assert a == pytest.approx(phasor_a_max_bisect(D, phi), rel=1e-6)
         assert phasor_root_radius(D, a * (1 - 1e-6), phi) < 1.0 < phasor_root_radius(D, a * (1 + 1e-6), phi)
