@@ -1,13 +1,14 @@
 """Benchmark: ``avc.engine.bounds.compute_stability_bound`` (method exact; ``stability_bound`` without its
 per-plant memo, which would answer every call after the first from memory) for the ``avc compare`` cases on
 the rotor (every concept and the two pairs it runs at once, at 150/300/500/800 Hz, 1 harmonic, the scenario's
-delay, exact model): the unit-circle crossing bound (its multichannel form for the pairs, with its one dense
-check; the radius at the default mu, solved only when read, is not) with the closed-form phasor rule, against
-the former dense-eigenvalue
+delay, exact model): the unit-circle crossing bound (its multichannel form for the pairs, as avc runs it: no
+dense eigenvalue problem; the radius at the default mu, solved only when read, is not timed) with the
+closed-form phasor rule, against the former dense-eigenvalue
 bisection (tests/naive.py; avc.engine.bounds._dense_mu_max for the pairs) with the root-based phasor
 bisection in the same run. The answers are checked: the new mu_max lies above the former bisection's and
 within its 0.1 % (it converges from below, so an equal answer means the two did not both run), the phasor
-values agree.
+values agree. For the pairs the time with the optional dense check (``verify=True``: one dense eigenvalue
+problem at (1 - 1e-6) mu_max) is printed beside it, and its answer must be the same.
 
     python benchmarks/bench_stability.py [--json] [--quick]
 
@@ -40,7 +41,7 @@ def _former_bound():
     def dense(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, om, sh):
         return exact_mu_max_dense(_arrays, om, sh, delay, mu_guess=1.0 / np.max(np.abs(sh)) ** 2)
 
-    def dense_multi(arrays, om, shat, delay, mu_guess):
+    def dense_multi(arrays, om, shat, delay, mu_guess, verify=False):
         return BD._dense_mu_max(arrays, om, shat, delay, mu_guess)
 
     saved = BD.narrowband_mu_max, BD.phasor_a_max, BD.multichannel_mu_max
@@ -89,10 +90,15 @@ def run(quick: bool = False) -> list:
                 return compute_stability_bound(rl.plant, lp, cfg, f, dc)
 
             t_new, b_new = _best_ms(new, 3, 3 if quick else 5)
+            t_ver = b_ver = None
+            if "+" in c:
+                t_ver, b_ver = _best_ms(lambda: compute_stability_bound(rl.plant, lp, cfg, f, dc, verify=True), 3,
+                                        3 if quick else 5)
             with _former_bound():
                 t_old, b_old = _best_ms(new, 1, 1)
             cases.append(dict(concept=c, mesh_hz=f, n_modes=dp.n_modes, new_ms=t_new, old_ms=t_old,
-                              mu_max=b_new.mu_max, mu_max_old=b_old.mu_max,
+                              mu_max=b_new.mu_max, mu_max_old=b_old.mu_max, verify_ms=t_ver,
+                              verify_same=None if b_ver is None else bool(b_ver.mu_max == b_new.mu_max),
                               rel_vs_old=b_new.mu_max / b_old.mu_max - 1.0,
                               mu_max_phasor=b_new.mu_max_phasor, mu_max_phasor_old=b_old.mu_max_phasor,
                               d_eff=int(b_new.effective_delay_samples[0])))
@@ -102,7 +108,8 @@ def run(quick: bool = False) -> list:
     rel_ph = np.array([abs(x["mu_max_phasor"] / x["mu_max_phasor_old"] - 1) for x in cases])
     # the former bisection stops <= 0.1 % below the bound; the root-based phasor bisection is good to
     # ~1e-5 at D_eff ~ 200 (np.roots near the circle)
-    ok = bool(np.all((rel > 0) & (rel <= 1.001 * (1 + 1e-9) - 1)) and np.all(rel_ph < 1e-4))
+    ok = bool(np.all((rel > 0) & (rel <= 1.001 * (1 + 1e-9) - 1)) and np.all(rel_ph < 1e-4)
+              and all(x["verify_same"] is not False for x in cases))
     calls_s, calls_s_old = 1e3 / new_ms.mean(), 1e3 / old_ms.mean()
     return [dict(
         name=f"stability_bound exact, {len(cases)} compare cases ({len(concepts)} concepts and pairs x {len(cases) // len(concepts)} "
@@ -125,7 +132,9 @@ def _describe(r) -> str:
              f"meets target={r['meets_target']}"]
     for c in r["cases"]:
         lines.append(f"      {c['concept']:<9} {c['mesh_hz']:5.0f} Hz  new {c['new_ms']:6.2f} ms  old {c['old_ms']:7.0f} ms  "
-                     f"mu_max {c['mu_max']:.6g} (old {c['mu_max_old']:.6g})  D_eff {c['d_eff']}")
+                     f"mu_max {c['mu_max']:.6g} (old {c['mu_max_old']:.6g})  D_eff {c['d_eff']}"
+                     + ("" if c.get("verify_ms") is None else
+                        f"  with verify {c['verify_ms']:.2f} ms (same mu_max: {c['verify_same']})"))
     return "\n".join(lines)
 
 

@@ -85,8 +85,10 @@ def _check(lp, om, sh, delay):
     ref = BD._dense_mu_max(lp, om, sh, delay, mu_guess=b.mu_max / 3.0, rel=1e-10)
     assert b.mu_max == pytest.approx(ref, rel=REL)
     assert _rho(lp, om, sh, b.mu_max * (1 - REL), delay) < 1.0 < _rho(lp, om, sh, b.mu_max * (1 + REL), delay)
-    # the avc wiring returns this very number (its one dense check at (1 - 1e-6) mu_max passed: no fallback)
+    # the avc wiring returns this very number, as it stands and with its one dense check at (1 - 1e-6)
+    # mu_max (verify=True: the check passed, no fallback)
     assert BD.multichannel_mu_max(lp, om, sh, delay, mu_guess=1.0) == b.mu_max
+    assert BD.multichannel_mu_max(lp, om, sh, delay, mu_guess=1.0, verify=True) == b.mu_max
     return b, ref
 
 
@@ -271,14 +273,24 @@ def test_radius_at_default_is_solved_only_when_read(monkeypatch):
 
 def test_a_bound_that_fails_its_check_falls_back_to_the_bisection(rotor, monkeypatch):
     """If the structured bound were 2x too large (a missed crossing), the dense check at (1 - 1e-6)
-    mu_max fails and multichannel_mu_max returns the dense bisection instead (0.1 %, from below)."""
+    mu_max (verify=True) fails and multichannel_mu_max returns the dense bisection instead (0.1 %, from
+    below); without verify (the default) it solves no dense eigenvalue problem and returns the
+    structured value as it stands. compute_stability_bound passes verify on."""
     p, lp = rotor["c3+c4"]
     om, s = _lines(p, 300.0)
     true = ST.multichannel_bound(lp.a, lp.bu, lp.ce, lp.deu, 1, om, s).mu_max
     wrong = ST.NarrowbandBound(2.0 * true, 0.0, "crossing", (1.0,), 0)
     monkeypatch.setattr(BD, "multichannel_bound", lambda *a, **k: wrong)
-    mu = BD.multichannel_mu_max(lp, om, s, 1, mu_guess=true)
+    mu = BD.multichannel_mu_max(lp, om, s, 1, mu_guess=true, verify=True)
     assert true / 1.001 <= mu <= true
+    dense = []
+    radius = BD._radius
+    monkeypatch.setattr(BD, "_radius", lambda A: dense.append(A.shape) or radius(A))
+    assert BD.multichannel_mu_max(lp, om, s, 1, mu_guess=true) == 2.0 * true and dense == []
+    cfg = FxLMSConfig(form="narrowband", harmonics=(1.0,), model=SecondaryPathModel(kind="exact"))
+    assert BD.compute_stability_bound(p, lp, cfg, 300.0, 1).mu_max == 2.0 * true and dense == []
+    assert true / 1.001 <= BD.compute_stability_bound(p, lp, cfg, 300.0, 1, verify=True).mu_max <= true
+    assert dense and all(d == dense[0] for d in dense)
 
 
 def test_real_eig_indicator_sign_and_closed_form_eigenvalues():

@@ -1,6 +1,6 @@
 """Step-size bounds of the loop: the exact narrowband bound (the unit-circle crossing of
 :mod:`controllers.stability`, for one actuator and one sensor and for several; the dense poles of the
-multichannel notch loop are its check and its reference), the phasor rule beside it, the FIR form's
+multichannel notch loop are its reference in the tests and, on request, its check), the phasor rule beside it, the FIR form's
 conservative bound, and the classical model-error condition (every eigenvalue of Shat^H S with a
 positive real part) of a multichannel loop.
 """
@@ -18,7 +18,7 @@ from avc.threads import blas_threads
 from controllers.fxlms import phasor_a_max
 from controllers.stability import StabilityInputError, multichannel_bound, narrowband_mu_max
 
-#: the structured multichannel mu_max is accepted if the dense loop is stable at (1 - VERIFY_REL) mu_max
+#: with verify, the structured multichannel mu_max is accepted if the dense loop is stable at (1 - VERIFY_REL) mu_max
 VERIFY_REL = 1e-6
 
 
@@ -29,7 +29,7 @@ class StabilityBound:
     ``mu_max`` is the bound used (``method``); ``mu_max_phasor`` the phasor-rule value beside it;
     ``model_eigs`` per harmonic the eigenvalues of Shat^H S (multichannel: all must have Re > 0);
     ``radius_at_default`` (multichannel) the spectral radius of the loop at mu_fraction times the narrowband
-    mu_max, exact: one dense eigenvalue problem (~10 ms on the 75-mode rotor, as much as the bound itself),
+    mu_max, exact: one dense eigenvalue problem (8-14 ms on the 75-mode rotor, about twice the bound itself),
     solved at its first reading and kept; ``radius_of`` the function that solves it (None: one actuator
     and one sensor)."""
 
@@ -164,14 +164,19 @@ def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -
     return lo
 
 
-def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float) -> float:
+def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float, verify: bool = False) -> float:
     """mu_max of the J x K narrowband loop, exact: the unit-circle crossing of
-    :func:`controllers.stability.multichannel_bound` (75-mode rotor: ~4 ms, 2 sensors ~8 ms), checked by ONE dense
-    eigenvalue problem: the loop of :func:`multichannel_loop_matrix` must be stable at (1 - VERIFY_REL)
-    mu_max (a crossing the grid missed would show here). A bound that fails the check, or "no
-    crossing" (only a guard: see the module docstring of :mod:`controllers.stability`), falls back to
-    the dense bisection :func:`_dense_mu_max` (to 0.1 %, ~100 ms); 0 ("plant unstable", or a notch
-    branch that moves outward) is exact as it stands. ``om`` (H,) [rad/sample], ``shat`` (K, J, H)."""
+    :func:`controllers.stability.multichannel_bound` (75-mode rotor: 4-8 ms, 2 sensors ~8 ms). As for one
+    actuator and one sensor, no dense eigenvalue problem is solved by default: the structured bound
+    agrees with the dense reference (the spectral-radius bisection, to 1e-10) within 6.4e-10 on every
+    case of tests/test_multichannel_bound.py (rotor pairs, two sensors, harmonics, delays 1-3, model
+    phase and gain errors, a plant with feedthrough). ``verify``: check it by ONE dense eigenvalue
+    problem too (the loop of :func:`multichannel_loop_matrix` must be stable at (1 - VERIFY_REL) mu_max:
+    a crossing the grid missed would show here; 8-14 ms on the 75-mode rotor, twice the bound itself)
+    and fall back to the dense bisection :func:`_dense_mu_max` (to 0.1 %, ~100 ms) where it fails. "No
+    crossing" (only a guard: see the module docstring of :mod:`controllers.stability`) always falls
+    back to it; 0 ("plant unstable", or a notch branch that moves outward) is exact as it stands.
+    ``om`` (H,) [rad/sample], ``shat`` (K, J, H)."""
     try:
         b = multichannel_bound(arrays.a, arrays.bu, arrays.ce, arrays.deu, int(delay), om, shat)
     except StabilityInputError as exc:
@@ -179,21 +184,23 @@ def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float) -> float:
     if b.mu_max == 0.0:
         return 0.0
     if math.isfinite(b.mu_max):
+        if not verify:
+            return b.mu_max
         below = multichannel_loop_matrix(arrays, om, shat, b.mu_max * (1.0 - VERIFY_REL), delay)
         if _radius(below) < 1.0 - 1e-12:          # the criterion of _dense_mu_max
             return b.mu_max
-    return _dense_mu_max(arrays, om, shat, delay, mu_guess=mu_guess)     # the structured bound failed its check
+    return _dense_mu_max(arrays, om, shat, delay, mu_guess=mu_guess)     # no crossing, or the check failed
 
 
 def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,
-                    method: str = "exact", ref_noise_power: float = 0.0) -> StabilityBound:
+                    method: str = "exact", ref_noise_power: float = 0.0, verify: bool = False) -> StabilityBound:
     """:func:`compute_stability_bound`, kept per plant (:meth:`plant.loop.Plant.memo`, keyed by the lines,
     the model gains and the settings): a second run on the same plant and lines (another seed,
     disturbance record or step size) does not solve for the same bound again. ``arrays`` must be the
     plant's own (:func:`avc.engine.arrays.loop_arrays`); a refused loop is not kept."""
     m = config.model
     sh = None if shat_gains is None else np.ascontiguousarray(shat_gains, dtype=complex)
-    key = ("stability_bound", float(f_hz), int(delay_samples), method, float(ref_noise_power), config.form,
+    key = ("stability_bound", float(f_hz), int(delay_samples), method, float(ref_noise_power), bool(verify), config.form,
            tuple(float(x) for x in config.harmonics), int(config.taps), bool(config.normalized), float(config.eps),
            float(config.mu_fraction),
            (complex(m.perturbation), int(m.extra_delay)) if sh is None else (sh.shape, sh.tobytes()))
@@ -201,12 +208,13 @@ def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, 
     def make():
         with blas_threads():     # the multichannel bound's dense eigenvalues: never dependent on the thread count
             return compute_stability_bound(plant, arrays, config, f_hz, delay_samples, shat_gains, method,
-                                           ref_noise_power)
+                                           ref_noise_power, verify)
     return plant.memo(key, make)
 
 
 def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,
-                            method: str = "exact", ref_noise_power: float = 0.0) -> StabilityBound:
+                            method: str = "exact", ref_noise_power: float = 0.0,
+                            verify: bool = False) -> StabilityBound:
     """Step-size bound from the secondary paths at the controlled harmonics of base frequency ``f_hz``.
 
     * ``method="phasor"`` (fxlms.md result 3): a = mu |S||Shat| A^2 < a_max(D, phi), a_max closed form,
@@ -216,8 +224,8 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
     * ``method="exact"`` (default): the two-weight form with a tonal reference is exactly an LTI notch
       filter, so the loop's poles give mu_max: for one actuator and one sensor by the unit-circle
       crossing condition (:func:`controllers.stability.narrowband_mu_max`, exact), for several by its
-      multichannel form (:func:`multichannel_mu_max`, exact, checked against the dense poles of
-      :func:`multichannel_loop_matrix`).
+      multichannel form (:func:`multichannel_mu_max`, exact; with ``verify`` also checked against the
+      dense poles of :func:`multichannel_loop_matrix`, 8-14 ms more on the 75-mode rotor).
     * FIR form (a stated conservative bound): L taps act like the two-weight form with mu_nb = mu L/2;
       we take half: mu_max_fir = 0.5 (2/L) mu_max_nb, and at most 2/trR_hat,
       trR_hat = L (sum |Shat|^2/2 + m1 power sum |Shat|^2).
@@ -269,7 +277,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
             except StabilityInputError as exc:
                 raise InputError(str(exc)) from exc
         else:
-            mu_nb = multichannel_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor)
+            mu_nb = multichannel_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor, verify=verify)
             radius = partial(_radius_at, arrays, om, sh, config.mu_fraction * mu_nb, delay_samples)
         if mu_nb <= 0:
             raise StabilityError("no mu > 0 keeps the loop stable (the model's phase error, or the path's "

@@ -88,8 +88,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``mesh_hz_end`` [Hz]: linear run-up from ``mesh_hz``; metrics at the end of the ramp.
     ``mu_fraction``: the default mu as this fraction of the computed bound (default 0.3).
     ``loop_radius`` (a combination): report ``radius_at_default``, the loop's spectral radius at the
-    default mu (mu_fraction of the bound, whatever ``mu`` the run takes): one dense eigenvalue problem, as
-    costly as the bound itself; null when False or when no bound could be computed."""
+    default mu (mu_fraction of the bound, whatever ``mu`` the run takes): one dense eigenvalue problem, about
+    twice as costly as the bound itself; null when False or when no bound could be computed."""
     from avc.engine.loop import start_closed_loop
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
