@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import threading
 import time
 
 from avc.cli.common import add_scenario_args
@@ -38,15 +37,6 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_compare)
 
 
-def _import_plotting() -> None:
-    try:
-        from avc.report.plots import _fig
-
-        _fig()
-    except Exception:     # (the report imports it again and reports any failure itself)
-        pass
-
-
 def cmd_compare(args) -> int:
     from avc.cli.common import parse_hz_list
     from avc.report.compare import compare_report, summary_json, table_lines
@@ -61,9 +51,6 @@ def cmd_compare(args) -> int:
     from avc.cli.progress import Progress
 
     t0 = time.perf_counter()
-    # matplotlib's import (0.5 s) on a second thread while the study runs: the study's kernels and
-    # LAPACK release the GIL; the report's own import then finds it done (Python's import lock)
-    threading.Thread(target=_import_plotting, name="avc-import-matplotlib", daemon=True).start()
     with Progress("avc compare", total=n_units, unit="run", quiet=args.quiet) as bar:
         def tick(label):
             bar(1, label=label)

@@ -115,6 +115,15 @@ def _write_files(cmp, scn, tmp, command, drawn=None) -> list:
     return sorted(p.name for p in tmp.iterdir())
 
 
+def _import_plotting() -> None:
+    try:
+        from avc.report.plots import _fig
+
+        _fig()
+    except Exception:     # (the report imports it again and reports any failure itself)
+        pass
+
+
 def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
     """:func:`avc.studies.compare.run_compare` and its report folder in one go, what ``avc compare``
     does: (Comparison, file names, the command that repeats it). The folder is staged before the study
@@ -123,8 +132,23 @@ def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
     (:func:`avc.report.compare_plots.start_plots`, where a process can be forked); the files are those
     :func:`write_report` writes from the finished Comparison (tests/test_compare.py). A failed run
     leaves the old folder, or none."""
+    import threading
+
     from avc.report.compare_plots import EARLY, start_plots
     from avc.studies.compare import run_compare
+
+    importing = []
+
+    def tick(label):
+        # matplotlib's import (0.5 s, holding the GIL) on a second thread from the end of the first FxLMS run on:
+        # the later runs' kernels and LAPACK calls release the GIL, and start_plots then finds it done (Python's
+        # import lock). Not earlier: during the first run numba loads its kernels (0.4 s, holding the GIL too),
+        # and the two would take turns (the first run took 1.0-1.1 s with it against 0.5 s without it)
+        if not importing and label.startswith("FxLMS"):
+            importing.append(threading.Thread(target=_import_plotting, name="avc-import-matplotlib", daemon=True))
+            importing[0].start()
+        if progress is not None:
+            progress(label)
 
     with atomic_dir(out_dir) as tmp:
         early = []
@@ -132,7 +156,7 @@ def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
         def on_singles(partial):
             early.append(start_plots(partial, tmp, scn.piezo, EARLY))
         try:
-            cmp = run_compare(scn, progress=progress, on_singles=on_singles, **compare_kw)
+            cmp = run_compare(scn, progress=tick, on_singles=on_singles, **compare_kw)
         except BaseException:
             for d in early:
                 if d is not None:
