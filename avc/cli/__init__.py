@@ -64,11 +64,18 @@ def run() -> None:
     Every command has closed its files and ended its workers when main returns; the interpreter's
     teardown would still free numba's compiled code one LLVM object at a time (0.4 s of a 6 s
     compare), so the process runs its atexit handlers, flushes its output and ends with os._exit;
-    if a thread or a child process still runs, it exits normally instead (waiting for them)."""
+    if a thread or a child process still runs, it exits normally instead (waiting for them).
+
+    Before main, the objects of the modules imported so far (numpy, scipy, numba: ~170 000 tracked by
+    the garbage collector) are frozen (gc.freeze) out of its reach: they live as long as the process
+    anyway, and each full collection walked them all (0.06 s each; 0.13 s of the collector's 0.3 s in
+    an avc compare went there)."""
     import atexit
+    import gc
     import os
     import threading
 
+    gc.freeze()
     rc = main()
     mp = sys.modules.get("multiprocessing")
     others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]

@@ -79,7 +79,10 @@ def start_plots(cmp, out_dir, piezo=None, names=SECOND_WORKER):
     #          child waiting on an import lock that no thread of its own holds (avc compare imports it early)
 
     def child():       # (only in the forked process: draw, save, and leave without running atexit hooks)
+        import gc
         import os
+
+        gc.freeze()    # what it inherited lives until it leaves: keep the collector's full passes off it
         try:
             _save(cmp, out_dir, piezo, names)
         except BaseException:
