@@ -66,10 +66,10 @@ def run() -> None:
     compare), so the process runs its atexit handlers, flushes its output and ends with os._exit;
     if a thread or a child process still runs, it exits normally instead (waiting for them).
 
-    Before main, the objects of the modules imported so far (numpy, scipy, numba: ~170 000 tracked by
-    the garbage collector) are frozen (gc.freeze) out of its reach: they live as long as the process
-    anyway, and each full collection walked them all (0.06 s each; 0.13 s of the collector's 0.3 s in
-    an avc compare went there)."""
+    Before main, the objects of the modules imported so far (numpy, scipy, numba, avc: ~64 000 tracked
+    by the garbage collector) are frozen (gc.freeze) out of its reach: they live as long as the process
+    anyway, and each full collection walked them all (in an avc compare, measured with gc callbacks:
+    3 full passes took 0.19 s, 2 take 0.06 s now; the collector's total went from 0.31 to 0.19 s)."""
     import atexit
     import gc
     import os
