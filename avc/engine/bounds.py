@@ -1,8 +1,8 @@
 """Step-size bounds of the loop: the exact narrowband bound (the unit-circle crossing of
 :mod:`controllers.stability`, for one actuator and one sensor and for several; the dense poles of the
-multichannel notch loop are its reference in the tests and, on request, its check), the phasor rule beside it, the FIR form's
-conservative bound, and the classical model-error condition (every eigenvalue of Shat^H S with a
-positive real part) of a multichannel loop.
+multichannel notch loop are its reference in the tests and, on request, its check), the phasor rule
+beside it, the FIR form's conservative bound, and the classical model-error condition (every eigenvalue
+of Shat^H S with a positive real part) of a multichannel loop.
 """
 from __future__ import annotations
 
@@ -200,9 +200,9 @@ def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, 
     plant's own (:func:`avc.engine.arrays.loop_arrays`); a refused loop is not kept."""
     m = config.model
     sh = None if shat_gains is None else np.ascontiguousarray(shat_gains, dtype=complex)
-    key = ("stability_bound", float(f_hz), int(delay_samples), method, float(ref_noise_power), bool(verify), config.form,
-           tuple(float(x) for x in config.harmonics), int(config.taps), bool(config.normalized), float(config.eps),
-           float(config.mu_fraction),
+    key = ("stability_bound", float(f_hz), int(delay_samples), method, float(ref_noise_power), bool(verify),
+           config.form, tuple(float(x) for x in config.harmonics), int(config.taps), bool(config.normalized),
+           float(config.eps), float(config.mu_fraction),
            (complex(m.perturbation), int(m.extra_delay)) if sh is None else (sh.shape, sh.tobytes()))
 
     def make():
