@@ -21,8 +21,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# LLVM may reassociate sums (the modal dot products then vectorise) and fuse multiply-adds: ~30 % off
+# the absorber's integration (1.35 -> 1.0 s for avc compare's five lines), the records moving by
+# ~1e-15 relative; no assumption about NaN or inf (a diverging run still shows as one)
+FASTMATH = {"reassoc", "contract"}
 
-@njit(cache=True, nogil=True)
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _te(t, amp, ph, wm, kind):
     if kind == 1:
         return amp[0]
@@ -32,7 +37,7 @@ def _te(t, amp, ph, wm, kind):
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def _accel(e, q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c, locked, dqd, out):
     """q'' into dqd without the absorber's torque, which it returns (T_a; 0 when locked) with x'' in
     out[2] and theta_g' in out[0], T_a in out[1]: the caller adds phi_g T_a to dqd in its next pass.
@@ -57,7 +62,7 @@ def _accel(e, q, qd, x, xd, w2, tzw, b_te, phi_g, g, m, r, k, c, locked, dqd, ou
     return ta
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
 def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm, kind,
                        m, r, k, c, locked, h, n_steps, save_every):
     """Integrate n_steps of size h; save every ``save_every`` steps (and the first sample).
@@ -68,8 +73,8 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
     Each stage is :func:`_accel` plus phi_g T_a, added in the pass that forms the next stage; q' of a
     stage is its velocity (not copied); the two half-step stages share one TE value; a saved sample
     reuses the first stage of its step. The records and the final state equal the plain-Python RK4
-    (plant.absorber_rotor.rk4_reference) to 1e-12 (tests/test_absorber_rotor.py), and this form gave
-    the same numbers, bit for bit, as the earlier one that called a whole derivative per stage.
+    (plant.absorber_rotor.rk4_reference) to 1e-12 (tests/test_absorber_rotor.py); the sums are in an
+    order of LLVM's choosing (FASTMATH), so they differ from it, and from the kernel before, by round-off.
     """
     n = q0.shape[0]
     g = 0.0
