@@ -131,6 +131,107 @@ def test_absorber_thread_changes_nothing():
     assert seen[True] == seen[False] and seen[True].count("absorber") == 4   # 300 Hz and the tuning point
 
 
+def test_second_thread_shares_the_single_runs_and_changes_nothing(monkeypatch):
+    """Once the absorber is done its thread takes single-concept runs from the end of their list: forced
+    here (the absorber returns at once, and this thread's first run waits until that thread has finished
+    one), the summary and the progress are, bit for bit, those of the runs done one after the other."""
+    import threading
+
+    import avc.studies.absorber_rotor as absorber_rotor
+    import avc.studies.fxlms as fxlms
+    from avc.scenario import load_scenario
+    from avc.studies.compare import run_compare
+    from plant.rotor import CONCEPTS
+
+    scn = load_scenario()
+    real = absorber_rotor.absorber_rotor_study
+    ab = {}
+
+    def absorber_at_once(scn, target, mesh_hz, progress=None, transient=True):
+        key = (target, tuple(mesh_hz))
+        if key not in ab:
+            ab[key] = real(scn, target, mesh_hz, transient=transient)
+        for _ in range(2 * len(mesh_hz)):
+            progress()
+        return ab[key]
+    monkeypatch.setattr(absorber_rotor, "absorber_rotor_study", absorber_at_once)
+    ran_on = {}
+    second_did_one = threading.Event()
+    case = fxlms.fxlms_case
+    threaded = [False]
+
+    def traced(scn, c, f, **k):
+        main = threading.current_thread() is threading.main_thread()
+        if main and not ran_on and threaded[0]:
+            assert second_did_one.wait(120), "the second thread took no single run"
+        out = case(scn, c, f, **k)
+        ran_on[(c, f)] = "main" if main else threading.current_thread().name
+        if not main:
+            second_did_one.set()
+        return out
+    monkeypatch.setattr(fxlms, "fxlms_case", traced)
+    seen = {True: [], False: []}
+    out = {}
+    for t in (False, True):
+        ran_on.clear()
+        threaded[0] = t
+        out[t] = run_compare(scn, mesh_hz=(300.0,), duration_s=0.2, pairs=(), absorber_thread=t,
+                             progress=seen[t].append).to_json()
+    assert out[True] == out[False] and seen[True] == seen[False]
+    second = [c for c, name in ran_on.items() if name.startswith("avc-absorber")]
+    assert second and len(second) < len(ran_on) == 2 * len(CONCEPTS)   # both threads ran some of the runs
+    assert "FxLMS c1_torque at 300 Hz" in seen[True] and seen[True].count("absorber") == 4
+
+
+def test_shared_runs_raise_the_first_failure_in_list_order():
+    """_SharedRuns raises what the serial loop would raise, the failure of the first failed case,
+    whichever thread met its failure first; a failure met from the list's start hands out no more cases.
+    ``hold``: whose first case waits until the other thread has stopped working."""
+    import threading
+
+    from avc.studies.compare import _SharedRuns
+
+    def run_shared(fail, hold):
+        ran = []
+        stopped = {"main": threading.Event(), "other": threading.Event()}
+        first = {"main": True, "other": True}
+
+        def run(k):
+            me = "main" if threading.current_thread() is threading.main_thread() else "other"
+            if me == hold and first[me]:
+                first[me] = False
+                assert stopped["other" if me == "main" else "main"].wait(60)
+            ran.append(k)
+            if k in fail:
+                raise ValueError(f"case {k}")
+            return k * k
+        sr = _SharedRuns([(k,) for k in range(10)], run)
+
+        def other():
+            sr.work(from_end=True)
+            stopped["other"].set()
+        th = threading.Thread(target=other)
+        th.start()
+        sr.work()
+        stopped["main"].set()
+        try:
+            return sr.results(), sorted(ran)
+        except ValueError as e:
+            return str(e), sorted(ran)
+        finally:
+            th.join()
+
+    # this thread holds on its first case (0); the other one runs 9, 8, ... meanwhile
+    assert run_shared(set(), "main") == ([k * k for k in range(10)], list(range(10)))
+    # the other thread fails on 7 first; this one then runs 0-6 itself and meets 3, which is raised
+    assert run_shared({3, 7}, "main") == ("case 3", [0, 1, 2, 3, 7, 8, 9])
+    # only 7 fails: every case before it is run (here), and 7's failure is raised
+    assert run_shared({7}, "main") == ("case 7", list(range(10)))
+    # the other thread holds on its first case (9); this one fails on 0: nothing more is handed out
+    assert run_shared({0}, "other") == ("case 0", [0, 9])
+    assert run_shared({0, 9}, "other") == ("case 0", [0, 9])
+
+
 def test_pipelined_report_is_the_report_of_the_finished_comparison(tmp_path):
     """compare_report (what avc compare runs) draws the convergence, spectra and force figures in a forked
     process from the partial Comparison handed over after the single concepts, while the pairs and the
