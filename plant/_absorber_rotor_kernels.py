@@ -22,8 +22,10 @@ import numpy as np
 from numba import njit
 
 # LLVM may reassociate sums (the modal dot products then vectorise) and fuse multiply-adds: ~30 % off
-# the absorber's integration (1.35 -> 1.0 s for avc compare's five lines), the records moving by
-# ~1e-15 relative; no assumption about NaN or inf (a diverging run still shows as one)
+# the absorber's integration (1.25-1.4 -> 0.95-1.03 s for avc compare's five lines); its housing levels
+# moved by <= 1.3e-14 relative. The order of the sums follows the CPU's vector width, so the round-off
+# may differ from one CPU to another (as LAPACK's does). No assumption about NaN or inf (fastmath's
+# nnan/ninf are left out: a diverging run still shows as one).
 FASTMATH = {"reassoc", "contract"}
 
 

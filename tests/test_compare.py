@@ -183,6 +183,45 @@ def test_second_thread_shares_the_single_runs_and_changes_nothing(monkeypatch):
     assert "FxLMS c1_torque at 300 Hz" in seen[True] and seen[True].count("absorber") == 4
 
 
+def test_on_singles_waits_for_the_second_thread(monkeypatch):
+    """on_singles (where compare_report forks its plotting process) comes only once the second thread is
+    done, here an absorber still integrating when the last single run ends: a fork then copies no
+    thread in the middle of its work."""
+    import threading
+    import time
+
+    import avc.studies.absorber_rotor as absorber_rotor
+    import avc.studies.fxlms as fxlms
+    from avc.scenario import load_scenario
+    from avc.studies.compare import run_compare
+    from plant.rotor import CONCEPTS
+
+    real = absorber_rotor.absorber_rotor_study
+    singles_done, absorber_done = threading.Event(), threading.Event()
+    n_runs = []
+
+    def late_absorber(*a, **k):
+        out = real(*a, **k)
+        assert singles_done.wait(120)
+        time.sleep(0.3)             # (still at work when this thread reaches on_singles)
+        absorber_done.set()
+        return out
+    case = fxlms.fxlms_case
+
+    def counted(*a, **k):
+        out = case(*a, **k)
+        n_runs.append(1)
+        if len(n_runs) == 2 * len(CONCEPTS):
+            singles_done.set()
+        return out
+    monkeypatch.setattr(absorber_rotor, "absorber_rotor_study", late_absorber)
+    monkeypatch.setattr(fxlms, "fxlms_case", counted)
+    seen = []
+    run_compare(load_scenario(), mesh_hz=(300.0,), duration_s=0.2, pairs=(),
+                on_singles=lambda part: seen.append(absorber_done.is_set()))
+    assert seen == [True]
+
+
 def test_shared_runs_raise_the_first_failure_in_list_order():
     """_SharedRuns raises what the serial loop would raise, the failure of the first failed case,
     whichever thread met its failure first; a failure met from the list's start hands out no more cases.
