@@ -3,9 +3,8 @@ per-plant memo, which would answer every call after the first from memory) for t
 the rotor (every concept and the two pairs it runs at once, at 150/300/500/800 Hz, 1 harmonic, the scenario's
 delay, exact model): the unit-circle crossing bound (its multichannel form for the pairs, as avc runs it: no
 dense eigenvalue problem; the radius at the default mu, solved only when read, is not timed) with the
-closed-form phasor rule, against the former dense-eigenvalue
-bisection (tests/naive.py; avc.engine.bounds._dense_mu_max for the pairs) with the root-based phasor
-bisection in the same run. The answers are checked: the new mu_max lies above the former bisection's and
+closed-form phasor rule, against the former dense-eigenvalue bisection (tests/naive.py;
+avc.engine.bounds._dense_mu_max for the pairs) with the root-based phasor bisection in the same run. The answers are checked: the new mu_max lies above the former bisection's and
 within its 0.1 % (it converges from below, so an equal answer means the two did not both run), the phasor
 values agree. For the pairs the time with the optional dense check (``verify=True``: one dense eigenvalue
 problem at (1 - 1e-6) mu_max) is printed beside it, and its answer must be the same.

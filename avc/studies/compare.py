@@ -132,10 +132,10 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
         return absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: ab_ticks.append(1),
                                     transient=False)   # (the report shows the steady lines only)
 
-    def single(c, f):
+    def run_case(c, f, **kw):     # one FxLMS run of a concept or a pair: (its JSON dict, its ClosedLoopResult)
         return fxlms_case(scn, c, f, duration_s=duration_s, snr_err_db=snr_err_db, seed=seed, form=form,
-                          keep_result=True)
-    singles = _SharedRuns([(c, f) for c in CONCEPTS for f in mesh_hz], single)
+                          keep_result=True, **kw)
+    singles = _SharedRuns([(c, f) for c in CONCEPTS for f in mesh_hz], run_case)
 
     def second_thread():   # the absorber, then single runs from the end of their list
         out = absorber()
@@ -145,8 +145,7 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="avc-absorber") if threaded else None
     try:
         ab_future = pool.submit(second_thread) if pool else None
-        active = _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick, on_singles,
-                             singles, ab_future)
+        active = _run_active(scn, mesh_hz, f_target, pairs, tick, on_singles, run_case, singles, ab_future)
         ab = ab_future.result() if pool else absorber()
     finally:
         singles.stop()
@@ -231,13 +230,12 @@ class _SharedRuns:
         return [self._out[c] for c in self.cases]
 
 
-def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pairs, tick, on_singles, singles,
-                second=None):
+def _run_active(scn, mesh_hz, f_target, pairs, tick, on_singles, run_case, singles, second=None):
     """The frequency-domain study and the FxLMS runs of :func:`run_compare` (single concepts and pairs):
-    (band, at_mesh, rows, results, prows, presults). ``singles``: the single runs, a :class:`_SharedRuns`
-    that ``second`` (the second thread's future, or None) may work on from its end too."""
+    (band, at_mesh, rows, results, prows, presults). ``run_case(concept, f, **kw)``: one FxLMS run;
+    ``singles``: the single runs, a :class:`_SharedRuns` that ``second`` (the second thread's future, or
+    None) may work on from its end too."""
     from avc.studies.combine import combine_study
-    from avc.studies.fxlms import fxlms_case
     from avc.studies.frequency import concept_study, study_on_grid
 
     band = concept_study(scn)
@@ -272,8 +270,7 @@ def _run_active(scn, mesh_hz, f_target, duration_s, snr_err_db, seed, form, pair
         fd_pow = (combine_study(scn, pair, "power", f_hz=np.asarray(mesh_hz, dtype=float))
                   if any(c in ("c3", "c4") for c in pair.split("+")) else None)
         for i, f in enumerate(mesh_hz):
-            js, r = fxlms_case(scn, pair, f, duration_s=duration_s, snr_err_db=snr_err_db, seed=seed, form=form,
-                               keep_result=True, loop_radius=False)   # (the table has no use for it)
+            js, r = run_case(pair, f, loop_radius=False)   # (the table has no use for the loop's radius)
             presults[(pair, f)] = r
             prows.append(_pair_row(pair, f, js, fd_min, fd_pow, i))
             prows[-1]["single_fd"] = {"force_n": {c: float(at_mesh.force_n(c)[i]) for c in CONCEPTS},
