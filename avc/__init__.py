@@ -13,7 +13,8 @@ __version__ = "0.1.0"
 
 from avc.api import FxLMSRun, fxlms  # noqa: E402
 from avc.engine.rotor import rotor_plant  # noqa: E402
-from avc.errors import AvcError, InputError, ScenarioError, StabilityError  # noqa: E402
+from avc.errors import (AvcError, InputError, InputTypeError, ScenarioError, StabilityError,  # noqa: E402
+                        WorkLimitError)
 from avc.scenario import load_scenario  # noqa: E402
 from avc.studies.combine import combine_study  # noqa: E402
 from avc.studies.compare import run_compare as compare  # noqa: E402
@@ -24,4 +25,4 @@ from plant.loop import Plant  # noqa: E402
 
 __all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",
            "noise_sweep", "concept_study", "combine_study", "compare", "sweep", "AvcError", "InputError",
-           "ScenarioError", "StabilityError", "__version__"]
+           "InputTypeError", "ScenarioError", "StabilityError", "WorkLimitError", "__version__"]

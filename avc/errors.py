@@ -1,18 +1,48 @@
-"""Exception hierarchy. Every user-facing error is an AvcError (a ValueError);
-the CLI prints it as one line on stderr and exits with status 2."""
+"""The errors avc raises for bad input: one family a Python user can catch.
+
+``except avc.AvcError`` catches every one of them; each concrete class is also the built-in a Python
+user expects (``InputError`` a ``ValueError``, ``InputTypeError`` a ``TypeError``), so
+``except ValueError`` works as it does with numpy and scipy.
+
+A message starts with the name of the API parameter it is about (``"taps: must be an integer >= 1,
+got 0"``), and the exception carries that name in ``parameter``. The library speaks in its own
+parameter names; only the command line translates them to its flags (``--taps``), and it picks its
+exit status by the exception's class, never by reading the message.
+"""
+from __future__ import annotations
 
 
-class AvcError(ValueError):
-    """Base class for errors caused by bad user input."""
+class AvcError(Exception):
+    """Base class of every error avc raises for bad input.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and what is allowed, in the user's terms.
+    parameter : str, optional
+        The API parameter (or scenario key) the message is about, when there is one.
+    """
+
+    def __init__(self, message: str = "", *, parameter: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
 
 
-class ScenarioError(AvcError):
+class InputError(AvcError, ValueError):
+    """An argument has a wrong value: out of range, unknown name, inconsistent with another."""
+
+
+class InputTypeError(AvcError, TypeError):
+    """An argument has a wrong type (a float where a count is asked, a string for an array)."""
+
+
+class ScenarioError(InputError):
     """A scenario value is missing, of the wrong type or out of range."""
 
 
-class InputError(AvcError):
-    """A command-line or API argument is invalid (unknown concept, empty band, ...)."""
-
-
-class StabilityError(AvcError):
+class StabilityError(InputError):
     """A requested step size or setting cannot converge."""
+
+
+class WorkLimitError(InputError):
+    """A run would take more time or memory than the documented limit (pass ``allow_large=True``)."""
