@@ -1,3 +1,5 @@
-from avc.cli import run
+import sys
 
-run()
+from avc.cli import main
+
+sys.exit(main())

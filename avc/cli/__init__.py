@@ -34,9 +34,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_broken_stdout() -> None:
+    """Point the stdout file descriptor at /dev/null, so that the interpreter's last flush of what is
+    still buffered does not fail again on the closed pipe (the recipe of Python's signal docs)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (AttributeError, OSError, ValueError):   # (stdout replaced by an object without a descriptor)
+        pass
+
+
 def main(argv=None) -> int:
+    """Run the ``avc`` command line on ``argv`` (default ``sys.argv[1:]``) and return its exit status:
+    0 done, 1 a check failed (``avc bench``), 2 bad input (one line on stderr), 130 interrupted.
+    The console script and ``python -m avc`` pass the status to ``sys.exit``; nothing here ends the
+    process or changes its settings, so a caller's ``finally`` and a profiler's report run as usual."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:        # --help, --version, or a usage error already printed
+        return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     try:
         check_args(args)
         from avc.threads import blas_threads
@@ -51,7 +71,7 @@ def main(argv=None) -> int:
         sys.stderr.write(f"avc {args.command}: error: file not found: {exc.filename}\n")
         return 2
     except BrokenPipeError:          # the reader went away (e.g. `avc concepts --json | head`)
-        sys.stdout = None
+        _silence_broken_stdout()
         return 0
     except KeyboardInterrupt:
         sys.stderr.write("avc: interrupted\n")
@@ -59,37 +79,5 @@ def main(argv=None) -> int:
     return int(rc or 0)
 
 
-def run() -> None:
-    """The ``avc`` command (console script and ``python -m avc``): :func:`main`, then leave at once.
-    Every command has closed its files and ended its workers when main returns; the interpreter's
-    teardown would still free numba's compiled code one LLVM object at a time (0.4 s of a 6 s
-    compare), so the process runs its atexit handlers, flushes its output and ends with os._exit;
-    if a thread or a child process still runs, it exits normally instead (waiting for them).
-
-    Before main, the objects of the modules imported so far (numpy, scipy, numba, avc: ~64 000 tracked
-    by the garbage collector) are frozen (gc.freeze) out of its reach: they live as long as the process
-    anyway, and each full collection walked them all (in an avc compare, measured with gc callbacks:
-    3 full passes took 0.19 s, 2 take 0.06 s now; the collector's total went from 0.31 to 0.19 s)."""
-    import atexit
-    import gc
-    import os
-    import threading
-
-    gc.freeze()
-    rc = main()
-    mp = sys.modules.get("multiprocessing")
-    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
-    if others or (mp is not None and mp.active_children()):
-        sys.exit(rc)          # something still runs: the normal exit, which waits for it
-    atexit._run_exitfuncs()   # (multiprocessing's clean-up of its semaphores among them: 0.00 s)
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            if stream is not None:
-                stream.flush()
-        except (BrokenPipeError, ValueError, OSError):
-            pass
-    os._exit(rc)
-
-
 if __name__ == "__main__":  # pragma: no cover
-    run()
+    sys.exit(main())
