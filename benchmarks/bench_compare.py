@@ -1,8 +1,7 @@
 """Benchmark: ``avc compare`` end to end (the main job: study + report folder), warm, and the share of
 its time spent in the simulation kernels (the fused FxLMS loop and the absorber's RK4), measured by
 timing every kernel call in the same run. It runs what the command runs (avc.report.compare.compare_report):
-the absorber integrates on a second thread beside the FxLMS runs (so the kernels' summed time can approach
-or pass the wall time on two free cores), and a forked process draws two figures while the pairs run.
+the study, one case after the other in one thread, then the report folder with its figures.
 The answer is checked: the compare table's c4 force at 300 Hz equals the frequency-domain F_r within 1 %,
 and its cross-point equals the concept study's.
 
@@ -71,7 +70,7 @@ def run(quick: bool = False) -> list:
 def _describe(r) -> str:
     return (f"{r['name']}\n    {r['seconds']:.2f} s (study {r['study_s']:.2f} s, then the report's rest "
             f"{r['report_s']:.2f} s); "
-            f"simulation kernels (both threads) {r['kernel_s']:.2f} s = {100 * r['kernel_share']:.0f} % of it "
+            f"simulation kernels {r['kernel_s']:.2f} s = {100 * r['kernel_share']:.0f} % of it "
             f"(FxLMS loop {r['fxlms_kernel_s']:.2f} s, absorber RK4 {r['absorber_kernel_s']:.2f} s); "
             f"ok={r['ok']}, meets target ({r['target_s']:g} s)={r['meets_target']}")
 

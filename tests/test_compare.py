@@ -116,190 +116,48 @@ def test_python_dash_m_and_help(cli):
     assert "[Hz]" in cli("compare", "--help").stdout
 
 
-def test_absorber_thread_changes_nothing():
-    """run_compare integrates the absorber on a second thread beside the FxLMS runs: its summary is
-    identical, bit for bit, to the same run done one after the other (the two share no state, and both
-    run on one BLAS thread), and the progress reports the same units."""
-    from avc.scenario import load_scenario
-    from avc.studies.compare import run_compare
-
-    scn = load_scenario()
-    seen = {True: [], False: []}
-    out = {t: run_compare(scn, mesh_hz=(300.0,), duration_s=0.2, pairs=(), absorber_thread=t,
-                          progress=seen[t].append).to_json() for t in (True, False)}
-    assert out[True] == out[False]
-    assert seen[True] == seen[False] and seen[True].count("absorber") == 4   # 300 Hz and the tuning point
-
-
-def test_second_thread_shares_the_single_runs_and_changes_nothing(monkeypatch):
-    """Once the absorber is done its thread takes single-concept runs from the end of their list: forced
-    here (the absorber returns at once, and this thread's first run waits until that thread has finished
-    one), the summary and the progress are, bit for bit, those of the runs done one after the other."""
+def test_compare_runs_every_unit_once_in_order():
+    """run_compare runs its cases one after the other in the caller's thread: the progress names the
+    band study, every single concept at every mesh frequency in list order, then the absorber's units
+    (two per mesh frequency: free and locked), and nothing runs on another thread."""
     import threading
 
-    import avc.studies.absorber_rotor as absorber_rotor
-    import avc.studies.fxlms as fxlms
     from avc.scenario import load_scenario
     from avc.studies.compare import run_compare
     from plant.rotor import CONCEPTS
 
-    scn = load_scenario()
-    real = absorber_rotor.absorber_rotor_study
-    ab = {}
+    seen, threads = [], set()
 
-    def absorber_at_once(scn, target, mesh_hz, progress=None, transient=True):
-        key = (target, tuple(mesh_hz))
-        if key not in ab:
-            ab[key] = real(scn, target, mesh_hz, transient=transient)
-        for _ in range(2 * len(mesh_hz)):
-            progress()
-        return ab[key]
-    monkeypatch.setattr(absorber_rotor, "absorber_rotor_study", absorber_at_once)
-    ran_on = {}
-    second_did_one = threading.Event()
-    case = fxlms.fxlms_case
-    threaded = [False]
-
-    def traced(scn, c, f, **k):
-        main = threading.current_thread() is threading.main_thread()
-        if main and not ran_on and threaded[0]:
-            assert second_did_one.wait(120), "the second thread took no single run"
-        out = case(scn, c, f, **k)
-        ran_on[(c, f)] = "main" if main else threading.current_thread().name
-        if not main:
-            second_did_one.set()
-        return out
-    monkeypatch.setattr(fxlms, "fxlms_case", traced)
-    seen = {True: [], False: []}
-    out = {}
-    for t in (False, True):
-        ran_on.clear()
-        threaded[0] = t
-        out[t] = run_compare(scn, mesh_hz=(300.0,), duration_s=0.2, pairs=(), absorber_thread=t,
-                             progress=seen[t].append).to_json()
-    assert out[True] == out[False] and seen[True] == seen[False]
-    second = [c for c, name in ran_on.items() if name.startswith("avc-absorber")]
-    assert second and len(second) < len(ran_on) == 2 * len(CONCEPTS)   # both threads ran some of the runs
-    assert "FxLMS c1_torque at 300 Hz" in seen[True] and seen[True].count("absorber") == 4
+    def progress(label):
+        seen.append(label)
+        threads.add(threading.current_thread().name)
+    cmp = run_compare(load_scenario(), mesh_hz=(300.0,), duration_s=0.2, pairs=(), progress=progress)
+    mesh = cmp.settings["mesh_hz"]
+    assert len(mesh) == 2            # 300 Hz and the absorber's tuning point
+    assert seen == (["frequency-domain study"] + [f"FxLMS {c} at {f:g} Hz" for c in CONCEPTS for f in mesh]
+                    + ["absorber"] * 4)
+    assert threads == {threading.main_thread().name}
 
 
-def test_on_singles_waits_for_the_second_thread(monkeypatch):
-    """on_singles (where compare_report forks its plotting process) comes only once the second thread is
-    done, here an absorber still integrating when the last single run ends: a fork then copies no
-    thread in the middle of its work."""
-    import threading
-    import time
-
-    import avc.studies.absorber_rotor as absorber_rotor
-    import avc.studies.fxlms as fxlms
-    from avc.scenario import load_scenario
-    from avc.studies.compare import run_compare
-    from plant.rotor import CONCEPTS
-
-    real = absorber_rotor.absorber_rotor_study
-    singles_done, absorber_done = threading.Event(), threading.Event()
-    n_runs = []
-
-    def late_absorber(*a, **k):
-        out = real(*a, **k)
-        assert singles_done.wait(120)
-        time.sleep(0.3)             # (still at work when this thread reaches on_singles)
-        absorber_done.set()
-        return out
-    case = fxlms.fxlms_case
-
-    def counted(*a, **k):
-        out = case(*a, **k)
-        n_runs.append(1)
-        if len(n_runs) == 2 * len(CONCEPTS):
-            singles_done.set()
-        return out
-    monkeypatch.setattr(absorber_rotor, "absorber_rotor_study", late_absorber)
-    monkeypatch.setattr(fxlms, "fxlms_case", counted)
-    seen = []
-    run_compare(load_scenario(), mesh_hz=(300.0,), duration_s=0.2, pairs=(),
-                on_singles=lambda part: seen.append(absorber_done.is_set()))
-    assert seen == [True]
-
-
-def test_shared_runs_raise_the_first_failure_in_list_order():
-    """_SharedRuns raises what the serial loop would raise, the failure of the first failed case,
-    whichever thread met its failure first; a failure met from the list's start hands out no more cases.
-    ``hold``: whose first case waits until the other thread has stopped working."""
-    import threading
-
-    from avc.studies.compare import _SharedRuns
-
-    def run_shared(fail, hold):
-        ran = []
-        stopped = {"main": threading.Event(), "other": threading.Event()}
-        first = {"main": True, "other": True}
-
-        def run(k):
-            me = "main" if threading.current_thread() is threading.main_thread() else "other"
-            if me == hold and first[me]:
-                first[me] = False
-                assert stopped["other" if me == "main" else "main"].wait(60)
-            ran.append(k)
-            if k in fail:
-                raise ValueError(f"case {k}")
-            return k * k
-        sr = _SharedRuns([(k,) for k in range(10)], run)
-
-        def other():
-            sr.work(from_end=True)
-            stopped["other"].set()
-        th = threading.Thread(target=other)
-        th.start()
-        sr.work()
-        stopped["main"].set()
-        try:
-            return sr.results(), sorted(ran)
-        except ValueError as e:
-            return str(e), sorted(ran)
-        finally:
-            th.join()
-
-    # this thread holds on its first case (0); the other one runs 9, 8, ... meanwhile
-    assert run_shared(set(), "main") == ([k * k for k in range(10)], list(range(10)))
-    # the other thread fails on 7 first; this one then runs 0-6 itself and meets 3, which is raised
-    assert run_shared({3, 7}, "main") == ("case 3", [0, 1, 2, 3, 7, 8, 9])
-    # only 7 fails: every case before it is run (here), and 7's failure is raised
-    assert run_shared({7}, "main") == ("case 7", list(range(10)))
-    # the other thread holds on its first case (9); this one fails on 0: nothing more is handed out
-    assert run_shared({0}, "other") == ("case 0", [0, 9])
-    assert run_shared({0, 9}, "other") == ("case 0", [0, 9])
-
-
-def test_pipelined_report_is_the_report_of_the_finished_comparison(tmp_path):
-    """compare_report (what avc compare runs) draws the convergence, spectra and force figures in a forked
-    process from the partial Comparison handed over after the single concepts, while the pairs and the
-    absorber go on: every file, byte for byte, is what write_report makes from the finished Comparison,
-    and on_singles saw exactly the single concepts' rows and results."""
+def test_compare_report_is_the_report_of_the_finished_comparison(tmp_path):
+    """compare_report (what avc compare runs) writes, byte for byte, what write_report makes from the
+    Comparison it returns."""
     import filecmp
 
     from avc.report.compare import compare_report, write_report
-    from avc.report.compare_plots import EARLY
+    from avc.report.compare_plots import FIGURES
     from avc.scenario import load_scenario
-    from avc.studies.compare import run_compare
 
     scn = load_scenario()
     cmp, files, command = compare_report(scn, tmp_path / "a", mesh_hz=(300.0,), duration_s=0.2)
     write_report(cmp, scn, tmp_path / "b", command)
-    assert set(EARLY) <= set(files) and "report.md" in files
+    assert set(FIGURES) <= set(files) and "report.md" in files
     assert sorted(p.name for p in (tmp_path / "b").iterdir()) == files
     assert [f for f in files if not filecmp.cmp(tmp_path / "a" / f, tmp_path / "b" / f, shallow=False)] == []
-    seen = []
-    full = run_compare(scn, mesh_hz=(300.0,), duration_s=0.2, on_singles=seen.append, absorber_thread=False)
-    (part,) = seen
-    singles = [r for r in full.rows if r["concept"] != "absorber"]
-    assert part.rows == singles and set(part.results) == set(full.results) and not part.pairs
-    assert part.settings == {k: full.settings[k] for k in ("mesh_hz", "fixed_mesh_hz")}
 
 
-def test_pipelined_report_leaves_nothing_when_the_study_fails_after_the_fork(tmp_path, monkeypatch):
-    """A failure after the plotting process started (here in the pairs) stops that process and leaves
-    no report folder and no staging folder behind."""
+def test_compare_report_leaves_nothing_when_the_study_fails(tmp_path, monkeypatch):
+    """A failure in the study (here in the pairs) leaves no report folder and no staging folder."""
     import avc.studies.combine as combine
     from avc.errors import InputError
     from avc.report.compare import compare_report
@@ -308,9 +166,6 @@ def test_pipelined_report_leaves_nothing_when_the_study_fails_after_the_fork(tmp
     def boom(*a, **k):
         raise InputError("pairs: refused for the test")
     monkeypatch.setattr(combine, "combine_study", boom)
-    import multiprocessing as mp
-
     with pytest.raises(InputError, match="refused for the test"):
         compare_report(load_scenario(), tmp_path / "rep", mesh_hz=(300.0,), duration_s=0.2)
     assert list(tmp_path.iterdir()) == []
-    assert [p for p in mp.active_children() if p.name == "avc-plots"] == []     # stopped, not left drawing

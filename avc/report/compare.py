@@ -106,8 +106,8 @@ def write_report(cmp: Comparison, scn: Scenario, out_dir, command: str) -> list:
         return _write_files(cmp, scn, tmp, command)
 
 
-def _write_files(cmp, scn, tmp, command, drawn=None) -> list:
-    plots = compare_plots(cmp, tmp, piezo=scn.piezo, drawn=drawn)
+def _write_files(cmp, scn, tmp, command) -> list:
+    plots = compare_plots(cmp, tmp, piezo=scn.piezo)
     atomic_write_json(tmp / "summary.json", summary_json(cmp))
     atomic_write_text(tmp / "summary.csv", summary_csv(cmp))
     atomic_write_text(tmp / "scenario.toml", to_toml(scn))
@@ -115,56 +115,15 @@ def _write_files(cmp, scn, tmp, command, drawn=None) -> list:
     return sorted(p.name for p in tmp.iterdir())
 
 
-def _import_plotting() -> None:
-    try:
-        from avc.report.plots import _fig
-
-        _fig()
-    except Exception:     # (the report imports it again and reports any failure itself)
-        pass
-
-
 def compare_report(scn: Scenario, out_dir, progress=None, **compare_kw):
     """:func:`avc.studies.compare.run_compare` and its report folder in one go, what ``avc compare``
-    does: (Comparison, file names, the command that repeats it). The folder is staged before the study
-    starts; once the single concepts have run, a forked process draws the convergence, spectra and
-    force figures (EARLY) into it while the pairs and the absorber go on
-    (:func:`avc.report.compare_plots.start_plots`, where a process can be forked); the files are those
-    :func:`write_report` writes from the finished Comparison (tests/test_compare.py). A failed run
-    leaves the old folder, or none."""
-    import threading
-
-    from avc.report.compare_plots import EARLY, start_plots
+    does: (Comparison, file names, the command that repeats it). The study runs first, then
+    :func:`write_report` writes the folder atomically: a failed run leaves the old folder, or none."""
     from avc.studies.compare import run_compare
 
-    importing = []
-
-    def tick(label):
-        # matplotlib's import (0.5 s, holding the GIL) on a second thread from the end of the first FxLMS run on:
-        # the later runs' kernels and LAPACK calls release the GIL, and start_plots then finds it done (Python's
-        # import lock). Not earlier: during the first run numba loads its kernels (0.4 s, holding the GIL too),
-        # and the two would take turns (the first run took 1.0-1.1 s with it against 0.5 s without it)
-        if not importing and label.startswith("FxLMS"):
-            importing.append(threading.Thread(target=_import_plotting, name="avc-import-matplotlib", daemon=True))
-            importing[0].start()
-        if progress is not None:
-            progress(label)
-
-    with atomic_dir(out_dir) as tmp:
-        early = []
-
-        def on_singles(partial):
-            early.append(start_plots(partial, tmp, scn.piezo, EARLY))
-        try:
-            cmp = run_compare(scn, progress=tick, on_singles=on_singles, **compare_kw)
-        except BaseException:
-            for d in early:
-                if d is not None:
-                    d.cancel()
-            raise
-        command = reproduce_command(cmp.settings, out_dir)
-        files = _write_files(cmp, scn, tmp, command, drawn=early[0] if early else None)
-    return cmp, files, command
+    cmp = run_compare(scn, progress=progress, **compare_kw)
+    command = reproduce_command(cmp.settings, out_dir)
+    return cmp, write_report(cmp, scn, out_dir, command), command
 
 
 def report_md(cmp: Comparison, plots: list, command: str) -> str:

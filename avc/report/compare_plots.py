@@ -7,112 +7,24 @@ from pathlib import Path
 import numpy as np
 
 from avc.io import atomic_savefig
-from avc.report.plots import (PNG_KW, STYLE, _band, _fig, draw_piezo_limits, envelope, fit_layout, legend_outside,
+from avc.report.plots import (PNG_KW, STYLE, _band, draw_piezo_limits, envelope, fit_layout, legend_outside,
+                              subplots,
                               light_log_axis)
 from avc.report.spectrum import welch_psd
 
 
 FIGURES = ("convergence.png", "force_vs_frequency.png", "piezo_vs_frequency.png", "residual_spectra.png",
            "absorber_vs_active.png")
-# drawn by a forked second process when compare_plots has two workers (about half the drawing time: 1.4 s
-# against 1.5 s for the other three on the default report)
-SECOND_WORKER = ("convergence.png", "residual_spectra.png")
-# what avc compare has a forked process draw while the pairs run (everything but the absorber's figure could be
-# drawn from the single concepts' runs): these three (0.9 + 0.5 + 0.3 s on this project's machine) against the
-# pairs (0.8 s) and the two left to this process (0.8 + 0.3 s); with the force figure here the pairs and
-# the three would take 2.3 s against 1.4 s there
-EARLY = ("convergence.png", "residual_spectra.png", "force_vs_frequency.png")
 
 
-def _save(cmp, out_dir, piezo, only) -> list:
-    plt = _fig()
+def compare_plots(cmp, out_dir, piezo=None) -> list:
+    """Write the PNGs into ``out_dir``, each atomically; returns [(file name, caption)] in FIGURES order."""
     made = []
-    for name, cap, fig in compare_figures(cmp, piezo, only):
+    for name, cap, fig in compare_figures(cmp, piezo):
         fit_layout(fig, 110)
         atomic_savefig(fig, Path(out_dir) / name, dpi=110, **PNG_KW)
-        plt.close(fig)
         made.append((name, cap))
     return made
-
-
-def plot_workers() -> int:
-    """2 where a second process can be forked (POSIX) and the machine has two cores or more, else 1."""
-    import multiprocessing as mp
-    import os
-
-    return 2 if (os.cpu_count() or 1) >= 2 and "fork" in mp.get_all_start_methods() else 1
-
-
-class _Forked:
-    """The figures ``names`` being drawn into ``out_dir`` by a forked process (:func:`start_plots`)."""
-
-    def __init__(self, proc, names):
-        self.proc, self.names = proc, tuple(names)
-
-    def join(self) -> None:
-        """Wait for the process; a failure there raises here (so no report is made without them)."""
-        self.proc.join()
-        if self.proc.exitcode != 0:
-            raise RuntimeError(f"the second plotting process failed (exit status {self.proc.exitcode}); its "
-                               f"figures {', '.join(self.names)} were not written")
-
-    def cancel(self) -> None:
-        """Stop the process (the run that feeds the report failed) and wait for it."""
-        if self.proc.is_alive():
-            self.proc.kill()
-        self.proc.join()
-
-
-def start_plots(cmp, out_dir, piezo=None, names=SECOND_WORKER):
-    """Fork a process that draws the figures ``names`` of ``cmp`` into ``out_dir`` while this one goes on
-    (matplotlib holds the GIL, so a thread would not help); returns a handle for :func:`compare_plots`'s
-    ``drawn``, or None where no second process can be forked (:func:`plot_workers`). ``cmp`` needs only
-    what those figures read: all but absorber_vs_active.png read only the single concepts' rows and
-    results, the band study and the mesh frequencies (see :func:`avc.studies.compare.run_compare`'s
-    ``on_singles``, which hands over such a partial Comparison before the pairs and the absorber are
-    done)."""
-    if plot_workers() < 2:
-        return None
-    import multiprocessing as mp
-
-    _fig()   # matplotlib fully imported here first: a fork during another thread's import would leave the
-    #          child waiting on an import lock that no thread of its own holds (avc compare imports it early)
-
-    def child():       # (only in the forked process: draw, save, and leave without running atexit hooks)
-        import gc
-        import os
-
-        gc.freeze()    # what it inherited lives until it leaves: keep the collector's full passes off it
-        try:
-            _save(cmp, out_dir, piezo, names)
-        except BaseException:
-            os._exit(1)
-        os._exit(0)
-
-    proc = mp.get_context("fork").Process(target=child, name="avc-plots", daemon=True)
-    proc.start()
-    return _Forked(proc, names)
-
-
-def compare_plots(cmp, out_dir, piezo=None, workers=None, drawn=None) -> list:
-    """Write the PNGs into ``out_dir``; returns [(file name, caption)] in FIGURES order. ``workers``:
-    1, or 2 (default :func:`plot_workers`): a forked process draws SECOND_WORKER while this one draws
-    the rest; ``drawn``: a :func:`start_plots` handle already drawing some of them (this process draws
-    the others and waits for it). The files are the same either way (tests/test_plots.py). A failure in
-    the second process raises here, so the report is not made."""
-    workers = plot_workers() if workers is None else int(workers)
-    if drawn is None and workers >= 2:
-        drawn = start_plots(cmp, out_dir, piezo, SECOND_WORKER)
-    if drawn is None:
-        return _save(cmp, out_dir, piezo, None)
-    try:
-        mine = _save(cmp, out_dir, piezo, [n for n in FIGURES if n not in drawn.names])
-    except BaseException:
-        drawn.cancel()
-        raise
-    drawn.join()
-    done = {n for n, _ in mine} | set(drawn.names)
-    return [(n, caption(cmp, n)) for n in FIGURES if n in done]
 
 
 def _spectra_hz(cmp) -> float:
@@ -138,7 +50,6 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
     from plant.piezo import PiezoParams
 
     piezo = piezo or PiezoParams()
-    plt = _fig()
     mesh = cmp.settings["mesh_hz"]
     concepts = list(dict.fromkeys(r["concept"] for r in cmp.rows if r["concept"] != "absorber"))
     made = []
@@ -147,7 +58,7 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
     want = (lambda name: True) if only is None else (lambda name: name in only)
 
     if want("convergence.png"):
-        fig, axes = plt.subplots(len(mesh), 1, figsize=(8.5, 2.4 * len(mesh)), sharex=True, squeeze=False)
+        fig, axes = subplots(len(mesh), 1, figsize=(8.5, 2.4 * len(mesh)), sharex=True, squeeze=False)
         for ax, f in zip(axes[:, 0], mesh):
             for c in concepts:
                 r = cmp.results[(c, f)]
@@ -166,7 +77,7 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
         made.append(("convergence.png", caption(cmp, "convergence.png"), fig))
 
     if want("force_vs_frequency.png"):
-        fig, ax = plt.subplots(figsize=(8.5, 4.2))
+        fig, ax = subplots(figsize=(8.5, 4.2))
         for c in concepts:
             col, ls, lab = STYLE[c]
             ax.semilogy(band.f_hz, band.force_n(c), color=col, ls=ls, label=f"{lab}, Eq. 13")
@@ -187,7 +98,7 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
         made.append(("force_vs_frequency.png", caption(cmp, "force_vs_frequency.png"), fig))
 
     if want("piezo_vs_frequency.png"):
-        fig, axes = plt.subplots(4, 1, figsize=(8.5, 9.5), sharex=True)
+        fig, axes = subplots(4, 1, figsize=(8.5, 9.5), sharex=True)
         for c in ("c3", "c4"):
             if c not in band.piezo:
                 continue
@@ -221,7 +132,7 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
 
     if want("residual_spectra.png"):
         f_sp = _spectra_hz(cmp)
-        fig, axes = plt.subplots(len(concepts), 1, figsize=(8.5, 2.0 * len(concepts)), sharex=True, squeeze=False)
+        fig, axes = subplots(len(concepts), 1, figsize=(8.5, 2.0 * len(concepts)), sharex=True, squeeze=False)
         for ax, c in zip(axes[:, 0], concepts):
             r = cmp.results[(c, f_sp)]
             n = min(len(r.tail_e), 4096)
@@ -243,7 +154,7 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
         made.append(("residual_spectra.png", caption(cmp, "residual_spectra.png"), fig))
 
     if want("absorber_vs_active.png"):
-        fig, ax = plt.subplots(figsize=(8.5, 4))
+        fig, ax = subplots(figsize=(8.5, 4))
         names = concepts + ["absorber"]
         names_n = ", ".join(sorted({c[1] for c in concepts}))
         width = 0.8 / len(names)

@@ -17,7 +17,7 @@ import numpy as np
 from avc.errors import InputError
 from avc.io import to_jsonable
 from avc.scenario import Scenario
-from avc.threads import default_threads, single_threaded
+from avc.threads import single_threaded
 from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
@@ -102,57 +102,27 @@ def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
 @single_threaded
 def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0, snr_err_db: float = 40.0,
                 seed: int = 0, form: str = "narrowband", progress=None, absorber_target: str = DEFAULT_ABSORBER_TARGET,
-                pairs=PAIRS, absorber_thread: bool = True, on_singles=None) -> Comparison:
-    """Run everything; ``progress(label)`` is called after each unit of work. The absorber is tuned to
-    ``absorber_target`` (torsion: the gear-pair torsion mode; mesh: the mesh mode) and a mesh frequency on
-    that mode joins ``mesh_hz`` (all concepts run there too). ``pairs``: the combinations run at every
-    mesh frequency (default c3+c4 and c1_force+c4; () for none). ``absorber_thread``: integrate the
-    absorber on a second thread while the FxLMS runs go on, that thread then taking single-concept runs
-    from the end of their list while this one takes them from its start (the kernels and LAPACK release
-    the GIL; on a busy or one-core machine it costs nothing); the results are the same either way (the
-    threads share no state, each run is seeded on its own, the rows are put back in order, and a failure
-    raised is the one the serial order meets first; tests/test_compare.py). Only with one BLAS thread
-    (the default): the BLAS thread limits are process-wide, and a LAPACK result may depend on its thread
-    count. ``on_singles(partial)``: called once the single concepts have run and the second thread is
-    done (a process forked there then copies no thread in the middle of a LAPACK call), before the
-    pairs, with a partial Comparison of those runs (settings holding only mesh_hz and fixed_mesh_hz, the
-    rows of the single concepts, their results and the band study): what all the report's figures but
-    the absorber's need, so they can be drawn meanwhile (avc.report.compare.compare_report)."""
-    from concurrent.futures import ThreadPoolExecutor
-
+                pairs=PAIRS) -> Comparison:
+    """Run everything, one case after the other in this thread; ``progress(label)`` is called after each
+    unit of work. The absorber is tuned to ``absorber_target`` (torsion: the gear-pair torsion mode; mesh:
+    the mesh mode) and a mesh frequency on that mode joins ``mesh_hz`` (all concepts run there too).
+    ``pairs``: the combinations run at every mesh frequency (default c3+c4 and c1_force+c4; () for none).
+    Linear algebra runs on one BLAS thread unless ``AVC_BLAS_THREADS`` says otherwise
+    (:func:`avc.threads.single_threaded`), so the numbers do not depend on the machine's core count."""
     from avc.studies.absorber_rotor import absorber_rotor_study
     from avc.studies.fxlms import fxlms_case
 
     check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
     mesh_hz, f_target = compare_mesh_hz(scn, mesh_hz, absorber_target)
     tick = progress or (lambda label: None)
-    ab_ticks = []         # the absorber's progress, reported from this thread once it is done
-
-    def absorber():
-        return absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: ab_ticks.append(1),
-                                    transient=False)   # (the report shows the steady lines only)
 
     def run_case(c, f, **kw):     # one FxLMS run of a concept or a pair: (its JSON dict, its ClosedLoopResult)
         return fxlms_case(scn, c, f, duration_s=duration_s, snr_err_db=snr_err_db, seed=seed, form=form,
                           keep_result=True, **kw)
-    singles = _SharedRuns([(c, f) for c in CONCEPTS for f in mesh_hz], run_case)
 
-    def second_thread():   # the absorber, then single runs from the end of their list
-        out = absorber()
-        singles.work(from_end=True)
-        return out
-    threaded = absorber_thread and default_threads() == 1
-    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="avc-absorber") if threaded else None
-    try:
-        ab_future = pool.submit(second_thread) if pool else None
-        active = _run_active(scn, mesh_hz, f_target, pairs, tick, on_singles, run_case, singles, ab_future)
-        ab = ab_future.result() if pool else absorber()
-    finally:
-        singles.stop()
-        if pool:
-            pool.shutdown(wait=True, cancel_futures=True)
-    for _ in ab_ticks:
-        tick("absorber")
+    active = _run_active(scn, mesh_hz, f_target, pairs, tick, run_case)
+    ab = absorber_rotor_study(scn, absorber_target, mesh_hz, progress=lambda: tick("absorber"),
+                              transient=False)   # (the report shows the steady lines only)
     settings = {"scenario": scn.name, "mesh_hz": mesh_hz, "duration_s": duration_s, "snr_err_db": snr_err_db,
                 "snr_ref_db": math.inf, "seed": seed, "form": form, "model": "exact",
                 "fs_hz": scn.time.fs_hz, "delay_samples": scn.time.delay_samples, "variant": scn.study.variant,
@@ -168,102 +138,23 @@ def _fixed_mesh_hz(mesh_hz, f_target) -> list:
     return [float(f) for f in sorted(set(float(x) for x in mesh_hz) - {f_target})]
 
 
-class _SharedRuns:
-    """Cases shared by two threads: :meth:`work` runs the next case left, from the start of the list (this
-    thread) or from its end (the second one), until none is left or its own first failure; :meth:`results`
-    waits for the case under way on the other thread and gives the outputs in list order, or raises the
-    failure that running them one after the other would raise, that of the first failed case: every case
-    before a failure met from the start was run from the start and passed, and every case before one met
-    from the end is left to the start's thread. A failure met from the start hands out no more cases."""
-
-    def __init__(self, cases, run):
-        import collections
-        import threading
-
-        self.cases = list(cases)
-        self._left = collections.deque(self.cases)
-        self._run = run
-        self._out, self._err, self._busy = {}, {}, 0
-        self._lock = threading.Condition()
-
-    def _take(self, from_end):
-        with self._lock:
-            if not self._left:
-                return None
-            self._busy += 1
-            return self._left.pop() if from_end else self._left.popleft()
-
-    def work(self, from_end: bool = False, after_each=None) -> None:
-        """Run cases until none is left (``after_each()`` after each of them)."""
-        while (case := self._take(from_end)) is not None:
-            try:
-                out = self._run(*case)
-            except BaseException as e:        # (an interrupt too: results raises it again)
-                with self._lock:
-                    self._err[case], self._busy = e, self._busy - 1
-                    if not from_end:
-                        self._left.clear()
-                    self._lock.notify_all()
-                return
-            with self._lock:
-                self._out[case], self._busy = out, self._busy - 1
-                self._lock.notify_all()
-            if after_each is not None:
-                after_each()
-
-    def stop(self) -> None:
-        """Hand out no more cases (the other thread ends the one it is on)."""
-        with self._lock:
-            self._left.clear()
-
-    def done(self, case) -> bool:
-        return case in self._out
-
-    def results(self) -> list:
-        """Once :meth:`work` has returned here: wait for the other thread's case under way, then the
-        outputs in list order (or the first failure in list order raised)."""
-        with self._lock:
-            self._lock.wait_for(lambda: not self._left and self._busy == 0)
-        failed = [c for c in self.cases if c in self._err]
-        if failed:
-            raise self._err[failed[0]]
-        return [self._out[c] for c in self.cases]
-
-
-def _run_active(scn, mesh_hz, f_target, pairs, tick, on_singles, run_case, singles, second=None):
+def _run_active(scn, mesh_hz, f_target, pairs, tick, run_case):
     """The frequency-domain study and the FxLMS runs of :func:`run_compare` (single concepts and pairs):
-    (band, at_mesh, rows, results, prows, presults). ``run_case(concept, f, **kw)``: one FxLMS run;
-    ``singles``: the single runs, a :class:`_SharedRuns` that ``second`` (the second thread's future, or
-    None) may work on from its end too."""
+    (band, at_mesh, rows, results, prows, presults). ``run_case(concept, f, **kw)``: one FxLMS run."""
     from avc.studies.combine import combine_study
     from avc.studies.frequency import concept_study, study_on_grid
 
     band = concept_study(scn)
     at_mesh = study_on_grid(scn, mesh_hz, scn.study.variant)
     tick("frequency-domain study")
-    ticked = 0
-
-    def tick_done():          # the progress in list order, whichever thread ran the case
-        nonlocal ticked
-        while ticked < len(singles.cases) and singles.done(singles.cases[ticked]):
-            c, f = singles.cases[ticked]
-            tick(f"FxLMS {c} at {f:g} Hz")
-            ticked += 1
-    singles.work(after_each=tick_done)
-    outs = singles.results()
-    tick_done()
     rows, results = [], {}
-    for (c, f), (js, r) in zip(singles.cases, outs):
-        results[(c, f)] = r
-        rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[mesh_hz.index(f)])))
-        rows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
-    if on_singles is not None:
-        if second is not None:           # (a process forked there then copies no thread under way)
-            import concurrent.futures
-
-            concurrent.futures.wait([second])
-        on_singles(Comparison(settings={"mesh_hz": list(mesh_hz), "fixed_mesh_hz": _fixed_mesh_hz(mesh_hz, f_target)},
-                              rows=list(rows), verdicts=[], band=band, absorber={}, results=dict(results)))
+    for c in CONCEPTS:
+        for f in mesh_hz:
+            js, r = run_case(c, f)
+            results[(c, f)] = r
+            rows.append(_active_row(c, f, js, float(at_mesh.force_n(c)[mesh_hz.index(f)])))
+            rows[-1]["on_absorber_tuning"] = bool(abs(f - f_target) <= 0.1)
+            tick(f"FxLMS {c} at {f:g} Hz")
     prows, presults = [], {}
     for pair in pairs:
         fd_min = combine_study(scn, pair, "force", f_hz=np.asarray(mesh_hz, dtype=float))
