@@ -192,7 +192,7 @@ def test_compare_figures(compare_figs, scn):
 
 
 def test_fxlms_and_noise_figures(scn):
-    from avc.cli.fxlms import fxlms_figures, noise_figure
+    from avc.report.fxlms import fxlms_figures, noise_figure
     from avc.studies.fxlms import fxlms_case, noise_sweep
 
     js, r = fxlms_case(scn, "c4", 300.0, duration_s=0.3, snr_err_db=40.0, keep_result=True)
@@ -244,10 +244,9 @@ def test_combine_figure(monkeypatch, scn, tmp_path):
 
 def test_legend_check_can_fail():
     """The overlap check itself: a legend placed on top of a line is caught."""
-    from avc.report.plots import _fig
+    from avc.report.plots import subplots
 
-    plt = _fig()
-    fig, ax = plt.subplots()
+    fig, ax = subplots()
     x = np.linspace(0, 1, 50)
     ax.plot(x, x, label="a line under the legend")
     ax.set(xlabel="t [s]", ylabel="x, peak [m]", title="concept 4, 300 Hz")
@@ -257,18 +256,17 @@ def test_legend_check_can_fail():
     assert math.isfinite(ax.get_ylim()[0])
 
 
-@pytest.mark.filterwarnings("ignore:More than 20 figures")   # (the module's figures, kept open for its checks)
-def test_compare_plots_in_two_processes_write_the_same_files(compare_figs, scn, tmp_path):
-    """compare_plots draws two of its figures in a forked process: the PNG files and the captions are
-    byte for byte those of drawing all five in this one."""
-    from avc.report.compare_plots import FIGURES, compare_plots
+def test_compare_plots_write_every_figure_and_its_caption(compare_figs, scn, tmp_path):
+    """compare_plots writes the five PNGs, in FIGURES order with their captions, and drawing them twice
+    gives the same bytes (nothing of one drawing leaks into the next)."""
+    from avc.report.compare_plots import FIGURES, caption, compare_plots
 
     cmp, _ = compare_figs
-    out = {}
-    for w in (1, 2):
-        d = tmp_path / f"w{w}"
+    out = []
+    for k in range(2):
+        d = tmp_path / f"run{k}"
         d.mkdir()
-        made = compare_plots(cmp, d, scn.piezo, workers=w)
-        out[w] = (made, {p.name: p.read_bytes() for p in d.iterdir()})
-    assert [n for n, _ in out[1][0]] == list(FIGURES) and out[1][0] == out[2][0]
-    assert set(out[1][1]) == set(FIGURES) and out[1][1] == out[2][1]
+        made = compare_plots(cmp, d, scn.piezo)
+        out.append((made, {p.name: p.read_bytes() for p in d.iterdir()}))
+    assert out[0][0] == [(n, caption(cmp, n)) for n in FIGURES]
+    assert set(out[0][1]) == set(FIGURES) and out[0][1] == out[1][1]

@@ -82,7 +82,7 @@ def test_report_path_does_not_import_scipy_signal():
     import subprocess
     import sys
 
-    code = ("import sys; import avc.report.compare_plots, avc.report.compare, avc.cli.fxlms; "
+    code = ("import sys; import avc.report.compare_plots, avc.report.compare, avc.report.fxlms, avc.cli.fxlms; "
             "print(any(m == 'scipy.signal' or m.startswith('scipy.signal.') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False", out.stderr

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from avc.io import atomic_savefig, atomic_savez
-from avc.report.plots import legend_outside
+from avc.report.plots import legend_outside, subplots
 from avc.scenario import AbsorberScenario
 from avc.studies.absorber import PAPER_TABLE3
 from plant import absorber as A
@@ -17,7 +17,6 @@ from plant import absorber as A
 
 def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     """Figs. 3, 6, 7 and 8 analogues as PNGs in ``out_dir``; returns the paths."""
-    plt = _plt()
     p = scn.params
     model = study["model"]
     out = Path(out_dir)
@@ -28,15 +27,15 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     # Fig. 3: undamped exchange at σ = 0
     T = np.linspace(0.0, min(t1, 100.0), 2001)
     a1, a2 = A.slowflow_closed(p, T, 0.0, 0.0, 0.0, model=model)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     ax.plot(T, a1, label="a1 (gear torsional mode)")
     ax.plot(T, a2 * math.sqrt(v), "--", label="sqrt(v) a2 (absorber mode)")
     ax.plot(T, np.sqrt(a1 ** 2 + v * a2 ** 2), ":", label="sqrt(a1^2 + v a2^2)")
-    _finish(plt, fig, ax, out / "fig3_exchange.png", f"Fig. 3: undamped 1:1 exchange, sigma = 0 ({model}),\n{f1}",
+    _finish(fig, ax, out / "fig3_exchange.png", f"Fig. 3: undamped 1:1 exchange, sigma = 0 ({model}),\n{f1}",
             "slow time T1 [-]", "modal amplitude, peak [-]")
     paths.append(out / "fig3_exchange.png")
     # Fig. 6: damping
-    fig, axs = plt.subplots(1, 2, figsize=(12, 4))
+    fig, axs = subplots(1, 2, figsize=(12, 4))
     T = np.linspace(0.0, min(t1, 200.0), 2001)
     for x2 in study["decay"]["xi2"]:
         a1p, _ = A.slowflow_closed(p, T, 0.0, p.xi1_slow, x2, model=model)
@@ -52,30 +51,29 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     fig.suptitle(f"Fig. 6: damping ({model}), {f1}", fontsize=10)
     fig.tight_layout()
     atomic_savefig(fig, out / "fig6_damping.png", dpi=120)
-    plt.close(fig)
     paths.append(out / "fig6_damping.png")
     # Fig. 6b: decay rate vs ξ2
     xs = np.linspace(0.0, 2.5 * study["decay"]["optimum_scaled"]["xi2_closed"], 400)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     ax.plot(xs, A.decay_rate(p, xs, model, reading="scaled") * p.epsilon * A.omega1_rad_s(p),
             label="reading (ii) xi/eps")
     ax.plot(xs, A.decay_rate(p, xs, model, reading="printed") * p.epsilon * A.omega1_rad_s(p),
             label="reading (i) as printed")
     ax.axvline(0.007, color="k", ls=":", label="paper's best xi2 = 0.007")
-    _finish(plt, fig, ax, out / "fig6_decay_rate.png", f"decay rate of the slow flow, sigma = 0 ({model}),\n{f1}",
+    _finish(fig, ax, out / "fig6_decay_rate.png", f"decay rate of the slow flow, sigma = 0 ({model}),\n{f1}",
             "absorber damping ratio xi2 [-]", "decay rate [1/s]")
     paths.append(out / "fig6_decay_rate.png")
     # Fig. 7: a1 over slow time for several σ
     T = np.linspace(0.0, t1, 8001)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     for s in (-0.4, -0.2, 0.0, 0.2, 0.35):
         a1, _ = A.slowflow_closed(p, T, s, model=model)
         ax.plot(T, a1, lw=0.8, label=f"sigma = {s:g}")
-    _finish(plt, fig, ax, out / "fig7_sigma.png", f"Fig. 7: a1 against detuning ({model}),\n{f1}",
+    _finish(fig, ax, out / "fig7_sigma.png", f"Fig. 7: a1 against detuning ({model}),\n{f1}",
             "slow time T1 [-]", "a1, peak [-]")
     paths.append(out / "fig7_sigma.png")
     # Fig. 8: Δa1 vs σ with half-power levels
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     sf = np.linspace(min(study["sigma"]), max(study["sigma"]), 600)
     ax.plot(sf, A.delta_a1_closed(p, sf, model) * 1e5, label="closed form")
     ax.plot(study["sigma"], study["delta_a1"], "o", label="slow flow, max over T1")
@@ -84,22 +82,13 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     dmax = max(study["delta_a1"])
     ax.axhline(dmax / 2, color="k", ls=":", lw=0.8, label="max/2")
     ax.axhline(dmax / math.sqrt(2), color="k", ls="--", lw=0.8, label="max/sqrt(2)")
-    _finish(plt, fig, ax, out / "fig8_bandwidth.png", f"Fig. 8: energy transfer against detuning ({model}),\n{f1}",
+    _finish(fig, ax, out / "fig8_bandwidth.png", f"Fig. 8: energy transfer against detuning ({model}),\n{f1}",
             "detuning sigma [-]", "delta a1, peak [x 1e-5]")
     paths.append(out / "fig8_bandwidth.png")
     return paths
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _finish(plt, fig, ax, path, title, xlabel, ylabel):
+def _finish(fig, ax, path, title, xlabel, ylabel):
     ax.set_title(title, fontsize=10)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -107,12 +96,10 @@ def _finish(plt, fig, ax, path, title, xlabel, ylabel):
     legend_outside(ax)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=120)
-    plt.close(fig)
 
 
 def simulate_outputs(result: dict, out_dir) -> list:
     """Write the npz of all runs and one time-history PNG per row group; returns the paths."""
-    plt = _plt()
     out = Path(out_dir)
     case = result["case"]
     series = result["_series"]
@@ -124,7 +111,7 @@ def simulate_outputs(result: dict, out_dir) -> list:
             groups.append(r["group"])
     for gi, g in enumerate(groups):
         rows = [r for r in result["rows"] if r["group"] == g]
-        fig, axs = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+        fig, axs = subplots(2, 1, figsize=(10, 6), sharex=True)
         wo = rows[0]["series"]["without"]
         t = series[f"{wo}_tblock_s"]
         axs[0].fill_between(t, series[f"{wo}_delta_min_m"] * 1e6, series[f"{wo}_delta_max_m"] * 1e6,
@@ -147,6 +134,5 @@ def simulate_outputs(result: dict, out_dir) -> list:
         fig.tight_layout()
         path = out / f"absorber_{case}_{gi}.png"
         atomic_savefig(fig, path, dpi=110)
-        plt.close(fig)
         paths.append(path)
     return paths

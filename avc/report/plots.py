@@ -14,13 +14,17 @@ STYLE = {"c1_torque": ("C0", "-", "concept 1, torque (T/R_g)"), "c1_force": ("C1
          "c4": ("C4", "-", "concept 4, shaft")}
 
 
-def _fig():
-    import matplotlib
+def subplots(nrows=1, ncols=1, **kw):
+    """(Figure, axes) as ``matplotlib.pyplot.subplots`` makes them, but on a canvas of its own: an Agg
+    Figure that pyplot never sees, so the caller's backend and figure list stay as they were and the
+    figure is freed with its last reference. ``kw``: ``figsize`` for the Figure, the rest for
+    ``Figure.subplots`` (sharex, squeeze, ...)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(figsize=kw.pop("figsize", None))
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, ncols, **kw)
 
 
 def legend_outside(ax, fontsize=8, **kw):
@@ -148,10 +152,10 @@ def envelope(x, y, n_bins=800):
     return x[keep], y[keep]
 
 
-def _save(plt, fig, path, dpi=120):
+def save_figure(fig, path, dpi=120) -> None:
+    """Lay ``fig`` out (tight_layout) and write it to ``path`` atomically."""
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=dpi)
-    plt.close(fig)
 
 
 def _band(f):
@@ -171,7 +175,6 @@ def study_figures(study, piezo=None) -> dict:
     from plant.piezo import PiezoParams
 
     piezo = piezo or PiezoParams()
-    plt = _fig()
     f = study.f_hz
     w = 2 * np.pi * f
     band = _band(f)
@@ -179,7 +182,7 @@ def study_figures(study, piezo=None) -> dict:
     figs = {}
     var = f"{study.variant}-coordinate variant" if study.variant == "single" else "reaction variant"
 
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = subplots(figsize=(8, 4))
     ax.semilogy(f, np.abs(study.mesh_force_n), "k", label=f"|F_mesh|, {te_um:g} um TE (peak)")
     ax.set_xlabel("mesh frequency [Hz]")
     ax.set_ylabel("dynamic mesh force, peak [N]")
@@ -191,7 +194,7 @@ def study_figures(study, piezo=None) -> dict:
 
     # Fig. 9: one unit per axis. Torque concepts per unit equivalent force T/R_g (x R_g), like Fig. 10;
     # the TE response (an acceleration, not a transfer function) on its own axis.
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig, (ax, ax2) = subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for c, h in study.h_hr.items():
         col, ls, lab = STYLE[c]
         scale = study.gear_radius_m if c in TORQUE_CONCEPTS else 1.0
@@ -210,7 +213,7 @@ def study_figures(study, piezo=None) -> dict:
         legend_outside(a)
     figs["fig09_housing_response.png"] = fig
 
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = subplots(figsize=(8, 4))
     for c in study.force:
         col, ls, lab = STYLE[c]
         ax.semilogy(f, study.force_n(c), color=col, ls=ls, label=lab)
@@ -229,7 +232,7 @@ def study_figures(study, piezo=None) -> dict:
     figs["fig10_required_force.png"] = fig
 
     if study.piezo:
-        fig, axes = plt.subplots(4, 1, figsize=(8, 9.5), sharex=True)
+        fig, axes = subplots(4, 1, figsize=(8, 9.5), sharex=True)
         for c, pz in study.piezo.items():
             col, ls, lab = STYLE[c]
             axes[0].semilogy(f, np.abs(pz.voltage_v), color=col, ls=ls, label=lab)
@@ -250,7 +253,7 @@ def study_figures(study, piezo=None) -> dict:
                           f"{band}", fontsize=10)
         figs["fig11_piezo.png"] = fig
 
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = subplots(figsize=(8, 4))
     ax.plot(f, study.si_db("c1_force"), "k", label="concepts 1, 3, 4 (baseline plant)")
     if "c2" in study.h_hte:
         ax.plot(f, study.si_db("c2"), "C2-.", label="concept 2 (76-DOF plant)")
@@ -276,20 +279,18 @@ def draw_piezo_limits(ax_v, ax_x, piezo):
 
 def study_plots(study, out_dir, piezo=None) -> list:
     """Figs. 8, 9, 10, 11 and 13 analogues as PNGs; returns the written paths."""
-    plt = _fig()
     paths = []
     for name, fig in study_figures(study, piezo).items():
         p = Path(out_dir) / name
-        _save(plt, fig, p)
+        save_figure(fig, p)
         paths.append(p)
     return paths
 
 
 def parametric_figure(rows):
     """Fig. 14 analogue: required forces of every parametric case, one panel each (a Figure, not saved)."""
-    plt = _fig()
     n = len(rows)
-    fig, axes = plt.subplots(n, 1, figsize=(8.5, 2.6 * n), sharex=True)
+    fig, axes = subplots(n, 1, figsize=(8.5, 2.6 * n), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, row in zip(axes, rows):
         st = row["_study"]
@@ -312,19 +313,17 @@ def parametric_figure(rows):
 
 def parametric_plot(rows, out_dir) -> Path:
     """Fig. 14 analogue as fig14_parametric.png in ``out_dir``."""
-    plt = _fig()
     p = Path(out_dir) / "fig14_parametric.png"
-    _save(plt, parametric_figure(rows), p, dpi=110)
+    save_figure(parametric_figure(rows), p, dpi=110)
     return p
 
 
 def combine_plot(res, path) -> Path:
     """Forces of a combination, their sum and the best single concept; stack powers (avc.studies.combine)."""
-    plt = _fig()
     f = res.f_hz
     st = res.stack_names
     n_ax = 2 if st else 1
-    fig, axes = plt.subplots(n_ax, 1, figsize=(9, 3.6 * n_ax), sharex=True, squeeze=False)
+    fig, axes = subplots(n_ax, 1, figsize=(9, 3.6 * n_ax), sharex=True, squeeze=False)
     ax = axes[0, 0]
     for j, c in enumerate(res.concepts):
         col, ls, lab = STYLE[c]
@@ -350,5 +349,4 @@ def combine_plot(res, path) -> Path:
     fig.tight_layout()
     path = Path(path)
     atomic_savefig(fig, path, dpi=120)
-    plt.close(fig)
     return path
