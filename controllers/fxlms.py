@@ -107,7 +107,7 @@ class FxLMSConfig:
 
     * ``form``: "fir" or "narrowband"; ``harmonics``: mesh harmonics controlled (1 = f_m).
     * ``taps``: L, FIR form only.
-    * ``mu``: step size (None: ``mu_fraction`` of the stability bound, see ``avc.closedloop``);
+    * ``mu``: step size (None: ``mu_fraction`` of the stability bound, see ``avc.engine.bounds``);
       for ``normalized`` it is mu_bar (dimensionless) and mu(n) = mu_bar/(eps + ||r_hat||^2).
     * ``leak``: beta >= 0, w <- (1 - mu beta) w - ...
     * ``eps``: > 0, the normaliser's regulariser [(r_hat unit)^2].

@@ -2,7 +2,7 @@
 from the unit-circle crossing condition (no dense eigenvalues). Plain arrays in, a float out;
 this module imports neither ``plant`` nor ``avc``.
 
-The loop (the exact LTI model of ``avc.closedloop.narrowband_loop_matrix``): plant modes i with ZOH
+The loop (the exact LTI model of ``avc.engine.paths.notch_loop_matrix``): plant modes i with ZOH
 blocks A_i = [[a11, a12], [a21, a22]], input (g1, g2) b_act, error row (hq, hqd) and feedthrough d_f,
 so the error per actuator force is H(z) = d_f + sum_i (beta1_i z + beta0_i)/(z^2 - t_i z + d_i);
 the secondary path is S(z) = z^{-D} H(z). With a tonal reference the two weights per harmonic are the
@@ -261,7 +261,7 @@ def narrowband_bound(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, ome
                      grid_factor: float = GRID_FACTOR) -> NarrowbandBound:
     """mu_max of the real two-weight narrowband FxLMS loop on the discrete modal plant, exact.
 
-    Arrays per mode (ZOH, the layout of ``avc.closedloop.LoopPlant.P``): a11, a12, a21, a22, g1, g2,
+    Arrays per mode (ZOH, the layout of ``avc.engine.records.LoopPlantArrays``): a11, a12, a21, a22, g1, g2,
     b_act (actuator modal gain), hq, hqd (error row); d_f the error's direct feedthrough of the
     actuator force; ``delay`` D >= 0 samples of computational delay (S = z^{-D} H); ``omegas_rad`` the
     harmonic frequencies [rad/sample] (distinct modulo 2 pi and its mirror, not 0 or pi) and

@@ -1,7 +1,7 @@
 """The rotor through the one engine gives the numbers of the old closed-loop kernel (issue 9).
 
-The golden files in tests/golden/ were written by the old kernel (``avc/closedloop.py`` after the
-physics corrections of issue 8; regenerate with ``python tests/golden/make_golden.py``). Every number
+The golden files in tests/golden/ were written by the kernel that came before avc/engine (removed in
+fb327fb), after the physics corrections of issue 8 (regenerate with ``python tests/golden/make_golden.py``). Every number
 of each JSON must agree to REL = 1e-7 relative, every string exactly. On the CPU where the goldens were
 taken the two kernels agreed to 1.2e-13 (they round differently in the last bit: the actuator's ZOH gain
 is g1 b_act f instead of g1 (b_act f)) and the test held 1e-11. On another CPU (an AMD EPYC, OpenBLAS

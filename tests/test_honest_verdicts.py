@@ -1,6 +1,6 @@
 """Convergence, verdicts and defaults that can be taken at face value (issue 8, part 3).
 
-* converged_s comes from the controlled lines' envelopes, per harmonic (avc.closedloop.CONVERGENCE_RULE),
+* converged_s comes from the controlled lines' envelopes, per harmonic (avc.engine.metrics.CONVERGENCE_RULE),
   and is never given for a run held by a limit, with no line attenuation, or diverged;
 * a controlled harmonic that carries no disturbance is refused up front;
 * ``avc fxlms`` runs at the same 40 dB sensor SNR as ``avc compare``; inf is labelled the numerical floor;

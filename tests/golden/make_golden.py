@@ -3,9 +3,9 @@ gives the numbers of the old one).
 
     python tests/golden/make_golden.py
 
-Taken with the old avc/closedloop.py kernel after the physics corrections of issue 8 (run from a
-checkout of the commit before the engine change, whose line_noise_power had been given the eigen
-closed form of avc/engine/noise.py: its Lyapunov solve was 1.3 dB off on the stiff c1_torque loop);
+Taken with the closed-loop kernel that came before avc/engine (removed in fb327fb) after the physics
+corrections of issue 8 (run from a checkout of the commit before the engine change, whose
+line_noise_power had been given the eigen closed form of avc/engine/noise.py: its Lyapunov solve was 1.3 dB off on the stiff c1_torque loop);
 tests/test_golden.py checks the current code against them. Running this script on a later tree
 regenerates them from the current engine instead.
 Each case is an ``avc`` command line; its JSON output is stored under the case's name.
