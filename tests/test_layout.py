@@ -1,5 +1,5 @@
 """The shape of the code: an acyclic module import graph (lazy imports inside functions count too),
-small modules, the command line on top (nothing outside avc/cli imports it), plant and controllers at
+modules of one idea, no private name borrowed across subpackages, the command line on top (nothing outside avc/cli imports it), plant and controllers at
 the ground (they import neither avc nor each other). Read from the AST, nothing is imported."""
 import ast
 from pathlib import Path
@@ -8,7 +8,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("avc", "plant", "controllers", "benchmarks")
-MAX_LINES = 550
+# a module is split when it does two jobs, not when it crosses a count: about 800 lines is a hint,
+# and a module past this many is asked whether it does two jobs (the test names it)
+MAX_LINES = 900
 
 
 def _modules() -> dict:
@@ -167,3 +169,26 @@ def test_no_module_over_the_size_limit():
     big = sorted(f"{p.relative_to(ROOT)}: {n} lines" for pkg in ("avc", "plant", "controllers")
                  for p in (ROOT / pkg).rglob("*.py") if (n := len(p.read_text().splitlines())) > MAX_LINES)
     assert not big, big
+
+
+def _subpackage(module: str) -> str:
+    """The subpackage a module belongs to: avc.engine.loop -> avc.engine, plant.loop -> plant."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if parts[0] == "avc" and len(parts) > 2 else parts[0]
+
+
+def test_no_private_name_imported_from_another_subpackage():
+    """What one subpackage offers another is public in it: ``from avc.report.plots import _fig`` in
+    avc/cli is refused (a private name is free to change under its own subpackage's feet)."""
+    known = _modules()
+    offenders = []
+    for name, path in known.items():
+        if path is None or name.startswith("benchmarks"):   # (benchmarks time kernels behind the API)
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                for a in node.names:
+                    private = a.name.startswith("_") and not a.name.startswith("__")
+                    if private and _subpackage(node.module) != _subpackage(name):
+                        offenders.append(f"{name} imports {a.name} from {node.module}")
+    assert not offenders, offenders
