@@ -7,13 +7,10 @@ from __future__ import annotations
 import math
 import re
 
-import matplotlib
+import numpy as np
+import pytest
 
-matplotlib.use("Agg")
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from avc.scenario import load_scenario  # noqa: E402
+from avc.scenario import load_scenario
 
 UNIT = re.compile(r"\[[^\]]+\]")
 LEVEL_HINTS = ("db", "[n]", "[v]", "[ma]", "[um]", "m/s^2", "[va]")
@@ -135,8 +132,22 @@ def test_fig09_one_unit_per_axis_and_fig13_per_unit_te(concept_figs):
     _, figs = concept_figs
     for ax in _data_axes(figs["fig09_housing_response.png"]):
         assert len(UNIT.findall(ax.get_ylabel())) == 1 and " or " not in ax.get_ylabel()
-    y13 = figs["fig13_sensitivity_index.png"].axes[0].get_ylabel()
-    assert "per unit TE" in y13 and "(m/s^2)/m" in y13
+
+
+
+def test_fig13_plots_what_its_label_says(concept_figs):
+    """Fig. 13's curve is the SI of Eq. 22, 20 log10 |H_hTE|, a housing displacement per unit TE in
+    m/m, and its axis says so: the plotted points equal that number computed from the housing
+    ACCELERATION of the study, |a_h| / (w^2 e), to 1e-9 dB."""
+    study, figs = concept_figs
+    ax = figs["fig13_sensitivity_index.png"].axes[0]
+    y13 = ax.get_ylabel()
+    assert "displacement per unit TE" in y13 and "[dB re 1 m/m]" in y13
+    w = 2 * np.pi * study.f_hz
+    si_from_accel = 20 * np.log10(np.abs(study.housing_accel_te["baseline"]) / (w ** 2 * study.te_m))
+    line = ax.lines[0]
+    np.testing.assert_allclose(line.get_xdata(), study.f_hz, rtol=0, atol=0)
+    np.testing.assert_allclose(line.get_ydata(), si_from_accel, rtol=0, atol=1e-9)
 
 
 def test_crosspoint_marked_on_force_plot(concept_figs):
@@ -270,3 +281,23 @@ def test_compare_plots_write_every_figure_and_its_caption(compare_figs, scn, tmp
         out.append((made, {p.name: p.read_bytes() for p in d.iterdir()}))
     assert out[0][0] == [(n, caption(cmp, n)) for n in FIGURES]
     assert set(out[0][1]) == set(FIGURES) and out[0][1] == out[1][1]
+
+
+def test_signals_one_colour_and_legend_entry_per_actuator_and_sensor(scn):
+    """signals.png of a c3+c4 run on two sensors: one line per actuator (each its own colour, its own
+    legend entry, its own drive record) and one per error sensor."""
+    from avc.report.fxlms import fxlms_figures
+    from avc.studies.fxlms import fxlms_case
+
+    js, r = fxlms_case(scn, "c3+c4", 300.0, duration_s=0.2, keep_result=True, sensors=("housing", "dvn4.uz"))
+    fig = fxlms_figures(js, r)["signals.png"]
+    err_ax, act_ax = fig.axes[:2]
+    assert [ln.get_label() for ln in act_ax.lines] == ["c3 [N]", "c4 [N]"]
+    assert len({ln.get_color() for ln in act_ax.lines}) == 2
+    assert [t.get_text() for t in act_ax.get_legend().get_texts()] == ["c3 [N]", "c4 [N]"]
+    for j, ln in enumerate(act_ax.lines):
+        np.testing.assert_array_equal(ln.get_ydata(), r.f_dec[:, j])
+    assert [ln.get_label() for ln in err_ax.lines] == ["housing", "dvn4.uz"]
+    for k, ln in enumerate(err_ax.lines):
+        np.testing.assert_array_equal(ln.get_ydata(), r.e_dec[:, k])
+    check_all({"signals.png": fig})

@@ -35,10 +35,12 @@ def write_noise_report(out_dir, js) -> list:
 
 def fxlms_figures(js, r) -> dict:
     """learning_curve.png, signals.png and spectra.png of one run as Figures {file name: Figure}."""
-    name = STYLE.get(js["concept"], (None, None, js["concept"]))[2]
+    name = " + ".join(STYLE.get(c, (None, None, c))[2] for c in js["concept"].split("+"))
     f_txt = f"mesh {js['mesh_hz']:.4g} Hz" + (f" to {js['mesh_hz_end']:.4g} Hz" if js.get("mesh_hz_end") else "")
     what = f"{name}, {f_txt}, {js['form']} FxLMS"
-    unit = "N m" if js["concept"] in ("c1_torque", "c2") else "N"
+    parts = js["concept"].split("+")
+    torques = [c in ("c1_torque", "c2") for c in parts]
+    unit = "N m" if all(torques) else "N, N m for torques" if any(torques) else "N"
     figs = {}
     fig, ax = subplots(figsize=(8.5, 4))
     ax.plot(r.lc_t_s, r.lc_db_uncontrolled, color="grey", label="uncontrolled\n(same sensor noise)")
@@ -49,13 +51,19 @@ def fxlms_figures(js, r) -> dict:
     ax.grid(True)
     figs["learning_curve.png"] = fig
     fig, (a1, a2) = subplots(2, 1, figsize=(8.5, 6), sharex=True)
-    a1.plot(r.t_dec_s, r.e_dec, lw=0.6)
-    a1.set(ylabel="housing acceleration error,\ninstantaneous [m/s^2]")
-    a2.plot(r.t_dec_s, r.f_dec, lw=0.6, color="C1")
+    sensors = [s["sensor"] for s in js["sensors"]] if js.get("sensors") else ["housing"]
+    for k, name_k in enumerate(sensors):      # one colour and legend entry per error sensor
+        a1.plot(r.t_dec_s, r.e_dec[:, k], lw=0.6, color=f"C{k}", label=name_k)
+    a1.set(ylabel="error sensor acceleration,\ninstantaneous [m/s^2]")
+    actuators = [a["concept"] for a in js["actuators"]] if js.get("actuators") else [js["concept"]]
+    for j, c in enumerate(actuators):         # one colour and legend entry per actuator
+        u = "N m" if c in ("c1_torque", "c2") else "N"
+        a2.plot(r.t_dec_s, r.f_dec[:, j], lw=0.6, color=STYLE.get(c, (f"C{j}",))[0], label=f"{c} [{u}]")
     a2.set(xlabel="time [s]", ylabel=f"actuator command,\ninstantaneous [{unit}]")
     a1.set_title(f"Time histories (decimated): {what}", fontsize=9)
     for a in (a1, a2):
         a.grid(True)
+        legend_outside(a)
     figs["signals.png"] = fig
     fig, ax = subplots(figsize=(8.5, 4))
     n = min(len(r.tail_e), 4096)

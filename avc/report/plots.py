@@ -258,7 +258,7 @@ def study_figures(study, piezo=None) -> dict:
     if "c2" in study.h_hte:
         ax.plot(f, study.si_db("c2"), "C2-.", label="concept 2 (76-DOF plant)")
     ax.set_xlabel("mesh frequency [Hz]")
-    ax.set_ylabel("SI = housing acceleration per unit TE,\npeak [dB re 1 (m/s^2)/m]", fontsize=9)
+    ax.set_ylabel("SI = housing displacement per unit TE,\nratio of peak amplitudes [dB re 1 m/m]", fontsize=9)
     ax.set_title(f"Fig. 13 analogue: sensitivity index 20 log10 |H_hTE| (Eq. 22), "
                  f"{'concepts 1-4' if 'c2' in study.h_hte else 'concepts 1, 3, 4'}, {band}", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
