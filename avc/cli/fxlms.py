@@ -100,7 +100,7 @@ def register(sub) -> None:
     p.add_argument("--taps", type=int, default=32, help="FIR taps L, >= 1 (default 32; fir form only)")
     p.add_argument("--snrs-db", default="0,10,20,30,40", help="comma-separated SNRs [dB] (default 0,10,20,30,40)")
     p.add_argument("--seeds", type=int, default=8,
-                   help="noise realisations averaged per SNR (line power mean), >= 1 (default 4)")
+                   help="noise realisations averaged per SNR (line power mean), >= 1 (default %(default)s)")
     p.add_argument("--out", metavar="DIR", default=None, help="write noise.json and noise.png into DIR (default: none)")
     add_quiet_arg(p)
     p.set_defaults(func=cmd_noise)

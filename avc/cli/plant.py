@@ -37,7 +37,7 @@ def register(sub) -> None:
     p.add_argument("--points", type=int, default=None, help="number of frequency points (default 901)")
     p.add_argument("--variant", default=None, help="single (paper, default) or reaction (force pair on housing)")
     p.add_argument("--concepts", default=",".join(CONCEPTS),
-                   help=f"comma-separated subset of {','.join(CONCEPTS)} (default: all)")
+                   help=f"comma-separated subset of {','.join(CONCEPTS)} (default: all of them)")
     p.add_argument("--combine", default=None, metavar="CONCEPTS",
                    help="two or three of c1_torque, c1_force, c3, c4 acting together, e.g. c3+c4: the "
                         "least-effort cancelling forces with each stack's voltage, current and power "
