@@ -66,7 +66,7 @@ class AbsorberOnRotorParams:
     mass_kg: float = 0.020
     radius_m: float = 0.030
     damping_ratio: float = 0.007
-    target_mode: str = "mesh"
+    target_mode: str = "torsion"
 
 
 @dataclass(frozen=True)

@@ -126,14 +126,17 @@ def test_time_step_refinement_is_fourth_order(ra_torsion):
 def test_cli_absorber_rotor(cli, tmp_path):
     import json
 
-    r = cli("absorber", "rotor", "--json", "--mesh-hz", "300,800", "--out", str(tmp_path))
+    r = cli("absorber", "rotor", "--json", "--target-mode", "mesh", "--mesh-hz", "300,800", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     js = json.loads(r.stdout)
     assert [p["mesh_hz"] for p in js["points"]] == [300.0, 800.0]
     assert js["force_n"] == 0.0 and js["power_va"] == 0.0 and "passive" in js["note"]
     assert js["target_f_hz"] == pytest.approx(6853.75, rel=1e-4)     # see test_tuning_and_targets
-    # tuned far above the mesh frequencies, the absorber cannot change the steady residual (< 0.01 dB)
-    assert all(abs(p["attenuation_db"]) < 0.01 for p in js["points"])
+    # tuned far above the mesh frequencies, the absorber's dynamics cannot change the steady line (< 0.01 dB)
+    assert all(abs(p["attenuation_vs_locked_db"]) < 0.01 for p in js["points"])
+    for p in js["points"]:
+        assert p["attenuation_vs_no_mass_db"] == pytest.approx(p["housing_no_mass_db"] - p["housing_with_db"],
+                                                               abs=1e-12)
     assert json.loads((tmp_path / "absorber_rotor.json").read_text()) == js
     for bad in (("--target-mode", "bogus"), ("--mesh-hz", "0"), ("--set", "absorber_on_rotor.mass_kg=-1")):
         b = cli("absorber", "rotor", *bad)
@@ -200,3 +203,32 @@ def test_kernel_records_equal_the_plain_python_reference(ra_torsion, kind, locke
         assert np.all(xs == x0) and np.all(tas == 0.0)
     else:
         assert np.ptp(xs) > 0 and np.max(np.abs(tas)) > 0      # the absorber moved and pushed back
+
+
+def test_both_baselines_named_and_the_default_case_shows_the_absorber(baseline, cli):
+    """The rotor without the absorber (no mass) and with its mass locked are two baselines, each named;
+    the no-mass line equals the full FE model's frequency response (concept study) within 1e-3 dB (the
+    absorber's model drops the modes above 25 kHz). The default case includes the tuning point, where
+    the absorber's dynamics change the line by more than 1 dB, unlike the forced lines (< 0.01 dB)."""
+    from avc.studies.absorber_rotor import absorber_rotor_study
+    from avc.studies.frequency import study_on_grid
+
+    res = absorber_rotor_study(baseline, transient=False)
+    assert set(res["baselines"]) == {"no_mass", "locked"}
+    pts = res["points"]
+    f = [p["mesh_hz"] for p in pts]
+    assert res["target_mode"] == "torsion" and round(res["target_f_hz"], 1) in f and len(f) == 5
+    fd = study_on_grid(baseline, f)
+    for p, acc in zip(pts, fd.housing_accel_te["baseline"]):
+        assert p["housing_no_mass_db"] == pytest.approx(20 * np.log10(abs(acc)), abs=1e-3)
+    (tuned,) = [p for p in pts if abs(p["mesh_hz"] - res["target_f_hz"]) < 0.1]
+    forced = [p for p in pts if p is not tuned]
+    assert tuned["absorber_stroke_max_m"] > 10 * max(p["absorber_stroke_max_m"] for p in forced)
+    assert abs(tuned["attenuation_vs_locked_db"]) > 10 * max(abs(p["attenuation_vs_locked_db"]) for p in forced)
+    r = cli("absorber", "rotor")
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stdout.splitlines() if ln.strip()[:1].isdigit()]
+    assert len(lines) == 5
+    for ln, p in zip(lines, pts):
+        words = ("quieter by" if p["attenuation_vs_no_mass_db"] > 0 else "louder by")
+        assert words in ln.split("/")[0], ln

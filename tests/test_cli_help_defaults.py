@@ -42,6 +42,7 @@ def _as_text(v) -> set:
 
 def _resolved():
     from avc.scenario import load_scenario
+    from avc.studies.absorber_rotor import DEFAULT_MESH_HZ
     from controllers.fxlms import FxLMSConfig
 
     scn = load_scenario()
@@ -55,6 +56,7 @@ def _resolved():
         ("fxlms", "--mu"): f"{mu_fraction:g}",
         ("absorber rotor", "--target-mode"): scn.absorber_on_rotor.target_mode,
         ("concepts", "--effort"): "force",
+        ("absorber rotor", "--mesh-hz"): ",".join(f"{f:g}" for f in DEFAULT_MESH_HZ),
     }
 
 

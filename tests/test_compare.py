@@ -38,10 +38,11 @@ def test_fxlms_force_equals_frequency_domain_force(report):
     for row in js["rows"]:
         if row["concept"] == "absorber":
             assert row["force_n"] == 0.0 and row["power_va"] == 0.0
-            # against the bare rotor: the same uncontrolled level as the active concepts of the baseline plant
+            # against the rotor without it: the uncontrolled level of the active concepts' baseline plant, up to
+            # the absorber model's dropped modes above 25 kHz (their static part has no acceleration: < 1e-3 dB)
             c4 = next(r for r in js["rows"] if r["concept"] == "c4" and r["mesh_hz"] == row["mesh_hz"])
             # (on the lightly damped torsion mode the 0.6 s FxLMS run's start-up transient is not quite gone)
-            tol = 0.01 if row["on_absorber_tuning"] else 1e-6
+            tol = 0.01 if row["on_absorber_tuning"] else 1e-3
             assert row["uncontrolled_db"] == pytest.approx(c4["uncontrolled_db"], abs=tol)
             assert row["attenuation_db"] == pytest.approx(row["uncontrolled_db"] - row["residual_db"], abs=1e-9)
             if not row["on_absorber_tuning"]:

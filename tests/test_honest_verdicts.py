@@ -227,5 +227,6 @@ def test_compare_absorber_on_its_tuning_mode(short_compare, baseline):
     assert ab[0]["uncontrolled_db"] == pytest.approx(c4["uncontrolled_db"], abs=0.01)
     alone = absorber_rotor_study(baseline, "torsion", [f_t], transient=False)["points"][0]
     assert ab[0]["residual_db"] == pytest.approx(alone["housing_with_db"], abs=1e-9)
-    assert ab[0]["attenuation_vs_locked_db"] == pytest.approx(alone["attenuation_db"], abs=1e-9)
+    assert ab[0]["attenuation_vs_locked_db"] == pytest.approx(alone["attenuation_vs_locked_db"], abs=1e-9)
+    assert ab[0]["attenuation_db"] == pytest.approx(alone["attenuation_vs_no_mass_db"], abs=1e-9)
     assert any("where it can work" in v for v in cmp.verdicts)

@@ -200,6 +200,14 @@ def test_compare_figures(compare_figs, scn):
     pz = figs["piezo_vs_frequency.png"]
     assert len(_by_gid(pz, "voltage_limit")) == 1 and len(_by_gid(pz, "stroke_limit")) == 1
     assert _by_gid(pz, "voltage_limit")[0].get_ydata()[0] == 500.0
+    # the bar chart: one "louder" word under each negative bar, none elsewhere; the absorber's bars are its
+    # rows' attenuation against the rotor without it
+    ax = figs["absorber_vs_active.png"].axes[0]
+    heights = [b.get_height() for b in ax.patches]
+    louder = [t for t in ax.texts if t.get_gid() == "louder"]
+    assert len(louder) == sum(h < 0 for h in heights) and all(t.get_text() == "louder" for t in louder)
+    ab = [r["attenuation_db"] for r in cmp.rows if r["concept"] == "absorber"]
+    assert sorted(heights[-len(ab):]) == sorted(ab)
 
 
 def test_fxlms_and_noise_figures(scn):

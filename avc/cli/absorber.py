@@ -53,15 +53,17 @@ def register(sub) -> None:
     p = asub.add_parser("rotor", help="the absorber on the driven gear of the FE rotor, beside the active concepts",
                         description="Absorber (absorber_on_rotor.* keys of the rotor scenario) mounted on the driven "
                                     "gear of the 75-DOF rotor, tuned to its mesh mode (~6.9 kHz) or its gear-pair "
-                                    "torsion mode (~192 Hz); housing residual with and without it at each mesh "
-                                    "frequency (dB re 1 m/s^2) and its effect on a TE step. Passive: force and "
-                                    "power are zero.")
+                                    "torsion mode (~192 Hz); the housing line at each mesh frequency (dB re 1 m/s^2) "
+                                    "without the absorber, with its mass locked and with it free, and its effect on "
+                                    "a TE step. Passive: force and power are zero.")
     from avc.cli.common import add_scenario_args
 
     add_scenario_args(p)
-    p.add_argument("--target-mode", default=None, help="mesh (default) or torsion")
-    p.add_argument("--mesh-hz", default="150,300,500,800",
-                   help="comma-separated mesh frequencies [Hz] (default 150,300,500,800)")
+    p.add_argument("--target-mode", default=None,
+                   help="the mode it is tuned to, torsion or mesh (default: torsion, the scenario's target_mode)")
+    p.add_argument("--mesh-hz", default=None,
+                   help="comma-separated mesh frequencies [Hz] (default 150,300,500,800 and the tuning point, "
+                        "where the absorber can work)")
     p.add_argument("--json", action="store_true", help="print the JSON result")
     p.add_argument("--out", metavar="DIR", default=None, help="write absorber_rotor.json")
     add_quiet_arg(p)
@@ -190,16 +192,19 @@ def cmd_simulate(args) -> int:
 def cmd_rotor(args) -> int:
     from pathlib import Path
 
-    from avc.studies.absorber_rotor import absorber_rotor_study
     from avc.io import atomic_write_json
+    from avc.studies.absorber_rotor import absorber_rotor_study, default_mesh_hz
+    from avc.studies.wording import level_change
     from avc.scenario import load_scenario
 
     from plant.absorber_rotor import TARGETS
 
     scn = load_scenario(args.scenario, args.overrides)
-    mesh = parse_hz_list(args.mesh_hz)
+    mesh = None if args.mesh_hz is None else parse_hz_list(args.mesh_hz)
     if args.target_mode is not None and args.target_mode not in TARGETS:
         raise InputError(f"--target-mode: unknown target {args.target_mode!r}; allowed: {', '.join(TARGETS)}")
+    if mesh is None:
+        mesh = default_mesh_hz(scn, args.target_mode)
     with Progress("absorber on rotor", total=2 * len(mesh) + 2, unit="run", quiet=args.quiet) as bar:
         res = absorber_rotor_study(scn, args.target_mode, mesh, progress=bar if bar.active else None)
     res = to_jsonable(res)
@@ -211,13 +216,17 @@ def cmd_rotor(args) -> int:
     print(f"absorber on the driven gear: m = {res['mass_kg'] * 1e3:g} g, r = {res['radius_m'] * 1e3:g} mm, "
           f"tuned to the {res['target_label']} at {res['target_f_hz']:.1f} Hz "
           f"(k = {res['k_n_per_m']:.4g} N/m, c = {res['c_n_s_per_m']:.4g} N s/m)")
-    print(f"{'mesh [Hz]':>9} {'without [dB]':>12} {'with [dB]':>10} {'atten. [dB]':>11} {'stroke [um]':>11}")
+    print("housing line, dB re 1 m/s^2: without the absorber (no mass), with its mass locked to the gear, "
+          "with it free; the change, > 0 quieter")
+    print(f"{'mesh [Hz]':>9} {'no mass':>9} {'locked':>9} {'free':>9}  change against no mass / against locked")
     for pnt in res["points"]:
-        print(f"{pnt['mesh_hz']:>9.1f} {pnt['housing_without_db']:>12.2f} {pnt['housing_with_db']:>10.2f} "
-              f"{pnt['attenuation_db']:>11.4f} {pnt['absorber_stroke_max_m'] * 1e6:>11.4g}")
+        print(f"{pnt['mesh_hz']:>9.1f} {pnt['housing_no_mass_db']:>9.2f} {pnt['housing_locked_db']:>9.2f} "
+              f"{pnt['housing_with_db']:>9.2f}  {level_change(pnt['attenuation_vs_no_mass_db'], 2)} / "
+              f"{level_change(pnt['attenuation_vs_locked_db'], 4)}; stroke {pnt['absorber_stroke_max_m'] * 1e6:.4g} um")
     tr = res["transient"]
-    print(f"transient ({tr['kind']}): peak {tr['without']['peak_m_s2']:.4g} -> {tr['with']['peak_m_s2']:.4g} m/s^2, "
-          f"RMS {tr['without']['rms_m_s2']:.4g} -> {tr['with']['rms_m_s2']:.4g} m/s^2, ring-down to 1 % "
-          f"{tr['without']['ringdown_1pct_s'] * 1e3:.1f} -> {tr['with']['ringdown_1pct_s'] * 1e3:.1f} ms")
+    print(f"transient ({tr['kind']}), mass locked -> free: peak {tr['locked']['peak_m_s2']:.4g} -> "
+          f"{tr['with']['peak_m_s2']:.4g} m/s^2, RMS {tr['locked']['rms_m_s2']:.4g} -> {tr['with']['rms_m_s2']:.4g} "
+          f"m/s^2, ring-down to 1 % {tr['locked']['ringdown_1pct_s'] * 1e3:.1f} -> "
+          f"{tr['with']['ringdown_1pct_s'] * 1e3:.1f} ms")
     print(res["note"])
     return 0

@@ -11,8 +11,10 @@ from avc.io import atomic_dir, atomic_write_json, atomic_write_text, to_jsonable
 from avc.report.compare_plots import compare_plots
 from avc.scenario import Scenario, to_toml
 from avc.studies.compare import SHORT, Comparison
+from avc.studies.wording import level_change
 
 COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
+           "locked_db",
            "force_n", "force_fd_n",
            "voltage_v", "voltage_fd_v", "current_ma", "power_va", "converged_s", "residual_floor_db", "above_floor_db",
            "at_floor", "on_absorber_tuning", "within_limits", "why", "power_fd_va", "power_min_fd_va", "split")
@@ -30,9 +32,11 @@ def _fmt(v, spec):
 def table_lines(cmp: Comparison) -> list:
     hdr = (f"{'concept':<11} {'f [Hz]':>6} {'atten [dB]':>10} {'resid [dB]':>10} {'force [N]':>10} "
            f"{'V [V]':>8} {'I [mA]':>8} {'W [VA]':>9} {'conv [s]':>8} {'floor+':>6}  limits")
-    lines = [hdr]
+    lines = ["attenuation > 0 dB: quieter (the absorber's against the rotor without it)", hdr]
     for r in cmp.rows:
         lim = "yes" if r["within_limits"] else "no: " + r["why"]
+        if r["concept"] == "absorber":
+            lim += f"; {level_change(r['attenuation_db'])} than without it"
         if r["concept"] != "absorber" and r["within_limits"] and not r["converged"]:
             lim += "; not converged: " + str(r["not_converged_why"])
         lines.append(f"{SHORT[r['concept']]:<11} {r['mesh_hz']:>6.1f} {_fmt(r['attenuation_db'], '10.1f')} "
@@ -161,9 +165,11 @@ def report_md(cmp: Comparison, plots: list, command: str) -> str:
                          f"{_fmt(r['converged_s'], '.3f')} | {'yes' if r['within_limits'] else 'no'} |")
         lines += [""] + [f"* {v}" for v in cmp.pair_verdicts]
     lines += ["", "Torques are reported as equivalent forces T/R_g. Concepts 1 and 2 have no stack model: "
-              "their actuators are ideal. The absorber's attenuation is against the bare rotor (its mass "
-              "included in the change); against the same mass locked it is "
-              + ", ".join(f"{r['attenuation_vs_locked_db']:.2g} dB" for r in cmp.rows if r["concept"] == "absorber")
+              "their actuators are ideal. An attenuation > 0 dB means quieter. The absorber's attenuation is "
+              "against the rotor without it (its mass included in the change); against the same mass locked "
+              "to the gear (its dynamics alone) the line is "
+              + ", ".join(f"{level_change(r['attenuation_vs_locked_db'], 2)} at {r['mesh_hz']:g} Hz"
+                          for r in cmp.rows if r["concept"] == "absorber")
               + ".", "", "## Plots", ""]
     for name, caption in plots:
         lines += [f"### {caption}", "", f"![{caption}]({name})", ""]

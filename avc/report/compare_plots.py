@@ -164,12 +164,16 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
                     for f in mesh]
             vals = [np.nan if v is None else v for v in vals]   # a diverged run has no attenuation figure
             col = STYLE[c][0] if c in STYLE else "k"
-            ax.bar(x + (k - len(names) / 2 + 0.5) * width, vals, width, color=col,
-                   label=STYLE[c][2] if c in STYLE else "passive absorber")
+            bars = ax.bar(x + (k - len(names) / 2 + 0.5) * width, vals, width, color=col,
+                          label=STYLE[c][2] if c in STYLE else "passive absorber\n(against the rotor\nwithout it)")
+            for b, v in zip(bars, vals):
+                if v < 0:                      # a minus reads as a reduction: say it in words
+                    ax.annotate("louder", (b.get_x() + b.get_width() / 2, v), xytext=(0, -2),
+                                textcoords="offset points", ha="center", va="top", fontsize=6, gid="louder")
         ax.set_xticks(x, [f"{f:.4g}" for f in mesh])
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_xlabel("mesh frequency [Hz]")
-        ax.set_ylabel("attenuation of the mesh line,\npeak level [dB]")
+        ax.set_ylabel("attenuation of the mesh line, peak\nlevel [dB] (> 0 quieter, < 0 louder)")
         ax.set_title(f"Concepts {names_n} and the passive absorber at {', '.join(f'{f:.4g}' for f in mesh)} Hz",
                      fontsize=10)
         ax.grid(True, axis="y", alpha=0.3)

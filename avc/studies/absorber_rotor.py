@@ -12,7 +12,7 @@ from avc.scenario import Scenario
 from avc.studies.result import StudyResult
 from plant.absorber_rotor import TARGETS, build_rotor_absorber, locked_line_amplitude, simulate
 
-DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)
+DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)     # the fixed points; the tuning point joins them
 
 
 def tone_amplitude(t_s, y, f_hz, periods=None) -> float:
@@ -46,48 +46,68 @@ def _builder(scn: Scenario, target: str | None):
 
 class AbsorberRotorStudy(StudyResult):
     """What :func:`absorber_rotor_study` returns: the absorber's design on the rotor, one point per mesh
-    frequency (housing with and without it, dB re 1 m/s^2; stroke) and the TE-step transient."""
+    frequency and the TE-step transient. Each point gives the housing line (dB re 1 m/s^2) against two
+    baselines, named for what they are: ``housing_no_mass_db``, the rotor without the absorber (what a
+    designer compares with before fitting it), and ``housing_locked_db``, the same mass locked to the
+    gear (what the absorber's dynamics alone change); ``housing_with_db`` the absorber free. The changes
+    ``attenuation_vs_no_mass_db`` and ``attenuation_vs_locked_db`` are > 0 where the housing got
+    quieter."""
 
 
-def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAULT_MESH_HZ,
+def tuning_point_hz(scn: Scenario, target: str | None = None) -> float:
+    """The mesh frequency on the absorber's tuning: the target mode of the rotor that carries its mass."""
+    return float(_builder(scn, target).target_f_hz)
+
+
+def default_mesh_hz(scn: Scenario, target: str | None = None) -> list:
+    """:data:`DEFAULT_MESH_HZ` and the tuning point (where the absorber can work), ascending."""
+    f_t = tuning_point_hz(scn, target)
+    return sorted(set(DEFAULT_MESH_HZ) | {round(f_t, 1)})
+
+
+def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=None,
                          transient_mesh_hz: float | None = None, progress=None,
                          transient: bool = True) -> "AbsorberRotorStudy":
-    """Housing residual (dB re 1 m/s^2) with and without the absorber at each mesh frequency, and a
-    TE-step transient; returns an :class:`AbsorberRotorStudy` (read like a dict)."""
-    mesh_hz = [float(f) for f in mesh_hz]
+    """The housing line (dB re 1 m/s^2) at each mesh frequency without the absorber, with its mass
+    locked, and with it free, and a TE-step transient (locked and free, spinning at
+    ``transient_mesh_hz``, default the tuning point); returns an :class:`AbsorberRotorStudy` (read like
+    a dict). ``mesh_hz``: default :func:`default_mesh_hz` (the fixed points and the tuning point)."""
+    mesh_hz = default_mesh_hz(scn, target) if mesh_hz is None else [float(f) for f in mesh_hz]
     for f in mesh_hz:
         if not np.isfinite(f) or f <= 0:
             raise InputError(f"--mesh-hz: every mesh frequency must be a finite value > 0 Hz, got {f}")
     ra = _builder(scn, target)
+    bare = build_rotor_absorber(scn.rotor, 0.0, ra.radius_m, ra.damping_ratio, target or scn.absorber_on_rotor.target_mode)
     z = scn.time.gear_teeth
     amps = scn.time.te_harmonics_m
     ph = np.deg2rad(scn.time.te_phases_deg)
     # settle time of the absorber itself (its own damping): the runs start from the linear steady state,
-    # so only the absorber's own deviation decays; 4 time constants put the line within 0.002 dB of 8
-    # (measured on the torsion tuning at 189.8 Hz; 0.00008 dB off it)
+    # so only the absorber's own deviation decays; 4 time constants put the line within 0.002 dB of its end
     settle = 4.0 / max(ra.damping_ratio * 2 * np.pi * ra.target_f_hz, 1e-9)
     points = []
     for f in mesh_hz:
         dur = min(max(0.05, settle + 20.0 / f), 2.0)
-        res = {}
-        # locked: the rotor with a point mass is linear, its steady line the closed form (a locked RK4 run
-        # from that steady state keeps it to 1e-6: tests/test_absorber_rotor.py)
-        res[True] = (locked_line_amplitude(ra, 2 * np.pi * f, amps, ph),)
+        # the rotor without the absorber and with its mass locked are linear: their steady lines are closed
+        # forms (a locked RK4 run from that steady state keeps it to 1e-6: tests/test_absorber_rotor.py)
+        no_mass = locked_line_amplitude(bare, 2 * np.pi * f, amps, ph)
+        locked = locked_line_amplitude(ra, 2 * np.pi * f, amps, ph)
         run = simulate(ra, dur, f, z, amps, ph, kind="harmonic", locked=False)
         tail = run.t_s >= run.t_s[-1] - max(10.0 / f, 0.02)
-        a = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
-        res[False] = (a, float(np.max(np.abs(run.x_m - run.x_m[0]))), run.h_s, float(run.x_m[0]))
+        free = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
         if progress:
             progress()
             progress()
         points.append({
-            "mesh_hz": f, "housing_without_db": _db(res[True][0]), "housing_with_db": _db(res[False][0]),
-            "attenuation_db": _db(res[True][0]) - _db(res[False][0]),
-            "absorber_stroke_max_m": res[False][1], "absorber_offset_m": res[False][3],
-            "duration_s": dur, "step_s": res[False][2],
+            "mesh_hz": f, "housing_no_mass_db": _db(no_mass), "housing_locked_db": _db(locked),
+            "housing_with_db": _db(free),
+            "attenuation_vs_no_mass_db": _db(no_mass) - _db(free),
+            "attenuation_vs_locked_db": _db(locked) - _db(free),
+            "absorber_stroke_max_m": float(np.max(np.abs(run.x_m - run.x_m[0]))),
+            "absorber_offset_m": float(run.x_m[0]),
+            "duration_s": dur, "step_s": run.h_s,
             "force_n": 0.0, "power_va": 0.0,
         })
-    ft = mesh_hz[0] if transient_mesh_hz is None else float(transient_mesh_hz)
+    ft = ra.target_f_hz if transient_mesh_hz is None else float(transient_mesh_hz)
     tr = {}
     dur = 0.3
     for locked in ((True, False) if transient else ()):
@@ -108,8 +128,10 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
         "c_n_s_per_m": ra.c_n_s_per_m, "damping_ratio": ra.damping_ratio,
         "modes_kept": int(len(ra.keep)), "cutoff_hz": ra.cutoff_hz,
         "points": points,
-        "transient": ({"kind": f"TE step of {amps[0] * 1e6:g} um at t = 0, spin at mesh {ft:g} Hz",
-                       "without": tr[True], "with": tr[False], "duration_s": dur} if transient else None),
+        "transient": ({"kind": f"TE step of {amps[0] * 1e6:g} um at t = 0, spin at mesh {ft:.4g} Hz",
+                       "locked": tr[True], "with": tr[False], "duration_s": dur} if transient else None),
+        "baselines": {"no_mass": "the rotor without the absorber",
+                      "locked": "the absorber's mass locked to the gear (a rigid point mass)"},
         "force_n": 0.0, "power_va": 0.0, "voltage_v": None, "current_a": None,
         "note": "passive absorber: no actuator force, voltage, current or power",
         "assumptions": [

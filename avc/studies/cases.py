@@ -188,8 +188,9 @@ def _absorber_case(case: dict, scn: Scenario) -> dict:
     res = absorber_rotor_study(scn, case.get("target_mode"), [mesh_hz], transient=False)
     p = res["points"][0]
     return {
-        "uncontrolled_db": p["housing_without_db"], "residual_db": p["housing_with_db"],
-        "attenuation_db": p["attenuation_db"], "force_n": 0.0, "voltage_v": None, "current_a": None,
+        "uncontrolled_db": p["housing_no_mass_db"], "residual_db": p["housing_with_db"],
+        "attenuation_db": p["attenuation_vs_no_mass_db"], "locked_db": p["housing_locked_db"],
+        "attenuation_vs_locked_db": p["attenuation_vs_locked_db"], "force_n": 0.0, "voltage_v": None, "current_a": None,
         "power_va": 0.0, "converged_s": None, "diverged": False, "within_limits": True,
         "absorber_stroke_max_m": p["absorber_stroke_max_m"], "target_f_hz": res["target_f_hz"],
         "verdict": "passive: no actuator force or power",

@@ -17,6 +17,7 @@ import numpy as np
 from avc.errors import InputError
 from avc.io import to_jsonable
 from avc.scenario import Scenario
+from avc.studies.wording import level_change
 from avc.threads import single_threaded
 from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
@@ -172,20 +173,22 @@ def _run_active(scn, mesh_hz, f_target, pairs, tick, run_case):
 
 
 def _with_absorber(settings, active, ab, f_target) -> Comparison:
-    """The Comparison of the active runs and the absorber study: its rows and the verdicts."""
+    """The Comparison of the active runs and the absorber study: its rows and the verdicts. An absorber
+    row's attenuation is against the rotor without it (its uncontrolled level, what fitting the absorber
+    does, its mass included), and against the same mass locked (its dynamics alone) in
+    ``attenuation_vs_locked_db``; both from the absorber's own model of the rotor."""
     band, at_mesh, rows, results, prows, presults = active
-    bare_db = 20 * np.log10(np.abs(at_mesh.housing_accel_te["baseline"]))
-    for p, bare in zip(ab["points"], bare_db):
-        # attenuation against the bare rotor (what fitting the absorber does, its mass included);
-        # against the locked absorber (its dynamics alone) as attenuation_vs_locked_db
-        rows.append({"concept": "absorber", "mesh_hz": p["mesh_hz"], "attenuation_db": float(bare - p["housing_with_db"]),
-                     "attenuation_vs_locked_db": p["attenuation_db"],
-                     "residual_db": p["housing_with_db"], "uncontrolled_db": float(bare),
+    for p in ab["points"]:
+        rows.append({"concept": "absorber", "mesh_hz": p["mesh_hz"], "attenuation_db": p["attenuation_vs_no_mass_db"],
+                     "attenuation_vs_locked_db": p["attenuation_vs_locked_db"],
+                     "residual_db": p["housing_with_db"], "uncontrolled_db": p["housing_no_mass_db"],
+                     "locked_db": p["housing_locked_db"],
                      "force_n": 0.0, "force_fd_n": 0.0, "voltage_v": None, "voltage_fd_v": None,
                      "current_ma": None, "power_va": 0.0, "converged_s": None, "within_limits": True,
                      "residual_floor_db": None, "above_floor_db": None, "at_floor": None, "converged": None,
                      "on_absorber_tuning": bool(abs(p["mesh_hz"] - f_target) <= 0.1),
-                     "why": f"passive, no actuator; stroke {p['absorber_stroke_max_m'] * 1e6:.3g} um"})
+                     "why": f"passive, no actuator; {level_change(p['attenuation_vs_no_mass_db'])} than the rotor "
+                            f"without it; stroke {p['absorber_stroke_max_m'] * 1e6:.3g} um"})
     cmp = Comparison(settings=settings, rows=rows, verdicts=[], band=band, absorber=ab, results=results,
                      pairs=prows, pair_results=presults)
     return replace(cmp, verdicts=verdicts(cmp), pair_verdicts=pair_verdicts(cmp))
@@ -297,16 +300,16 @@ def verdicts(cmp: Comparison) -> list:
         if tuned:
             t = tuned[0]
             act_t = [r["attenuation_db"] for r in ok if r["mesh_hz"] == t["mesh_hz"]]
-            s += (f": at a mesh frequency on that mode ({t['mesh_hz']:.1f} Hz, where it can work) it changes the "
-                  f"housing line by {t['attenuation_vs_locked_db']:+.2f} dB through its dynamics (against the same "
-                  f"mass locked), {t['attenuation_db']:+.1f} dB against the bare rotor")
+            s += (f": at a mesh frequency on that mode ({t['mesh_hz']:.1f} Hz, where it can work) the housing line "
+                  f"is {level_change(t['attenuation_vs_locked_db'], 2)} through its dynamics (against the same mass "
+                  f"locked) and {level_change(t['attenuation_db'])} against the rotor without it")
             if act_t:
-                s += f", against {min(act_t):.0f}-{max(act_t):.0f} dB for the converged active concepts there"
+                s += f", against {min(act_t):.0f}-{max(act_t):.0f} dB quieter for the converged active concepts there"
         if forced:
             dyn = max(abs(r["attenuation_vs_locked_db"]) for r in forced)
-            net = ", ".join(f"{r['attenuation_db']:+.1f} dB at {r['mesh_hz']:g} Hz" for r in forced)
-            s += (f"; on the forced lines away from its tuning it changes the line by at most {dyn:.2g} dB through "
-                  f"its dynamics, and its mass alone gives {net} against the bare rotor")
+            net = ", ".join(f"{level_change(r['attenuation_db'])} at {r['mesh_hz']:g} Hz" for r in forced)
+            s += (f"; on the forced lines away from its tuning its dynamics change the line by at most {dyn:.2g} dB, "
+                  f"and its mass alone makes it {net} against the rotor without it")
         s += "; it needs no force or power"
         out.append(s)
     td = [r for r in ok if r["voltage_v"] and r["voltage_fd_v"]]
