@@ -141,3 +141,25 @@ def test_unknown_key_in_file_named(tmp_path):
     r = run("params", "--scenario", str(f))
     assert r.returncode == 2 and "absorber.mass_kg" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_simulate_table_one_unit_and_precision_per_column():
+    """The transient table: amplitudes in um with two decimals in every column (the paper's too), '-'
+    where there is no number, each reading printed once and whole above its runs, stiffness in N/m;
+    every number is the JSON's, rounded."""
+    import re
+
+    text = run("simulate", "--case", "transient", "--t-end", "0.31").stdout
+    js = json.loads(run("simulate", "--case", "transient", "--t-end", "0.31", "--json").stdout)
+    lines = text.splitlines()
+    assert any("without [um]" in ln and "paper w [um]" in ln for ln in lines)
+    groups = [r["group"] for r in js["rows"]]
+    for g in dict.fromkeys(groups):
+        assert sum(ln.strip() == g for ln in lines) == 1 and "N/m" in g and "N/mm" not in g
+    rows = [ln for ln in lines if re.match(r"^\s+(with c = \S+\s+)?(start|\d)", ln)]
+    cells = [c for ln in rows for c in ln.split()[-4:]]
+    assert cells and all(c == "-" or re.fullmatch(r"\d+\.\d\d", c) for c in cells), cells
+    first = next(ln for ln in rows if "start" in ln).split()[-4:]
+    r0 = js["rows"][0]
+    assert first[:3] == [f"{r0['initial_without_um']:.2f}", f"{r0['initial_with_um']:.2f}",
+                         f"{r0['paper_initial_um']:.2f}"]

@@ -309,3 +309,31 @@ def test_signals_one_colour_and_legend_entry_per_actuator_and_sensor(scn):
     for k, ln in enumerate(err_ax.lines):
         np.testing.assert_array_equal(ln.get_ydata(), r.e_dec[:, k])
     check_all({"signals.png": fig})
+
+
+def test_fig7_one_panel_per_detuning_over_a_few_exchanges(monkeypatch, tmp_path):
+    """fig7_sigma.png is readable: one panel and one line per detuning, the line a1(T1) of the slow flow
+    (x 1e-5, to 1e-9), over 3-5 periods of the slowest exchange (over all of T1 the curves filled the
+    axes solid), the y limits holding the data."""
+    import avc.report.absorber as rep
+    from avc.scenario import load_absorber_scenario
+    from avc.studies.absorber import slowflow_study
+    from plant import absorber as A
+
+    ascn = load_absorber_scenario()
+    got = _capture(monkeypatch, rep)
+    study = dict(slowflow_study(ascn, "paper", -0.4, 0.35, 0.05))
+    rep.slowflow_plots(ascn, study, tmp_path)
+    axes = _data_axes(got["fig7_sigma.png"])
+    assert len(axes) == len(rep.FIG7_SIGMAS)
+    periods = []
+    for ax, s in zip(axes, rep.FIG7_SIGMAS):
+        (ln,) = ax.lines
+        assert ln.get_label() == f"sigma = {s:g}"
+        T, y = np.asarray(ln.get_xdata()), np.asarray(ln.get_ydata())
+        a1, _ = A.slowflow_closed(ascn.params, T, s, model="paper")
+        np.testing.assert_allclose(y, a1 * 1e5, rtol=0, atol=1e-9)
+        lo, hi = ax.get_ylim()
+        assert lo <= y.min() and y.max() <= hi
+        periods.append(rep.exchange_period(T, y))
+    assert 3.0 <= T[-1] / max(periods) <= 5.0 and T[-1] < study["t1_end"]

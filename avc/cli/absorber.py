@@ -171,14 +171,18 @@ def cmd_simulate(args) -> int:
     lines = [f"absorber simulate --case {res['case']} (model {res['model']}, {res['source']}): "
              f"{res['n_runs']} runs, {res['n_steps_total']:.3g} RK4 steps, {res['wall_s']:.1f} s",
              f"  amplitude = half peak-to-peak of delta over {res['window_s'] * 1e3:g} ms ending at t [um]",
-             f"  {'reading':<58}{'run':<14}{'t [s]':>7}{'without':>9}{'with':>9}{'paper w/o':>10}{'paper w':>9}"]
+             "  without = the absorber locked to the gear (a rigid mass), with = free; the paper's numbers beside",
+             f"  {'run':<14}{'t [s]':>7}{'without [um]':>14}{'with [um]':>11}{'paper w/o [um]':>16}{'paper w [um]':>14}"]
+    group = None
     for r in res["rows"]:
-        lines.append(f"  {r['group'][:57]:<58}{r['label']:<14}{'start':>7}{r['initial_without_um']:>9.3f}"
-                     f"{r['initial_with_um']:>9.3f}{_fmt(r['paper_initial_um'], '.1f'):>10}{'':>9}")
+        if r["group"] != group:                 # each reading once, in full, above its runs
+            group = r["group"]
+            lines.append(f"  {group}")
+        lines.append(f"  {r['label']:<14}{'start':>7}{r['initial_without_um']:>14.2f}{r['initial_with_um']:>11.2f}"
+                     f"{_fmt(r['paper_initial_um'], '.2f'):>16}{'-':>14}")
         for c in r["checkpoints"]:
-            lines.append(f"  {'':<58}{'':<14}{c['t_s']:>7.3g}{c['amplitude_without_um']:>9.3f}"
-                         f"{c['amplitude_with_um']:>9.3f}{_fmt(c['paper_without_um'], '.2f'):>10}"
-                         f"{_fmt(c['paper_with_um'], '.2f'):>9}")
+            lines.append(f"  {'':<14}{c['t_s']:>7.3g}{c['amplitude_without_um']:>14.2f}{c['amplitude_with_um']:>11.2f}"
+                         f"{_fmt(c['paper_without_um'], '.2f'):>16}{_fmt(c['paper_with_um'], '.2f'):>14}")
     lines.append(f"  primary: {res['primary']} at {res['t_eval_s']:g} s: without {res['amplitude_without_um']:.3f} um, "
                  f"with {res['amplitude_with_um']:.3f} um (paper {_fmt(res['paper_without_um'])} / "
                  f"{_fmt(res['paper_with_um'])} um)")

@@ -63,14 +63,22 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
     _finish(fig, ax, out / "fig6_decay_rate.png", f"decay rate of the slow flow, sigma = 0 ({model}),\n{f1}",
             "absorber damping ratio xi2 [-]", "decay rate [1/s]")
     paths.append(out / "fig6_decay_rate.png")
-    # Fig. 7: a1 over slow time for several σ
+    # Fig. 7: a1 over slow time for several σ, one panel each (on one axes the exchanges hide each other),
+    # over four of the slowest exchange's periods (over all of T1 they fill the panels solid)
     T = np.linspace(0.0, t1, 8001)
-    fig, ax = subplots(figsize=(7, 4))
-    for s in (-0.4, -0.2, 0.0, 0.2, 0.35):
-        a1, _ = A.slowflow_closed(p, T, s, model=model)
-        ax.plot(T, a1, lw=0.8, label=f"sigma = {s:g}")
-    _finish(fig, ax, out / "fig7_sigma.png", f"Fig. 7: a1 against detuning ({model}),\n{f1}",
-            "slow time T1 [-]", "a1, peak [-]")
+    t_win = min(t1, 4.0 * max(exchange_period(T, A.slowflow_closed(p, T, s, model=model)[0]) for s in FIG7_SIGMAS))
+    Tw = np.linspace(0.0, t_win, 4001)
+    fig, axs = subplots(len(FIG7_SIGMAS), 1, figsize=(7, 1.4 * len(FIG7_SIGMAS) + 1.2), sharex=True, sharey=True)
+    for k, (ax, s) in enumerate(zip(axs, FIG7_SIGMAS)):
+        a1, _ = A.slowflow_closed(p, Tw, s, model=model)
+        ax.plot(Tw, a1 * 1e5, lw=0.9, color=f"C{k}", label=f"sigma = {s:g}")
+        ax.set_ylabel("a1, peak\n[x 1e-5]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        legend_outside(ax, fontsize=7)
+    axs[-1].set_xlabel("slow time T1 [-]")
+    axs[0].set_title(f"Fig. 7: a1 against detuning ({model}),\n{f1}", fontsize=10)
+    fig.tight_layout()
+    atomic_savefig(fig, out / "fig7_sigma.png", dpi=120)
     paths.append(out / "fig7_sigma.png")
     # Fig. 8: Δa1 vs σ with half-power levels
     fig, ax = subplots(figsize=(7, 4))
@@ -86,6 +94,17 @@ def slowflow_plots(scn: AbsorberScenario, study: dict, out_dir) -> list:
             "detuning sigma [-]", "delta a1, peak [x 1e-5]")
     paths.append(out / "fig8_bandwidth.png")
     return paths
+
+
+FIG7_SIGMAS = (-0.4, -0.2, 0.0, 0.2, 0.35)
+
+
+def exchange_period(T, a1) -> float:
+    """The period of the energy exchange in ``a1(T)``: the median spacing of its local maxima (all of
+    ``T`` when it has fewer than two)."""
+    a1 = np.asarray(a1)
+    peaks = np.flatnonzero((a1[1:-1] > a1[:-2]) & (a1[1:-1] >= a1[2:])) + 1
+    return float(np.median(np.diff(T[peaks]))) if len(peaks) >= 2 else float(T[-1] - T[0])
 
 
 def _finish(fig, ax, path, title, xlabel, ylabel):

@@ -192,7 +192,7 @@ def _runs(scn: AbsorberScenario, case: str, model: str):
                 p = base.with_(k0_n_per_m=k0, k1_n_per_m=op["k1_n_per_m"], omega_mesh_rad_s=wm,
                                c_n_s_per_m=c, e1_m=e1)
                 lit = " literal 2pi*omega_m" if wm != op["mesh_freq_rad_s"] else ""
-                group = f"IC {'(i) static' if ic == 'static' else '(ii) unloaded'}, k0 = {k0 / 1e7:.3g}e4 N/mm{lit}"
+                group = f"IC {'(i) static' if ic == 'static' else '(ii) unloaded'}, k0 = {k0:.3g} N/m{lit}"
                 for locked in (True, False):
                     add(group, "without" if locked else f"with c = {c:g}", p, locked,
                         A.initial_state(p, ic, model=model, locked=locked),
@@ -203,7 +203,7 @@ def _runs(scn: AbsorberScenario, case: str, model: str):
     tr = tv["ramp_s"]
     for k0 in tv["k0_values_n_per_m"]:
         p0 = base.with_(k0_n_per_m=k0, k1_n_per_m=0.0)
-        group = f"reading A (static + {kick * 1e6:.3g} um LOA kick), k0 = {k0 / 1e7:.3g}e4 N/mm"
+        group = f"reading A (static + {kick * 1e6:.3g} um LOA kick), k0 = {k0:.3g} N/m"
         for locked, c in [(True, None)] + [(False, c) for c in tv["transient_c_n_s_per_m"]]:
             p = p0 if c is None else p0.with_(c_n_s_per_m=c)
             add(group, "without" if locked else f"with c = {c:g}", p, locked,
@@ -217,7 +217,7 @@ def _runs(scn: AbsorberScenario, case: str, model: str):
                             ("C", {"w_ref_rad_s": 0.0, "pulse_n_m": pulse, "pulse_end_s": tr})):
             desc = ("prescribed pinion ramp 0->800 rad/s in 1 ms from rest" if reading == "B"
                     else f"free pinion, torque pulse +{pulse:.1f} N m for 1 ms from rest")
-            group = f"reading {reading} ({desc}), k0 = {k0 / 1e7:.3g}e4 N/mm"
+            group = f"reading {reading} ({desc}), k0 = {k0:.3g} N/m"
             for locked, c in [(True, None)] + [(False, c) for c in tv["transient_c_n_s_per_m"]]:
                 p = p0 if c is None else p0.with_(c_n_s_per_m=c)
                 add(group, "without" if locked else f"with c = {c:g}", p, locked, np.zeros(6),
