@@ -200,6 +200,12 @@ def test_compare_figures(compare_figs, scn):
     pz = figs["piezo_vs_frequency.png"]
     assert len(_by_gid(pz, "voltage_limit")) == 1 and len(_by_gid(pz, "stroke_limit")) == 1
     assert _by_gid(pz, "voltage_limit")[0].get_ydata()[0] == 500.0
+    # convergence: one marker per converged run, at its converged_s on its learning curve
+    conv = figs["convergence.png"]
+    marks = _by_gid(conv, "converged")
+    done = [r for r in cmp.rows if r["concept"] != "absorber" and r["converged_s"] is not None]
+    assert len(marks) == len(done) >= 1
+    assert sorted(m.get_xdata()[0] for m in marks) == sorted(r["converged_s"] for r in done)
     # the bar chart: one "louder" word under each negative bar, none elsewhere; the absorber's bars are its
     # rows' attenuation against the rotor without it
     ax = figs["absorber_vs_active.png"].axes[0]

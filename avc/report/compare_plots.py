@@ -66,11 +66,16 @@ def compare_figures(cmp, piezo=None, only=None) -> list:
                 ax.plot(*envelope(r.lc_t_s, r.lc_db), color=col, ls=ls, label=lab)
                 if r.lc_db_uncontrolled is not None:
                     ax.plot(*envelope(r.lc_t_s, r.lc_db_uncontrolled), color=col, ls=":", lw=0.7)
+                t_c = next(x["converged_s"] for x in cmp.rows if x["concept"] == c and x["mesh_hz"] == f)
+                if t_c is not None:            # where the run's verdict says it converged
+                    ax.plot([t_c], [float(np.interp(t_c, r.lc_t_s, r.lc_db))], marker="v", ms=6, color=col,
+                            ls="none", gid="converged")
             ax.set_ylabel("mean square (rms^2)\n[dB re 1 (m/s^2)^2]", fontsize=8)
             ax.set_title(f"concepts {names}, mesh {f:.4g} Hz", fontsize=9)
             ax.grid(True, alpha=0.3)
         ax0 = axes[0, 0]
         ax0.plot([], [], color="grey", ls=":", lw=0.7, label="uncontrolled\n(same sensor noise)")
+        ax0.plot([], [], color="grey", marker="v", ls="none", label="converged (the\nrun's verdict)")
         legend_outside(ax0, fontsize=7)
         axes[-1, 0].set_xlabel("time [s]")
         fig.suptitle("Convergence: mean-square measured housing acceleration [dB re 1 (m/s^2)^2]", fontsize=9)
