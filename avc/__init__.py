@@ -20,9 +20,10 @@ from avc.studies.combine import combine_study  # noqa: E402
 from avc.studies.compare import run_compare as compare  # noqa: E402
 from avc.studies.frequency import concept_study  # noqa: E402
 from avc.studies.fxlms import fxlms_case, fxlms_study, noise_sweep  # noqa: E402
+from avc.studies.paths import path_study  # noqa: E402
 from avc.sweep import run_sweep as sweep  # noqa: E402
 from plant.loop import Plant  # noqa: E402
 
 __all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",
-           "noise_sweep", "concept_study", "combine_study", "compare", "sweep", "AvcError", "InputError",
+           "noise_sweep", "path_study", "concept_study", "combine_study", "compare", "sweep", "AvcError", "InputError",
            "InputTypeError", "ScenarioError", "StabilityError", "WorkLimitError", "__version__"]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from avc.cli import absorber, bench, compare, fxlms, plant, sweep
+from avc.cli import absorber, bench, compare, fxlms, paths, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
 from avc.cli.validate import check_args
 from avc.errors import AvcError
@@ -15,6 +15,7 @@ from avc.errors import AvcError
 COMMAND_MODULES = (
     plant,      # modes, concepts, parametric
     fxlms,      # fxlms, noise
+    paths,      # paths
     absorber,   # absorber params|slowflow|simulate|rotor
     compare,    # compare
     bench,      # bench
