@@ -73,12 +73,12 @@ class FxLMSRun:
     mu: float
     mu_max: float | None
     diverged: bool
-    pending: object = field(repr=False)
+    _pending: object = field(repr=False)   # avc.engine.loop.PendingRun: assembles ``result`` when first asked
 
     @property
     def result(self):
         """The engine's ClosedLoopResult (assembled at the first access, with the reference pass)."""
-        return self.pending.result()
+        return self._pending.result()
 
     @property
     def attenuation_db(self) -> list:
@@ -217,8 +217,8 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     if form == "fir" and reference is None:
         nn = len(np.asarray(disturbance))
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
-    drv = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
-                      n_disturbance=len(plant.disturbance_inputs), base_hz=base, check_samples=False)
+    drive = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
+                        n_disturbance=len(plant.disturbance_inputs), base_hz=base, check_samples=False)
     leaks = np.atleast_1d(np.asarray(leak, dtype=float)) if not isinstance(leak, (int, float)) else None
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
                       normalized=bool(normalized),
@@ -227,13 +227,14 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     engine_kw = {}
     if kind is not None:
         engine_kw["model_override"] = kind
-    pend = start_closed_loop(plant, drv, cfg, delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
-                             leaks=None if leaks is None or leaks.size == 1 else leaks,
-                             initial_weights=initial_weights,
-                             weight_history=int(weight_every), check_stability=check_stability, full_records=True,
-                             tail_s=None, lazy_reference=True, **engine_kw)
-    rec = pend.records
-    n_done = int(rec[10])
-    return FxLMSRun(error=rec[1][:n_done], command=rec[2][:n_done], weights=np.asarray(rec[8]),
-                    weight_history=np.asarray(rec[13]), frequencies_hz=tuple(fl), mu=pend.mu,
-                    mu_max=None if pend.bound is None else pend.bound.mu_max, diverged=bool(rec[11]), pending=pend)
+    pending = start_closed_loop(plant, drive, cfg, delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
+                                leaks=None if leaks is None or leaks.size == 1 else leaks,
+                                initial_weights=initial_weights,
+                                weight_history=int(weight_every), check_stability=check_stability, full_records=True,
+                                tail_s=None, lazy_reference=True, **engine_kw)
+    records = pending.records
+    n_done = int(records.n_done)
+    return FxLMSRun(error=records.error[:n_done], command=records.force[:n_done], weights=np.asarray(records.weights),
+                    weight_history=np.asarray(records.weight_history), frequencies_hz=tuple(fl), mu=pending.mu,
+                    mu_max=None if pending.bound is None else pending.bound.mu_max, diverged=bool(records.diverged),
+                    _pending=pending)

@@ -22,6 +22,7 @@ def run(quick: bool = False) -> list:
     seconds per wall second divided by the kernel's h)."""
     from scipy.integrate import solve_ivp
 
+    from avc.reference import rhs_eq2_reference
     from plant import _absorber_kernels as K
     from plant import absorber as A
 
@@ -41,7 +42,7 @@ def run(quick: bool = False) -> list:
     l_drift = float(np.ptp(L) / abs(L[0]))
     # baseline: same RHS in plain Python through DOP853 on a short span
     t_short = 2e-3 if quick else 5e-3
-    f = A.rhs_eq2_reference
+    f = rhs_eq2_reference
     t0 = time.perf_counter()
     sol = solve_ivp(lambda t, y: f(t, y, pv), (0.0, t_short), y0, method="DOP853", rtol=1e-10, atol=1e-16,
                     dense_output=True)

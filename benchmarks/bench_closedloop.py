@@ -132,8 +132,8 @@ def _line_att(out0, out, S):
     """Line attenuation [dB] at the sensor with the largest uncontrolled line."""
     from avc.engine.metrics import line_amplitudes, tail_window
 
-    k = int(np.argmax(np.max(np.abs(out0[7]), axis=0)))
-    d_tail, e_tail = out0[7][:, k], out[7][:, k]
+    k = int(np.argmax(np.max(np.abs(out0.tail_physical_error), axis=0)))
+    d_tail, e_tail = out0.tail_physical_error[:, k], out.tail_physical_error[:, k]
     ph = S.phase[-len(e_tail):]
     nw = tail_window(len(e_tail), FS, MESH_HZ)
     return float(20 * np.log10(abs(line_amplitudes(d_tail[-nw:], ph[-nw:], [1])[0])
@@ -157,15 +157,17 @@ def cold_compile_s() -> float:
 
 
 def _err(fast, slow):
+    """The largest difference over every record of two LoopRecords, relative to the record (at least 1)."""
     return max(float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float)), initial=0.0))
-               / max(1.0, float(np.max(np.abs(np.asarray(b, float)), initial=0.0))) for a, b in zip(fast, slow))
+               / max(1.0, float(np.max(np.abs(np.asarray(b, float)), initial=0.0)))
+               for a, b in ((getattr(fast, f), getattr(slow, f)) for f in fast._fields))
 
 
 def run(quick: bool = False) -> list:
     import control
 
     from avc.engine.kernel import FORM_OFF, loop_kernel
-    from avc.engine.reference import loop_reference
+    from avc.reference import loop_reference
 
     n_fast = 200_000 if quick else 2_000_000
     n_slow = 4_000 if quick else 20_000
@@ -183,8 +185,8 @@ def run(quick: bool = False) -> list:
             att = _line_att(out0, out, S)
             Ps, Ss, Mos, Sts, _ = _inputs(("c3",), n_slow, form, cutoff_hz=cutoff)
             t_np, (np_tail, _) = _time(lambda: numpy_loop(Ps, Ss, Mos, Sts), 1)
-            k_tail = loop_kernel(Ps, Ss, Mos, Sts)[7][:, 0]
-            d_tail = loop_kernel(Ps, Ss, Mos, Sts._replace(form=FORM_OFF))[7][:, 0]
+            k_tail = loop_kernel(Ps, Ss, Mos, Sts).tail_physical_error[:, 0]
+            d_tail = loop_kernel(Ps, Ss, Mos, Sts._replace(form=FORM_OFF)).tail_physical_error[:, 0]
             np_err = float(np.max(np.abs(np_tail - k_tail)) / max(np.max(np.abs(d_tail)), 1e-300))
             sps, sps_np = n_fast / t_fast, n_slow / t_np
             target = 8e6 if form == "narrowband" else 6e6
@@ -215,7 +217,7 @@ def run(quick: bool = False) -> list:
     resp = control.forced_response(sysd, T=np.arange(n_ctl) / FS, U=S.d[:n_ctl, 0])
     t_ctl = time.perf_counter() - t0
     Sc = S._replace(d=np.ascontiguousarray(S.d[:n_ctl]), phase=np.ascontiguousarray(S.phase[:n_ctl]))
-    y_k = loop_kernel(Ph, Sc, Mo, Sto._replace(dec=1, n_tail=0))[1][:n_ctl, 0]
+    y_k = loop_kernel(Ph, Sc, Mo, Sto._replace(dec=1, n_tail=0)).error[:n_ctl, 0]
     y_c = np.asarray(resp.outputs).ravel()
     err = float(np.max(np.abs(y_k - y_c)) / np.max(np.abs(y_c)))
     rows.append(dict(name=f"open-loop plant alone ({P.a.shape[1]} blocks, fused loop, controller off)",
@@ -233,7 +235,7 @@ def _multichannel_rows(quick):
     single-channel loops (each actuator on each sensor alone); the answer check: kernel == twin on a
     short span and the line attenuated at every sensor."""
     from avc.engine.kernel import FORM_OFF, loop_kernel
-    from avc.engine.reference import loop_reference
+    from avc.reference import loop_reference
 
     n = 100_000 if quick else 1_000_000
     rows = []
@@ -332,7 +334,7 @@ def _rotation_row(quick):
     loop_kernel(P, S, Mo, St)
     ((_, t_rot), (_, t_lib)), (o_rot, o_lib) = _interleaved(5 if quick else 9, lambda: loop_kernel(P, S, Mo, St),
                                                             lambda: loop_kernel(P, S, Mo, lib))
-    err = float(np.max(np.abs(o_rot[1] - o_lib[1])) / np.max(np.abs(o_lib[1])))
+    err = float(np.max(np.abs(o_rot.error - o_lib.error)) / np.max(np.abs(o_lib.error)))
     return dict(name="tones' cos/sin rotated at a constant speed, narrowband, rotor c3, 75 modes",
                 samples_per_s=n / t_rot, realtime_factor=n / t_rot / FS,
                 baseline="math.cos/sin every sample (phase_step = 0)", baseline_samples_per_s=n / t_lib,
@@ -376,7 +378,7 @@ def _library_row(quick, label, plant, f0, amp, setup_s):
     finally:
         engine_loop.loop_kernel = k0
     args = captured[0]
-    ok_args = len(captured) == 1 and np.array_equal(k0(*args)[1][:len(run.error)], run.error)
+    ok_args = len(captured) == 1 and np.array_equal(k0(*args).error[:len(run.error)], run.error)
 
     (k_t, api_t), (_, run) = _interleaved(repeat, lambda: k0(*args), call)
     (fresh_t, att_t), (_, att) = _interleaved(repeat, lambda: call(dataclasses.replace(plant)),

@@ -3,7 +3,7 @@ per-plant memo, which would answer every call after the first from memory) for t
 the rotor (every concept and the two pairs it runs at once, at 150/300/500/800 Hz, 1 harmonic, the scenario's
 delay, exact model): the unit-circle crossing bound (its multichannel form for the pairs, as avc runs it: no
 dense eigenvalue problem; the radius at the default mu, solved only when read, is not timed) with the
-closed-form phasor rule, against the former dense-eigenvalue bisection (tests/naive.py;
+closed-form phasor rule, against the former dense-eigenvalue bisection (avc.reference;
 avc.engine.bounds._dense_mu_max for the pairs) with the root-based phasor bisection in the same run. The answers are checked: the new mu_max lies above the former bisection's and
 within its 0.1 % (it converges from below, so an equal answer means the two did not both run), the phasor
 values agree. For the pairs the time with the optional dense check (``verify=True``: one dense eigenvalue
@@ -30,12 +30,8 @@ TARGET_MS = 20.0
 @contextmanager
 def _former_bound():
     """stability_bound with the former dense bisection and root-based phasor bisection patched in."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the repo root: tests/naive.py
     import avc.engine.bounds as BD
-    from tests.naive import exact_mu_max_dense, phasor_a_max_bisect
+    from avc.reference import exact_mu_max_dense, phasor_a_max_bisect
 
     def dense(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, om, sh):
         return exact_mu_max_dense(_arrays, om, sh, delay, mu_guess=1.0 / np.max(np.abs(sh)) ** 2)

@@ -7,7 +7,7 @@ Buffers use the "double buffer" layout: a history of length L lives in an array 
 the newest sample is at ``pos`` and at ``pos + L``, so ``buf[pos:pos+L]`` is x(n), x(n-1), ...,
 x(n-L+1) without wrapping. ``push`` moves pos one step back (mod L) and writes both copies.
 
-Every kernel has a plain-Python twin in ``controllers/reference.py`` (tested to < 1e-12).
+Every kernel has a plain-Python twin in ``avc/reference.py`` (tested to < 1e-12).
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, n
 # numba's cache checks only this file's stamp: what it inlines from steps.py is fingerprinted here, so that a
 # change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py",)
-DEPENDENCY_DIGEST = "e48df127a4c8a3da"
+DEPENDENCY_DIGEST = "a5075ae6d8446960"
 
 
 @njit(**JIT)

@@ -161,7 +161,7 @@ def phasor_a_max(delay: int, phase_error_rad: float = 0.0) -> float:
     a = 2 |sin(theta/2)| and the phase (D + 1/2) theta + sign(theta) pi/2 = phi + pi (mod 2 pi). The
     crossing with the smallest |theta|, hence the smallest a, is |theta| = (pi/2 - |phi|)/(D + 1/2)
     (theta < 0 for phi >= 0). phi = 0: 2 sin(pi/(2(2D + 1))). Checked against the root-radius
-    bisection in tests/naive.py.
+    bisection avc.reference.phasor_a_max_bisect.
     """
     D = int(delay)
     if D < 0:

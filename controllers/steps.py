@@ -2,8 +2,8 @@
 
 The standalone kernels (``controllers/_kernels.py``) and the fused closed loop
 (``avc/engine/kernel.py``) both call these; numba inlines them (``inline="always"``), so the fused
-loop pays nothing for the indirection. Plain-Python twins of the kernels that call them live in
-``controllers/reference.py`` and ``avc/engine/reference.py``.
+loop pays nothing for the indirection. The plain-Python twins of the kernels that call them live in
+``avc/reference.py``.
 
 Conventions (fxlms.md):
 

@@ -18,6 +18,8 @@ Integrator: classical RK4 at fixed step h.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -27,6 +29,21 @@ from numba import njit
 # may differ from one CPU to another (as LAPACK's does). No assumption about NaN or inf (fastmath's
 # nnan/ninf are left out: a diverging run still shows as one).
 FASTMATH = {"reassoc", "contract"}
+
+
+class RotorAbsorberRecords(NamedTuple):
+    """What :func:`rk4_rotor_absorber` returns (SI): the saved samples, each (n_save,), and the final state."""
+
+    t_s: np.ndarray
+    housing_m: np.ndarray            # housing displacement from the kept modes (no static correction)
+    housing_accel_m_s2: np.ndarray
+    x_m: np.ndarray                  # absorber sliding x
+    gear_rate_rad_s: np.ndarray      # theta_g'
+    torque_nm: np.ndarray            # the absorber's torque on the gear T_a
+    q: np.ndarray                    # the final state: modal q (n,), q' (n,), absorber x, x'
+    qd: np.ndarray
+    x: float
+    xd: float
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
@@ -69,13 +86,13 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
                        m, r, k, c, locked, h, n_steps, save_every):
     """Integrate n_steps of size h; save every ``save_every`` steps (and the first sample).
 
-    Returns (t, housing displacement, housing acceleration, x, theta_g', T_a), each (n_save,),
-    and the final state (q, q', x, x').
+    Returns :class:`RotorAbsorberRecords`: t, housing displacement and acceleration, x, theta_g', T_a,
+    each (n_save,), and the final state (q, q', x, x').
 
     Each stage is :func:`_accel` plus phi_g T_a, added in the pass that forms the next stage; q' of a
     stage is its velocity (not copied); the two half-step stages share one TE value; a saved sample
     reuses the first stage of its step. The records and the final state equal the plain-Python RK4
-    (plant.absorber_rotor.rk4_reference) to 1e-12 (tests/test_absorber_rotor.py); the sums are in an
+    (avc.reference.rotor_absorber_rk4_reference) to 1e-12 (tests/test_absorber_rotor.py); the sums are in an
     order of LLVM's choosing (FASTMATH), so they differ from it, and from the kernel before, by round-off.
     """
     n = q0.shape[0]
@@ -158,4 +175,5 @@ def rk4_rotor_absorber(q0, qd0, x0, xd0, w2, tzw, b_te, phi_g, c_h, amp, ph, wm,
         if not locked:
             x += h / 6.0 * (v1 + 2.0 * vx2 + 2.0 * vx3 + vx4)
             xd += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return ts, yh, ah, xs, ws, tas, q, qd, x, xd
+    return RotorAbsorberRecords(t_s=ts, housing_m=yh, housing_accel_m_s2=ah, x_m=xs, gear_rate_rad_s=ws,
+                                torque_nm=tas, q=q, qd=qd, x=x, xd=xd)

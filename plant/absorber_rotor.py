@@ -13,6 +13,7 @@ integration; their static contribution to the housing displacement is added back
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -103,10 +104,20 @@ def build_rotor_absorber(params: RotorParams = RotorParams(), mass_kg: float = 0
                          damping_ratio=damping_ratio, cutoff_hz=cutoff_hz)
 
 
+class RotorAbsorberState(NamedTuple):
+    """The state of rotor + absorber (SI): modal q (n,) and q' (n,) of the kept modes, absorber x [m], x' [m/s]."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    x: float
+    xd: float
+
+
 @dataclass(frozen=True)
 class RotorAbsorberRun:
     """Time histories (SI): t [s], housing displacement [m] and acceleration [m/s^2], absorber x [m],
-    gear rate [rad/s], absorber torque on the gear [N m]; the step h [s] and the final state."""
+    gear rate [rad/s], absorber torque on the gear [N m]; the step h [s] and the final state (a
+    :class:`RotorAbsorberState`)."""
 
     t_s: np.ndarray
     housing_m: np.ndarray
@@ -116,7 +127,7 @@ class RotorAbsorberRun:
     torque_nm: np.ndarray
     h_s: float
     locked: bool
-    final_state: tuple
+    final_state: RotorAbsorberState
 
 
 def steady_initial_state(ra: RotorAbsorber, mesh_w_rad_s: float, amps, phases_rad):
@@ -191,15 +202,16 @@ def simulate(ra: RotorAbsorber, duration_s: float, mesh_hz: float, gear_teeth: i
         np.ascontiguousarray(2 * z * w), np.ascontiguousarray(ra.b_te), np.ascontiguousarray(phi_g),
         np.ascontiguousarray(ra.phi_h), amps, phases, wm, 0 if kind == "harmonic" else 1,
         m, r, k, c_a, bool(locked) or m == 0.0, h, n_steps, save_every)
-    ts, yh, ah, xs, ws, tas = out[:6]
+    ts = out.t_s
     # static correction of the dropped modes on the housing displacement
     if kind == "harmonic":
         e = sum(a * np.cos((j + 1) * wm * ts + p) for j, (a, p) in enumerate(zip(amps, phases)))
     else:
         e = np.full_like(ts, amps[0])
-    yh = yh + ra.static_housing_per_te * e
-    return RotorAbsorberRun(t_s=ts, housing_m=yh, housing_accel_m_s2=ah, x_m=xs, gear_rate_rad_s=ws,
-                            torque_nm=tas, h_s=h, locked=bool(locked), final_state=tuple(out[6:]))
+    return RotorAbsorberRun(t_s=ts, housing_m=out.housing_m + ra.static_housing_per_te * e,
+                            housing_accel_m_s2=out.housing_accel_m_s2, x_m=out.x_m, gear_rate_rad_s=out.gear_rate_rad_s,
+                            torque_nm=out.torque_nm, h_s=h, locked=bool(locked),
+                            final_state=RotorAbsorberState(q=out.q, qd=out.qd, x=out.x, xd=out.xd))
 
 
 def energy(ra: RotorAbsorber, q, qd, x, xd) -> float:
@@ -209,39 +221,3 @@ def energy(ra: RotorAbsorber, q, qd, x, xd) -> float:
     m, r = ra.mass_kg, ra.radius_m
     return float(0.5 * qd @ qd + 0.5 * np.sum(w ** 2 * q ** 2) + 0.5 * m * xd ** 2
                  + 0.5 * m * (2 * r * x + x * x) * thd ** 2 + 0.5 * ra.k_n_per_m * x ** 2)
-
-
-def rk4_reference(ra: RotorAbsorber, q0, qd0, x0, xd0, h, n_steps, amps, phases, wm, kind=0,
-                  locked=False, undamped=False):
-    """Plain-Python (numpy) reference of the kernel's RK4 step, returning the final state."""
-    w = ra.modes.omega_rad_s[ra.keep]
-    z = np.zeros_like(w) if undamped else ra.modes.zeta[ra.keep]
-    c = 0.0 if undamped else ra.c_n_s_per_m
-    pg, b = ra.phi_g, ra.b_te
-    g = pg @ pg
-    m, r, k = ra.mass_kg, ra.radius_m, ra.k_n_per_m
-
-    def f(t, y):
-        n = len(w)
-        q, qd, x, xd = y[:n], y[n:2 * n], y[2 * n], y[2 * n + 1]
-        e = amps[0] if kind == 1 else sum(a * np.cos((j + 1) * wm * t + p) for j, (a, p) in enumerate(zip(amps, phases)))
-        qdd = -w ** 2 * q - 2 * z * w * qd + b * e
-        thd = pg @ qd
-        if locked:
-            return np.concatenate([qd, qdd, [0.0, 0.0]])
-        a = m * x * x + 2 * m * r * x
-        ta = -(a * (pg @ qdd) + 2 * m * (r + x) * xd * thd) / (1 + a * g)
-        qdd = qdd + pg * ta
-        xdd = (-c * xd - k * x + m * (r + x) * thd ** 2) / m
-        return np.concatenate([qd, qdd, [xd, xdd]])
-
-    y = np.concatenate([q0, qd0, [x0, xd0]])
-    for s in range(n_steps):
-        t = s * h
-        k1 = f(t, y)
-        k2 = f(t + h / 2, y + h / 2 * k1)
-        k3 = f(t + h / 2, y + h / 2 * k2)
-        k4 = f(t + h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    n = len(w)
-    return y[:n], y[n:2 * n], y[2 * n], y[2 * n + 1]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
+from avc.reference import rhs_paper_reference
 from plant import absorber as A
 
 
@@ -103,7 +104,7 @@ def test_simulate_paper_model_fig5_short():
     for x in runs:
         p = x["params"]
         pv = A.param_vector(p, model="paper", locked=x["locked"])
-        sol = solve_ivp(A.rhs_paper_reference, (0.0, t_end), x["y0"], method="DOP853", rtol=1e-11,
+        sol = solve_ivp(rhs_paper_reference, (0.0, t_end), x["y0"], method="DOP853", rtol=1e-11,
                         atol=1e-16, args=(pv,), dense_output=True)
         w_max = A.step_size(p, 128, "paper")[1]
         tt = np.linspace(t_end - window, t_end, int(window * w_max / (2 * math.pi) * 256) + 1)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from avc.reference import absorber_rk4_reference, rhs_eq2_reference, rhs_paper_reference
 from plant import _absorber_kernels as K
 from plant import absorber as A
 
@@ -58,7 +59,7 @@ def test_kernel_matches_python_reference(model, locked):
     y0 = A.initial_state(TV, "unloaded", model=model, locked=locked)
     h = A.step_size(TV)[0]
     _, ys, _, _ = K.rk4(y0, 0.0, h, 200, 1, pv, 0 if model == "eq2" else 1)
-    yr = A.rk4_reference(y0, 0.0, h, 200, pv, model)
+    yr = absorber_rk4_reference(y0, 0.0, h, 200, pv, model)
     scale = np.max(np.abs(yr), axis=0)
     scale[scale == 0] = 1.0
     assert np.max(np.abs(ys - yr) / scale) < 1e-12
@@ -70,7 +71,7 @@ def test_kernel_matches_reference_prescribed_and_pulse():
         pv = A.param_vector(TV, **kw)
         y0 = np.zeros(6)
         _, ys, _, _ = K.rk4(y0, 0.0, 1e-6, 200, 1, pv, 0)
-        yr = A.rk4_reference(y0, 0.0, 1e-6, 200, pv)
+        yr = absorber_rk4_reference(y0, 0.0, 1e-6, 200, pv)
         scale = np.max(np.abs(yr), axis=0)
         scale[scale == 0] = 1.0
         assert np.max(np.abs(ys - yr) / scale) < 1e-12
@@ -82,7 +83,7 @@ def test_kernel_against_solve_ivp(model):
     y0 = A.initial_state(TV, "unloaded", model=model)
     res = A.simulate(TV, t_end, model=model, y0=y0, h_s=2.5e-7, save_every=100)
     pv = res.pv
-    f = A.rhs_eq2_reference if model == "eq2" else A.rhs_paper_reference
+    f = rhs_eq2_reference if model == "eq2" else rhs_paper_reference
     sol = solve_ivp(lambda t, y: f(t, y, pv), (0.0, res.t_s[-1]), y0, method="DOP853",
                     rtol=1e-12, atol=1e-20, t_eval=res.t_s)
     scale = np.max(np.abs(sol.y.T), axis=0)

@@ -4,8 +4,8 @@ import pytest
 
 from avc.studies.absorber_rotor import tone_amplitude
 from avc.studies.frequency import RotorFRF, concept_study
-from plant.absorber_rotor import (add_point_mass_on_gear, build_rotor_absorber, energy, rk4_reference,
-                                  simulate)
+from avc.reference import rotor_absorber_rk4_reference
+from plant.absorber_rotor import add_point_mass_on_gear, build_rotor_absorber, energy, simulate
 from plant.modal import modal_solution
 from plant.rotor import RotorParams, build_rotor
 
@@ -83,12 +83,12 @@ def test_energy_conserved_free_and_undamped(target, ra_mesh, ra_torsion):
         out = kern.rk4_rotor_absorber(q0, qd0, x0, xd0, w ** 2, np.zeros(n), ra.b_te, ra.phi_g, ra.phi_h,
                                       np.array([0.0]), np.array([0.0]), 0.0, 0, ra.mass_kg, ra.radius_m,
                                       ra.k_n_per_m, 0.0, False, h, steps, steps)
-        drift.append(abs(energy(ra, *out[6:]) - E0) / E_vib)
+        drift.append(abs(energy(ra, out.q, out.qd, out.x, out.xd) - E0) / E_vib)
     # RK4 is not symplectic: its energy error over a fixed span falls at least as h^4; measured against
     # the vibratory part of the energy (the spin carries ~1e6 times more)
     assert drift[1] < 1e-5 and drift[0] / drift[1] > 12, drift
     # the absorber really exchanged energy with the rotor in that time (the check is not vacuous)
-    assert abs(out[8] - x0) > 1e-6
+    assert abs(out.x - x0) > 1e-6
 
 
 def test_kernel_equals_plain_python_reference(ra_torsion):
@@ -104,8 +104,8 @@ def test_kernel_equals_plain_python_reference(ra_torsion):
     out = kern.rk4_rotor_absorber(q0, qd0, 1e-4, 0.02, w ** 2, 2 * z * w, ra.b_te, ra.phi_g, ra.phi_h, amps, ph,
                                   wm, 0, ra.mass_kg, ra.radius_m, ra.k_n_per_m, ra.c_n_s_per_m, False, h, steps,
                                   steps)
-    ref = rk4_reference(ra, q0, qd0, 1e-4, 0.02, h, steps, amps, ph, wm)
-    for a, b in zip(out[6:], ref):
+    ref = rotor_absorber_rk4_reference(ra, q0, qd0, 1e-4, 0.02, h, steps, amps, ph, wm)
+    for a, b in zip((out.q, out.qd, out.x, out.xd), ref):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)))
 
 
@@ -117,7 +117,8 @@ def test_time_step_refinement_is_fourth_order(ra_torsion):
     for k in (0.5, 1, 2, 8):
         run = simulate(ra, 2000 * base, 300.0, 27, kind="step", start="rest", h_s=base / k,
                        output_fs_hz=1.0 / (2000 * base))
-        finals.append(np.concatenate([run.final_state[0], run.final_state[1] * 1e-4, [run.final_state[2]]]))
+        fin = run.final_state
+        finals.append(np.concatenate([fin.q, fin.qd * 1e-4, [fin.x]]))
     e = [np.linalg.norm(finals[i] - finals[-1]) for i in range(3)]
     # 2h -> h -> h/2 against h/8: 16 x (1 - 1/4096)/(1 - 1/256) ~ 16 for a 4th-order method
     assert 13 < e[0] / e[1] < 20 and 13 < e[1] / e[2] < 20, e
@@ -179,11 +180,13 @@ def test_kernel_records_equal_the_plain_python_reference(ra_torsion, kind, locke
     w, z = ra.modes.omega_rad_s[ra.keep], ra.modes.zeta[ra.keep]
     out = kern.rk4_rotor_absorber(q0, qd0, x0, xd0, w ** 2, 2 * z * w, ra.b_te, ra.phi_g, ra.phi_h, amps, ph, wm,
                                   kind, ra.mass_kg, ra.radius_m, ra.k_n_per_m, ra.c_n_s_per_m, locked, h, steps, every)
-    ts, yh, ah, xs, ws, tas = out[:6]
+    ts, yh, ah, xs = out.t_s, out.housing_m, out.housing_accel_m_s2, out.x_m
+    ws, tas = out.gear_rate_rad_s, out.torque_nm
     assert len(ts) == steps // every + 1
     m, r, k, pg = ra.mass_kg, ra.radius_m, ra.k_n_per_m, ra.phi_g
     for j, s in enumerate(range(0, steps + 1, every)):
-        q, qd, x, xd = rk4_reference(ra, q0, qd0, x0, xd0, h, s, amps, ph, wm, kind=kind, locked=locked)
+        q, qd, x, xd = rotor_absorber_rk4_reference(ra, q0, qd0, x0, xd0, h, s, amps, ph, wm, kind=kind,
+                                                    locked=locked)
         t = s * h
         e = amps[0] if kind == 1 else sum(a * np.cos((i + 1) * wm * t + p) for i, (a, p) in enumerate(zip(amps, ph)))
         qdd = -w ** 2 * q - 2 * z * w * qd + ra.b_te * e

@@ -60,7 +60,7 @@ def _free_vibration(ra, locked, absorber_damped, rotor_damped):
     for _ in range(int(round(T_END / DT))):
         out = kern.rk4_rotor_absorber(q, qd, x, xd, w ** 2, tzw, ra.b_te, ra.phi_g, ra.phi_h, np.zeros(1),
                                       np.zeros(1), 0.0, 0, m, r, k, c_a, locked, h, steps, steps)
-        q, qd, x, xd = out[6], out[7], out[8], out[9]
+        q, qd, x, xd = out.q, out.qd, out.x, out.xd
         env.append(np.hypot(q[kt], qd[kt] / w[kt]) / a10)
     t = DT * np.arange(len(env))
     # the slow-flow prediction

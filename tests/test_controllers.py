@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from controllers import _kernels as K
-from controllers import reference as R
+from avc import reference as R
 from controllers.fxlms import (ControllerInputError, FxLMSConfig, SecondaryPathModel, fir_matching,
                                fir_response, identify_fir, run_fir_fxlms)
 

@@ -1,4 +1,4 @@
-"""The fused loop (avc/engine/kernel.py) against its plain-Python twin (avc/engine/reference.py), and
+"""The fused loop (avc/engine/kernel.py) against its plain-Python twin (avc/reference.py), and
 the plant step against independent references (scipy dlsim, the continuous FRF, the noise theory's
 direct sum), on small random cases: every form, model, identification mode, normalisation, both
 clamps, per-sample model gains, exact tones (fixed and on a run-up grid), several actuators/sensors."""
@@ -10,9 +10,9 @@ import pytest
 from scipy.signal import dlsim
 
 from avc.engine.arrays import Tone, loop_arrays
-from avc.engine.kernel import (FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals,
+from avc.engine.kernel import (FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopRecords, LoopSettings, LoopSignals,
                                loop_kernel)
-from avc.engine.reference import loop_reference
+from avc.reference import loop_reference
 from plant.discrete import discretize, synthetic_plant
 from plant.loop import Plant
 
@@ -73,18 +73,19 @@ def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=Fals
             St = St._replace(e_scale=1e6)
     if clamps:   # a force clamp and a stroke window well inside the free motion: both must bite
         free = loop_kernel(arr, S, Mo, St)
-        s = 0.3 * float(np.max(np.abs(free[3])))
-        St = St._replace(f_sat=0.3 * np.max(np.abs(free[2]), axis=0), v_lim=True,
+        s = 0.3 * float(np.max(np.abs(free.actuator_displacement)))
+        St = St._replace(f_sat=0.3 * np.max(np.abs(free.force), axis=0), v_lim=True,
                          kp=np.where(np.arange(J) == 0, 2e3, 0.0), s_lo=np.full(J, -s), s_hi=np.full(J, 0.5 * s))
         # (with several actuators only the first is a stack: the others meet the force clamp)
     return arr, S, Mo, St
 
 
 def _same(fast, slow):
-    for a, b in zip(fast, slow):
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        assert a.shape == b.shape
-        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0))
+    assert type(fast) is type(slow) is LoopRecords
+    for name in LoopRecords._fields:
+        a, b = np.asarray(getattr(fast, name), dtype=float), np.asarray(getattr(slow, name), dtype=float)
+        assert a.shape == b.shape, name
+        assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, np.max(np.abs(b), initial=0.0)), name
 
 
 CASES = {
@@ -131,9 +132,9 @@ def test_kernel_equals_python_reference(name):
     slow = loop_reference(*args)
     _same(fast, slow)
     if CASES[name].get("guard") is not None:   # it ended the run, at the NaN sample where there is one
-        assert fast[11] and (fast[10] == 150 if CASES[name]["guard"] == 0.0 else 0 < fast[10] < 260)
+        assert fast.diverged and (fast.n_done == 150 if CASES[name]["guard"] == 0.0 else 0 < fast.n_done < 260)
     if CASES[name].get("clamps"):
-        assert fast[12][0] > 0 and fast[12][1] > 0   # both limits bit
+        assert fast.n_saturated[0] > 0 and fast.n_saturated[1] > 0   # both limits bit (force, voltage)
 
 
 def test_rotated_tone_phasors_equal_the_library_cos_sin():
@@ -148,11 +149,11 @@ def test_rotated_tone_phasors_equal_the_library_cos_sin():
     St = St._replace(n_tail=n - 500, mu=1e-4, leak=np.ones(1))   # (a step at which the whole run stays bounded)
     exact = loop_kernel(arr, S, Mo, St)
     rot = loop_kernel(arr, S, Mo, St._replace(phase_step=2 * np.pi * 300.0 / FS))
-    assert exact[10] == rot[10] == n and not exact[11] and not rot[11]
-    for i in (1, 2, 3, 4, 7, 8):     # e_dec, f_dec, x_dec, tail_e, tail_y, w
-        a, b = np.asarray(rot[i]), np.asarray(exact[i])
-        assert np.max(np.abs(a - b)) <= 1e-11 * np.max(np.abs(b)), i
-    assert not np.array_equal(rot[1], exact[1])       # (the rotation did run)
+    assert exact.n_done == rot.n_done == n and not exact.diverged and not rot.diverged
+    for name in ("error", "force", "actuator_displacement", "tail_error", "tail_physical_error", "weights"):
+        a, b = np.asarray(getattr(rot, name)), np.asarray(getattr(exact, name))
+        assert np.max(np.abs(a - b)) <= 1e-11 * np.max(np.abs(b)), name
+    assert not np.array_equal(rot.error, exact.error)       # (the rotation did run)
 
 
 def test_drive_phase_step_only_for_a_ramp():
@@ -193,8 +194,8 @@ def test_open_loop_equals_scipy_dlsim():
     B = np.array([[pl.b[0, r, i]] for i in range(nb) for r in range(2)])
     C = np.array([[pl.c[o, r, i] for i in range(nb) for r in range(2)] for o in range(2)])
     _, y, _ = dlsim((A, B, C, pl.d[:, [0]], 1 / FS), d[:, 0])
-    assert np.max(np.abs(out[1][:n, 0] - y[:, 0])) < 1e-9 * np.max(np.abs(y[:, 0]))
-    assert np.max(np.abs(out[3][:n, 0] - y[:, 1])) < 1e-9 * np.max(np.abs(y[:, 1]))
+    assert np.max(np.abs(out.error[:n, 0] - y[:, 0])) < 1e-9 * np.max(np.abs(y[:, 0]))
+    assert np.max(np.abs(out.actuator_displacement[:n, 0] - y[:, 1])) < 1e-9 * np.max(np.abs(y[:, 1]))
 
 
 def test_exact_tone_reproduces_the_continuous_response():
@@ -221,7 +222,7 @@ def test_exact_tone_reproduces_the_continuous_response():
                       mu_online=0.0, f_sat=np.full(1, math.inf), e_lim=math.inf, u_lim=math.inf, v_lim=False,
                       kp=np.zeros(1), s_lo=np.full(1, -math.inf), s_hi=np.full(1, math.inf))
     out = loop_kernel(arr, S, Mo, St)
-    Y = 2 * np.mean(out[7][:, 0] * np.exp(-1j * dr.phase_rad[n_tail:]))
+    Y = 2 * np.mean(out.tail_physical_error[:, 0] * np.exp(-1j * dr.phase_rad[n_tail:]))
     w = 2 * np.pi * fm
     cont = -w * w * mp.receptance([fm])[0, 0, 0] * 10e-6
     assert abs(Y / cont - 1) < 1e-9

@@ -167,3 +167,14 @@ def test_no_module_over_the_size_limit():
     big = sorted(f"{p.relative_to(ROOT)}: {n} lines" for pkg in ("avc", "plant", "controllers")
                  for p in (ROOT / pkg).rglob("*.py") if (n := len(p.read_text().splitlines())) > MAX_LINES)
     assert not big, big
+
+
+def test_no_production_module_imports_the_reference_twins():
+    """The plain-Python twins (avc/reference.py) are for the tests and the benchmarks only."""
+    graph = import_graph()
+    assert "avc.reference" in graph
+    offenders = sorted(f"{m} imports avc.reference" for m, targets in graph.items()
+                       if m.split(".")[0] in ("avc", "plant", "controllers") and "avc.reference" in targets)
+    assert not offenders, offenders
+    assert any("avc.reference" in t for m, t in graph.items() if m.startswith("benchmarks")), \
+        "the benchmarks' answer checks use the twins (the check itself must see their imports)"

@@ -8,7 +8,7 @@ import pytest
 
 from avc.engine.arrays import loop_arrays, tone_grid_step_hz, TONE_GRID_TOL
 from avc.engine.drive import mesh_drive
-from avc.engine.reference import lagrange_grid
+from avc.reference import lagrange_grid
 from avc.errors import InputError
 from plant.discrete import discretize, sinusoid_input_gains, synthetic_plant
 from plant.excitation import mesh_excitation

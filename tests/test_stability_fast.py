@@ -1,6 +1,6 @@
 """controllers/stability.py (mu_max of the narrowband loop from the unit-circle crossing condition) and
 the closed-form phasor bound, against the dense closed-loop matrix and the former bisections
-(tests/naive.py). Tolerances are stated per test."""
+(avc/reference.py). Tolerances are stated per test."""
 import math
 
 import numpy as np
@@ -13,7 +13,7 @@ from avc.errors import InputError
 from controllers import stability as ST
 from controllers.fxlms import FxLMSConfig, SecondaryPathModel, phasor_a_max, phasor_root_radius
 from plant.discrete import discretize, synthetic_plant
-from tests.naive import exact_mu_max_dense, phasor_a_max_bisect, spectral_radius
+from avc.reference import exact_mu_max_dense, phasor_a_max_bisect, spectral_radius
 
 FS = 20_000.0
 

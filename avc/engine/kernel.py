@@ -2,7 +2,7 @@
 
 J actuators, K error sensors, H harmonics (narrowband) or L taps (FIR). The adaptive updates are the
 steps of :mod:`controllers.steps` (inlined); this loop adds only the plant step, the delay line,
-saturation and the records. Its plain-Python twin is :func:`avc.engine.reference.loop_reference`.
+saturation and the records. Its plain-Python twin is :func:`avc.reference.loop_reference`.
 
 Per sample n (the order defines the delays):
 
@@ -37,141 +37,133 @@ from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, 
 from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, padded_rows,
                                tones_grid, track_peaks, window_gains)
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
-                                PHASOR_RESYNC, LoopModel, LoopPlantArrays, LoopSettings, LoopSignals)
+                                PHASOR_RESYNC, LoopModel, LoopPlantArrays, LoopRecords, LoopSettings, LoopSignals)
 
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "57fa31d6b294ccd7"
+DEPENDENCY_DIGEST = "077f14001b6dbe48"
 
 
 @njit(**JIT)
-def loop_kernel(P, S, Mo, St):
-    """Run the loop. Returns (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_y, w, shat,
-    n_done, diverged, n_sat, w_hist): lc (N // lc_block + 1,) sums of sum_k e_k^2 per block; e_dec
-    (., K), f_dec, x_dec (., J) every ``dec`` samples; tails (N - n_tail, K or J) from n_tail; the
-    final weights (J, nw) and models (K, J, M); n_sat (2,) samples at which a force / voltage clamp
-    changed a command; w_hist (., J, nw) every ``w_dec`` samples."""
-    a11 = P.a[0]
-    a12 = P.a[1]
-    a21 = P.a[2]
-    a22 = P.a[3]
-    nbk = a11.shape[0]
-    J = P.bu.shape[0]
-    K = P.ce.shape[0]
-    nd = P.bd.shape[0]
-    nt = P.tone.shape[0]
-    N = S.phase.shape[0]
-    nh = S.harm.shape[0]
-    form = St.form
-    L = St.taps
-    M = Mo.shat.shape[2]
-    dc = St.delay
-    n_on = St.n_on
-    n_tail = St.n_tail
-    dec = St.dec
-    has_d = S.d.shape[0] > 0
-    has_x = S.xref.shape[0] > 0
-    has_m1 = S.m1.shape[1] > 0
-    has_m2 = S.m2.shape[0] > 0
-    has_v = S.v.shape[0] > 0
-    g_ps = Mo.g_re.shape[3] > 1
-    nw = Mo.w0.shape[1]
+def loop_kernel(plant, signals, model, settings):
+    """Run the loop on ``plant`` driven by ``signals``, with the controller's ``model`` and ``settings``
+    (:mod:`avc.engine.records`); returns its :class:`~avc.engine.records.LoopRecords`.
 
-    b1, kx, kb = window_gains(P, St.kp)
-    held = held_inputs(P)
+    Short names of the hot locals: J, K, nd, nt, nh, N as in the module docstring; nbk the plant's 2x2
+    blocks; s0, s1 the two state components of every block; f, u, x_act, y, e the forces, commands,
+    actuator displacements, physical and measured errors of this sample; dc the delay D_c; L, M the
+    taps of the controller and of the path models; *_buf and *_head the double buffers and their heads."""
+    a11, a12, a21, a22 = plant.a[0], plant.a[1], plant.a[2], plant.a[3]
+    nbk = a11.shape[0]
+    J, K, nd, nt = plant.bu.shape[0], plant.ce.shape[0], plant.bd.shape[0], plant.tone.shape[0]
+    N, nh = signals.phase.shape[0], signals.harm.shape[0]
+    form, L, M, dc = settings.form, settings.taps, model.shat.shape[2], settings.delay
+    n_on, n_tail, dec = settings.n_on, settings.n_tail, settings.dec
+    has_d, has_x, has_m1 = signals.d.shape[0] > 0, signals.xref.shape[0] > 0, signals.m1.shape[1] > 0
+    has_m2, has_v = signals.m2.shape[0] > 0, signals.v.shape[0] > 0
+    g_ps = model.g_re.shape[3] > 1
+    nw = model.w0.shape[1]
+
+    b1, kx, kb = window_gains(plant, settings.kp)
+    held = held_inputs(plant)
     # The one-pass loops (J = 1 or 2 actuators, one sensor) run over zero blocks up to nbp, a multiple of
     # PAD: no scalar remainder after the vector loop (1.2-1.5x on 75 blocks). The zero blocks stay 0.
     # Below 2 PAD blocks the loop runs scalar anyway, and padding 2 blocks to 8 cost 1.3x on a 2-mode plant.
     nbp = (nbk + PAD - 1) // PAD * PAD if nbk >= 2 * PAD else nbk
     s0 = np.zeros(nbp)
     s1 = np.zeros(nbp)
-    rows = padded_rows(P, nbp)
+    rows = padded_rows(plant, nbp)
     a11p, a12p, a21p, a22p = rows[0], rows[1], rows[2], rows[3]
     ce00, ce01, cx00, cx01, bu00, bu01 = rows[4], rows[5], rows[6], rows[7], rows[8], rows[9]
     cx10, cx11, bu10, bu11 = rows[10], rows[11], rows[12], rows[13]   # the second actuator's (J = 2)
-    gq0r, gq0i, gd0r, gd0i = rows[14], rows[15], rows[16], rows[17]   # the first tone's gains
-    tone = np.ascontiguousarray(P.tone.reshape(nt * 4, nbk))
+    # the first tone's gains (Re, Im) onto s0 and s1
+    tone_s0_re, tone_s0_im, tone_s1_re, tone_s1_im = rows[14], rows[15], rows[16], rows[17]
+    tone_rows = np.ascontiguousarray(plant.tone.reshape(nt * 4, nbk))
     siso = J == 1 and K == 1 and nd == 1
     any_held = np.any(held)
-    ded00 = P.ded[0, 0] if siso else 0.0
-    deu00 = P.deu[0, 0]
-    dxd00 = P.dxd[0, 0] if siso else 0.0
-    dxu00 = P.dxu[0, 0]
-    ng = P.tone_grid.shape[1]
-    h_tone = harmonic_tones(P.tone_order, S.harm)
+    ded00 = plant.ded[0, 0] if siso else 0.0
+    deu00 = plant.deu[0, 0]
+    dxd00 = plant.dxd[0, 0] if siso else 0.0
+    dxu00 = plant.dxu[0, 0]
+    ng = plant.tone_grid.shape[1]
+    h_tone = harmonic_tones(plant.tone_order, signals.harm)
     # the one tone's increment inside a one-pass loop (J = 1, or J = 2 on one sensor), not a pass of its own
     in_pass = nt == 1 and ng == 0 and not any_held and (siso or (J == 2 and K == 1))
-    tgrid = np.ascontiguousarray(P.tone_grid.reshape(nt * ng * 4, nbk))
-    ring = np.zeros((J, dc))
-    f, u, xr, vn = np.zeros(J), np.zeros(J), np.zeros(J), np.zeros(J)
-    y, e, ge = np.zeros(K), np.zeros(K), np.zeros(K)
-    tc, ts = np.zeros(nt), np.zeros(nt)
-    w = Mo.w0.copy()
-    sh = Mo.shat.copy()
+    grid_rows = np.ascontiguousarray(plant.tone_grid.reshape(nt * ng * 4, nbk))
+    delay_line = np.zeros((J, dc))
+    f, u, x_act, v_now = np.zeros(J), np.zeros(J), np.zeros(J), np.zeros(J)
+    y, e, g_e = np.zeros(K), np.zeros(K), np.zeros(K)
+    tone_cos, tone_sin = np.zeros(nt), np.zeros(nt)
+    weights = model.w0.copy()
+    shat = model.shat.copy()
     lx = max(L, M)
-    xb = np.zeros(2 * lx)
-    rb = np.zeros((K, J, 2 * L))
-    vb = np.zeros((J, 2 * M))
-    cb = np.zeros((nh, 2, 2 * M))
-    cn, sn = np.zeros(nh), np.zeros(nh)
-    rc, rs = np.zeros((K, J, nh)), np.zeros((K, J, nh))
-    rb00 = rb[0, 0]              # single-channel views, made once
-    sh00 = sh[0, 0]
-    w0v = w[0]
-    rc00 = rc[0, 0]
-    rs00 = rs[0, 0]
-    px, pr, pv, pc = 0, 0, 0, 0
-    lc = np.zeros(N // St.lc_block + 1)
+    x_buf = np.zeros(2 * lx)
+    r_buf = np.zeros((K, J, 2 * L))
+    v_buf = np.zeros((J, 2 * M))
+    cs_buf = np.zeros((nh, 2, 2 * M))
+    ref_cos, ref_sin = np.zeros(nh), np.zeros(nh)
+    r_cos, r_sin = np.zeros((K, J, nh)), np.zeros((K, J, nh))
+    r_buf00 = r_buf[0, 0]              # single-channel views, made once
+    shat00 = shat[0, 0]
+    weights0 = weights[0]
+    r_cos00 = r_cos[0, 0]
+    r_sin00 = r_sin[0, 0]
+    x_head, r_head, v_head, cs_head = 0, 0, 0, 0
+    block_energy = np.zeros(N // settings.lc_block + 1)
     ndc = N // dec + 1
-    e_dec = np.zeros((ndc, K))
-    f_dec = np.zeros((ndc, J))
-    x_dec = np.zeros((ndc, J))
+    e_dec, f_dec, x_dec = np.zeros((ndc, K)), np.zeros((ndc, J)), np.zeros((ndc, J))
     ntl = max(N - n_tail, 0)
     tail_e, tail_f, tail_x, tail_y = np.zeros((ntl, K)), np.zeros((ntl, J)), np.zeros((ntl, J)), np.zeros((ntl, K))
-    nwh = N // St.w_dec + 1 if St.w_dec > 0 else 0
+    nwh = N // settings.w_dec + 1 if settings.w_dec > 0 else 0
     w_hist = np.zeros((nwh, J, nw))
-    n_sat = np.zeros(2, dtype=np.int64)
+    n_saturated = np.zeros(2, dtype=np.int64)
     diverged = False
     n_done = N
     # settings as locals (loads hoisted out of the sample loop)
-    st_f_sat, st_v_lim, st_kp, st_s_lo, st_s_hi = St.f_sat, St.v_lim, St.kp, St.s_lo, St.s_hi
-    st_id_mode, st_mu_id, st_mu_online, st_eps = St.id_mode, St.mu_id, St.mu_online, St.eps
-    st_normalized, st_mu, st_leak, st_shat_fir = St.normalized, St.mu, St.leak, St.shat_fir
-    st_lc_block, st_w_dec = St.lc_block, St.w_dec
-    st_e_lim, st_u_lim = St.e_lim, St.u_lim
-    guard = St.g_l1.shape[0] > 0 and has_d   # the causal limits (records.LoopSettings)
+    st_f_sat, st_v_lim, st_kp = settings.f_sat, settings.v_lim, settings.kp
+    st_s_lo, st_s_hi = settings.s_lo, settings.s_hi
+    st_id_mode, st_mu_id, st_mu_online, st_eps = settings.id_mode, settings.mu_id, settings.mu_online, settings.eps
+    st_normalized, st_mu, st_leak, st_shat_fir = settings.normalized, settings.mu, settings.leak, settings.shat_fir
+    st_lc_block, st_w_dec = settings.lc_block, settings.w_dec
+    st_e_lim, st_u_lim = settings.e_lim, settings.u_lim
+    guard = settings.g_l1.shape[0] > 0 and has_d   # the causal limits (records.LoopSettings)
     run_pk = np.zeros(nd)                     # max |d_m| so far
     if guard:
-        st_e_lim, st_u_lim = guard_limits(St.g_l1, run_pk, St.e_lim, St.e_scale, St.u_lim, St.u_scale)
-    p_dxd, p_dxu, p_ded, p_deu, p_cx, p_ce, p_bu, p_bd = P.dxd, P.dxu, P.ded, P.deu, P.cx, P.ce, P.bu, P.bd
-    p_tone_order, p_grid_u0, p_grid_du = P.tone_order, P.grid_u0, P.grid_du
-    s_d, s_phase, s_harm, s_xref, s_m1, s_m2, s_v = S.d, S.phase, S.harm, S.xref, S.m1, S.m2, S.v
-    mo_g_re, mo_g_im = Mo.g_re, Mo.g_im
-    slot, kl, nl, kd, nd_ = -1, 0, 0, 0, 0   # n % dc, n // lc_block, n // dec as counters (no division)
-    k_rot, rotating = 0, St.phase_step != 0.0   # samples since the tones' cos/sin came from the phase
-    rot_c, rot_s = np.cos(p_tone_order * St.phase_step), np.sin(p_tone_order * St.phase_step)
+        st_e_lim, st_u_lim = guard_limits(settings.g_l1, run_pk, settings.e_lim, settings.e_scale, settings.u_lim,
+                                          settings.u_scale)
+    plant_dxd, plant_dxu, plant_ded, plant_deu = plant.dxd, plant.dxu, plant.ded, plant.deu
+    plant_cx, plant_ce, plant_bu, plant_bd = plant.cx, plant.ce, plant.bu, plant.bd
+    tone_order, grid_u0, grid_du = plant.tone_order, plant.grid_u0, plant.grid_du
+    d, phase, harm, xref = signals.d, signals.phase, signals.harm, signals.xref
+    m1, m2, v_probe = signals.m1, signals.m2, signals.v
+    model_g_re, model_g_im = model.g_re, model.g_im
+    # n % dc, n // lc_block, n % lc_block, n // dec, n % dec as counters (no division)
+    slot, k_block, n_in_block, k_dec, n_in_dec = -1, 0, 0, 0, 0
+    k_rot, rotating = 0, settings.phase_step != 0.0   # samples since the tones' cos/sin came from the phase
+    rot_c, rot_s = np.cos(tone_order * settings.phase_step), np.sin(tone_order * settings.phase_step)
     for n in range(N):
         slot += 1
         if slot == dc:
             slot = 0
         if guard:
-            grew, finite = track_peaks(s_d, n, run_pk)
+            grew, finite = track_peaks(d, n, run_pk)
             if not finite:         # a non-finite disturbance sample: stop here (the caller names it)
                 diverged = True
                 n_done = n
                 break
             if grew:
-                st_e_lim, st_u_lim = guard_limits(St.g_l1, run_pk, St.e_lim, St.e_scale, St.u_lim, St.u_scale)
+                st_e_lim, st_u_lim = guard_limits(settings.g_l1, run_pk, settings.e_lim, settings.e_scale,
+                                                  settings.u_lim, settings.u_scale)
         # 1. forces out of the delay lines, force clamp, start-of-hold voltage window
         for j in range(J):            # (a J = 1 loop costs ~1 ns: fine here)
-            fj = ring[j, slot]
+            fj = delay_line[j, slot]
             if fj > st_f_sat[j]:
                 fj = st_f_sat[j]
-                n_sat[0] += 1
+                n_saturated[0] += 1
             elif fj < -st_f_sat[j]:
                 fj = -st_f_sat[j]
-                n_sat[0] += 1
+                n_saturated[0] += 1
             f[j] = fj
         if st_v_lim:
             for j in range(J):
@@ -180,81 +172,85 @@ def loop_kernel(P, S, Mo, St):
                 x0 = 0.0
                 for dd in range(nd):
                     if has_d:
-                        x0 += p_dxd[j, dd] * s_d[n, dd]
+                        x0 += plant_dxd[j, dd] * d[n, dd]
                 for jj in range(J):
                     if jj != j:
-                        x0 += p_dxu[j, jj] * f[jj]
+                        x0 += plant_dxu[j, jj] * f[jj]
                 for i in range(nbk):
-                    x0 += p_cx[j, 0, i] * s0[i] + p_cx[j, 1, i] * s1[i]
+                    x0 += plant_cx[j, 0, i] * s0[i] + plant_cx[j, 1, i] * s1[i]
                 flo = st_kp[j] * (st_s_lo[j] - x0) / kx[j]
                 fhi = st_kp[j] * (st_s_hi[j] - x0) / kx[j]
                 if f[j] > fhi:
                     f[j] = fhi
-                    n_sat[1] += 1
+                    n_saturated[1] += 1
                 elif f[j] < flo:
                     f[j] = flo
-                    n_sat[1] += 1
+                    n_saturated[1] += 1
         # the tones' cos/sin: from the phase, or (a ramp) rotated by (cos, sin)(order_t phase_step), exact but for
         # round-off (~eps a step), and from the phase again every PHASOR_RESYNC samples (here: see passes.py)
         if k_rot == 0:
             for t in range(nt):
-                tc[t] = math.cos(p_tone_order[t] * s_phase[n])
-                ts[t] = math.sin(p_tone_order[t] * s_phase[n])
+                tone_cos[t] = math.cos(tone_order[t] * phase[n])
+                tone_sin[t] = math.sin(tone_order[t] * phase[n])
         else:
             for t in range(nt):
-                c_ = tc[t]
-                tc[t] = c_ * rot_c[t] - ts[t] * rot_s[t]
-                ts[t] = ts[t] * rot_c[t] + c_ * rot_s[t]
+                c_ = tone_cos[t]
+                tone_cos[t] = c_ * rot_c[t] - tone_sin[t] * rot_s[t]
+                tone_sin[t] = tone_sin[t] * rot_c[t] + c_ * rot_s[t]
         k_rot = k_rot + 1 if rotating and k_rot + 1 < PHASOR_RESYNC else 0
         # 2.-3. outputs at the sample instant and the exact one-sample state update, fused over blocks;
         # the one-pass loops add the first tone's increment (zero unless in_pass)
-        ct = tc[0] if in_pass else 0.0
-        st_ = ts[0] if in_pass else 0.0
+        cos_t = tone_cos[0] if in_pass else 0.0
+        sin_t = tone_sin[0] if in_pass else 0.0
         if siso:                   # the single-channel case: scalars, one pass, as vectorisable as it gets
             f0 = f[0]
-            dn = s_d[n, 0] if has_d else 0.0
+            dn = d[n, 0] if has_d else 0.0
             yk = ded00 * dn + deu00 * f0
             xk = dxd00 * dn + dxu00 * f0
-            if not (nd_ == 0 or n >= n_tail):   # x_j(n) is read only where it is recorded: 2-4 % here
+            if not (n_in_dec == 0 or n >= n_tail):   # x_j(n) is read only where it is recorded: 2-4 % here
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
-                    s0[i] = (a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0) + (gq0r[i] * ct - gq0i[i] * st_)
-                    s1[i] = (a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0) + (gd0r[i] * ct - gd0i[i] * st_)
+                    s0[i] = ((a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0)
+                             + (tone_s0_re[i] * cos_t - tone_s0_im[i] * sin_t))
+                    s1[i] = ((a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0)
+                             + (tone_s1_re[i] * cos_t - tone_s1_im[i] * sin_t))
             else:
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
                     yk += ce00[i] * q0 + ce01[i] * q1
                     xk += cx00[i] * q0 + cx01[i] * q1
-                    s0[i] = (a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0) + (gq0r[i] * ct - gq0i[i] * st_)
-                    s1[i] = (a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0) + (gd0r[i] * ct - gd0i[i] * st_)
+                    s0[i] = ((a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0)
+                             + (tone_s0_re[i] * cos_t - tone_s0_im[i] * sin_t))
+                    s1[i] = ((a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0)
+                             + (tone_s1_re[i] * cos_t - tone_s1_im[i] * sin_t))
             y[0] = yk
-            xr[0] = xk
+            x_act[0] = xk
         else:
             for k in range(K):
                 acc = 0.0
                 if has_d:
                     for dd in range(nd):
-                        acc += p_ded[k, dd] * s_d[n, dd]
+                        acc += plant_ded[k, dd] * d[n, dd]
                 for j in range(J):
-                    acc += p_deu[k, j] * f[j]
+                    acc += plant_deu[k, j] * f[j]
                 y[k] = acc
             for j in range(J):
                 acc = 0.0
                 if has_d:
                     for dd in range(nd):
-                        acc += p_dxd[j, dd] * s_d[n, dd]
+                        acc += plant_dxd[j, dd] * d[n, dd]
                 for jj in range(J):
-                    acc += p_dxu[j, jj] * f[jj]
-                xr[j] = acc
+                    acc += plant_dxu[j, jj] * f[jj]
+                x_act[j] = acc
             if J == 2 and K == 1:   # two actuators on one sensor: still one pass
                 f0 = f[0]
                 f1 = f[1]
                 yk = y[0]
-                xk0 = xr[0]
-                xk1 = xr[1]
+                xk0 = x_act[0]
+                xk1 = x_act[1]
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]
@@ -262,42 +258,42 @@ def loop_kernel(P, S, Mo, St):
                     xk0 += cx00[i] * q0 + cx01[i] * q1
                     xk1 += cx10[i] * q0 + cx11[i] * q1
                     s0[i] = ((a11p[i] * q0 + a12p[i] * q1 + bu00[i] * f0 + bu10[i] * f1)
-                             + (gq0r[i] * ct - gq0i[i] * st_))
+                             + (tone_s0_re[i] * cos_t - tone_s0_im[i] * sin_t))
                     s1[i] = ((a21p[i] * q0 + a22p[i] * q1 + bu01[i] * f0 + bu11[i] * f1)
-                             + (gd0r[i] * ct - gd0i[i] * st_))
+                             + (tone_s1_re[i] * cos_t - tone_s1_im[i] * sin_t))
                 y[0] = yk
-                xr[0] = xk0
-                xr[1] = xk1
+                x_act[0] = xk0
+                x_act[1] = xk1
             else:                     # any J, K: one pass per output row, then the state update
-                general_pass(s0, s1, y, xr, f, a11, a12, a21, a22, p_ce, p_cx, p_bu, K, J, nbk)
+                general_pass(s0, s1, y, x_act, f, a11, a12, a21, a22, plant_ce, plant_cx, plant_bu, K, J, nbk)
         if any_held:
             for dd in range(nd):
                 if not held[dd]:
                     continue
-                dn = s_d[n, dd]
+                dn = d[n, dd]
                 for i in range(nbk):
-                    s0[i] += p_bd[dd, 0, i] * dn
-                    s1[i] += p_bd[dd, 1, i] * dn
+                    s0[i] += plant_bd[dd, 0, i] * dn
+                    s1[i] += plant_bd[dd, 1, i] * dn
         if ng > 0:   # run-up: the exact tone gains at the instantaneous frequency (cubic Lagrange)
-            tones_grid(s0, s1, tgrid, ng, nt, nbk, p_grid_u0 + n * p_grid_du, tc, ts)
+            tones_grid(s0, s1, grid_rows, ng, nt, nbk, grid_u0 + n * grid_du, tone_cos, tone_sin)
         elif not in_pass:   # exact increments of the continuous tones (own pass: keeps SIMD)
             for t in range(nt):
-                ct = tc[t]
-                st_ = ts[t]
-                gqr = tone[4 * t]
-                gqi = tone[4 * t + 1]
-                gdr = tone[4 * t + 2]
-                gdi = tone[4 * t + 3]
+                cos_t = tone_cos[t]
+                sin_t = tone_sin[t]
+                g_s0_re = tone_rows[4 * t]
+                g_s0_im = tone_rows[4 * t + 1]
+                g_s1_re = tone_rows[4 * t + 2]
+                g_s1_im = tone_rows[4 * t + 3]
                 for i in range(nbk):
-                    s0[i] += gqr[i] * ct - gqi[i] * st_
-                    s1[i] += gdr[i] * ct - gdi[i] * st_
+                    s0[i] += g_s0_re[i] * cos_t - g_s0_im[i] * sin_t
+                    s1[i] += g_s1_re[i] * cos_t - g_s1_im[i] * sin_t
         if st_v_lim:   # the same window at the end of the hold: x_j(n+1) = X1 + b1 (f' - f), implicit in f'
             for j in range(J):
                 if st_kp[j] == 0.0:
                     continue
                 x1 = 0.0
                 for i in range(nbk):
-                    x1 += p_cx[j, 0, i] * s0[i] + p_cx[j, 1, i] * s1[i]
+                    x1 += plant_cx[j, 0, i] * s0[i] + plant_cx[j, 1, i] * s1[i]
                 fj = f[j]
                 f2 = fj
                 hi2 = st_kp[j] * (st_s_hi[j] - x1 + b1[j] * fj) / kb[j]
@@ -308,27 +304,27 @@ def loop_kernel(P, S, Mo, St):
                     f2 = lo2
                 df = f2 - fj
                 if df != 0.0:
-                    n_sat[1] += 1
+                    n_saturated[1] += 1
                     for i in range(nbk):
-                        s0[i] += p_bu[j, 0, i] * df
-                        s1[i] += p_bu[j, 1, i] * df
+                        s0[i] += plant_bu[j, 0, i] * df
+                        s1[i] += plant_bu[j, 1, i] * df
                     for k in range(K):
-                        y[k] += p_deu[k, j] * df
+                        y[k] += plant_deu[k, j] * df
                     for jj in range(J):
-                        xr[jj] += p_dxu[jj, j] * df
+                        x_act[jj] += plant_dxu[jj, j] * df
                     f[j] = f2
         bad = False
         if siso:
             ek = y[0]
             if has_m2:
-                ek += s_m2[n, 0]
+                ek += m2[n, 0]
             e[0] = ek
             bad = not (abs(ek) <= st_e_lim)
         else:
             for k in range(K):
                 ek = y[k]
                 if has_m2:
-                    ek += s_m2[n, k]
+                    ek += m2[n, k]
                 e[k] = ek
                 if not (abs(ek) <= st_e_lim):
                     bad = True
@@ -339,23 +335,23 @@ def loop_kernel(P, S, Mo, St):
         # 4. path identification (NLMS on the probe noise)
         if has_v:
             for j in range(J):
-                vn[j] = s_v[n, j]
+                v_now[j] = v_probe[n, j]
         if st_id_mode > 0:
-            pvj = pv
+            v_head_j = v_head
             for j in range(J):
-                pvj = push(vb[j], pv, M, vn[j])
-            pv = pvj
+                v_head_j = push(v_buf[j], v_head, M, v_now[j])
+            v_head = v_head_j
             if st_id_mode == ID_ONLINE or n < n_on:
                 ven = st_eps
                 for j in range(J):
-                    ven += energy_buf(vb[j], pv, M)
+                    ven += energy_buf(v_buf[j], v_head, M)
                 for k in range(K):
                     fk = e[k]
                     for j in range(J):
-                        fk -= dot_buf(sh[k, j], vb[j], pv, M)
+                        fk -= dot_buf(shat[k, j], v_buf[j], v_head, M)
                     gk = (st_mu_id if n < n_on else st_mu_online) * fk / ven
                     for j in range(J):
-                        nlms_update(sh[k, j], vb[j], pv, M, gk)
+                        nlms_update(shat[k, j], v_buf[j], v_head, M, gk)
         # 5. controller
         if siso:
             u[0] = 0.0
@@ -364,123 +360,123 @@ def loop_kernel(P, S, Mo, St):
                 u[j] = 0.0
         if form == FORM_FIR:
             if has_x:
-                xn = s_xref[n]
+                xn = xref[n]
             else:
                 xn = 0.0
                 for h in range(nh):
-                    xn += harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])[0]
+                    xn += harmonic(h_tone[h], tone_cos, tone_sin, harm[h] * phase[n])[0]
             if has_m1:
-                xn += s_m1[0, n]
-            px = push(xb, px, lx, xn)
+                xn += m1[0, n]
+            x_head = push(x_buf, x_head, lx, xn)
             nrm = 0.0
-            prk = pr
+            r_head_k = r_head
             if siso:               # the same steps on views made once, outside the sample loop
-                pr = push(rb00, pr, L, dot_buf(sh00, xb, px, M))
+                r_head = push(r_buf00, r_head, L, dot_buf(shat00, x_buf, x_head, M))
                 if n >= n_on:
                     if st_normalized:
-                        nrm = energy_buf(rb00, pr, L)
+                        nrm = energy_buf(r_buf00, r_head, L)
                     g = step_size(st_mu, st_normalized, st_eps, nrm)
-                    u[0] = dot_buf(w0v, xb, px, L)
-                    lms_update(w0v, rb00, pr, L, st_leak[0], g * e[0])
-                prk = pr
+                    u[0] = dot_buf(weights0, x_buf, x_head, L)
+                    lms_update(weights0, r_buf00, r_head, L, st_leak[0], g * e[0])
+                r_head_k = r_head
                 K_loop = 0
             else:
                 K_loop = K
             for k in range(K_loop):
                 for j in range(J):
-                    prk = push(rb[k, j], pr, L, dot_buf(sh[k, j], xb, px, M))
+                    r_head_k = push(r_buf[k, j], r_head, L, dot_buf(shat[k, j], x_buf, x_head, M))
                     if st_normalized:
-                        nrm += energy_buf(rb[k, j], prk, L)
-            pr = prk
+                        nrm += energy_buf(r_buf[k, j], r_head_k, L)
+            r_head = r_head_k
             if n >= n_on and not siso:
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
-                    ge[k] = g * e[k]
+                    g_e[k] = g * e[k]
                 for j in range(J):
-                    u[j] = dot_buf(w[j], xb, px, L)
+                    u[j] = dot_buf(weights[j], x_buf, x_head, L)
                     for k in range(K):
-                        lms_update(w[j], rb[k, j], pr, L, st_leak[j] if k == 0 else 1.0, ge[k])
+                        lms_update(weights[j], r_buf[k, j], r_head, L, st_leak[j] if k == 0 else 1.0, g_e[k])
         elif form == FORM_NB and siso and not st_shat_fir:   # one path, model gains: the same steps, scalars
             u0 = 0.0
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                c_, s_ = harmonic(h_tone[h], tone_cos, tone_sin, harm[h] * phase[n])
                 if has_m1:
-                    c_, s_ = c_ + s_m1[2 * h, n], s_ + s_m1[2 * h + 1, n]
-                u0 += w0v[h] * c_ + w0v[nh + h] * s_
-                rck, rsk = nb_filter(mo_g_re[0, 0, h, gk], mo_g_im[0, 0, h, gk], c_, s_)
-                rc00[h] = rck
-                rs00[h] = rsk
+                    c_, s_ = c_ + m1[2 * h, n], s_ + m1[2 * h + 1, n]
+                u0 += weights0[h] * c_ + weights0[nh + h] * s_
+                rck, rsk = nb_filter(model_g_re[0, 0, h, gk], model_g_im[0, 0, h, gk], c_, s_)
+                r_cos00[h] = rck
+                r_sin00[h] = rsk
                 nrm += rck * rck + rsk * rsk
             if n >= n_on:
                 u[0] = u0
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
-                nb_update(w0v, nh, rc00, rs00, st_leak[0], g * e[0])
+                nb_update(weights0, nh, r_cos00, r_sin00, st_leak[0], g * e[0])
         elif form == FORM_NB and K == 1 and not st_shat_fir:   # one sensor, model gains: per actuator
             nrm = 0.0
             gk = n if g_ps else 0
             for h in range(nh):
-                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                c_, s_ = harmonic(h_tone[h], tone_cos, tone_sin, harm[h] * phase[n])
                 if has_m1:
-                    c_, s_ = c_ + s_m1[2 * h, n], s_ + s_m1[2 * h + 1, n]
+                    c_, s_ = c_ + m1[2 * h, n], s_ + m1[2 * h + 1, n]
                 for j in range(J):
-                    u[j] += w[j, h] * c_ + w[j, nh + h] * s_
-                    rck, rsk = nb_filter(mo_g_re[0, j, h, gk], mo_g_im[0, j, h, gk], c_, s_)
-                    rc[0, j, h] = rck
-                    rs[0, j, h] = rsk
+                    u[j] += weights[j, h] * c_ + weights[j, nh + h] * s_
+                    rck, rsk = nb_filter(model_g_re[0, j, h, gk], model_g_im[0, j, h, gk], c_, s_)
+                    r_cos[0, j, h] = rck
+                    r_sin[0, j, h] = rsk
                     nrm += rck * rck + rsk * rsk
             if n >= n_on:
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for j in range(J):
-                    nb_update(w[j], nh, rc[0, j], rs[0, j], st_leak[j], g * e[0])
+                    nb_update(weights[j], nh, r_cos[0, j], r_sin[0, j], st_leak[j], g * e[0])
             else:
                 for j in range(J):
                     u[j] = 0.0
         elif form == FORM_NB:
             if st_shat_fir:
-                pc -= 1
-                if pc < 0:
-                    pc = M - 1
+                cs_head -= 1
+                if cs_head < 0:
+                    cs_head = M - 1
             nrm = 0.0
             for h in range(nh):
-                c_, s_ = harmonic(h_tone[h], tc, ts, s_harm[h] * s_phase[n])
+                c_, s_ = harmonic(h_tone[h], tone_cos, tone_sin, harm[h] * phase[n])
                 if has_m1:
-                    c_, s_ = c_ + s_m1[2 * h, n], s_ + s_m1[2 * h + 1, n]
-                cn[h] = c_
-                sn[h] = s_
+                    c_, s_ = c_ + m1[2 * h, n], s_ + m1[2 * h + 1, n]
+                ref_cos[h] = c_
+                ref_sin[h] = s_
                 for j in range(J):
-                    u[j] += w[j, h] * c_ + w[j, nh + h] * s_
+                    u[j] += weights[j, h] * c_ + weights[j, nh + h] * s_
                 if st_shat_fir:
-                    cb[h, 0, pc] = c_
-                    cb[h, 0, pc + M] = c_
-                    cb[h, 1, pc] = s_
-                    cb[h, 1, pc + M] = s_
+                    cs_buf[h, 0, cs_head] = c_
+                    cs_buf[h, 0, cs_head + M] = c_
+                    cs_buf[h, 1, cs_head] = s_
+                    cs_buf[h, 1, cs_head + M] = s_
                 for k in range(K):
                     for j in range(J):
                         if st_shat_fir:
-                            rck = dot_buf(sh[k, j], cb[h, 0], pc, M)
-                            rsk = dot_buf(sh[k, j], cb[h, 1], pc, M)
+                            rck = dot_buf(shat[k, j], cs_buf[h, 0], cs_head, M)
+                            rsk = dot_buf(shat[k, j], cs_buf[h, 1], cs_head, M)
                         else:
                             gk = n if g_ps else 0
-                            rck, rsk = nb_filter(mo_g_re[k, j, h, gk], mo_g_im[k, j, h, gk], c_, s_)
-                        rc[k, j, h] = rck
-                        rs[k, j, h] = rsk
+                            rck, rsk = nb_filter(model_g_re[k, j, h, gk], model_g_im[k, j, h, gk], c_, s_)
+                        r_cos[k, j, h] = rck
+                        r_sin[k, j, h] = rsk
                         nrm += rck * rck + rsk * rsk
             if n >= n_on:
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
-                    ge[k] = g * e[k]
+                    g_e[k] = g * e[k]
                 for j in range(J):
                     lk = st_leak[j]
                     for h in range(nh):
-                        ac = ge[0] * rc[0, j, h]
-                        as_ = ge[0] * rs[0, j, h]
+                        ac = g_e[0] * r_cos[0, j, h]
+                        as_ = g_e[0] * r_sin[0, j, h]
                         for k in range(1, K):
-                            ac += ge[k] * rc[k, j, h]
-                            as_ += ge[k] * rs[k, j, h]
-                        w[j, h] = lk * w[j, h] - ac
-                        w[j, nh + h] = lk * w[j, nh + h] - as_
+                            ac += g_e[k] * r_cos[k, j, h]
+                            as_ += g_e[k] * r_sin[k, j, h]
+                        weights[j, h] = lk * weights[j, h] - ac
+                        weights[j, nh + h] = lk * weights[j, nh + h] - as_
             else:
                 for j in range(J):
                     u[j] = 0.0
@@ -497,52 +493,54 @@ def loop_kernel(P, S, Mo, St):
             break
         # 6. commands (+ probe) into the delay lines; records
         if siso:
-            ring[0, slot] = u[0] + vn[0]
-            lc[kl] += e[0] * e[0]
+            delay_line[0, slot] = u[0] + v_now[0]
+            block_energy[k_block] += e[0] * e[0]
         else:
             esq = 0.0
             for j in range(J):
-                ring[j, slot] = u[j] + vn[j]
+                delay_line[j, slot] = u[j] + v_now[j]
             for k in range(K):
                 esq += e[k] * e[k]
-            lc[kl] += esq
-        nl += 1
-        if nl == st_lc_block:
-            nl = 0
-            kl += 1
-        if nd_ == 0:
+            block_energy[k_block] += esq
+        n_in_block += 1
+        if n_in_block == st_lc_block:
+            n_in_block = 0
+            k_block += 1
+        if n_in_dec == 0:
             if siso:
-                e_dec[kd, 0] = e[0]
-                f_dec[kd, 0] = f[0]
-                x_dec[kd, 0] = xr[0]
+                e_dec[k_dec, 0] = e[0]
+                f_dec[k_dec, 0] = f[0]
+                x_dec[k_dec, 0] = x_act[0]
             else:
                 for k in range(K):
-                    e_dec[kd, k] = e[k]
+                    e_dec[k_dec, k] = e[k]
                 for j in range(J):
-                    f_dec[kd, j] = f[j]
-                    x_dec[kd, j] = xr[j]
-        nd_ += 1
-        if nd_ == dec:
-            nd_ = 0
-            kd += 1
+                    f_dec[k_dec, j] = f[j]
+                    x_dec[k_dec, j] = x_act[j]
+        n_in_dec += 1
+        if n_in_dec == dec:
+            n_in_dec = 0
+            k_dec += 1
         if n >= n_tail:
             kt = n - n_tail
             if siso:
                 tail_e[kt, 0] = e[0]
                 tail_y[kt, 0] = y[0]
                 tail_f[kt, 0] = f[0]
-                tail_x[kt, 0] = xr[0]
+                tail_x[kt, 0] = x_act[0]
             else:
                 for k in range(K):
                     tail_e[kt, k] = e[k]
                     tail_y[kt, k] = y[k]
                 for j in range(J):
                     tail_f[kt, j] = f[j]
-                    tail_x[kt, j] = xr[j]
+                    tail_x[kt, j] = x_act[j]
         if nwh > 0 and n % st_w_dec == 0:
             kw = n // st_w_dec
             for j in range(J):
                 for m in range(nw):
-                    w_hist[kw, j, m] = w[j, m]
-    return (lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_y, w, sh, n_done, diverged, n_sat,
-            w_hist)
+                    w_hist[kw, j, m] = weights[j, m]
+    return LoopRecords(block_error_energy=block_energy, error=e_dec, force=f_dec, actuator_displacement=x_dec,
+                       tail_error=tail_e, tail_force=tail_f, tail_displacement=tail_x, tail_physical_error=tail_y,
+                       weights=weights, path_models=shat, n_done=n_done, diverged=diverged, n_saturated=n_saturated,
+                       weight_history=w_hist)

@@ -25,7 +25,8 @@ from avc.engine.arrays import loop_arrays
 from avc.engine.bounds import stability_bound
 from avc.engine.drive import check_finite
 from avc.engine.guard import disturbance_l1
-from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
+from avc.engine.kernel import (FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopRecords, LoopSettings, LoopSignals,
+                               loop_kernel)
 from avc.engine.paths import impulse_responses, secondary_path
 from avc.errors import InputError, StabilityError
 from avc.threads import blas_threads
@@ -86,7 +87,7 @@ def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
 
 
 class PendingRun:
-    """A finished kernel run (``records``: the kernel's output tuple; ``mu``, ``bound``) whose
+    """A finished kernel run (``records``: its :class:`~avc.engine.records.LoopRecords`; ``mu``, ``bound``) whose
     :class:`~avc.engine.result.ClosedLoopResult` is assembled at the first :meth:`result` call (with a
     lazy reference, only then is the open-loop reference pass run)."""
 
@@ -195,10 +196,8 @@ class _Prepared(NamedTuple):
     """What a run needs besides the drive's samples (:func:`_prepare`): the loop's arrays, models and
     settings (the divergence limits still open), the bound and mu, and what the metrics take."""
 
-    arr: object
+    arrays: object            # avc.engine.records.LoopPlantArrays
     harm: np.ndarray
-    K: int
-    J: int
     n_on: int
     n_tail: int
     tail_n: int
@@ -220,11 +219,11 @@ class _Prepared(NamedTuple):
     betas: np.ndarray
     mu: float
     bound: object
-    st: LoopSettings
-    st_off: LoopSettings
-    mo: LoopModel
-    no_model: LoopModel
-    out0: tuple | None        # the reference pass when it ran first (else None: lazy)
+    settings: LoopSettings
+    open_loop_settings: LoopSettings
+    model: LoopModel
+    open_loop_model: LoopModel
+    reference_records: LoopRecords | None   # the reference pass when it ran first (else None: lazy)
     d_peak: float | None      # its peak (None: lazy, from the samples in _launch)
     g_l1: np.ndarray | None   # l1 + |feedthrough|, (K, nd), when finite: the kernel's causal guard
     s_den: float
@@ -273,34 +272,35 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     divergence limits (from the samples' running peak in the loop itself with a finite l1 bound: no pass
     over d before it, and a non-finite sample ends the run there; else from the uncontrolled peak), the
     loop, and the result to be assembled."""
-    kernel, p = kernel or loop_kernel, prep
+    kernel = kernel or loop_kernel
 
     def reference_pass():
-        return _reference_pass(kernel, p.arr, drive, p.harm, p.no_model, p.st_off)
+        return _reference_pass(kernel, prep.arrays, drive, prep.harm, prep.open_loop_model, prep.open_loop_settings)
 
-    out0, d_peak = p.out0, p.d_peak
-    u_floor = 1e6 * p.f_stack if p.f_stack is not None else 0.0
-    if d_peak is None and p.g_l1 is not None:
-        st = p.st._replace(e_lim=p.noise_e, u_lim=u_floor + 1e-300, g_l1=p.g_l1, e_scale=1e3,
-                           u_scale=1e6 / p.s_den)
+    reference, d_peak = prep.reference_records, prep.d_peak
+    u_floor = 1e6 * prep.f_stack if prep.f_stack is not None else 0.0
+    if d_peak is None and prep.g_l1 is not None:
+        settings = prep.settings._replace(e_lim=prep.noise_e, u_lim=u_floor + 1e-300, g_l1=prep.g_l1, e_scale=1e3,
+                                          u_scale=1e6 / prep.s_den)
     else:
         if d_peak is None:                    # (an l1 bound that is not finite: the uncontrolled peak itself)
             check_finite(drive)
-            out0 = reference_pass()
-            d_peak = _uncontrolled_peak(out0, p.tail_n)
-        st = p.st._replace(e_lim=1e3 * d_peak + p.noise_e, u_lim=max(1e6 * d_peak / p.s_den, u_floor) + 1e-300)
-    out = kernel(p.arr, _signals(drive, p.harm, p.m1, p.m2, p.v), p.mo, st)
-    if out[11] and st.g_l1.shape[0] and out[10] < len(drive.d) and not np.all(np.isfinite(drive.d[out[10]])):
+            reference = reference_pass()
+            d_peak = _uncontrolled_peak(reference, prep.tail_n)
+        settings = prep.settings._replace(e_lim=1e3 * d_peak + prep.noise_e,
+                                          u_lim=max(1e6 * d_peak / prep.s_den, u_floor) + 1e-300)
+    records = kernel(prep.arrays, _signals(drive, prep.harm, prep.m1, prep.m2, prep.v), prep.model, settings)
+    if records.diverged and settings.g_l1.shape[0] and not np.all(np.isfinite(drive.d[records.n_done:][:1])):
         raise InputError("disturbance: every sample must be finite")
 
     def finish():
         return metrics.assemble(
-            plant=plant, arrays=p.arr, drive=drive, config=config, out=out,
-            out0=reference_pass() if out0 is None else out0, mu=p.mu, bound=p.bound, n_on=p.n_on,
-            n_tail=p.n_tail, tail_n=p.tail_n, dec=p.dec, nb=p.nb, delay=p.dc, f_sat=p.f_sat, windows=p.vwins,
-            kp=p.kp, s_lo=p.s_lo, s_hi=p.s_hi, m1_rms=p.m1_rms, m2_rms=p.m2_rms, m2=p.m2, g_est=p.g_est,
-            tracking=p.tracking, betas=p.betas)
-    return PendingRun(out, p.mu, p.bound, finish)
+            plant=plant, arrays=prep.arrays, drive=drive, config=config, records=records,
+            reference=reference_pass() if reference is None else reference, mu=prep.mu, bound=prep.bound,
+            n_on=prep.n_on, n_tail=prep.n_tail, tail_n=prep.tail_n, dec=prep.dec, nb=prep.nb, delay=prep.dc,
+            f_sat=prep.f_sat, windows=prep.vwins, kp=prep.kp, s_lo=prep.s_lo, s_hi=prep.s_hi, m1_rms=prep.m1_rms,
+            m2_rms=prep.m2_rms, m2=prep.m2, g_est=prep.g_est, tracking=prep.tracking, betas=prep.betas)
+    return PendingRun(records, prep.mu, prep.bound, finish)
 
 
 def _signals(drive, harm, m1, m2, v) -> LoopSignals:
@@ -309,16 +309,16 @@ def _signals(drive, harm, m1, m2, v) -> LoopSignals:
     return LoopSignals(d=drive.d, phase=np.ascontiguousarray(drive.phase_rad), harm=harm, xref=xref, m1=m1, m2=m2, v=v)
 
 
-def _reference_pass(kernel, arr, drive, harm, no_model, st_off):
-    """The open-loop pass of ``drive`` (controller off, no noise): the uncontrolled error."""
-    K, J = arr.ce.shape[0], arr.bu.shape[0]
-    return kernel(arr, _signals(drive, harm, np.zeros((1, 0)), np.zeros((0, K)), np.zeros((0, J))), no_model, st_off)
+def _reference_pass(kernel, arrays, drive, harm, model, settings) -> LoopRecords:
+    """The open-loop pass of ``drive`` (controller off, no noise, ``model`` and ``settings`` of the open loop)."""
+    K, J = arrays.ce.shape[0], arrays.bu.shape[0]
+    return kernel(arrays, _signals(drive, harm, np.zeros((1, 0)), np.zeros((0, K)), np.zeros((0, J))), model, settings)
 
 
-def _uncontrolled_peak(out0, tail_n) -> float:
-    """max |e| of the reference pass ``out0`` (its decimated record and its full-rate physical tail)."""
-    return max(float(np.max(np.abs(out0[1]))) if len(out0[1]) else 0.0,
-               float(np.max(np.abs(out0[7]))) if tail_n else 0.0, 1e-30)
+def _uncontrolled_peak(reference: LoopRecords, tail_n) -> float:
+    """max |e| of the reference pass (its decimated record and its full-rate physical tail)."""
+    return max(float(np.max(np.abs(reference.error))) if len(reference.error) else 0.0,
+               float(np.max(np.abs(reference.tail_physical_error))) if tail_n else 0.0, 1e-30)
 
 
 def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_samples, snr_ref_db, snr_err_db, seed,
@@ -356,17 +356,17 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     model = config.model
     dc = int(delay_samples)
     constant = drive.constant_speed
-    arr = loop_arrays(plant, displacement_outputs, drive.tones, float(base[0]) if constant else base)
-    if not np.all(1.0 + kp_ * np.diag(arr.dxu) > 0):
+    arrays = loop_arrays(plant, displacement_outputs, drive.tones, float(base[0]) if constant else base)
+    if not np.all(1.0 + kp_ * np.diag(arrays.dxu) > 0):
         raise InputError("the stack stiffness and the plant's displacement feedthrough give 1 + K_p x_f <= 0")
     tail_n = min(max(int(round((tail_s if tail_s is not None else max(0.2 * (N - 1) / fs, 0.05)) * fs)), 1), N)
     n_tail = N - tail_n
     nb = max(int(round(fs * 0.005)), 1)
     dec = 1 if full_records else max(int(math.ceil(N / max_history)), 1)
     empty_j = np.zeros((0, J))
-    step = drive.phase_step() if arr.tone.shape[0] and not arr.tone_grid.shape[1] else 0.0  # (tones' rotation)
+    step = drive.phase_step() if arrays.tone.shape[0] and not arrays.tone_grid.shape[1] else 0.0  # (tones' rotation)
 
-    def settings(**kw):
+    def loop_settings(**kw):
         base_kw = dict(form=FORM_OFF, taps=1, normalized=False, shat_fir=False, id_mode=0, n_on=N, n_tail=n_tail,
                        dec=dec, lc_block=nb, w_dec=0, delay=dc, mu=0.0, leak=np.ones(J), eps=1.0, mu_id=0.0,
                        mu_online=0.0, f_sat=np.full(J, math.inf), e_lim=math.inf, u_lim=math.inf, v_lim=False,
@@ -375,23 +375,23 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         return LoopSettings(**base_kw)
 
     # ---- open-loop pass: the uncontrolled error (now, or when the result is asked for)
-    no_model = LoopModel(g_re=np.zeros((K, J, nh, 1)), g_im=np.zeros((K, J, nh, 1)), shat=np.zeros((K, J, 1)),
-                         w0=np.zeros((J, 1)))
+    open_loop_model = LoopModel(g_re=np.zeros((K, J, nh, 1)), g_im=np.zeros((K, J, nh, 1)),
+                                shat=np.zeros((K, J, 1)), w0=np.zeros((J, 1)))
 
     d_peak, l1 = math.inf, None
-    if lazy_reference and not (snr_err_db < math.inf or model.kind in ID_KINDS or arr.tone.shape[0]
-                               or arr.tone_grid.shape[0]):
-        out0 = None
+    if lazy_reference and not (snr_err_db < math.inf or model.kind in ID_KINDS or arrays.tone.shape[0]
+                               or arrays.tone_grid.shape[0]):
+        reference = None
         d_power = np.zeros(K)      # (the sensor noise is off and nothing is identified: d_power is not used)
         l1 = plant.memo(("disturbance_l1", None if displacement_outputs is None else tuple(displacement_outputs)),
-                        lambda: disturbance_l1(arr))       # (no tones here: bd is the plant's)
+                        lambda: disturbance_l1(arrays))       # (no tones here: bd is the plant's)
         d_peak = None              # from the drive's samples and l1, in _launch
     if d_peak is not None:
         check_finite(drive)
-        out0 = _reference_pass(kernel, arr, drive, harm, no_model, settings())
-        tail_d = out0[7]                                          # physical tail (K columns)
+        reference = _reference_pass(kernel, arrays, drive, harm, open_loop_model, loop_settings())
+        tail_d = reference.tail_physical_error                     # (tail_n, K)
         d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
-        d_peak = _uncontrolled_peak(out0, tail_n)
+        d_peak = _uncontrolled_peak(reference, tail_n)
 
     # ---- the secondary paths and the controller's models
     def rng(i):   # the seeded streams (0: reference noise, 1: sensor noise, 2: probe), made when drawn
@@ -494,7 +494,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
             if g_run.shape[3] > 1:
                 k_n = int(np.argmin(np.abs(base - fb)))
                 gb = g_run[..., k_n]
-            b = stability_bound(plant, arr, config, fb, dc, shat_gains=gb, method=bound_method,
+            b = stability_bound(plant, arrays, config, fb, dc, shat_gains=gb, method=bound_method,
                                 ref_noise_power=(m1_rms ** 2 if config.form == "fir" else 0.0))
             if bound is None or b.mu_max < bound.mu_max:
                 bound = b
@@ -532,19 +532,19 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     if np.any(kp_ > 0):   # a clamped stack can demand |F| up to K_p (|x_r| + d33 |V|)
         f_stack = float(np.max(kp_ * (1e3 * np.maximum(np.abs(np.where(kp_ > 0, s_lo, 0.0)),
                                                        np.abs(np.where(kp_ > 0, s_hi, 0.0)))) + 1e-3))
-    st = settings(form=form, taps=L, normalized=bool(config.normalized), shat_fir=shat_fir, id_mode=id_mode,
-                  n_on=n_on, w_dec=int(weight_history), mu=float(mu), leak=1.0 - float(mu) * betas,
-                  eps=float(config.eps), mu_id=float(model.id_mu),
-                  mu_online=float(model.online_mu if model.kind == "online" else model.id_mu),
-                  f_sat=f_sat, e_lim=math.inf, u_lim=math.inf, v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo,
-                  s_hi=s_hi)
+    run_settings = loop_settings(
+        form=form, taps=L, normalized=bool(config.normalized), shat_fir=shat_fir, id_mode=id_mode, n_on=n_on,
+        w_dec=int(weight_history), mu=float(mu), leak=1.0 - float(mu) * betas, eps=float(config.eps),
+        mu_id=float(model.id_mu), mu_online=float(model.online_mu if model.kind == "online" else model.id_mu),
+        f_sat=f_sat, e_lim=math.inf, u_lim=math.inf, v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo, s_hi=s_hi)
     # (copies: a view of a read-only path, even one of size 1 that counts as contiguous, would make numba
     # compile the loop again for read-only arrays)
-    mo = LoopModel(g_re=np.array(g_run.real, order="C"), g_im=np.array(g_run.imag, order="C"),
-                   shat=np.array(shat0, dtype=float, order="C"), w0=w0)
-    return _Prepared(arr=arr, harm=harm, K=K, J=J, n_on=n_on, n_tail=n_tail, tail_n=tail_n, dec=dec, nb=nb, dc=dc,
+    loop_model = LoopModel(g_re=np.array(g_run.real, order="C"), g_im=np.array(g_run.imag, order="C"),
+                           shat=np.array(shat0, dtype=float, order="C"), w0=w0)
+    return _Prepared(arrays=arrays, harm=harm, n_on=n_on, n_tail=n_tail, tail_n=tail_n, dec=dec, nb=nb, dc=dc,
                      f_sat=f_sat, vwins=vwins, kp=kp_, s_lo=s_lo, s_hi=s_hi, m1=m1, m2=m2, v=v, m1_rms=m1_rms,
                      m2_rms=m2_rms, g_est=g_est, tracking=tracking, betas=betas, mu=float(mu), bound=bound,
-                     st=st, st_off=settings(), mo=mo, no_model=no_model, out0=out0, d_peak=d_peak,
-                     g_l1=None if l1 is None or not np.all(np.isfinite(l1)) else np.ascontiguousarray(l1 + np.abs(arr.ded)),
+                     settings=run_settings, open_loop_settings=loop_settings(), model=loop_model,
+                     open_loop_model=open_loop_model, reference_records=reference, d_peak=d_peak,
+                     g_l1=None if l1 is None or not np.all(np.isfinite(l1)) else np.ascontiguousarray(l1 + abs(arrays.ded)),
                      s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6))

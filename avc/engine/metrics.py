@@ -213,10 +213,15 @@ def _floors(arrays, drive, config, harm, base, mu, delay, g_est, weights, m1_rms
     return floor_p, tail_p, exact_w
 
 
-def assemble(*, plant, arrays, drive, config, out, out0, mu, bound, n_on, n_tail, tail_n, dec, nb, delay,
+def assemble(*, plant, arrays, drive, config, records, reference, mu, bound, n_on, n_tail, tail_n, dec, nb, delay,
              f_sat, windows, kp, s_lo, s_hi, m1_rms, m2_rms, m2, g_est, tracking, betas) -> ClosedLoopResult:
-    """The frozen result of a run from the kernel's records (``out``) and the open-loop pass (``out0``)."""
-    lc, e_dec, f_dec, x_dec, tail_e, tail_f, tail_x, tail_y, w, sh, n_done, diverged, n_sat, w_hist = out
+    """The frozen result of a run from the kernel's :class:`~avc.engine.records.LoopRecords` (``records``) and
+    those of the open-loop pass (``reference``)."""
+    r = records
+    lc, e_dec, f_dec, x_dec = r.block_error_energy, r.error, r.force, r.actuator_displacement
+    tail_e, tail_f, tail_x, tail_y = r.tail_error, r.tail_force, r.tail_displacement, r.tail_physical_error
+    w, sh, n_done, diverged, n_sat = r.weights, r.path_models, r.n_done, r.diverged, r.n_saturated
+    w_hist = r.weight_history
     diverged = bool(diverged)
     fs = drive.fs_hz
     N = drive.n_samples
@@ -225,7 +230,7 @@ def assemble(*, plant, arrays, drive, config, out, out0, mu, bound, n_on, n_tail
     nh = len(harm)
     base = float(drive.base_hz[-1])
     phase = drive.phase_rad
-    tail_d = out0[7]
+    tail_d = reference.tail_physical_error
     t_on = n_on / fs
     n_lc = max(n_done // nb, 1)
     lc_t = (np.arange(n_lc) + 0.5) * nb / fs
@@ -346,7 +351,7 @@ def assemble(*, plant, arrays, drive, config, out, out0, mu, bound, n_on, n_tail
                   "force_peak_n": float(f_peak[j]), "stroke_m": float(stroke[j])} for j in range(J)]
     # the uncontrolled run with the same sensor noise (same draw): like-with-like spectra and learning curves
     m2_tail = m2[n_tail:] if len(m2) else 0.0
-    d_dec = np.asarray(out0[1][:(N - 1) // dec + 1], dtype=float)
+    d_dec = np.asarray(reference.error[:(N - 1) // dec + 1], dtype=float)
     i_dec = np.arange(len(d_dec)) * dec
     meas0 = d_dec + (m2[i_dec] if len(m2) else 0.0)
     blk = i_dec // nb

@@ -28,24 +28,24 @@ PAD = 8   # blocks per vector-loop iteration (4 doubles a register x 2 interleav
 
 
 @njit(**INLINE)
-def padded_rows(P, nbp):
+def padded_rows(plant, nbp):
     """(18, nbp) C-contiguous rows, zero beyond the plant's nbk blocks: A's a11 a12 a21 a22; the
     first sensor's c (2 rows); actuator 0's x row and b (2 + 2); actuator 1's (actuator 0's if J = 1);
     the first tone's four gains (zeros without tones)."""
-    nbk = P.a.shape[1]
-    j2 = 1 if P.bu.shape[0] > 1 else 0
+    nbk = plant.a.shape[1]
+    j2 = 1 if plant.bu.shape[0] > 1 else 0
     out = np.zeros((18, nbp))
     for r in range(4):
-        out[r, :nbk] = P.a[r]
+        out[r, :nbk] = plant.a[r]
     for c in range(2):
-        out[4 + c, :nbk] = P.ce[0, c]
-        out[6 + c, :nbk] = P.cx[0, c]
-        out[8 + c, :nbk] = P.bu[0, c]
-        out[10 + c, :nbk] = P.cx[j2, c]
-        out[12 + c, :nbk] = P.bu[j2, c]
-    if P.tone.shape[0] > 0:
+        out[4 + c, :nbk] = plant.ce[0, c]
+        out[6 + c, :nbk] = plant.cx[0, c]
+        out[8 + c, :nbk] = plant.bu[0, c]
+        out[10 + c, :nbk] = plant.cx[j2, c]
+        out[12 + c, :nbk] = plant.bu[j2, c]
+    if plant.tone.shape[0] > 0:
         for r in range(4):
-            out[14 + r, :nbk] = P.tone[0, r]
+            out[14 + r, :nbk] = plant.tone[0, r]
     return out
 
 
@@ -84,7 +84,7 @@ def general_pass(s0, s1, y, xr, f, a11, a12, a21, a22, ce, cx, bu, K, J, nbk):
 
 
 @njit(**INLINE)
-def tones_grid(s0, s1, tgrid, ng, nt, nbk, ug, tc, ts):
+def tones_grid(s0, s1, tgrid, ng, nt, nbk, ug, tone_cos, tone_sin):
     """The same with the gains at grid position ``ug`` (node k at u = k) by cubic Lagrange on the four
     nodes k0 .. k0 + 3 around it (k0 = floor(u) - 1, clipped to the grid)."""
     k0 = int(math.floor(ug)) - 1
@@ -99,43 +99,43 @@ def tones_grid(s0, s1, tgrid, ng, nt, nbk, ug, tc, ts):
     wd = (xg + 1.0) * xg * (xg - 1.0) / 6.0
     for t in range(nt):
         r0 = 4 * (t * ng + k0)
-        ct = tc[t]
-        st_ = ts[t]
+        cos_t = tone_cos[t]
+        sin_t = tone_sin[t]
         for i in range(nbk):
-            gqr = wa * tgrid[r0, i] + wb * tgrid[r0 + 4, i] + wc * tgrid[r0 + 8, i] + wd * tgrid[r0 + 12, i]
-            gqi = wa * tgrid[r0 + 1, i] + wb * tgrid[r0 + 5, i] + wc * tgrid[r0 + 9, i] + wd * tgrid[r0 + 13, i]
-            gdr = wa * tgrid[r0 + 2, i] + wb * tgrid[r0 + 6, i] + wc * tgrid[r0 + 10, i] + wd * tgrid[r0 + 14, i]
-            gdi = wa * tgrid[r0 + 3, i] + wb * tgrid[r0 + 7, i] + wc * tgrid[r0 + 11, i] + wd * tgrid[r0 + 15, i]
-            s0[i] += gqr * ct - gqi * st_
-            s1[i] += gdr * ct - gdi * st_
+            g_s0_re = wa * tgrid[r0, i] + wb * tgrid[r0 + 4, i] + wc * tgrid[r0 + 8, i] + wd * tgrid[r0 + 12, i]
+            g_s0_im = wa * tgrid[r0 + 1, i] + wb * tgrid[r0 + 5, i] + wc * tgrid[r0 + 9, i] + wd * tgrid[r0 + 13, i]
+            g_s1_re = wa * tgrid[r0 + 2, i] + wb * tgrid[r0 + 6, i] + wc * tgrid[r0 + 10, i] + wd * tgrid[r0 + 14, i]
+            g_s1_im = wa * tgrid[r0 + 3, i] + wb * tgrid[r0 + 7, i] + wc * tgrid[r0 + 11, i] + wd * tgrid[r0 + 15, i]
+            s0[i] += g_s0_re * cos_t - g_s0_im * sin_t
+            s1[i] += g_s1_re * cos_t - g_s1_im * sin_t
 
 
 @njit(**INLINE)
-def window_gains(P, kp):
+def window_gains(plant, kp):
     """(b1, kx, kb) per actuator j: b1 the one-sample displacement response of stack j to its own force
     (end-of-hold window), kx = 1 + kp_j dxu_jj, kb = 1 + kp_j b1_j."""
-    J = P.bu.shape[0]
+    J = plant.bu.shape[0]
     b1 = np.zeros(J)
     kx = np.ones(J)
     kb = np.ones(J)
     for j in range(J):
         acc = 0.0
-        for i in range(P.a.shape[1]):
-            acc += P.cx[j, 0, i] * P.bu[j, 0, i] + P.cx[j, 1, i] * P.bu[j, 1, i]
+        for i in range(plant.a.shape[1]):
+            acc += plant.cx[j, 0, i] * plant.bu[j, 0, i] + plant.cx[j, 1, i] * plant.bu[j, 1, i]
         b1[j] = acc
-        kx[j] = 1.0 + kp[j] * P.dxu[j, j]
+        kx[j] = 1.0 + kp[j] * plant.dxu[j, j]
         kb[j] = 1.0 + kp[j] * acc
     return b1, kx, kb
 
 
 @njit(**INLINE)
-def held_inputs(P):
+def held_inputs(plant):
     """Which disturbance inputs enter the state through b_d (held over the sample; tone inputs have none)."""
-    nd = P.bd.shape[0]
+    nd = plant.bd.shape[0]
     held = np.zeros(nd, dtype=np.bool_)
     for dd in range(nd):
-        for i in range(P.a.shape[1]):
-            if P.bd[dd, 0, i] != 0.0 or P.bd[dd, 1, i] != 0.0:
+        for i in range(plant.a.shape[1]):
+            if plant.bd[dd, 0, i] != 0.0 or plant.bd[dd, 1, i] != 0.0:
                 held[dd] = True
     return held
 
@@ -154,11 +154,11 @@ def harmonic_tones(tone_order, harm):
 
 
 @njit(**INLINE)
-def harmonic(t, tc, ts, ph):
+def harmonic(t, tone_cos, tone_sin, ph):
     """(cos, sin) of a reference harmonic's phase ph: tone t's of this sample when t >= 0 (the same
     numbers: the same product, the same functions), else computed."""
     if t >= 0:
-        return tc[t], ts[t]
+        return tone_cos[t], tone_sin[t]
     return math.cos(ph), math.sin(ph)
 
 

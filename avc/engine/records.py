@@ -85,3 +85,26 @@ class LoopSettings(NamedTuple):
     # phi(n + 1) - phi(n) [rad] when the reference phase is a ramp (constant speed; Drive.phase_step), else 0:
     # the tones' cos/sin then rotate by order_t phase_step between resyncs (PHASOR_RESYNC)
     phase_step: float = 0.0
+
+
+class LoopRecords(NamedTuple):
+    """What one run of the loop records (the kernel builds it; N samples, n_done of them run).
+
+    ``error``, ``force`` and ``actuator_displacement`` hold every ``LoopSettings.dec``-th sample from 0;
+    the ``tail_*`` records every sample from ``LoopSettings.n_tail`` on (rows past n_done stay 0).
+    """
+
+    block_error_energy: np.ndarray     # (N // lc_block + 1,): sum over each block of sum_k e_k^2
+    error: np.ndarray                  # (N // dec + 1, K): measured error e_k (with the sensor noise)
+    force: np.ndarray                  # (N // dec + 1, J): force f_j that acted (after delay and limits)
+    actuator_displacement: np.ndarray  # (N // dec + 1, J): x_j at the actuator coordinates
+    tail_error: np.ndarray             # (N - n_tail, K): measured error e_k
+    tail_force: np.ndarray             # (N - n_tail, J)
+    tail_displacement: np.ndarray      # (N - n_tail, J)
+    tail_physical_error: np.ndarray    # (N - n_tail, K): y_k, the error without the sensor noise
+    weights: np.ndarray                # (J, nw): the final weights
+    path_models: np.ndarray            # (K, J, M): the final FIR path models Shat_kj (identified or given)
+    n_done: int                        # samples run (N, or the sample at which the run stopped)
+    diverged: bool                     # stopped: |e_k| or |u_j| left its limit, or a non-finite d
+    n_saturated: np.ndarray            # (2,) int64: samples at which the force / voltage clamp changed a command
+    weight_history: np.ndarray         # (N // w_dec + 1, J, nw) every w_dec samples, or (0, J, nw)

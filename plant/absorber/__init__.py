@@ -15,8 +15,9 @@ Units: SI throughout (kg, m, s, N, rad, rad/s). Slow-flow quantities are nondime
 (τ = ω1 t, T1 = ε τ, x̂ = x/r) and say so.
 
 Modules: :mod:`~plant.absorber.params` (AbsorberParams), :mod:`~plant.absorber.design` (modal and
-design constants), :mod:`~plant.absorber.sim` (state, invariants, plain-Python twins, simulate) and
-:mod:`~plant.absorber.slowflow` (slow flow); the numba kernels are in ``plant._absorber_kernels``.
+design constants), :mod:`~plant.absorber.sim` (state, invariants, linearisation, simulate) and
+:mod:`~plant.absorber.slowflow` (slow flow); the numba kernels are in ``plant._absorber_kernels``, their
+plain-Python twins in :mod:`avc.reference`.
 """
 from __future__ import annotations
 
@@ -24,8 +25,7 @@ from plant.absorber.design import (c_for_xi2, linear_frequencies, modal_constant
                                    slowflow_pq, static_offsets, tuned_k_n_per_m)
 from plant.absorber.params import MODELS, AbsorberParams
 from plant.absorber.sim import (STATE_NAMES, SimResult, angular_momentum, convergence_ratio, energy,
-                                initial_state, linearised_eigenvalues, param_vector, rhs_eq2_reference,
-                                rhs_paper_reference, rk4_reference, simulate, step_size)
+                                initial_state, linearised_eigenvalues, param_vector, simulate, step_size)
 from plant.absorber.slowflow import (bandwidth, bandwidth_from_samples, decay_rate, delta_a1_closed,
                                      delta_a1_numeric, optimal_xi2, slowflow_closed, slowflow_integrate,
                                      slowflow_matrix)
@@ -34,6 +34,6 @@ __all__ = ["AbsorberParams", "MODELS", "STATE_NAMES", "SimResult", "angular_mome
            "bandwidth_from_samples", "c_for_xi2", "convergence_ratio", "decay_rate", "delta_a1_closed",
            "delta_a1_numeric", "energy", "initial_state", "linear_frequencies",
            "linearised_eigenvalues", "modal_constants", "omega1_rad_s", "optimal_xi2", "param_vector",
-           "rhs_eq2_reference", "rhs_paper_reference", "rk4_reference", "simulate", "slowflow_closed",
+           "simulate", "slowflow_closed",
            "slowflow_integrate", "slowflow_matrix", "slowflow_pq", "static_offsets", "step_size",
            "tuned_k_n_per_m"]

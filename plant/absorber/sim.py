@@ -1,10 +1,11 @@
 """Time domain of the absorber models: the kernel's state and parameter vector, the invariants,
-the plain-Python twins of the numba kernels (``plant._absorber_kernels``), the linearisation about
-the steady state, and :func:`simulate` (numba RK4) with its step size and convergence check. SI."""
+the linearisation about the steady state, and :func:`simulate` (numba RK4) with its step size and
+convergence check. SI. (The kernels' plain-Python twins are in :mod:`avc.reference`.)"""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from plant.absorber.params import AbsorberParams, _check_model
 # ------------------------------------------------------------------------------------------------
 # state, parameter vector, invariants
 # ------------------------------------------------------------------------------------------------
+# the slots of the kernels' parameter vector (IP, IG, ..., NPAR its length; layout in plant._absorber_kernels)
+PARAM_SLOTS = SimpleNamespace(**{n: v for n, v in vars(_k).items()
+                                 if n.isupper() and isinstance(v, int) and 0 <= v <= _k.NPAR})
 STATE_NAMES = {"eq2": ("phi_p_rad", "phi_g_rad", "x_m", "phi_p_dot_rad_s", "phi_g_dot_rad_s", "x_dot_m_s"),
                "paper": ("y2_rad", "x_m", "y2_dot_rad_s", "x_dot_m_s")}
 
@@ -123,119 +127,22 @@ def angular_momentum(p: AbsorberParams, y, *, w_ref_rad_s: float | None = None):
 
 
 # ------------------------------------------------------------------------------------------------
-# plain-Python reference of the kernels (matrix form of Eq. 6; used by tests and benchmarks)
-# ------------------------------------------------------------------------------------------------
-def rhs_eq2_reference(t: float, y: np.ndarray, pv: np.ndarray) -> np.ndarray:
-    """Eq. (6) M(x) X'' = F − C X' − K X solved with numpy, same state and parameter vector as the
-    kernel (absolute θ = reference rotation + φ). Plain Python, slow: for checks only."""
-    K = _k
-    ip, ig, m, r, rp, rg = pv[K.IP], pv[K.IG], pv[K.MA], pv[K.RA], pv[K.RP], pv[K.RG]
-    locked = pv[K.LOCK] == 1.0
-    php, phg, x, phpd, phgd, xd = [float(v) for v in y]
-    if pv[K.DRIVE] == 1.0:
-        php, phpd, thpdd_presc = _prescribed_py(t, pv)
-    if locked:
-        x, xd = 0.0, 0.0
-    km = pv[K.K0] + pv[K.K1] * math.cos(pv[K.WM] * t + pv[K.PHIK])
-    e = pv[K.E0] + pv[K.E1] * math.sin(pv[K.WM] * t + pv[K.PHIE])
-    ed = pv[K.E1] * pv[K.WM] * math.cos(pv[K.WM] * t + pv[K.PHIE])
-    thgd = rp / rg * pv[K.WREF] + phgd
-    q = np.array([php, phg, x])
-    qd = np.array([phpd, phgd, xd])
-    cm = pv[K.CM]
-    Mm = np.diag([ip, ig + m * r * r, m])
-    Cm = np.array([[cm * rp * rp, -cm * rp * rg, 0.0], [-cm * rp * rg, cm * rg * rg, 0.0], [0.0, 0.0, pv[K.CA]]])
-    Km = np.array([[km * rp * rp, -km * rp * rg, 0.0], [-km * rp * rg, km * rg * rg, 0.0], [0.0, 0.0, pv[K.KA]]])
-    tp = pv[K.TP] + (pv[K.TPULSE] if t < pv[K.TPULSE_END] else 0.0)
-    # F of Eq. (6), with the (m x^2 + 2 m r x) θg'' term moved to the mass matrix; TE enters via km e, cm e'
-    F = np.array([tp + rp * (km * e + cm * ed),
-                  -pv[K.TG] - rg * (km * e + cm * ed) - 2.0 * m * (r + x) * xd * thgd,
-                  m * (r + x) * thgd ** 2])
-    Mm[1, 1] += m * x * x + 2.0 * m * r * x
-    acc = np.linalg.solve(Mm, F - Cm @ qd - Km @ q)
-    dy = np.array([phpd, phgd, xd, acc[0], acc[1], acc[2]])
-    if pv[K.DRIVE] == 1.0:
-        dy[3] = thpdd_presc
-    if locked:
-        dy[2] = 0.0
-        dy[5] = 0.0
-    return dy
-
-
-def _prescribed_py(t, pv):
-    K = _k
-    w, tr = pv[K.WDRIVE], pv[K.TRAMP]
-    if tr > 0.0 and t < tr:
-        th, thd, thdd = 0.5 * w * t * t / tr, w * t / tr, w / tr
-    else:
-        th, thd, thdd = w * (t - 0.5 * tr), w, 0.0
-    return th - pv[K.WREF] * t, thd - pv[K.WREF], thdd
-
-
-def rhs_paper_reference(t: float, y: np.ndarray, pv: np.ndarray) -> np.ndarray:
-    """Plain-Python RHS of Eqs. (12)-(13) written in modal form (ω1(t)^2 = km(t)/me, ξ1 from cm)."""
-    K = _k
-    ig, m, r, rg = pv[K.IG], pv[K.MA], pv[K.RA], pv[K.RG]
-    igs = ig + m * r * r
-    me, mbar, omg = pv[K.ME], pv[K.MBAR], pv[K.OMG]
-    y2, x, y2d, xd = [float(v) for v in y]
-    if pv[K.LOCK] == 1.0:
-        x, xd = 0.0, 0.0
-    km = pv[K.K0] + pv[K.K1] * math.cos(pv[K.WM] * t + pv[K.PHIK])
-    w1sq = km / me
-    two_xi1_w1 = pv[K.CM] / me
-    e = pv[K.E0] + pv[K.E1] * math.sin(pv[K.WM] * t + pv[K.PHIE])
-    ed = pv[K.E1] * pv[K.WM] * math.cos(pv[K.WM] * t + pv[K.PHIE])
-    # y2'' + 2ξ1ω1 (y2' − y2e') + ω1^2 (y2 − y2e) = −(1/Ig*)[Tg + (2mrx + mx^2) y2'' + 2 m x'(x+r)(MbarΩ + y2')]
-    a = 1.0 + (2.0 * m * r * x + m * x * x) / igs
-    y2e = -mbar / rg * e
-    y2ed = -mbar / rg * ed
-    b = -two_xi1_w1 * (y2d - y2ed) - w1sq * (y2 - y2e) - (pv[K.TG] + 2.0 * m * xd * (x + r) * (mbar * omg + y2d)) / igs
-    y2dd = b / a
-    w2sq = pv[K.KA] / m
-    two_xi2_w2 = pv[K.CA] / m
-    xdd = -two_xi2_w2 * xd - w2sq * x + (omg + y2d / mbar) ** 2 * (x + r)
-    if pv[K.LOCK] == 1.0:
-        return np.array([y2d, 0.0, y2dd, 0.0])
-    return np.array([y2d, xd, y2dd, xdd])
-
-
-def rk4_reference(y0, t0, h, n_steps, pv, model="eq2"):
-    """Plain-Python RK4 with the reference RHS; returns the state after each step, (n_steps+1, n)."""
-    f = rhs_eq2_reference if model == "eq2" else rhs_paper_reference
-    y = np.array(y0, dtype=float)
-    out = [y.copy()]
-    for i in range(n_steps):
-        t = t0 + i * h
-        k1 = f(t, y, pv)
-        k2 = f(t + h / 2, y + h / 2 * k1, pv)
-        k3 = f(t + h / 2, y + h / 2 * k2, pv)
-        k4 = f(t + h, y + h * k3, pv)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        tn = t0 + (i + 1) * h
-        if model == "eq2":
-            if pv[_k.DRIVE] == 1.0:
-                y[0], y[3], _ = _prescribed_py(tn, pv)
-            if pv[_k.LOCK] == 1.0:
-                y[2] = y[5] = 0.0
-        elif pv[_k.LOCK] == 1.0:
-            y[1] = y[3] = 0.0
-        out.append(y.copy())
-    return np.array(out)
-
-
-# ------------------------------------------------------------------------------------------------
-# linearisation about the steady state (Jacobian of the plain-Python RHS)
+# linearisation about the steady state (Jacobian of the kernels' right-hand side)
 # ------------------------------------------------------------------------------------------------
 def linearised_eigenvalues(p: AbsorberParams, model: str = "eq2", locked: bool = False,
                            rel_step: float = 1e-4) -> np.ndarray:
-    """Eigenvalues (1/s) of the Jacobian of the plain-Python RHS about the steady state (km = k0,
+    """Eigenvalues (1/s) of the Jacobian of the kernels' RHS about the steady state (km = k0,
     cm and c as in ``p``), by central differences. Includes the rigid-mode zeros for eq2."""
     _check_model(model)
     q = p.with_(k1_n_per_m=0.0, e1_m=0.0)
     y0 = initial_state(q, "static", model=model, locked=locked)
     pv = param_vector(q, model=model, locked=locked)
-    f = rhs_eq2_reference if model == "eq2" else rhs_paper_reference
+    rhs = _k.rhs_eq2 if model == "eq2" else _k.rhs_paper
+
+    def f(t, y, pv):
+        dy = np.zeros_like(y)
+        rhs(t, y, pv, dy)
+        return dy
     idx = _free_indices(model, locked)
     n = len(idx)
     jac = np.zeros((n, n))
