@@ -22,7 +22,8 @@ import numpy as np
 
 from avc.engine.paths import notch_loop_matrix
 from avc.engine.records import FORM_FIR, FORM_NB, ID_ONLINE, PHASOR_RESYNC, LoopRecords
-from controllers.fxlms import phasor_root_radius
+from controllers.fxlms import (FirRecords, IdentificationRecords, NarrowbandRecords, PhasorRecords,
+                               phasor_root_radius)
 from plant.absorber.sim import PARAM_SLOTS
 
 
@@ -256,7 +257,7 @@ def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):
         rv = _hist_at(r, n, L)
         g = mu / (eps + float(rv @ rv)) if normalized else mu
         w = (1.0 - mu * beta) * w - g * e[n] * rv
-    return e, u, w
+    return FirRecords(error=e, command=u, weights=w)
 
 
 def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
@@ -273,7 +274,7 @@ def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
         g = mu / (eps + float(rc @ rc + rs @ rs)) if normalized else mu
         a = (1.0 - mu * beta) * a - g * e[n] * rc
         b = (1.0 - mu * beta) * b - g * e[n] * rs
-    return e, u, a, b
+    return NarrowbandRecords(error=e, command=u, a=a, b=b)
 
 
 def phasor_lms_batch(d_c, s_c, shat_c, delay, mu, beta, amp, n_steps, w0):
@@ -284,7 +285,7 @@ def phasor_lms_batch(d_c, s_c, shat_c, delay, mu, beta, amp, n_steps, w0):
         en = d_c + s_c * ud
         eh.append(en)
         wh.append((1.0 - mu * beta) * wh[n] - mu * np.conj(shat_c) * amp * en)
-    return np.array(wh), np.array(eh)
+    return PhasorRecords(weights=np.array(wh), errors=np.array(eh))
 
 
 def nlms_identify(v, y, m, mu_bar, eps):
@@ -294,7 +295,7 @@ def nlms_identify(v, y, m, mu_bar, eps):
         vv = _hist_at(v, n, m)
         f[n] = y[n] - float(sh @ vv)
         sh = sh + mu_bar * f[n] * vv / (eps + float(vv @ vv))
-    return sh, f
+    return IdentificationRecords(path_model=sh, residual=f)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -11,6 +11,8 @@ Every kernel has a plain-Python twin in ``avc/reference.py`` (tested to < 1e-12)
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -24,6 +26,37 @@ SOURCE_DEPENDENCIES = ("controllers/steps.py",)
 DEPENDENCY_DIGEST = "a5075ae6d8446960"
 
 
+class FirRecords(NamedTuple):
+    """What :func:`fxlms_fir_batch` returns."""
+
+    error: np.ndarray      # (N,) e(n), with the sensor noise
+    command: np.ndarray    # (N,) u(n)
+    weights: np.ndarray    # (L,) the final weights
+
+
+class NarrowbandRecords(NamedTuple):
+    """What :func:`narrowband_batch` returns: the complex weight of harmonic h is W_h = a_h - j b_h."""
+
+    error: np.ndarray      # (N,)
+    command: np.ndarray    # (N,)
+    a: np.ndarray          # (H,) final cos weights
+    b: np.ndarray          # (H,) final sin weights
+
+
+class PhasorRecords(NamedTuple):
+    """What :func:`phasor_lms_batch` returns (complex)."""
+
+    weights: np.ndarray    # (n_steps + 1,) W(n) from W(0) = w0
+    errors: np.ndarray     # (n_steps,) E(n)
+
+
+class IdentificationRecords(NamedTuple):
+    """What :func:`nlms_identify` returns."""
+
+    path_model: np.ndarray  # (m,) the final FIR model Shat
+    residual: np.ndarray    # (N,) f(n) = y(n) - Shat . v_buf(n)
+
+
 @njit(**JIT)
 def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):
     """FIR FxLMS with an FIR secondary path (no plant model): the controller-level kernel.
@@ -31,7 +64,7 @@ def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):
     x (N,) reference, d (N,) disturbance at the error sensor, s (Ms,) true secondary path FIR,
     shat (Mh,) its model, L taps, m2 (N,) sensor noise (or length 0).
     u(n) = w(n).x_buf;  e(n) = d(n) + sum_j s[j] u(n-j) + m2(n);  r_hat(n) = sum_j shat[j] x(n-j);
-    w(n+1) = (1 - mu beta) w(n) - mu_eff e(n) r_hat_buf(n). Returns (e, u, w).
+    w(n+1) = (1 - mu beta) w(n) - mu_eff e(n) r_hat_buf(n). Returns :class:`FirRecords`.
     """
     n_s = x.shape[0]
     ms = s.shape[0]
@@ -60,7 +93,7 @@ def fxlms_fir_batch(x, d, s, shat, L, mu, beta, eps, normalized, m2):
         pr = push(rb, pr, L, dot_buf(shat, xb, px, mh))
         g = step_size(mu, normalized, eps, energy_buf(rb, pr, L) if normalized else 0.0)
         lms_update(w, rb, pr, L, leak, g * en)
-    return e, u, w
+    return FirRecords(error=e, command=u, weights=w)
 
 
 @njit(**JIT)
@@ -69,7 +102,7 @@ def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
 
     c, sn (H, N): cos and sin references; d (N,); s (Ms,) true secondary path FIR;
     g_re, g_im (H,): Shat(e^{j h w}). Filtered references r_c = Re(G) c - Im(G) s,
-    r_s = Im(G) c + Re(G) s. u = sum_h a_h c_h + b_h s_h. Returns (e, u, a, b).
+    r_s = Im(G) c + Re(G) s. u = sum_h a_h c_h + b_h s_h. Returns :class:`NarrowbandRecords`.
     """
     nh = c.shape[0]
     n_s = c.shape[1]
@@ -102,7 +135,7 @@ def narrowband_batch(c, sn, d, s, g_re, g_im, mu, beta, eps, normalized, m2):
             nrm += rc[h] * rc[h] + rs[h] * rs[h]
         g = step_size(mu, normalized, eps, nrm)
         nb_update(w, nh, rc, rs, leak, g * en)
-    return e, u, w[:nh].copy(), w[nh:].copy()
+    return NarrowbandRecords(error=e, command=u, a=w[:nh].copy(), b=w[nh:].copy())
 
 
 @njit(**JIT)
@@ -111,7 +144,7 @@ def phasor_lms_batch(d_c, s_c, shat_c, delay, mu, beta, amp, n_steps, w0):
 
     u(n) = W(n) amp;  E(n) = d_c + s_c u(n - delay);  W(n+1) = (1 - mu beta) W(n) - mu E(n) conj(shat_c amp).
     Characteristic equation z^{D+1} - z^D + a e^{j phi} = 0, a e^{j phi} = mu amp^2 conj(shat_c) s_c
-    (beta = 0). Returns (W history (n_steps + 1,), E history (n_steps,)), complex.
+    (beta = 0). Returns :class:`PhasorRecords` (the W and E histories).
     """
     wh = np.zeros(n_steps + 1, dtype=np.complex128)
     eh = np.zeros(n_steps, dtype=np.complex128)
@@ -126,7 +159,7 @@ def phasor_lms_batch(d_c, s_c, shat_c, delay, mu, beta, amp, n_steps, w0):
         en = d_c + s_c * ud
         eh[n] = en
         wh[n + 1] = leak * wh[n] - gr * en
-    return wh, eh
+    return PhasorRecords(weights=wh, errors=eh)
 
 
 @njit(**JIT)
@@ -134,7 +167,7 @@ def nlms_identify(v, y, m, mu_bar, eps):
     """Offline identification of an FIR model (m taps) of the path v -> y by normalised LMS.
 
     f(n) = y(n) - shat . v_buf(n);  shat <- shat + mu_bar f v_buf / (eps + ||v_buf||^2).
-    Returns (shat, f)."""
+    Returns :class:`IdentificationRecords` (shat, f)."""
     n_s = v.shape[0]
     vb = np.zeros(2 * m)
     sh = np.zeros(m)
@@ -145,4 +178,4 @@ def nlms_identify(v, y, m, mu_bar, eps):
         fn = y[n] - dot_buf(sh, vb, pv, m)
         f[n] = fn
         nlms_update(sh, vb, pv, m, mu_bar * fn / (eps + energy_buf(vb, pv, m)))
-    return sh, f
+    return IdentificationRecords(path_model=sh, residual=f)

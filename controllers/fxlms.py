@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers import _kernels
+# the standalone runs' named results (built by the kernels)
+from controllers._kernels import FirRecords, IdentificationRecords, NarrowbandRecords, PhasorRecords  # noqa: F401
 
 FORMS = ("fir", "narrowband")
 MODELS = ("exact", "perturbed", "identified", "online")
@@ -240,7 +242,8 @@ def identify_fir(v: np.ndarray, y: np.ndarray, taps: int, mu_bar: float = 0.05, 
 
 def run_fir_fxlms(x, d, s, shat, taps: int, mu: float, leak: float = 0.0, normalized: bool = False,
                   eps: float = 1e-12, m2=None):
-    """FIR FxLMS against an FIR secondary path ``s`` (no modal plant): returns (e, u, w).
+    """FIR FxLMS against an FIR secondary path ``s`` (no modal plant): returns :class:`FirRecords`
+    (error, command, weights).
 
     Used for the LMS theory checks (misadjustment, Wiener/noise results). Units follow x, d."""
     x = np.ascontiguousarray(x, dtype=float)
@@ -260,7 +263,8 @@ def run_fir_fxlms(x, d, s, shat, taps: int, mu: float, leak: float = 0.0, normal
 
 def run_narrowband(c, sn, d, s, shat_gain, mu: float, leak: float = 0.0, normalized: bool = False,
                    eps: float = 1e-12, m2=None):
-    """Narrowband (two weights per harmonic) FxLMS against an FIR secondary path: (e, u, a, b).
+    """Narrowband (two weights per harmonic) FxLMS against an FIR secondary path: :class:`NarrowbandRecords`
+    (error, command, a, b).
     The controller's complex weight per harmonic is W = a - j b (u = Re(W e^{j h phi}))."""
     c = np.ascontiguousarray(np.atleast_2d(c), dtype=float)
     sn = np.ascontiguousarray(np.atleast_2d(sn), dtype=float)
@@ -277,7 +281,7 @@ def run_narrowband(c, sn, d, s, shat_gain, mu: float, leak: float = 0.0, normali
 
 def run_phasor(d_c: complex, s_c: complex, shat_c: complex, delay: int, mu: float, n_steps: int,
                leak: float = 0.0, amp: float = 1.0, w0: complex = 0j):
-    """The phasor tonal loop (rotating frame): returns (W history, E history)."""
+    """The phasor tonal loop (rotating frame): returns :class:`PhasorRecords` (the W and E histories)."""
     if int(delay) < 0:
         raise ControllerInputError(f"delay must be >= 0, got {delay}")
     return _kernels.phasor_lms_batch(complex(d_c), complex(s_c), complex(shat_c), int(delay),

@@ -23,9 +23,11 @@ def test_fir_kernel_equals_reference(normalized, beta, noise):
     s, sh = rng.standard_normal(6), rng.standard_normal(9)
     m2 = 0.1 * rng.standard_normal(n) if noise else np.zeros(0)
     mu = 0.5 if normalized else 0.01
-    for a, b in zip(K.fxlms_fir_batch(x, d, s, sh, 7, mu, beta, 1e-3, normalized, m2),
-                    R.fxlms_fir_batch(x, d, s, sh, 7, mu, beta, 1e-3, normalized, m2)):
-        assert _close(a, b)
+    fast = K.fxlms_fir_batch(x, d, s, sh, 7, mu, beta, 1e-3, normalized, m2)
+    slow = R.fxlms_fir_batch(x, d, s, sh, 7, mu, beta, 1e-3, normalized, m2)
+    assert type(fast) is type(slow) is K.FirRecords
+    for name in fast._fields:
+        assert _close(getattr(fast, name), getattr(slow, name)), name
 
 
 @pytest.mark.parametrize("normalized,beta", [(False, 0.0), (True, 0.1)])
@@ -36,15 +38,18 @@ def test_narrowband_kernel_equals_reference(normalized, beta):
     d, s = rng.standard_normal(n), rng.standard_normal(4)
     gr, gi = rng.standard_normal(nh), rng.standard_normal(nh)
     m2 = 0.1 * rng.standard_normal(n)
-    for a, b in zip(K.narrowband_batch(c, sn, d, s, gr, gi, 0.02, beta, 1e-3, normalized, m2),
-                    R.narrowband_batch(c, sn, d, s, gr, gi, 0.02, beta, 1e-3, normalized, m2)):
-        assert _close(a, b)
+    fast = K.narrowband_batch(c, sn, d, s, gr, gi, 0.02, beta, 1e-3, normalized, m2)
+    slow = R.narrowband_batch(c, sn, d, s, gr, gi, 0.02, beta, 1e-3, normalized, m2)
+    assert type(fast) is type(slow) is K.NarrowbandRecords
+    for name in fast._fields:
+        assert _close(getattr(fast, name), getattr(slow, name)), name
 
 
 def test_phasor_kernel_equals_reference():
     args = (0.3 - 0.7j, 0.8 * np.exp(0.4j), 0.9 * np.exp(0.1j), 3, 0.05, 0.01, 1.3, 120, 0.1j)
-    for a, b in zip(K.phasor_lms_batch(*args), R.phasor_lms_batch(*args)):
-        assert _close(a, b)
+    fast, slow = K.phasor_lms_batch(*args), R.phasor_lms_batch(*args)
+    assert type(fast) is type(slow) is K.PhasorRecords
+    assert _close(fast.weights, slow.weights) and _close(fast.errors, slow.errors)
 
 
 def test_nlms_identify_kernel_equals_reference_and_identifies():
@@ -54,7 +59,7 @@ def test_nlms_identify_kernel_equals_reference_and_identifies():
     y = np.convolve(v, true)[:3000]
     a = K.nlms_identify(v[:200], y[:200], 8, 0.3, 1e-6)
     b = R.nlms_identify(v[:200], y[:200], 8, 0.3, 1e-6)
-    assert _close(a[0], b[0]) and _close(a[1], b[1])
+    assert _close(a.path_model, b.path_model) and _close(a.residual, b.residual)
     sh = identify_fir(v, y, 8, mu_bar=0.3)
     assert np.max(np.abs(sh[:5] - true)) < 1e-6 and np.max(np.abs(sh[5:])) < 1e-6
 

@@ -81,7 +81,10 @@ def test_the_divergence_guard_follows_each_runs_samples(plant, monkeypatch):
     amplitude: x4 here."""
     seen = []
     k0 = engine_loop.loop_kernel
-    monkeypatch.setattr(engine_loop, "loop_kernel", lambda *a: (seen.append(a[3]), k0(*a))[1])
+    def kernel(plant, signals, model, settings):
+        seen.append(settings)
+        return k0(plant, signals, model, settings)
+    monkeypatch.setattr(engine_loop, "loop_kernel", kernel)
     p = dataclasses.replace(plant)
     for amp in (1.0, 4.0):
         avc.fxlms(p, disturbance=_d(amp), form="narrowband", frequencies_hz=[230.0])

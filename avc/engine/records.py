@@ -1,4 +1,4 @@
-"""The named records the fused loop takes (numba typed NamedTuples: named fields, no slot indices).
+"""The named records the fused loop takes and returns (numba typed NamedTuples: named fields, no slot indices).
 
 Array layouts: float64, C-contiguous. J actuators, K error sensors, nd disturbance inputs, nb blocks,
 H harmonics, N samples. See :mod:`avc.engine.kernel` for what each field does in the loop.
