@@ -192,3 +192,14 @@ def test_no_private_name_imported_from_another_subpackage():
                     if private and _subpackage(node.module) != _subpackage(name):
                         offenders.append(f"{name} imports {a.name} from {node.module}")
     assert not offenders, offenders
+
+
+def test_no_production_module_imports_the_reference_twins():
+    """The plain-Python twins (avc/reference.py) are for the tests and the benchmarks only."""
+    graph = import_graph()
+    assert "avc.reference" in graph
+    offenders = sorted(f"{m} imports avc.reference" for m, targets in graph.items()
+                       if m.split(".")[0] in ("avc", "plant", "controllers") and "avc.reference" in targets)
+    assert not offenders, offenders
+    assert any("avc.reference" in t for m, t in graph.items() if m.startswith("benchmarks")), \
+        "the benchmarks' answer checks use the twins (the check itself must see their imports)"
