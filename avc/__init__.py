@@ -9,7 +9,12 @@ plant: a python-control or scipy system, modal data, or the geared rotor of Guan
 ('te', 'c4')
 """
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError as _NotInstalled, version as _version
+
+try:                                  # the installed distribution's version, one source: pyproject.toml
+    __version__ = _version("avc")
+except _NotInstalled:                 # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 from avc.api import FxLMSRun, fxlms  # noqa: E402
 from avc.engine.rotor import rotor_plant  # noqa: E402

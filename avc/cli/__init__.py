@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from avc import __version__
 from avc.cli import absorber, bench, compare, fxlms, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
 from avc.cli.validate import check_args
@@ -26,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="avc", description=(
         "Active vibration control of a single-stage geared rotor: FE plant, actuator concepts, "
         "FxLMS loop, internal-resonance absorber. SI units inside; Hz and rpm at the edges."))
-    parser.add_argument("--version", action="version", version="avc 0.1.0")
+    parser.add_argument("--version", action="version", version=f"avc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for module in COMMAND_MODULES:
