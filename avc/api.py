@@ -54,9 +54,9 @@ class FxLMSRun:
     mu, mu_max : float
         The step size used and the computed bound (None when not computed).
     diverged : bool
-        The error or the command left the guard band (the records stop there): |e| above 1e3 times the
+        The error or the command left the guard band (the records stop there): ``|e|`` above 1e3 times the
         uncontrolled error's peak (without sensor noise or identification: an l1 bound of it from the
-        disturbance's peak so far), or |u| above 1e6 times the force that peak needs.
+        disturbance's peak so far), or ``|u|`` above 1e6 times the force that peak needs.
     attenuation_db : list of float
         Per line (``frequencies_hz``) the level of the uncontrolled minus the controlled error at sensor
         0 over the steady tail [dB]; for an FIR run without lines, one broadband figure.

@@ -158,7 +158,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
 
 def rotor_plant(scn, concept, variant=None, sensors=("housing",)):
     """The rotor as a :class:`plant.loop.Plant` for ``concept`` (or a combination "c3+c4"): inputs
-    ("te", *concepts) with "te" the disturbance, outputs the accelerations of ``sensors`` (errors) and
+    ``("te", *concepts)`` with "te" the disturbance, outputs the accelerations of ``sensors`` (errors) and
     each actuator's displacement ("actuator_disp", or "actuator:<c>_disp"), sampled at time.fs_hz.
 
     Examples

@@ -82,7 +82,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     sensor).
 
     ``leak``: beta, or one per actuator ("an effort weight per actuator": the converged split minimises
-    sum_k |e_k|^2 + sum_j beta_j |w_j|^2). ``force_limit_n`` [N, or N m for c1_torque/c2]: force clamp.
+    ``sum_k |e_k|^2 + sum_j beta_j |w_j|^2``). ``force_limit_n`` [N, or N m for c1_torque/c2]: force clamp.
     ``voltage_limit_v`` [V] (stack concepts): the dynamic stack voltage clamped to +-voltage_limit_v
     every sample (a 0..2 limit range about a bias of limit; 500 V is the stack's 0-1000 V range).
     ``mesh_hz_end`` [Hz]: linear run-up from ``mesh_hz``; metrics at the end of the ramp.
@@ -231,7 +231,7 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
       weights, u = w.(r + m1), reaches the error through S and is then suppressed by the loop's
       sensitivity at the line, which a feedforward Wiener filter does not have: so the simulation
       lies BELOW eq21_db by the loop's suppression (loop_db - eq21_db), and the m1 terms of the weight
-      update (second order, the misadjustment) are neglected, so with a fast loop (large mu |S|^2) the
+      update (second order, the misadjustment) are neglected, so with a fast loop (large ``mu |S|^2``) the
       simulated residual can sit above loop_db.
     """
     from avc.engine.metrics import line_amplitudes, tail_window
