@@ -75,6 +75,16 @@ class FxLMSRun:
     diverged: bool
     _pending: object = field(repr=False)   # avc.engine.loop.PendingRun: assembles ``result`` when first asked
 
+    def __repr__(self) -> str:
+        """One short line: the form, the shape of the run, its lines and attenuation (the arrays stay
+        attributes)."""
+        r = self.result
+        att = ", ".join("n/a" if a is None else f"{a:.1f}" for a in r.attenuation_db)
+        lines = ", ".join(f"{f:g}" for f in self.frequencies_hz)
+        return (f"FxLMSRun(form={r.form!r}, samples={self.error.shape[0]}, actuators={self.command.shape[1]}, "
+                f"sensors={self.error.shape[1]}, lines_hz=[{lines}], attenuation_db=[{att}], "
+                f"diverged={self.diverged})")
+
     @property
     def result(self):
         """The engine's ClosedLoopResult (assembled at the first access, with the reference pass)."""

@@ -198,3 +198,22 @@ def test_readme_example_runs():
     ns = {}
     exec(compile(blocks[0], "README.md", "exec"), ns)
     assert "run" in ns and ns["run"].attenuation_db[0] > 40.0
+
+
+def test_repr_is_one_short_line():
+    """repr(FxLMSRun) names the form, the run's shape, its lines and attenuation on one line of at most
+    200 characters (it was 41 kB of arrays); the numbers are the run's."""
+    import control
+
+    import avc
+
+    wn, z, fs = 2 * np.pi * 200.0, 0.05, 20_000
+    sys_ = control.ss([[0, 1], [-wn ** 2, -2 * z * wn]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    plant = avc.Plant.from_statespace(sys_, fs_hz=fs, disturbance_inputs=[0], actuator_inputs=[1],
+                                      error_outputs=[0])
+    d = np.cos(2 * np.pi * 150.0 * np.arange(fs) / fs)
+    run = avc.fxlms(plant, disturbance=d, form="fir", taps=16, frequencies_hz=[150.0])
+    text = repr(run)
+    assert "\n" not in text and len(text) <= 200, text
+    assert text.startswith("FxLMSRun(form='fir', samples=20000, actuators=1, sensors=1, lines_hz=[150]")
+    assert f"attenuation_db=[{run.attenuation_db[0]:.1f}]" in text and "diverged=False" in text
