@@ -51,7 +51,7 @@ def test_no_line_attenuation_is_not_converged(baseline):
     converged), but the line is not attenuated (|attenuation| < 0.01 dB), so there is nothing converged."""
     js = fxlms_case(baseline, "c4", 300.0, duration_s=0.3, mu=1e-9, snr_err_db=40.0)
     assert abs(js["attenuation_db"][0]) < 0.01
-    assert js["converged_s"] is None and "attenuation" in js["not_converged_why"][0]
+    assert js["converged_s"] is None and js["not_converged_why"][0].startswith("unchanged: the line's level moved by")
 
 
 def test_line_convergence_rule_on_synthetic_envelopes():
@@ -60,8 +60,11 @@ def test_line_convergence_rule_on_synthetic_envelopes():
     t = np.arange(100) * 0.01
     flat = np.full((1, 100), -40.0)
     thr = np.array([-200.0])
-    assert CL.line_convergence(t, flat, thr, [-37.0], [-3.0], 0.0, [])[0][0] is None      # line went up 3 dB
-    assert CL.line_convergence(t, flat, thr, [-37.0], [0.5], 0.0, [])[0][0] is None       # within tolerance
+    assert CL.line_convergence(t, flat, thr, [-37.0], [-3.0], 0.0, [])[0] == (
+        None, "amplified: the line is louder by 3.0 dB than without control")           # line went up 3 dB
+    assert CL.line_convergence(t, flat, thr, [-37.0], [0.5], 0.0, [])[0] == (
+        None, "unchanged: the line's level moved by +0.5 dB, within +-1 dB")           # within tolerance
+    assert CL.line_convergence(t, flat, thr, [-37.0], [-0.5], 0.0, [])[0][1].startswith("unchanged")
     assert CL.line_convergence(t, flat, thr, [-20.0], [20.0], 0.0, [])[0][0] == pytest.approx(0.0)
     assert CL.line_convergence(t, flat, thr, [-20.0], [20.0], 0.0, ["voltage"])[0][0] is None
     ramp = np.linspace(-20.0, -120.0, 100)[None, :]                                        # 1 dB per window
@@ -230,3 +233,18 @@ def test_compare_absorber_on_its_tuning_mode(short_compare, baseline):
     assert ab[0]["attenuation_vs_locked_db"] == pytest.approx(alone["attenuation_vs_locked_db"], abs=1e-9)
     assert ab[0]["attenuation_db"] == pytest.approx(alone["attenuation_vs_no_mass_db"], abs=1e-9)
     assert any("where it can work" in v for v in cmp.verdicts)
+
+
+def test_verdict_names_lines_by_frequency_and_reports_every_sensor():
+    """Lines that are not whole orders of the first are named by their frequency (not 'h3.5'); with
+    several error sensors the verdict reports each one's lines, by the plant's output names, in words."""
+    from avc.engine.metrics import line_names
+
+    assert line_names([1.0, 2.0, 3.0], 150.0) == ["h1", "h2", "h3"]
+    assert line_names([1.0, 3.5], 150.0) == ["150 Hz", "525 Hz"]
+    js = fxlms_case(__import__("avc").load_scenario(), "c4", 300.0, duration_s=0.5, sensors=("housing", "dvn4.uz"))
+    att = [s["attenuation_db"][0] for s in js["sensors"]]
+    assert att[0] < -1.0 < 1.0 < att[1]           # one sensor louder, the other quieter: both named
+    tail = js["verdict"].split("per error sensor (each line against no control): ")[1]
+    assert tail == f"housing_acc: louder by {-att[0]:.1f} dB; dvn4.uz_acc: quieter by {att[1]:.1f} dB"
+    assert js["not_converged_why"][0].startswith("housing_acc: amplified: the line is louder by")

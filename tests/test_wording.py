@@ -1,7 +1,7 @@
-"""The sign convention in words (avc.studies.wording): attenuation_db > 0 is quieter."""
+"""The sign convention in words (avc.wording): attenuation_db > 0 is quieter."""
 import pytest
 
-from avc.studies.wording import level_change
+from avc.wording import level_change
 
 
 @pytest.mark.parametrize("att, digits, words", [

@@ -198,7 +198,7 @@ def cmd_rotor(args) -> int:
 
     from avc.io import atomic_write_json
     from avc.studies.absorber_rotor import absorber_rotor_study, default_mesh_hz
-    from avc.studies.wording import level_change
+    from avc.wording import level_change
     from avc.scenario import load_scenario
 
     from plant.absorber_rotor import TARGETS

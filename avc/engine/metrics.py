@@ -13,6 +13,7 @@ import numpy as np
 from avc.engine.noise import line_noise_powers, noise_modes
 from avc.engine.result import ClosedLoopResult
 from avc.errors import StabilityError
+from avc.wording import level_change
 
 CONV_TOL_DB = 1.0        # a converged line stays within this of its final level
 FLOOR_MARGIN_DB = 10.0   # one DFT bin of noise exceeds its mean by 10 dB with probability e^-10
@@ -29,6 +30,24 @@ CONVERGENCE_RULE = (
     f"cover the final 20 % of the run, over which a line not at its floor may not drift (linear trend) by more "
     f"than {CONV_TOL_DB:g} dB; and only if the line attenuation exceeds {CONV_TOL_DB:g} dB and no actuator limit "
     "clamps in the final 10 % of the run; with several error sensors, a harmonic converges when it does at each")
+
+
+def line_names(harmonics, base_hz: float) -> list:
+    """How a verdict names the controlled lines: 'h2' when every line is a whole order of the base
+    frequency (the mesh harmonics), else each by its frequency at the start, '525 Hz' (the lines of a
+    generic plant)."""
+    if all(float(h).is_integer() for h in harmonics):
+        return [f"h{int(h)}" for h in harmonics]
+    return [f"{float(h) * base_hz:.4g} Hz" for h in harmonics]
+
+
+def sensor_names(plant, n_sensors: int) -> list:
+    """The error outputs' names (the plant's own), for the verdict."""
+    names = getattr(plant, "output_names", None)
+    outs = getattr(plant, "error_outputs", ())
+    if names is None or len(outs) != n_sensors:
+        return [f"sensor {k}" for k in range(n_sensors)]
+    return [str(names[o]) if isinstance(o, (int, np.integer)) else str(o) for o in outs]
 
 
 def tail_window(n_tail_avail: int, fs_hz: float, base_hz: float) -> int:
@@ -102,8 +121,11 @@ def line_convergence(t_c, lvl_db, floor_db, unc_db, att_db, t_on: float, clamped
         if clamped_at_end:
             out.append((None, f"held by the {' and '.join(clamped_at_end)} limit (it still clamps at the end)"))
             continue
+        if att_db[h] < -tol_db:
+            out.append((None, f"amplified: the line is louder by {-att_db[h]:.1f} dB than without control"))
+            continue
         if not att_db[h] > tol_db:
-            out.append((None, f"line attenuation {att_db[h]:.1f} dB (<= {tol_db:g} dB): nothing to converge to"))
+            out.append((None, f"unchanged: the line's level moved by {att_db[h]:+.1f} dB, within +-{tol_db:g} dB"))
             continue
         if W < 2 * n_f + 2:
             out.append((None, f"run too short for the envelope ({W} windows)"))
@@ -320,18 +342,20 @@ def assemble(*, plant, arrays, drive, config, records, reference, mu, bound, n_o
             ws = [conv_all[k][h][1] for k in range(K)]
             conv_h.append(max(cs) if all(c is not None for c in cs) else None)
             why_h.append(None if conv_h[-1] is not None else
-                         "; ".join((f"sensor {k}: {wk}" if K > 1 else wk) for k, wk in enumerate(ws) if wk))
+                         "; ".join((f"{sensor_names(plant, K)[k]}: {wk}" if K > 1 else wk)
+                                   for k, wk in enumerate(ws) if wk))
     converged = max(conv_h) if (not diverged and all(c is not None for c in conv_h)) else None
     hk = [int(h) if float(h).is_integer() else float(h) for h in harm]
+    names = line_names(harm, base)
     if diverged:
         verdict = (f"diverged at t = {n_done / fs:.4f} s (the error or the command left the guard band); "
                    "no residual or attenuation figure")
     elif converged is not None:
-        each = ", ".join(f"h{k:g} {c:.4f} s" for k, c in zip(hk, conv_h)) if nh > 1 else ""
+        each = ", ".join(f"{nm} {c:.4f} s" for nm, c in zip(names, conv_h)) if nh > 1 else ""
         verdict = (f"converged in {converged:.4f} s" + (f" ({each})" if each else "")
                    + f" (line within {CONV_TOL_DB:g} dB of its final level or at the {floor_label} floor)")
     else:
-        why = "; ".join(f"h{k:g}: {w_}" if nh > 1 else w_ for k, w_ in zip(hk, why_h) if w_)
+        why = "; ".join(f"{nm}: {w_}" if nh > 1 else w_ for nm, w_ in zip(names, why_h) if w_)
         verdict = f"not converged: {why}"
     if saturation:
         lim = []
@@ -341,6 +365,10 @@ def assemble(*, plant, arrays, drive, config, records, reference, mu, bound, n_o
             ws_ = [w_ for w_ in windows if w_ is not None]
             lim.append(f"stack-voltage window [{ws_[0][0]:.4g}, {ws_[0][1]:.4g}] V bit at {int(n_sat[1])} samples")
         verdict = f"{verdict}; saturated: " + ", ".join(lim)
+    if K > 1 and not diverged:          # every error sensor's lines, not only the first's
+        per = "; ".join(f"{nm}: " + ", ".join(level_change(a) for a in att_db[:, k])
+                        for k, nm in enumerate(sensor_names(plant, K)))
+        verdict = f"{verdict}; per error sensor (each line against no control): {per}"
     res_list = [None] * nh if diverged else res_db[:, 0].tolist()
     att_list = [None] * nh if diverged else att_db[:, 0].tolist()
     sensors = [{"uncontrolled_db": unc_db[:, k].tolist(),

@@ -11,7 +11,7 @@ from avc.io import atomic_dir, atomic_write_json, atomic_write_text, to_jsonable
 from avc.report.compare_plots import compare_plots
 from avc.scenario import Scenario, to_toml
 from avc.studies.compare import SHORT, Comparison
-from avc.studies.wording import level_change
+from avc.wording import level_change
 
 COLUMNS = ("concept", "mesh_hz", "attenuation_db", "attenuation_vs_locked_db", "residual_db", "uncontrolled_db",
            "locked_db",

@@ -17,7 +17,7 @@ import numpy as np
 from avc.errors import InputError
 from avc.io import to_jsonable
 from avc.scenario import Scenario
-from avc.studies.wording import level_change
+from avc.wording import level_change
 from avc.threads import single_threaded
 from plant.rotor import CONCEPTS, TORQUE_CONCEPTS
 
