@@ -17,7 +17,7 @@ Forms:
 Units: mu in (signal units)^-2 of e*r_hat [for a force actuator and an acceleration error:
 N / (m/s^2)^2 per sample when the reference is dimensionless]; frequencies in rad/sample inside.
 This module imports neither ``plant`` nor ``avc``; bad input raises :class:`ControllerInputError`
-(a ValueError; the ``avc`` layer re-raises it as ``avc.errors.InputError``).
+(:mod:`controllers.errors`; the ``avc`` layer re-raises it as ``avc.errors.InputError``).
 """
 from __future__ import annotations
 
@@ -27,28 +27,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers import _kernels
+from controllers.errors import (ControllerInputError, ControllerStabilityError,  # noqa: F401 (re-exported)
+                                ControllerTypeError)
 
 FORMS = ("fir", "narrowband")
 MODELS = ("exact", "perturbed", "identified", "online")
 
 
-class ControllerInputError(ValueError):
-    """Invalid controller setting (the message names the field and what is allowed)."""
-
-
-class ControllerStabilityError(ControllerInputError):
-    """A requested step size lies beyond the stability bound."""
-
-
 def _num(name, v, lo=None, lo_open=False, allow_inf=False):
+    param = name.split()[-1]         # "model gain_error" is the field gain_error of the model
+    if isinstance(v, (bool, np.bool_, str, bytes)):
+        raise ControllerTypeError(f"{name}: must be a number, got {v!r}", parameter=param)
     try:
         v = float(v)
     except (TypeError, ValueError):
-        raise ControllerInputError(f"{name} must be a number, got {v!r}") from None
+        raise ControllerTypeError(f"{name}: must be a number, got {v!r}", parameter=param) from None
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ControllerInputError(f"{name} must be finite, got {v}")
+        raise ControllerInputError(f"{name}: must be finite, got {v}", parameter=param)
     if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ControllerInputError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {v}")
+        raise ControllerInputError(f"{name}: must be {'>' if lo_open else '>='} {lo}, got {v}", parameter=param)
     return v
 
 
@@ -80,13 +77,15 @@ class SecondaryPathModel:
 
     def validate(self) -> "SecondaryPathModel":
         if self.kind not in MODELS:
-            raise ControllerInputError(f"model must be one of {', '.join(MODELS)}, got {self.kind!r}")
+            raise ControllerInputError(f"model: must be one of {', '.join(MODELS)}, got {self.kind!r}", parameter="model")
         _num("model gain_error", self.gain_error, lo=-1.0, lo_open=True)
         _num("model phase_error_deg", self.phase_error_deg)
         if int(self.extra_delay) != self.extra_delay or self.extra_delay < 0:
-            raise ControllerInputError(f"model extra_delay must be an integer >= 0 samples, got {self.extra_delay}")
+            raise ControllerInputError(f"model extra_delay: must be an integer >= 0 samples, got {self.extra_delay}",
+                                       parameter="extra_delay")
         if int(self.fir_taps) != self.fir_taps or self.fir_taps < 1:
-            raise ControllerInputError(f"model fir_taps must be an integer >= 1, got {self.fir_taps}")
+            raise ControllerInputError(f"model fir_taps: must be an integer >= 1, got {self.fir_taps}",
+                                       parameter="fir_taps")
         _num("model id_duration_s", self.id_duration_s, lo=0.0, lo_open=True)
         _num("model id_mu", self.id_mu, lo=0.0, lo_open=True)
         _num("model online_mu", self.online_mu, lo=0.0, lo_open=True)
@@ -126,23 +125,23 @@ class FxLMSConfig:
 
     def validate(self) -> "FxLMSConfig":
         if self.form not in FORMS:
-            raise ControllerInputError(f"form must be one of {', '.join(FORMS)}, got {self.form!r}")
+            raise ControllerInputError(f"form: must be one of {', '.join(FORMS)}, got {self.form!r}", parameter="form")
         h = tuple(self.harmonics)
         if not h or any(not (isinstance(x, (int, float, np.integer, np.floating)) and math.isfinite(x) and x > 0)
                         for x in h) or len(set(h)) != len(h):
-            raise ControllerInputError(f"harmonics must be distinct positive numbers (orders of the reference "
-                                       f"phase: 1, 2, 3 for mesh harmonics), got {h}")
+            raise ControllerInputError(f"harmonics: must be distinct positive numbers (orders of the reference "
+                                       f"phase: 1, 2, 3 for mesh harmonics), got {h}", parameter="harmonics")
         if int(self.taps) != self.taps or self.taps < 1:
-            raise ControllerInputError(f"taps must be an integer >= 1, got {self.taps}")
+            raise ControllerInputError(f"taps: must be an integer >= 1, got {self.taps}", parameter="taps")
         if self.mu is not None:
             _num("mu", self.mu, lo=0.0, lo_open=True)
         _num("mu_fraction", self.mu_fraction, lo=0.0, lo_open=True)
         if self.mu_fraction >= 1.0:
-            raise ControllerInputError(f"mu_fraction must be < 1 (a fraction of the bound), got {self.mu_fraction}")
+            raise ControllerInputError(f"mu_fraction: must be < 1 (a fraction of the bound), got {self.mu_fraction}", parameter="mu_fraction")
         _num("leak", self.leak, lo=0.0)
         _num("eps", self.eps, lo=0.0, lo_open=True)
         if not isinstance(self.model, SecondaryPathModel):
-            raise ControllerInputError("model must be a SecondaryPathModel")
+            raise ControllerInputError("model: must be a SecondaryPathModel", parameter="model")
         self.model.validate()
         return self
 
@@ -165,7 +164,7 @@ def phasor_a_max(delay: int, phase_error_rad: float = 0.0) -> float:
     """
     D = int(delay)
     if D < 0:
-        raise ControllerInputError(f"delay must be >= 0 samples, got {delay}")
+        raise ControllerInputError(f"delay: must be >= 0 samples, got {delay}", parameter="delay")
     phi = float(phase_error_rad)
     if abs(phi) >= np.pi / 2:
         return 0.0
@@ -228,9 +227,10 @@ def identify_fir(v: np.ndarray, y: np.ndarray, taps: int, mu_bar: float = 0.05, 
     v = np.ascontiguousarray(v, dtype=float)
     y = np.ascontiguousarray(y, dtype=float)
     if v.shape != y.shape or v.ndim != 1:
-        raise ControllerInputError(f"v and y must be 1-D of equal length, got {v.shape} and {y.shape}")
+        raise ControllerInputError(f"v, y: must be 1-D of equal length, got {v.shape} and {y.shape}",
+                                   parameter="v")
     if int(taps) < 1:
-        raise ControllerInputError(f"taps must be >= 1, got {taps}")
+        raise ControllerInputError(f"taps: must be >= 1, got {taps}", parameter="taps")
     sh, _ = _kernels.nlms_identify(v, y, int(taps), _num("mu_bar", mu_bar, lo=0.0, lo_open=True),
                                    _num("eps", eps, lo=0.0, lo_open=True))
     return sh
@@ -246,9 +246,10 @@ def run_fir_fxlms(x, d, s, shat, taps: int, mu: float, leak: float = 0.0, normal
     x = np.ascontiguousarray(x, dtype=float)
     d = np.ascontiguousarray(d, dtype=float)
     if x.shape != d.shape or x.ndim != 1:
-        raise ControllerInputError(f"x and d must be 1-D of equal length, got {x.shape} and {d.shape}")
+        raise ControllerInputError(f"x, d: must be 1-D of equal length, got {x.shape} and {d.shape}",
+                                   parameter="x")
     if int(taps) != taps or taps < 1:
-        raise ControllerInputError(f"taps must be an integer >= 1, got {taps}")
+        raise ControllerInputError(f"taps: must be an integer >= 1, got {taps}", parameter="taps")
     mu = _num("mu", mu, lo=0.0, lo_open=True)
     leak = _num("leak", leak, lo=0.0)
     eps = _num("eps", eps, lo=0.0, lo_open=True)
@@ -266,7 +267,7 @@ def run_narrowband(c, sn, d, s, shat_gain, mu: float, leak: float = 0.0, normali
     sn = np.ascontiguousarray(np.atleast_2d(sn), dtype=float)
     g = np.atleast_1d(np.asarray(shat_gain, dtype=complex))
     if c.shape != sn.shape or g.shape[0] != c.shape[0]:
-        raise ControllerInputError("c, sn must be (H, N) and shat_gain (H,)")
+        raise ControllerInputError("c, sn: must be (H, N) and shat_gain (H,)", parameter="c")
     mu = _num("mu", mu, lo=0.0, lo_open=True)
     m2 = np.zeros(0) if m2 is None else np.ascontiguousarray(m2, dtype=float)
     return _kernels.narrowband_batch(c, sn, np.ascontiguousarray(d, dtype=float), np.ascontiguousarray(s, dtype=float),
@@ -279,7 +280,7 @@ def run_phasor(d_c: complex, s_c: complex, shat_c: complex, delay: int, mu: floa
                leak: float = 0.0, amp: float = 1.0, w0: complex = 0j):
     """The phasor tonal loop (rotating frame): returns (W history, E history)."""
     if int(delay) < 0:
-        raise ControllerInputError(f"delay must be >= 0, got {delay}")
+        raise ControllerInputError(f"delay: must be >= 0, got {delay}", parameter="delay")
     return _kernels.phasor_lms_batch(complex(d_c), complex(s_c), complex(shat_c), int(delay),
                                      _num("mu", mu, lo=0.0, lo_open=True), _num("leak", leak, lo=0.0),
                                      float(amp), int(n_steps), complex(w0))

@@ -54,12 +54,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from controllers.errors import ControllerInputError
 
 GRID_FACTOR = 0.15      # c: grid spacing per unit of distance to the nearest plant pole
 
 
-class StabilityInputError(ValueError):
-    """Invalid input to the stability bound (the message names the argument and what is allowed)."""
+StabilityInputError = ControllerInputError     # the name this module's callers and tests know
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,8 @@ def modal_coefficients(a11, a12, a21, a22, g1, g2, b_act, hq, hqd):
                                               for x in (a11, a12, a21, a22, g1, g2, b_act, hq, hqd)]
     n = a11.shape[0]
     if any(x.shape[0] != n for x in (a12, a21, a22, g1, g2, b, hq, hqd)):
-        raise StabilityInputError("a11, a12, a21, a22, g1, g2, b_act, hq, hqd must all have one entry per mode")
+        raise ControllerInputError("a11, a12, a21, a22, g1, g2, b_act, hq, hqd: must all have one entry per mode",
+                                   parameter="a11")
     keep = ((hq != 0) | (hqd != 0)) & (b != 0)
     a11, a12, a21, a22, g1, g2, b, hq, hqd = [x[keep] for x in (a11, a12, a21, a22, g1, g2, b, hq, hqd)]
     beta1 = b * (hq * g1 + hqd * g2)
@@ -269,15 +270,15 @@ def narrowband_bound(a11, a12, a21, a22, g1, g2, b_act, hq, hqd, d_f, delay, ome
     docstring); the grid factor c trades time for safety against close pairs of crossings."""
     beta1, beta0, t, d = modal_coefficients(a11, a12, a21, a22, g1, g2, b_act, hq, hqd)
     if int(delay) != delay or delay < 0:
-        raise StabilityInputError(f"delay must be an integer >= 0 samples, got {delay}")
+        raise ControllerInputError(f"delay: must be an integer >= 0 samples, got {delay}", parameter="delay")
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     sh = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
     if om.ndim != 1 or len(om) == 0 or sh.shape != om.shape:
-        raise StabilityInputError("omegas_rad and shat_gains must be 1-D of equal length >= 1")
+        raise ControllerInputError("omegas_rad, shat_gains: must be 1-D of equal length >= 1", parameter="omegas_rad")
     if not np.all(np.isfinite(om)) or not np.all(np.isfinite(sh)):
-        raise StabilityInputError("omegas_rad and shat_gains must be finite")
+        raise ControllerInputError("omegas_rad, shat_gains: must be finite", parameter="omegas_rad")
     if not (math.isfinite(float(d_f))):
-        raise StabilityInputError(f"d_f must be finite, got {d_f}")
+        raise ControllerInputError(f"d_f: must be finite, got {d_f}", parameter="d_f")
     cw, th_h = _notch_angles(om, grid_factor)
     D = int(delay)
     p = np.exp(1j * om)
@@ -322,13 +323,13 @@ def _notch_start(kap, cw, th_h, poles):
 def _notch_angles(om, grid_factor):
     """(cos w_h, the notch angles folded into [0, pi]), after checking them and the grid factor."""
     if not (0.0 < grid_factor <= 0.5):
-        raise StabilityInputError(f"grid_factor must be in (0, 0.5], got {grid_factor}")
+        raise ControllerInputError(f"grid_factor: must be in (0, 0.5], got {grid_factor}", parameter="grid_factor")
     cw = np.cos(om)
     th_h = np.arccos(np.clip(cw, -1.0, 1.0))
     if np.any(np.sin(th_h) < 1e-9):
-        raise StabilityInputError("omegas_rad must not be 0 or pi (mod 2 pi): the notch would be a double pole")
+        raise ControllerInputError("omegas_rad: must not be 0 or pi (mod 2 pi): the notch would be a double pole", parameter="omegas_rad")
     if len(om) > 1 and np.min(np.diff(np.sort(th_h))) < 1e-9:
-        raise StabilityInputError("omegas_rad must be distinct after folding into [0, pi] (mod 2 pi, w ~ -w)")
+        raise ControllerInputError("omegas_rad: must be distinct after folding into [0, pi] (mod 2 pi, w ~ -w)", parameter="omegas_rad")
     return cw, th_h
 
 
@@ -498,16 +499,17 @@ def multichannel_bound(a, bu, ce, deu, delay, omegas_rad, shat_gains,
     deu = np.atleast_2d(np.asarray(deu, dtype=float))
     if a.ndim != 2 or a.shape[0] != 4 or bu.ndim != 3 or ce.ndim != 3 or bu.shape[1:] != (2, a.shape[1]) \
             or ce.shape[1:] != (2, a.shape[1]) or deu.shape != (ce.shape[0], bu.shape[0]):
-        raise StabilityInputError("a (4, n_b), bu (J, 2, n_b), ce (K, 2, n_b) and deu (K, J) must agree")
+        raise ControllerInputError("a, bu, ce, deu: shapes a (4, n_b), bu (J, 2, n_b), ce (K, 2, n_b) and deu (K, J) must agree",
+                                   parameter="a")
     K, J = deu.shape
     if int(delay) != delay or delay < 0:
-        raise StabilityInputError(f"delay must be an integer >= 0 samples, got {delay}")
+        raise ControllerInputError(f"delay: must be an integer >= 0 samples, got {delay}", parameter="delay")
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     sh = np.asarray(shat_gains, dtype=complex)
     if om.ndim != 1 or len(om) == 0 or sh.shape != (K, J, len(om)):
-        raise StabilityInputError(f"omegas_rad must be 1-D (H >= 1) and shat_gains ({K}, {J}, H)")
+        raise ControllerInputError(f"omegas_rad: must be 1-D (H >= 1) and shat_gains ({K}, {J}, H)", parameter="omegas_rad")
     if not (np.all(np.isfinite(om)) and np.all(np.isfinite(sh)) and np.all(np.isfinite(deu))):
-        raise StabilityInputError("omegas_rad, shat_gains and deu must be finite")
+        raise ControllerInputError("omegas_rad, shat_gains, deu: must be finite", parameter="omegas_rad")
     cw, th_h = _notch_angles(om, grid_factor)
     beta1, beta0, t, d = multichannel_sections(a, bu, ce)
     D, nh, M = int(delay), len(om), min(J, K)

@@ -1,76 +1,64 @@
-"""Small argument checks shared by :mod:`plant.loop` and :mod:`plant.realize`.
+"""Role and name checks shared by :mod:`plant.loop` and :mod:`plant.realize`.
 
-Each raises ValueError naming the parameter and what is allowed (plant never imports avc; the avc
-layer turns it into InputError).
+Each raises :class:`plant.errors.PlantInputError` (or PlantTypeError) naming the parameter and what
+is allowed; the general checks (counts, numbers, arrays) are :data:`plant.checks.CHECK`.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from plant.checks import CHECK
+from plant.errors import PlantInputError, PlantTypeError
+
 _KINDS = ("disp", "vel", "acc")
 
 
-def _index(name, names, n, what) -> int:
+def _index(name, names, n, what, param=None) -> int:
+    """The index of ``name`` (a name in ``names`` or an index 0..n-1); messages start with ``param``."""
+    p = param or what
     if isinstance(name, (bool, np.bool_)):
-        raise ValueError(f"{what} must be a name or an index, got {name!r}")
+        raise PlantTypeError(f"{p}: {what} must be a name or an index, got {name!r}", parameter=p)
     if isinstance(name, (int, np.integer)):
         if 0 <= int(name) < n:
             return int(name)
-        raise ValueError(f"{what} index {int(name)} out of range 0..{n - 1}")
+        raise PlantInputError(f"{p}: {what} index {int(name)} out of range 0..{n - 1}", parameter=p)
     if isinstance(name, str) and name in names:
         return names.index(name)
-    raise ValueError(f"unknown {what} {name!r}; expected one of {list(names)} or an index 0..{n - 1}")
+    if not isinstance(name, str):
+        raise PlantTypeError(f"{p}: {what} must be a name or an index, got {name!r}", parameter=p)
+    raise PlantInputError(f"{p}: unknown {what} {name!r}; expected one of {list(names)} or an index 0..{n - 1}",
+                          parameter=p)
 
 
 def _names(names, n, param) -> tuple:
+    if isinstance(names, str):
+        raise PlantTypeError(f"{param}: expected a sequence of {n} str, got {names!r}", parameter=param)
     try:
         t = tuple(names)
     except TypeError:
-        raise ValueError(f"{param}: expected a sequence of {n} str, got {names!r}") from None
+        raise PlantTypeError(f"{param}: expected a sequence of {n} str, got {names!r}", parameter=param) from None
     if len(t) != n or not all(isinstance(s, str) and s for s in t):
-        raise ValueError(f"{param}: expected {n} non-empty str, got {t!r}")
+        raise PlantInputError(f"{param}: expected {n} non-empty str, got {t!r}", parameter=param)
     if len(set(t)) != n:
-        raise ValueError(f"{param}: names must be unique, got {t!r}")
+        raise PlantInputError(f"{param}: names must be unique, got {t!r}", parameter=param)
     return t
 
 
 def _positive_finite(x, param) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{param}: expected a positive finite number, got {x!r}") from None
-    if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{param}: expected a positive finite number, got {x!r}")
-    return v
+    return CHECK.number(x, param, 0.0, lo_open=True)
 
 
 def _int_at_least(x, param, lo) -> int:
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)) or x < lo:
-        raise ValueError(f"{param}: expected an int >= {lo}, got {x!r}")
-    return int(x)
+    return CHECK.count(x, param, lo)
 
 
 def _real_array(x, param, ndim) -> np.ndarray:
-    try:
-        arr = np.asarray(x)
-    except Exception:  # noqa: BLE001 - anything numpy cannot take
-        raise ValueError(f"{param}: expected a real {ndim}-D array") from None
-    if np.iscomplexobj(arr):
-        raise ValueError(f"{param}: expected real numbers, got complex")
-    try:
-        arr = np.ascontiguousarray(arr, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{param}: expected a real {ndim}-D array of numbers") from None
-    if arr.ndim != ndim:
-        raise ValueError(f"{param}: expected a {ndim}-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{param}: contains NaN or inf")
-    return arr
+    return CHECK.real_array(x, param, ndim)
 
 
 def _check_kind(kind, param):
     if kind not in _KINDS:
-        raise ValueError(f"{param}: output kind must be one of {list(_KINDS)}, got {kind!r}")
+        raise PlantInputError(f"{param}: output kind must be one of {list(_KINDS)}, got {kind!r}", parameter=param)
 
 
 def _resolve(sel, param, names, n, what) -> tuple:
@@ -79,13 +67,14 @@ def _resolve(sel, param, names, n, what) -> tuple:
     if isinstance(sel, (str, int, np.integer)):
         sel = (sel,)
     try:
-        idx = tuple(_index(s, names, n, what) for s in sel)
-    except ValueError as exc:
-        raise ValueError(f"{param}: {exc}") from None
-    except TypeError:
-        raise ValueError(f"{param}: expected a sequence of {what} names or indices, got {sel!r}") from None
+        idx = tuple(_index(s, names, n, what, param) for s in sel)
+    except TypeError as exc:
+        if getattr(exc, "parameter", None):
+            raise
+        raise PlantTypeError(f"{param}: expected a sequence of {what} names or indices, got {sel!r}",
+                             parameter=param) from None
     if len(set(idx)) != len(idx):
-        raise ValueError(f"{param}: an {what} is listed twice in {list(sel)}")
+        raise PlantInputError(f"{param}: an {what} is listed twice in {list(sel)}", parameter=param)
     return idx
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from plant import _absorber_rotor_kernels as kern
 from plant.modal import ModalSolution, modal_solution
 from plant.rotor import RotorModel, RotorParams, build_rotor, energy_fractions, mode_labels
+from plant.errors import PlantInputError
 
 TARGETS = ("mesh", "torsion")
 
@@ -81,7 +82,7 @@ def find_target_mode(model: RotorModel, ms: ModalSolution, target: str) -> int:
         labels = mode_labels(model, ms)
         cand = [i for i, lab in enumerate(labels) if lab.startswith("torsion, gear pair")]
         return int(min(cand, key=lambda i: ms.omega_rad_s[i]))
-    raise ValueError(f"target_mode must be one of {', '.join(TARGETS)}, got {target!r}")
+    raise PlantInputError(f"target_mode must be one of {', '.join(TARGETS)}, got {target!r}", parameter="target_mode")
 
 
 def build_rotor_absorber(params: RotorParams = RotorParams(), mass_kg: float = 0.02, radius_m: float = 0.03,
@@ -89,12 +90,12 @@ def build_rotor_absorber(params: RotorParams = RotorParams(), mass_kg: float = 0
                          cutoff_hz: float = 25e3) -> RotorAbsorber:
     """Rotor + absorber: the absorber is tuned to the target mode of the rotor that carries its mass."""
     if mass_kg < 0 or radius_m <= 0 or damping_ratio < 0:
-        raise ValueError("absorber mass >= 0, radius > 0 and damping ratio >= 0 are required")
+        raise PlantInputError("absorber mass >= 0, radius > 0 and damping ratio >= 0 are required")
     model = add_point_mass_on_gear(build_rotor(params), mass_kg, radius_m)
     ms = modal_solution(model.M, model.K, params.modal_damping)
     ti = find_target_mode(model, ms, target)
     if not ms.f_hz[ti] < cutoff_hz:
-        raise ValueError(f"cutoff_hz ({cutoff_hz:g}) must lie above the target mode ({ms.f_hz[ti]:.0f} Hz)")
+        raise PlantInputError(f"cutoff_hz ({cutoff_hz:g}) must lie above the target mode ({ms.f_hz[ti]:.0f} Hz)")
     keep = np.flatnonzero(ms.f_hz < cutoff_hz)
     wt = ms.omega_rad_s[ti]
     return RotorAbsorber(model=model, modes=ms, keep=keep, target_index=ti,
@@ -159,11 +160,11 @@ def simulate(ra: RotorAbsorber, duration_s: float, mesh_hz: float, gear_teeth: i
     * ``undamped``: zero the modal and absorber damping (for the energy invariant).
     """
     if kind not in ("harmonic", "step"):
-        raise ValueError(f"kind must be 'harmonic' or 'step', got {kind!r}")
+        raise PlantInputError(f"kind must be 'harmonic' or 'step', got {kind!r}", parameter="kind")
     if start not in ("steady", "rest"):
-        raise ValueError(f"start must be 'steady' or 'rest', got {start!r}")
+        raise PlantInputError(f"start must be 'steady' or 'rest', got {start!r}", parameter="start")
     if not (duration_s > 0 and mesh_hz > 0 and gear_teeth >= 1):
-        raise ValueError("duration_s > 0, mesh_hz > 0 and gear_teeth >= 1 are required")
+        raise PlantInputError("duration_s > 0, mesh_hz > 0 and gear_teeth >= 1 are required")
     amps = np.asarray(te_amps_m, dtype=float)
     phases = np.zeros_like(amps) if te_phases_rad is None else np.asarray(te_phases_rad, dtype=float)
     w = ra.modes.omega_rad_s[ra.keep]

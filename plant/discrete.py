@@ -27,6 +27,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from plant.modal import ModalPlant
+from plant.errors import PlantInputError
 
 DEFAULT_FS_HZ = 20_000.0
 
@@ -112,7 +113,7 @@ class DiscreteModalPlant:
             h = (np.einsum("om,fm,im->foi", self.c_acc_q, q, self.b_in)
                  + np.einsum("om,fm,im->foi", self.c_acc_qd, qd, self.b_in) + self.d_acc[None])
         else:
-            raise ValueError(f"output must be 'disp' or 'acc', got {output!r}")
+            raise PlantInputError(f"output: must be 'disp' or 'acc', got {output!r}", parameter="output")
         return h
 
     def state_space_matrices(self, output: str = "disp"):
@@ -135,10 +136,10 @@ def _index(name, names, n, what) -> int:
     if isinstance(name, (int, np.integer)):
         if 0 <= int(name) < n:
             return int(name)
-        raise ValueError(f"{what} index {name} out of range 0..{n - 1}")
+        raise PlantInputError(f"{what} index {name} out of range 0..{n - 1}", parameter="name")
     if name in names:
         return names.index(name)
-    raise ValueError(f"unknown {what} {name!r}; expected one of {list(names)}")
+    raise PlantInputError(f"unknown {what} {name!r}; expected one of {list(names)}", parameter="name")
 
 
 def zoh_mode(omega_rad_s: float, zeta: float, dt_s: float):
@@ -165,32 +166,32 @@ def discretize(plant: ModalPlant, fs_hz: float = DEFAULT_FS_HZ, cutoff_hz: float
     """
     fs_hz = float(fs_hz)
     if not np.isfinite(fs_hz) or fs_hz <= 0:
-        raise ValueError(f"fs_hz must be a positive finite number, got {fs_hz}")
+        raise PlantInputError(f"fs_hz: must be a positive finite number, got {fs_hz}", parameter="fs_hz")
     omega = np.asarray(plant.omega_rad_s, dtype=float)
     zeta = np.asarray(plant.zeta, dtype=float)
     b = np.asarray(plant.b_modal, dtype=float)
     c = np.asarray(plant.c_disp, dtype=float)
     n = omega.shape[0]
     if b.ndim != 2 or b.shape[0] != n:
-        raise ValueError(f"b_modal: expected {n} rows (one per mode) instead of {b.shape[0] if b.ndim else 0}")
+        raise PlantInputError(f"b_modal: expected {n} rows (one per mode) instead of {b.shape[0] if b.ndim else 0}", parameter="b_modal")
     if c.ndim != 2 or c.shape[1] != n:
-        raise ValueError(f"c_disp: expected {n} columns (one per mode) instead of {c.shape[-1] if c.ndim else 0}")
+        raise PlantInputError(f"c_disp: expected {n} columns (one per mode) instead of {c.shape[-1] if c.ndim else 0}", parameter="c_disp")
     for nm, arr in (("omega_rad_s", omega), ("zeta", zeta), ("b_modal", b), ("c_disp", c)):
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{nm} contains NaN or inf")
+            raise PlantInputError(f"{nm}: contains NaN or inf", parameter=nm)
     if cutoff_hz is None:
         keep = np.ones(n, dtype=bool)
         cut = float("inf")
     else:
         cut = float(cutoff_hz)
         if not cut > 0:
-            raise ValueError(f"cutoff_hz must be > 0, got {cutoff_hz}")
+            raise PlantInputError(f"cutoff_hz: must be > 0, got {cutoff_hz}", parameter="cutoff_hz")
         keep = omega < 2.0 * np.pi * cut
         need = min(2, n)                    # a truncated plant keeps at least two modes
         if keep.sum() < need:
             f_need = np.sort(omega)[need - 1] / 2 / np.pi
-            raise ValueError(f"cutoff_hz={cut:g} Hz keeps {int(keep.sum())} mode(s), fewer than {need}; "
-                             f"it must exceed {f_need:.4g} Hz")
+            raise PlantInputError(f"cutoff_hz: {cut:g} Hz keeps {int(keep.sum())} mode(s), fewer than {need}; "
+                             f"it must exceed {f_need:.4g} Hz", parameter="cutoff_hz")
     drop = ~keep
     d_disp = np.zeros((c.shape[0], b.shape[1]))
     if static_correction and drop.any():
@@ -224,7 +225,7 @@ def synthetic_plant(n_modes: int = 4, f_max_hz: float = 2000.0, f_min_hz: float 
     rng = np.random.default_rng(seed)
     n_flex = n_modes - (1 if rigid else 0)
     if n_flex < 1:
-        raise ValueError(f"n_modes must be >= {2 if rigid else 1}, got {n_modes}")
+        raise PlantInputError(f"n_modes: must be >= {2 if rigid else 1}, got {n_modes}", parameter="n_modes")
     f_lo = f_max_hz / 20.0 if f_min_hz is None else f_min_hz
     f = np.geomspace(f_lo, f_max_hz, n_flex) if n_flex > 1 else np.array([f_max_hz])
     omega = 2.0 * np.pi * f
@@ -286,5 +287,5 @@ def tone_response(dp: DiscreteModalPlant, f_hz, output: str = "acc") -> np.ndarr
             out[k] = (np.einsum("om,m,im->oi", dp.c_acc_q, q, dp.b_in)
                       + np.einsum("om,m,im->oi", dp.c_acc_qd, qd, dp.b_in) + dp.d_acc)
         else:
-            raise ValueError(f"output must be 'disp' or 'acc', got {output!r}")
+            raise PlantInputError(f"output: must be 'disp' or 'acc', got {output!r}", parameter="output")
     return out

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from plant.errors import PlantInputError
 
 DEFAULT_TEETH = 27
 DEFAULT_TE_M = 10e-6
@@ -50,7 +51,7 @@ class MeshExcitation:
 def _finite_pos(name, v):
     v = float(v)
     if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {v}")
+        raise PlantInputError(f"{name} must be a positive finite number, got {v}")
     return v
 
 
@@ -66,23 +67,23 @@ def mesh_excitation(fs_hz: float, duration_s: float, rpm=None, mesh_hz=None, tee
     dur = _finite_pos("duration_s", duration_s)
     teeth = int(teeth)
     if teeth < 1:
-        raise ValueError(f"teeth must be >= 1, got {teeth}")
+        raise PlantInputError(f"teeth must be >= 1, got {teeth}", parameter="teeth")
     if (rpm is None) == (mesh_hz is None):
-        raise ValueError("give exactly one of rpm or mesh_hz")
+        raise PlantInputError("give exactly one of rpm or mesh_hz")
     if rpm is not None:
         sp = np.atleast_1d(np.asarray(rpm, dtype=float)) / 60.0  # rev/s
     else:
         sp = np.atleast_1d(np.asarray(mesh_hz, dtype=float)) / teeth
     if sp.size not in (1, 2) or not np.all(np.isfinite(sp)) or np.any(sp < 0):
-        raise ValueError(f"speed must be one value or a (start, end) pair, finite and >= 0, got {sp * 60} rpm")
+        raise PlantInputError(f"speed must be one value or a (start, end) pair, finite and >= 0, got {sp * 60} rpm", parameter="speed")
     n0, n1 = (sp[0], sp[0]) if sp.size == 1 else (sp[0], sp[1])
     amp = np.atleast_1d(np.asarray(te_amp_m, dtype=float))
     h = np.arange(1, amp.size + 1) if harmonics is None else np.atleast_1d(np.asarray(harmonics, dtype=int))
     ph = np.zeros(amp.size) if te_phase_rad is None else np.atleast_1d(np.asarray(te_phase_rad, dtype=float))
     if not (h.size == amp.size == ph.size):
-        raise ValueError(f"te_amp_m, harmonics and te_phase_rad must have the same length ({amp.size}, {h.size}, {ph.size})")
+        raise PlantInputError(f"te_amp_m, harmonics and te_phase_rad must have the same length ({amp.size}, {h.size}, {ph.size})")
     if not (np.all(np.isfinite(amp)) and np.all(np.isfinite(ph))) or np.any(h < 1):
-        raise ValueError("te_amp_m and te_phase_rad must be finite and harmonics >= 1")
+        raise PlantInputError("te_amp_m and te_phase_rad must be finite and harmonics >= 1")
     n = int(round(dur * fs))
     t = np.arange(n) / fs
     shaft_phase = 2.0 * np.pi * (n0 * t + 0.5 * (n1 - n0) * t * t / dur)
@@ -121,7 +122,7 @@ def noise_rms_for_snr(signal_power: float, snr_db: float) -> float:
     """RMS of a noise with power ``signal_power / 10^(snr_db/10)``; snr_db = inf gives 0."""
     snr_db = float(snr_db)
     if np.isnan(snr_db):
-        raise ValueError("snr_db must be a number or inf, got NaN")
+        raise PlantInputError("snr_db must be a number or inf, got NaN", parameter="snr_db")
     if snr_db == np.inf:
         return 0.0
     return float(np.sqrt(float(signal_power) / 10.0 ** (snr_db / 10.0)))

@@ -36,8 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from plant._validate import _index, _int_at_least, _names, _positive_finite, _real_array, _resolve
+from plant._validate import _index, _int_at_least, _names, _real_array, _resolve
+from plant.checks import CHECK
 from plant.realize import DEFECTIVE_COND, DEFECTIVE_RESIDUAL, PlantConstructors  # noqa: F401 (re-exported)
+from plant.errors import PlantInputError
 
 
 MEMO_SIZE = 256   # derived values kept per plant (:meth:`Plant.memo`)
@@ -132,33 +134,34 @@ class Plant(PlantConstructors):
     # ------------------------------------------------------------------ validation
     def __post_init__(self):
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
-        fs = _positive_finite(self.fs_hz, "fs_hz")
+        fs = CHECK.rate_hz(self.fs_hz, "fs_hz")
         put("fs_hz", fs)
         a = _real_array(self.a, "a", ndim=2)
         if a.shape[0] != 4:
-            raise ValueError(f"a: expected shape (4, n_blocks) (a11, a12, a21, a22 per block), got {a.shape}")
+            raise PlantInputError(f"a: expected shape (4, n_blocks) (a11, a12, a21, a22 per block), got {a.shape}", parameter="a")
         nb = a.shape[1]
         b = _real_array(self.b, "b", ndim=3)
         c = _real_array(self.c, "c", ndim=3)
         if b.shape[1:] != (2, nb) or b.shape[0] < 1:
-            raise ValueError(f"b: expected shape (n_in >= 1, 2, {nb}), got {b.shape}")
+            raise PlantInputError(f"b: expected shape (n_in >= 1, 2, {nb}), got {b.shape}", parameter="b")
         if c.shape[1:] != (2, nb) or c.shape[0] < 1:
-            raise ValueError(f"c: expected shape (n_out >= 1, 2, {nb}), got {c.shape}")
+            raise PlantInputError(f"c: expected shape (n_out >= 1, 2, {nb}), got {c.shape}", parameter="c")
         n_in, n_out = b.shape[0], c.shape[0]
         d = _real_array(self.d, "d", ndim=2)
         if d.shape != (n_out, n_in):
-            raise ValueError(f"d: expected shape (n_out, n_in) = ({n_out}, {n_in}), got {d.shape}")
+            raise PlantInputError(f"d: expected shape (n_out, n_in) = ({n_out}, {n_in}), got {d.shape}", parameter="d")
         for k, v in (("a", a), ("b", b), ("c", c), ("d", d)):
             put(k, _frozen(v))
         if (self.ac is None) != (self.bc is None):
-            raise ValueError("ac, bc: give both (a continuous plant) or neither (a discrete-only plant)")
+            raise PlantInputError("ac, bc: give both (a continuous plant) or neither (a discrete-only plant)",
+                                  parameter="ac")
         if self.ac is not None:
             ac = _real_array(self.ac, "ac", ndim=2)
             bc = _real_array(self.bc, "bc", ndim=3)
             if ac.shape != (4, nb):
-                raise ValueError(f"ac: expected shape (4, {nb}), got {ac.shape}")
+                raise PlantInputError(f"ac: expected shape (4, {nb}), got {ac.shape}", parameter="ac")
             if bc.shape != (n_in, 2, nb):
-                raise ValueError(f"bc: expected shape ({n_in}, 2, {nb}), got {bc.shape}")
+                raise PlantInputError(f"bc: expected shape ({n_in}, 2, {nb}), got {bc.shape}", parameter="bc")
             put("ac", _frozen(ac))
             put("bc", _frozen(bc))
         for k in ("block_f_hz", "block_zeta"):
@@ -166,7 +169,7 @@ class Plant(PlantConstructors):
             if v is not None:
                 v = _real_array(v, k, ndim=1)
                 if v.shape != (nb,):
-                    raise ValueError(f"{k}: expected shape ({nb},), got {v.shape}")
+                    raise PlantInputError(f"{k}: expected shape ({nb},), got {v.shape}", parameter=k)
                 put(k, _frozen(v))
         put("input_names", _names(self.input_names, n_in, "input_names"))
         put("output_names", _names(self.output_names, n_out, "output_names"))
@@ -174,21 +177,21 @@ class Plant(PlantConstructors):
         act = self._resolve(self.actuator_inputs, "actuator_inputs", self.input_names, n_in, "input")
         err = self._resolve(self.error_outputs, "error_outputs", self.output_names, n_out, "output")
         if not act:
-            raise ValueError("actuator_inputs: at least one actuator input is needed")
+            raise PlantInputError("actuator_inputs: at least one actuator input is needed", parameter="actuator_inputs")
         if not err:
-            raise ValueError("error_outputs: at least one error output is needed")
+            raise PlantInputError("error_outputs: at least one error output is needed", parameter="error_outputs")
         both = sorted(set(dist) & set(act))
         if both:
-            raise ValueError(f"disturbance_inputs, actuator_inputs: input(s) {[self.input_names[i] for i in both]} "
-                             "cannot be both a disturbance and an actuator input")
+            raise PlantInputError(f"disturbance_inputs, actuator_inputs: input(s) {[self.input_names[i] for i in both]} "
+                             "cannot be both a disturbance and an actuator input", parameter="actuator_inputs")
         put("disturbance_inputs", dist)
         put("actuator_inputs", act)
         put("error_outputs", err)
         if isinstance(self.n_dropped, bool) or not isinstance(self.n_dropped, (int, np.integer)) or self.n_dropped < 0:
-            raise ValueError(f"n_dropped: expected an int >= 0, got {self.n_dropped!r}")
+            raise PlantInputError(f"n_dropped: expected an int >= 0, got {self.n_dropped!r}", parameter="n_dropped")
         put("n_dropped", int(self.n_dropped))
         if not isinstance(self.source, str):
-            raise ValueError(f"source: expected a str, got {self.source!r}")
+            raise PlantInputError(f"source: expected a str, got {self.source!r}", parameter="source")
 
     _resolve = staticmethod(_resolve)
 
@@ -403,8 +406,8 @@ class Plant(PlantConstructors):
         (1, 2)
         """
         if not self.continuous:
-            raise ValueError(f"tone_gains: the plant (source {self.source!r}) is discrete-only; "
-                             "it has no continuous input (use its ZOH gains b)")
+            raise PlantInputError(f"nu_rad_s: tone_gains needs a continuous plant; this one (source {self.source!r}) is discrete-only; "
+                             "it has no continuous input (use its ZOH gains b)", parameter="nu_rad_s")
         k = self.index_in(input)
         nu = np.array([float(nu_rad_s)])
         m = self._tone_matrix(nu)[:, 0]  # (4, nb)

@@ -15,8 +15,10 @@ import warnings
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-from plant._validate import _check_kind, _default_actuators, _index, _positive_finite, _real_array
+from plant._validate import _check_kind, _default_actuators, _index, _real_array
+from plant.checks import CHECK
 from plant.discrete import DiscreteModalPlant, zoh_mode
+from plant.errors import PlantInputError
 
 #: eigenvector-basis condition number above which a state matrix counts as defective
 DEFECTIVE_COND = 1e10
@@ -70,10 +72,10 @@ class PlantConstructors:
         (('housing_acc', 'actuator_disp'), (0,), (1,))
         """
         if not isinstance(dp, DiscreteModalPlant):
-            raise ValueError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}")
+            raise PlantInputError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}", parameter="dp")
         if output is not None and outputs is not None:
-            raise ValueError("output, outputs: give one kind for all outputs (output) or a list of "
-                             "(output, kind) pairs (outputs), not both")
+            raise PlantInputError("output, outputs: give one kind for all outputs (output) or a list of "
+                             "(output, kind) pairs (outputs), not both", parameter="outputs")
         onames = tuple(dp.output_names) or tuple(f"y[{j}]" for j in range(dp.n_out))
         inames = tuple(dp.input_names) or tuple(f"u[{k}]" for k in range(dp.n_in))
         if outputs is None:
@@ -90,13 +92,14 @@ class PlantConstructors:
                     try:
                         picks.append((_index(j, onames, dp.n_out, "output"), kind))
                     except ValueError as exc:
-                        raise ValueError(f"outputs: {exc}") from None
+                        raise PlantInputError(f"outputs: {exc}".replace("outputs: output: ", "outputs: "),
+                                              parameter="outputs") from None
             except (TypeError, ValueError) as exc:
                 if isinstance(exc, ValueError) and str(exc).startswith("outputs"):
                     raise
-                raise ValueError(f"outputs: expected a sequence of (output, kind) pairs, got {outputs!r}") from None
+                raise PlantInputError(f"outputs: expected a sequence of (output, kind) pairs, got {outputs!r}", parameter="outputs") from None
             if not picks:
-                raise ValueError("outputs: at least one (output, kind) pair is needed")
+                raise PlantInputError("outputs: at least one (output, kind) pair is needed", parameter="outputs")
             names = tuple(f"{onames[j]}_{kind}" for j, kind in picks)
         n, nin = dp.n_modes, dp.n_in
         c = np.zeros((len(picks), 2, n))
@@ -167,29 +170,29 @@ class PlantConstructors:
         >>> p.n_blocks, p.block_f_hz.round(1).tolist()
         (2, [0.0, 100.0])
         """
-        fs = _positive_finite(fs_hz, "fs_hz")
+        fs = CHECK.rate_hz(fs_hz, "fs_hz")
         w = _real_array(omega_rad_s, "omega_rad_s", ndim=1)
         n = w.shape[0]
         if n < 1:
-            raise ValueError("omega_rad_s: at least one mode is needed")
+            raise PlantInputError("omega_rad_s: at least one mode is needed", parameter="omega_rad_s")
         if np.any(w < 0):
-            raise ValueError(f"omega_rad_s: natural frequencies must be >= 0, got {w[w < 0][:3].tolist()}")
+            raise PlantInputError(f"omega_rad_s: natural frequencies must be >= 0, got {w[w < 0][:3].tolist()}", parameter="omega_rad_s")
         z = np.asarray(zeta, dtype=float)
         if z.ndim == 0:
             z = np.full(n, float(z))
         z = _real_array(z, "zeta", ndim=1)
         if z.shape != (n,):
-            raise ValueError(f"zeta: expected a scalar or shape ({n},), got {z.shape}")
+            raise PlantInputError(f"zeta: expected a scalar or shape ({n},), got {z.shape}", parameter="zeta")
         pin = _real_array(phi_in, "phi_in", ndim=2)
         pout = _real_array(phi_out, "phi_out", ndim=2)
         if pin.shape[1] != n or pin.shape[0] < 1:
-            raise ValueError(f"phi_in: expected shape (n_in, n_modes={n}), got {pin.shape}")
+            raise PlantInputError(f"phi_in: expected shape (n_in, n_modes={n}), got {pin.shape}", parameter="phi_in")
         if pout.shape[1] != n or pout.shape[0] < 1:
-            raise ValueError(f"phi_out: expected shape (n_out, n_modes={n}), got {pout.shape}")
+            raise PlantInputError(f"phi_out: expected shape (n_out, n_modes={n}), got {pout.shape}", parameter="phi_out")
         nin, nout = pin.shape[0], pout.shape[0]
         kinds = [output] * nout if isinstance(output, str) else list(output)
         if len(kinds) != nout:
-            raise ValueError(f"output: expected one kind or {nout} kinds (one per output), got {len(kinds)}")
+            raise PlantInputError(f"output: expected one kind or {nout} kinds (one per output), got {len(kinds)}", parameter="output")
         for kd in kinds:
             _check_kind(kd, "output")
         blocks = np.array([zoh_mode(wi, zi, 1.0 / fs) for wi, zi in zip(w, z)], dtype=float)  # (n, 6)
@@ -330,21 +333,21 @@ def _sample_rate_hz(dt, fs_hz):
     """The plant's sample rate [Hz] from a system's dt (0, True or a period [s], see _read_system) and fs_hz."""
     if dt == 0:
         if fs_hz is None:
-            raise ValueError("fs_hz: required for a continuous-time sys (the ZOH sample rate, Hz)")
-        fs = _positive_finite(fs_hz, "fs_hz")
+            raise PlantInputError("fs_hz: required for a continuous-time sys (the ZOH sample rate, Hz)", parameter="fs_hz")
+        fs = CHECK.rate_hz(fs_hz, "fs_hz")
     elif dt is True:
         if fs_hz is None:
-            raise ValueError("fs_hz: required for a discrete sys with an unspecified sample time (dt=True)")
-        fs = _positive_finite(fs_hz, "fs_hz")
+            raise PlantInputError("fs_hz: required for a discrete sys with an unspecified sample time (dt=True)", parameter="fs_hz")
+        fs = CHECK.rate_hz(fs_hz, "fs_hz")
     else:
         fs_dt = 1.0 / float(dt)
         if fs_hz is None:
             fs = fs_dt
         else:
-            fs = _positive_finite(fs_hz, "fs_hz")
+            fs = CHECK.rate_hz(fs_hz, "fs_hz")
             if abs(fs - fs_dt) > 1e-9 * fs_dt:
-                raise ValueError(f"fs_hz: {fs} Hz disagrees with the discrete sys's dt = {dt} s "
-                                 f"(1/dt = {fs_dt} Hz); give fs_hz=None or 1/dt")
+                raise PlantInputError(f"fs_hz: {fs} Hz disagrees with the discrete sys's dt = {dt} s "
+                                 f"(1/dt = {fs_dt} Hz); give fs_hz=None or 1/dt", parameter="fs_hz")
     return fs
 
 
@@ -371,7 +374,7 @@ def _read_system(sys):
         try:
             ss = sys.to_ss()
         except ValueError as exc:
-            raise ValueError(f"sys: cannot realise the scipy system as a state space: {exc}") from None
+            raise PlantInputError(f"sys: cannot realise the scipy system as a state space: {exc}", parameter="sys") from None
         A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (ss.A, ss.B, ss.C, ss.D))
         if isinstance(sys, sig.lti):
             dt, source = 0, "lti"
@@ -384,20 +387,20 @@ def _read_system(sys):
         inames = tuple(f"u[{k}]" for k in range(B.shape[1]))
         onames = tuple(f"y[{j}]" for j in range(C.shape[0]))
     else:
-        raise ValueError("sys: expected a python-control StateSpace or TransferFunction or a scipy.signal "
-                         f"lti/dlti, got {type(sys).__name__}")
+        raise PlantInputError("sys: expected a python-control StateSpace or TransferFunction or a scipy.signal "
+                         f"lti/dlti, got {type(sys).__name__}", parameter="sys")
     if dt is None:
         dt = 0  # python-control: unspecified timebase, treated as continuous
     if dt is not True:
         dt = float(dt)
         if not np.isfinite(dt) or dt < 0:
-            raise ValueError(f"sys: sample time dt must be 0 (continuous) or > 0, got {dt}")
+            raise PlantInputError(f"sys: sample time dt must be 0 (continuous) or > 0, got {dt}", parameter="sys")
     n = A.shape[0]
     if A.shape != (n, n) or B.shape[0] != n or C.shape[1] != n or D.shape != (C.shape[0], B.shape[1]):
-        raise ValueError(f"sys: inconsistent state-space shapes A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape}")
+        raise PlantInputError(f"sys: inconsistent state-space shapes A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape}", parameter="sys")
     for nm, m in (("A", A), ("B", B), ("C", C), ("D", D)):
         if not np.all(np.isfinite(m)):
-            raise ValueError(f"sys: {nm} contains NaN or inf")
+            raise PlantInputError(f"sys: {nm} contains NaN or inf", parameter="sys")
     return A, B, C, D, dt, source, inames, onames
 
 
@@ -417,10 +420,10 @@ def _realise_tf(num, den):
             nm = np.trim_zeros(nm, "f")
             dn = np.trim_zeros(dn, "f")
             if dn.size == 0:
-                raise ValueError(f"sys: transfer function entry ({o}, {k}) has a zero denominator")
+                raise PlantInputError(f"sys: transfer function entry ({o}, {k}) has a zero denominator", parameter="sys")
             if nm.size > dn.size:
-                raise ValueError(f"sys: transfer function entry ({o}, {k}) is improper (numerator degree "
-                                 f"{nm.size - 1} > denominator degree {dn.size - 1})")
+                raise PlantInputError(f"sys: transfer function entry ({o}, {k}) is improper (numerator degree "
+                                 f"{nm.size - 1} > denominator degree {dn.size - 1})", parameter="sys")
             a, b, c, d = tf2ss(nm, dn)
             D[o, k] = float(np.atleast_2d(d)[0, 0])
             if a.size == 0:
@@ -458,7 +461,7 @@ def _block_form(A, B, C, discrete=False):
     cpx = np.nonzero(lam.imag > 0)[0]
     real = np.nonzero(lam.imag == 0)[0]
     if 2 * cpx.size + real.size != n:  # pragma: no cover - LAPACK returns exact conjugate pairs
-        raise ValueError("sys: the eigenvalues of A do not come in conjugate pairs")
+        raise PlantInputError("sys: the eigenvalues of A do not come in conjugate pairs", parameter="sys")
     wn = np.abs(np.log(lam[cpx])) if discrete else np.abs(lam[cpx])
     cpx = cpx[np.lexsort((lam[cpx].imag, wn))]
     real = real[np.argsort(lam[real].real, kind="stable")]
@@ -494,13 +497,13 @@ def _block_form(A, B, C, discrete=False):
         cond = np.linalg.norm(Tb, 1) * np.linalg.norm(Tinv, 1)
         resid = np.linalg.norm(TJ @ Tinv - Ab) / max(np.linalg.norm(Ab), np.finfo(float).tiny)
     if not (cond <= DEFECTIVE_COND) or not (resid <= DEFECTIVE_RESIDUAL):
-        raise ValueError(
+        raise PlantInputError(
             "sys: the state matrix A is defective (a repeated eigenvalue without a full set of independent "
             f"eigenvectors, i.e. a Jordan block: eigenvector condition number {cond:.3g} (limit "
             f"{DEFECTIVE_COND:.0e}), relative reconstruction error {resid:.3g} (limit {DEFECTIVE_RESIDUAL:.0e})), "
             "so it has no modal form of real 2x2 blocks. A double integrator or other rigid-body mode: give it as "
             "modal data with Plant.from_modal (omega_rad_s = 0); otherwise realise the plant without the "
-            "repeated (Jordan) pole.")
+            "repeated (Jordan) pole.", parameter="sys")
     bs = np.zeros((2 * nb, n_in))
     bs[:n] = Tinv @ (B / scale[:, None])
     cs = np.zeros((n_out, 2 * nb))

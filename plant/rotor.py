@@ -11,6 +11,7 @@ import numpy as np
 
 from plant import elements
 from plant.modal import ModalPlant, modal_solution
+from plant.errors import PlantInputError
 
 CONCEPTS = ("c1_torque", "c1_force", "c2", "c3", "c4")
 VARIANTS = ("single", "reaction")
@@ -114,16 +115,16 @@ def shaft_node_positions(length_m: float, a_o: float, gear_fraction: float, refi
 
 def _check(params: RotorParams) -> None:
     if params.c4_side not in ("in", "out"):
-        raise ValueError(f"c4_side must be 'in' or 'out', got {params.c4_side!r}")
+        raise PlantInputError(f"c4_side must be 'in' or 'out', got {params.c4_side!r}", parameter="c4_side")
     if params.conn_lateral not in ("clamped", "free"):
-        raise ValueError(f"conn_lateral must be 'clamped' or 'free', got {params.conn_lateral!r}")
+        raise PlantInputError(f"conn_lateral must be 'clamped' or 'free', got {params.conn_lateral!r}", parameter="conn_lateral")
     if params.element_refinement < 1:
-        raise ValueError("element_refinement must be >= 1")
+        raise PlantInputError("element_refinement must be >= 1", parameter="element_refinement")
     for L in (params.driven_shaft_length_m, params.driving_shaft_length_m):
         if not 0 < params.outboard_bearing_offset_m < L:
-            raise ValueError("outboard_bearing_offset_m must lie inside the shaft length")
+            raise PlantInputError("outboard_bearing_offset_m must lie inside the shaft length", parameter="outboard_bearing_offset_m")
     if not 0 < params.gear_position_fraction < 1:
-        raise ValueError("gear_position_fraction must lie strictly between 0 and 1")
+        raise PlantInputError("gear_position_fraction must lie strictly between 0 and 1", parameter="gear_position_fraction")
 
 
 def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> RotorModel:
@@ -240,11 +241,12 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
 def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> np.ndarray:
     """Unit actuation vector f of a concept (gear_rotor.md §6): generalised force per N (or N m)."""
     if concept not in CONCEPTS:
-        raise ValueError(f"unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}")
+        raise PlantInputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}", parameter="concept")
     if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
+        raise PlantInputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
     if (concept == "c2") != model.concept2:
-        raise ValueError("concept c2 needs the 76-DOF model (build_rotor(concept2=True)) and the others the 75-DOF one")
+        raise PlantInputError("concept: c2 needs the 76-DOF model (build_rotor(concept2=True)) and the others the 75-DOF one",
+                              parameter="concept")
     f = np.zeros(model.n_dof)
     d = model.dof
     if concept == "c1_torque":
@@ -274,11 +276,12 @@ def modal_plant(params: RotorParams, concept, variant: str = "single", extra_out
     """
     concepts = (concept,) if isinstance(concept, str) else tuple(concept)
     if not concepts:
-        raise ValueError("give at least one concept")
+        raise PlantInputError("concept: give at least one concept", parameter="concept")
     if len(set(concepts)) != len(concepts):
-        raise ValueError(f"concepts must be distinct, got {concepts}")
+        raise PlantInputError(f"concept: the concepts must be distinct, got {concepts}", parameter="concept")
     if "c2" in concepts and len(concepts) > 1:
-        raise ValueError("c2 has its own 76-DOF plant and cannot be combined with other concepts")
+        raise PlantInputError("concept: c2 has its own 76-DOF plant and cannot be combined with other concepts",
+                              parameter="concept")
     model = build_rotor(params, concept2=(concepts[0] == "c2"))
     fv = [concept_vector(model, c, variant) for c in concepts]
     ms = modal_solution(model.M, model.K, params.modal_damping)
@@ -290,8 +293,8 @@ def modal_plant(params: RotorParams, concept, variant: str = "single", extra_out
         names.append("actuator" if len(concepts) == 1 else f"actuator:{c}")
     for nm in extra_outputs:
         if nm not in model.dof_names:
-            raise ValueError(f"unknown output DOF {nm!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
-                             "(driven-shaft outboard bearing), dvn9.uz (the concept-4 node)")
+            raise PlantInputError(f"extra_outputs: unknown output DOF {nm!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
+                             "(driven-shaft outboard bearing), dvn9.uz (the concept-4 node)", parameter="extra_outputs")
         rows.append(ms.phi[model.dof_names.index(nm)])
         names.append(nm)
     b = np.column_stack([ms.phi.T @ model.te_force] + [ms.phi.T @ f for f in fv])

@@ -378,8 +378,8 @@ def _sys2():
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(), "fs_hz: required for a continuous"),
-    (dict(fs_hz=-1.0), "fs_hz: expected a positive"),
-    (dict(fs_hz=float("nan")), "fs_hz: expected a positive"),
+    (dict(fs_hz=-1.0), "fs_hz: expected a finite number in"),
+    (dict(fs_hz=float("nan")), "fs_hz: expected a finite number in"),
     (dict(fs_hz=FS, actuator_inputs=[3]), "actuator_inputs: input index 3 out of range"),
     (dict(fs_hz=FS, disturbance_inputs=[0], actuator_inputs=[0]), "disturbance_inputs, actuator_inputs"),
     (dict(fs_hz=FS, disturbance_inputs=[0, 1]), "actuator_inputs: at least one"),

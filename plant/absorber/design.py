@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from plant.absorber.params import AbsorberParams, _check_model
+from plant.errors import PlantInputError
 
 
 # ------------------------------------------------------------------------------------------------
@@ -82,7 +83,7 @@ def static_offsets(p: AbsorberParams, omega_g_rad_s: float | None = None) -> tup
     w = p.omega_g_rad_s if omega_g_rad_s is None else omega_g_rad_s
     den = p.k_n_per_m - p.m_kg * w ** 2
     if den <= 0.0:
-        raise ValueError("absorber spring too soft: k <= m Ω^2 (no static offset)")
+        raise PlantInputError("absorber spring too soft: k <= m Ω^2 (no static offset)")
     return p.m_kg * p.r_m * w ** 2 / den, p.tg_n_m / (p.rg_m * p.k0_n_per_m) + p.e0_m
 
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from plant.errors import PlantInputError
 
 MODELS = ("eq2", "paper")
 
 
 def _check_model(model):
     if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+        raise PlantInputError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -49,17 +50,17 @@ class AbsorberParams:
     def __post_init__(self):
         for name, val in self.__dict__.items():
             if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
-                raise ValueError(f"{name} must be a finite number, got {val!r}")
+                raise PlantInputError(f"{name} must be a finite number, got {val!r}")
         for name in ("ip_kg_m2", "ig_kg_m2", "rp_m", "rg_m", "m_kg", "r_m", "k0_n_per_m",
                      "k_n_per_m", "epsilon", "a10"):
             if getattr(self, name) <= 0.0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+                raise PlantInputError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("k1_n_per_m", "omega_mesh_rad_s", "cm_n_s_per_m", "c_n_s_per_m",
                      "omega_p_rad_s", "e1_m", "xi1_slow"):
             if getattr(self, name) < 0.0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+                raise PlantInputError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.k1_n_per_m >= self.k0_n_per_m:
-            raise ValueError("k1_n_per_m must be < k0_n_per_m (mesh stiffness would become negative)")
+            raise PlantInputError("k1_n_per_m must be < k0_n_per_m (mesh stiffness would become negative)", parameter="k1_n_per_m")
 
     def with_(self, **kw) -> "AbsorberParams":
         """A copy with some fields replaced."""

@@ -11,6 +11,7 @@ import numpy as np
 from plant import _absorber_kernels as _k
 from plant.absorber.design import linear_frequencies, omega1_rad_s, static_offsets
 from plant.absorber.params import AbsorberParams, _check_model
+from plant.errors import PlantInputError
 
 
 # ------------------------------------------------------------------------------------------------
@@ -31,7 +32,7 @@ def param_vector(p: AbsorberParams, *, model: str = "eq2", locked: bool = False,
     """
     _check_model(model)
     if drive not in ("torque", "prescribed"):
-        raise ValueError(f"unknown drive {drive!r}; expected torque or prescribed")
+        raise PlantInputError(f"unknown drive {drive!r}; expected torque or prescribed")
     v = np.zeros(_k.NPAR)
     v[_k.IP] = p.ip_kg_m2
     v[_k.IG] = p.ig_kg_m2
@@ -74,7 +75,7 @@ def initial_state(p: AbsorberParams, kind: str = "static", *, model: str = "eq2"
     """
     _check_model(model)
     if kind not in ("static", "unloaded"):
-        raise ValueError(f"unknown initial state {kind!r}; expected static or unloaded")
+        raise PlantInputError(f"unknown initial state {kind!r}; expected static or unloaded")
     if kind == "static":
         xs, ds = static_offsets(p, 0.0 if rest else None)
     else:
@@ -304,7 +305,7 @@ class SimResult:
         tb = self.t_s[1:]
         sel = (tb > t_end_s - window_s - 1e-12) & (tb <= t_end_s + 1e-12)
         if not np.any(sel):
-            raise ValueError(f"no samples in the window ({t_end_s - window_s}, {t_end_s}] s")
+            raise PlantInputError(f"no samples in the window ({t_end_s - window_s}, {t_end_s}] s")
         return 0.5 * (float(np.max(self.delta_max_m[sel])) - float(np.min(self.delta_min_m[sel])))
 
     def envelope_m(self, window_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -328,12 +329,12 @@ def simulate(p: AbsorberParams, t_end_s: float, *, model: str = "eq2", locked: b
     """
     _check_model(model)
     if not (math.isfinite(t_end_s) and t_end_s > 0):
-        raise ValueError(f"t_end_s must be > 0, got {t_end_s!r}")
+        raise PlantInputError(f"t_end_s must be > 0, got {t_end_s!r}", parameter="t_end_s")
     h = step_size(p, model=model)[0] if h_s is None else float(h_s)
     if not (math.isfinite(h) and h > 0):
-        raise ValueError(f"h_s must be > 0, got {h_s!r}")
+        raise PlantInputError(f"h_s must be > 0, got {h_s!r}", parameter="h_s")
     if save_every < 1:
-        raise ValueError("save_every must be >= 1")
+        raise PlantInputError("save_every must be >= 1", parameter="save_every")
     pv = param_vector(p, model=model, locked=locked, drive=drive, w_ref_rad_s=w_ref_rad_s,
                       t_ramp_s=t_ramp_s, tp_n_m=tp_n_m, pulse_n_m=pulse_n_m, pulse_end_s=pulse_end_s)
     if y0 is None:
@@ -341,7 +342,7 @@ def simulate(p: AbsorberParams, t_end_s: float, *, model: str = "eq2", locked: b
     y = np.asarray(y0, dtype=float).copy()
     nstate = 6 if model == "eq2" else 4
     if y.shape != (nstate,) or not np.all(np.isfinite(y)):
-        raise ValueError(f"y0 must be {nstate} finite numbers, got shape {y.shape}")
+        raise PlantInputError(f"y0 must be {nstate} finite numbers, got shape {y.shape}", parameter="y0")
     n_steps = int(math.ceil(t_end_s / h / save_every)) * save_every
     mcode = 0 if model == "eq2" else 1
     chunk = max(save_every, (chunk_steps // save_every) * save_every)
@@ -381,7 +382,7 @@ def convergence_ratio(p: AbsorberParams, t_end_s: float, h_s: float, **kw) -> tu
     n = min(len(r.t_s) for r in res)
     a, b, c = (r.y[n - 1] for r in res)
     if not (np.allclose(res[0].t_s[n - 1], res[1].t_s[n - 1]) and np.allclose(res[1].t_s[n - 1], res[2].t_s[n - 1])):
-        raise ValueError("step sizes do not land on a common final time")
+        raise PlantInputError("step sizes do not land on a common final time")
     scale = np.maximum(np.max(np.abs(res[2].y), axis=0), 1e-30)
     e1 = float(np.max(np.abs(a - b) / scale))
     e2 = float(np.max(np.abs(b - c) / scale))

@@ -8,6 +8,7 @@ import numpy as np
 
 from plant.absorber.design import slowflow_pq
 from plant.absorber.params import AbsorberParams
+from plant.errors import PlantInputError
 
 
 # ------------------------------------------------------------------------------------------------
@@ -60,7 +61,7 @@ def slowflow_integrate(p: AbsorberParams, T1_end: float, sigma: float = 0.0, xi1
                         rtol=rtol, atol=1e-14 * a10)
         return T, 2 * np.hypot(sol.y[0], sol.y[1]), 2 * np.hypot(sol.y[2], sol.y[3])
     if form != "polar":
-        raise ValueError(f"unknown form {form!r}")
+        raise PlantInputError(f"unknown form {form!r}")
 
     def g(_t, s):
         a1, a2, psi = s
@@ -137,7 +138,7 @@ def decay_rate(p: AbsorberParams, xi2, model: str = "paper", sigma: float = 0.0,
     ``scaled`` (ii): ξ̂ = ξ/ε for both ξ1 and ξ2 (physical damping ratios). Multiply by ε ω1 for 1/s.
     """
     if reading not in ("printed", "scaled"):
-        raise ValueError(f"unknown reading {reading!r}")
+        raise PlantInputError(f"unknown reading {reading!r}")
     f = 1.0 if reading == "printed" else 1.0 / p.epsilon
     out = []
     for x2 in np.atleast_1d(np.asarray(xi2, dtype=float)):
