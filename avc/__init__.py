@@ -14,14 +14,21 @@ __version__ = "0.1.0"
 from avc.api import FxLMSRun, fxlms  # noqa: E402
 from avc.engine.rotor import rotor_plant  # noqa: E402
 from avc.errors import (AvcError, InputError, InputTypeError, ScenarioError, StabilityError,  # noqa: E402
-                        WorkLimitError)
+                        WorkLimitError, translate_errors)
+from avc.loop_plant import Plant  # noqa: E402
 from avc.scenario import load_scenario  # noqa: E402
 from avc.studies.combine import combine_study  # noqa: E402
 from avc.studies.compare import run_compare as compare  # noqa: E402
 from avc.studies.frequency import concept_study  # noqa: E402
 from avc.studies.fxlms import fxlms_case, fxlms_study, noise_sweep  # noqa: E402
 from avc.sweep import run_sweep as sweep  # noqa: E402
-from plant.loop import Plant  # noqa: E402
+
+# The boundary: whatever plant or controllers refuse inside these leaves as an AvcError (avc.Plant
+# does the same for its constructors and methods, avc/loop_plant.py).
+(fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study, fxlms_case, fxlms_study, noise_sweep,
+ sweep) = map(translate_errors, (fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study,
+                                 fxlms_case, fxlms_study, noise_sweep, sweep))
+del translate_errors
 
 __all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",
            "noise_sweep", "concept_study", "combine_study", "compare", "sweep", "AvcError", "InputError",

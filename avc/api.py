@@ -22,13 +22,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from avc import checks
 from avc.engine.drive import array_drive
 from avc.engine.loop import start_closed_loop
-from avc.errors import InputError
+from avc.engine.paths import check_controllable
+from avc.errors import InputError, InputTypeError
 from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 from plant.loop import Plant
 
 FORMS = ("fir", "narrowband")
+MIN_SAMPLES = 16                 # and at least one period of the lowest line
+MAX_DELAY_SAMPLES = 1000         # the scenario's time.delay_samples range
+SNR_DB_RANGE = (-100.0, 300.0)   # sensor SNR [dB]; beyond 300 dB the noise is below double round-off
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,7 +113,7 @@ def _model(model, plant, J, K, nh):
     or ("fir", (K, J, M))."""
     if isinstance(model, str):
         if model != "exact":
-            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}")
+            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}", parameter="model")
         return None
     if isinstance(model, Plant):
         return ("plant", model)
@@ -116,13 +121,13 @@ def _model(model, plant, J, K, nh):
     if np.iscomplexobj(arr):
         g = arr.reshape(K, J, nh) if arr.size == K * J * nh else None
         if g is None:
-            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}")
+            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}", parameter="model")
         return ("gains", g)
     fir = arr.astype(float)
     if fir.ndim == 1:
         fir = fir[None, None, :]
     if fir.ndim != 3 or fir.shape[:2] != (K, J) or fir.shape[2] < 1 or not np.all(np.isfinite(fir)):
-        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}")
+        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}", parameter="model")
     return ("fir", np.ascontiguousarray(fir))
 
 
@@ -190,26 +195,45 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     >>> bool(run.attenuation_db[0] > 60), run.command.shape
     (True, (20000, 1))
     """
-    if not isinstance(plant, Plant):
-        raise InputError(f"plant: expected a plant.loop.Plant (Plant.from_statespace / from_modal / "
-                         f"avc.rotor_plant), got {type(plant).__name__}")
-    if form not in FORMS:
-        raise InputError(f"form: one of {', '.join(FORMS)}, got {form!r}")
-    f = None if frequencies_hz is None else np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
-    if f is None or f.size == 0:
-        raise InputError("frequencies_hz: give the line frequencies [Hz] (the narrowband references; for the "
-                         "FIR form the lines where the model is matched and the attenuation is taken)")
-    fl = f.tolist()          # (a few lines: checked in Python, cheaper than numpy on tiny arrays)
-    if not all(math.isfinite(x) and x > 0 for x in fl) or len(set(fl)) != len(fl):
-        raise InputError(f"frequencies_hz: distinct finite frequencies > 0 Hz, got {list(f)}")
-    if any(x >= plant.fs_hz / 2 for x in fl):
-        raise InputError(f"frequencies_hz: every line must lie below fs/2 = {plant.fs_hz / 2:g} Hz, got {list(f)}")
+    checks.instance(plant, "plant", Plant, "a Plant (avc.Plant.from_statespace / from_modal, avc.rotor_plant)")
+    form = checks.choice(form, "form", FORMS)
+    fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))
+    f = np.asarray(fl)
+    taps = checks.count(taps, "taps", 1)
+    if mu is not None:
+        mu = checks.number(mu, "mu", 0.0, lo_open=True)
+    mu_fraction = checks.number(mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
+    normalized = checks.flag(normalized, "normalized")
+    delay_samples = checks.count(delay_samples, "delay_samples", 1, MAX_DELAY_SAMPLES)
+    if snr_err_db != math.inf:
+        snr_err_db = checks.number(snr_err_db, "snr_err_db", *SNR_DB_RANGE, unit="dB (or inf: no sensor noise)")
+    seed = checks.seed(seed)
+    weight_every = checks.count(weight_every, "weight_every", 0)
+    check_stability = checks.flag(check_stability, "check_stability")
+    if not isinstance(model, (str, Plant, np.ndarray, list, tuple)):
+        raise InputTypeError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {type(model).__name__}",
+                             parameter="model")
     if disturbance is None:
-        raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)")
-    if not (0.0 < float(mu_fraction) < 1.0):
-        raise InputError(f"mu_fraction: in (0, 1), got {mu_fraction}")
-    if int(weight_every) != weight_every or weight_every < 0:
-        raise InputError(f"weight_every: a whole number >= 0 (0: no weight history), got {weight_every}")
+        raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)",
+                         parameter="disturbance")
+    n_min = max(MIN_SAMPLES, math.ceil(plant.fs_hz / min(fl)))     # one period of the lowest line
+    disturbance = checks.signal(disturbance, "disturbance", max(len(plant.disturbance_inputs), 1), n_min)
+    if reference is not None:
+        if form != "fir":
+            raise InputError("reference: only the FIR form takes a reference; the narrowband form makes its own "
+                             "cos/sin at frequencies_hz", parameter="reference")
+        reference = checks.signal(reference, "reference", 1, n_min)[:, 0]
+        if len(reference) != len(disturbance):
+            raise InputError(f"reference: {len(reference)} samples, the disturbance has {len(disturbance)}",
+                             parameter="reference")
+    if isinstance(leak, (bool, np.bool_)):
+        raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
+    leak_arr = checks.real_array(leak, "leak", (0, 1))
+    if np.any(leak_arr < 0):
+        raise InputError(f"leak: every beta must be >= 0, got {leak_arr.tolist()}", parameter="leak")
+    if initial_weights is not None:
+        initial_weights = checks.real_array(initial_weights, "initial_weights", 2)
+    check_controllable(plant)
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     base = min(fl)
     orders = tuple(x / base for x in fl)   # lines as orders of the lowest: phase 2 pi f_min n T
@@ -219,10 +243,10 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
     drv = array_drive(plant.fs_hz, disturbance, reference if form == "fir" else None,
                       n_disturbance=len(plant.disturbance_inputs), base_hz=base, check_samples=False)
-    leaks = np.atleast_1d(np.asarray(leak, dtype=float)) if not isinstance(leak, (int, float)) else None
+    leaks = np.atleast_1d(leak_arr) if leak_arr.ndim else None
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
                       normalized=bool(normalized),
-                      leak=float(leak) if leaks is None else (float(leaks[0]) if leaks.size == 1 else 0.0),
+                      leak=float(leak_arr) if leaks is None else (float(leaks[0]) if leaks.size == 1 else 0.0),
                       model=SecondaryPathModel(kind="exact", seed=seed + 1))
     engine_kw = {}
     if kind is not None:

@@ -11,6 +11,8 @@ exit status by the exception's class, never by reading the message.
 """
 from __future__ import annotations
 
+import functools
+
 
 class AvcError(Exception):
     """Base class of every error avc raises for bad input.
@@ -46,3 +48,39 @@ class StabilityError(InputError):
 
 class WorkLimitError(InputError):
     """A run would take more time or memory than the documented limit (pass ``allow_large=True``)."""
+
+
+def as_avc_error(exc: BaseException) -> AvcError | None:
+    """The AvcError a plant or controllers input error becomes at avc's edge (None for anything else).
+
+    Chosen by class: a stability error stays one, a TypeError becomes :class:`InputTypeError`, a
+    ValueError :class:`InputError`; message and ``parameter`` are kept."""
+    from controllers.errors import ControllerError, ControllerStabilityError
+    from plant.errors import PlantError
+
+    if isinstance(exc, AvcError) or not isinstance(exc, (PlantError, ControllerError)):
+        return None
+    if isinstance(exc, ControllerStabilityError):
+        cls = StabilityError
+    elif isinstance(exc, TypeError):
+        cls = InputTypeError
+    else:
+        cls = InputError
+    return cls(str(exc), parameter=exc.parameter)
+
+
+def translate_errors(fn):
+    """Decorate a public avc function: the input errors of plant and controllers raised inside it
+    leave as the AvcError of :func:`as_avc_error` (chained to the original)."""
+
+    @functools.wraps(fn)
+    def public(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:
+            new = as_avc_error(exc)
+            if new is None:
+                raise
+            raise new from exc
+
+    return public

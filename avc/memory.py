@@ -23,7 +23,7 @@ def memory_budget_mb() -> float:
     except ValueError:
         v = math.nan
     if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{ENV} must be a number of megabytes > 0, got {text!r}")
+        raise InputError(f"{ENV} must be a number of megabytes > 0, got {text!r}", parameter=ENV)
     return v
 
 

@@ -17,12 +17,13 @@ Keys are ``section.name``; ``avc modes --list-keys`` lists the rotor's with unit
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
-from avc.errors import ScenarioError
+from avc.errors import InputTypeError, ScenarioError
 from avc.schema import (ABSORBER_SCHEMA, KINDS, ROTOR_SCHEMA, Key, all_keys,  # noqa: F401 - re-exported
                         schema_key)
 from plant.piezo import PiezoParams
@@ -116,23 +117,23 @@ def _apply(schema: dict, values: dict, table: dict, origin: str) -> None:
     for section, sub in table.items():
         if section == "name":
             if not isinstance(sub, str):
-                raise ScenarioError(f"name: expected a string, got {sub!r}")
+                raise ScenarioError(f"name: expected a string, got {sub!r}", parameter="name")
             values["name"] = sub
             continue
         if section not in schema:
-            raise ScenarioError(f"{origin}: unknown section [{section}]; allowed: {', '.join(schema)}")
+            raise ScenarioError(f"{origin}: unknown section [{section}]; allowed: {', '.join(schema)}", parameter=origin)
         if not isinstance(sub, dict):
-            raise ScenarioError(f"{origin}: [{section}] must be a table")
+            raise ScenarioError(f"{origin}: [{section}] must be a table", parameter=origin)
         for name, val in sub.items():
             key = f"{section}.{name}"
             if name not in schema[section]:
                 raise ScenarioError(f"{origin}: unknown key {key!r}; allowed in [{section}]: "
-                                    f"{', '.join(sorted(schema[section]))}")
+                                    f"{', '.join(sorted(schema[section]))}", parameter=origin)
             values[section][name] = schema[section][name].check(key, val)
 
 
 def _load_values(schema: dict, builtin: Path, path, overrides) -> dict:
-    """Built-in file (must hold every key), then the file ``path`` (if any), then each ``--set``."""
+    """Built-in file (must hold every key), then the file ``path`` (if any), then each of ``overrides``."""
     values: dict = {s: {} for s in schema}
     _apply(schema, values, read_toml(builtin), f"built-in {builtin.name}")
     missing = [k for k in all_keys(schema) if k.split(".")[1] not in values[k.split(".")[0]]]
@@ -142,25 +143,27 @@ def _load_values(schema: dict, builtin: Path, path, overrides) -> dict:
         _apply(schema, values, read_toml(path), str(path))
     for text in overrides or ():
         section, name, value = parse_override(text)
-        _apply(schema, values, {section: {name: value}}, "--set")
+        _apply(schema, values, {section: {name: value}}, "overrides")
     return values
 
 
 def parse_override(text: str) -> tuple[str, str, object]:
     """``section.key=value`` -> (section, key, value); the value is read as TOML, else as a string."""
     if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. rotor.bearing_k_n_per_m=4e7")
+        raise ScenarioError(f"overrides: {text!r}: expected KEY=VALUE, e.g. rotor.bearing_k_n_per_m=4e7",
+                            parameter="overrides")
     key, raw = text.split("=", 1)
     key = key.strip()
     if key.count(".") != 1:
-        raise ScenarioError(f"--set {key!r}: expected section.name; known keys: avc modes --list-keys")
+        raise ScenarioError(f"overrides: {key!r}: expected section.name; known keys: avc modes --list-keys",
+                            parameter="overrides")
     section, name = key.split(".")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
     if isinstance(value, float) and math.isnan(value):
-        raise ScenarioError(f"{key}: must be finite, got nan")
+        raise ScenarioError(f"{key}: must be finite, got nan", parameter=key)
     return section, name, value
 
 
@@ -173,39 +176,78 @@ def read_toml(path) -> dict:
     TOML syntax error are each a one-line ScenarioError naming the file."""
     path = Path(path)
     if path.is_dir():
-        raise ScenarioError(f"--scenario {path}: is a directory, expected a TOML file")
+        raise ScenarioError(f"path: {path}: is a directory, expected a TOML file", parameter="path")
     if not path.is_file():
-        raise ScenarioError(f"--scenario: file not found: {path}")
+        raise ScenarioError(f"path: file not found: {path}", parameter="path")
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except UnicodeDecodeError as exc:
-        raise ScenarioError(f"--scenario {path}: not UTF-8 text (byte {exc.start}: "
-                            f"{exc.object[exc.start:exc.start + 1]!r}); TOML files are UTF-8") from None
+        raise ScenarioError(f"path: {path}: not UTF-8 text (byte {exc.start}: "
+                            f"{exc.object[exc.start:exc.start + 1]!r}); TOML files are UTF-8", parameter="path") from None
     except tomllib.TOMLDecodeError as exc:
         msg = " ".join(str(exc).split())
-        raise ScenarioError(f"--scenario {path}: not valid TOML ({msg})") from None
+        raise ScenarioError(f"path: {path}: not valid TOML ({msg})", parameter="path") from None
     except OSError as exc:
-        raise ScenarioError(f"--scenario {path}: cannot read ({exc.strerror})") from None
+        raise ScenarioError(f"path: {path}: cannot read ({exc.strerror})", parameter="path") from None
 
 
 # ------------------------------------------------------------------------------------------------
 # the rotor scenario
 # ------------------------------------------------------------------------------------------------
+def _check_sources(path, overrides):
+    """``path``: None or a file path; ``overrides``: a sequence of "KEY=VALUE" str (a lone str is refused:
+    it would be read one character at a time)."""
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise InputTypeError(f"path: expected a file path (str or os.PathLike) or None, got {type(path).__name__}",
+                             parameter="path")
+    if overrides is None:
+        return path, ()
+    if isinstance(overrides, (str, bytes)):
+        raise InputTypeError(f"overrides: expected a sequence of 'section.key=value' str, got the str {overrides!r}; "
+                             "wrap it in a list", parameter="overrides")
+    try:
+        ov = tuple(overrides)
+    except TypeError:
+        raise InputTypeError(f"overrides: expected a sequence of 'section.key=value' str, got "
+                             f"{type(overrides).__name__}", parameter="overrides") from None
+    bad = [o for o in ov if not isinstance(o, str)]
+    if bad:
+        raise InputTypeError(f"overrides: every entry must be a 'section.key=value' str, got {bad[0]!r}",
+                             parameter="overrides")
+    return path, ov
+
+
 def _cross_checks(scn: Scenario) -> None:
     st = scn.study
     if not st.f_max_hz > st.f_min_hz:
-        raise ScenarioError(f"study: empty band, f_max_hz={st.f_max_hz:g} must exceed f_min_hz={st.f_min_hz:g}")
+        raise ScenarioError(f"study: empty band, f_max_hz={st.f_max_hz:g} must exceed f_min_hz={st.f_min_hz:g}", parameter="study")
     r = scn.rotor
     for name in ("driven_shaft_length_m", "driving_shaft_length_m"):
         if not r.outboard_bearing_offset_m < getattr(r, name):
-            raise ScenarioError(f"rotor.outboard_bearing_offset_m must be smaller than rotor.{name}")
+            raise ScenarioError(f"rotor.outboard_bearing_offset_m must be smaller than rotor.{name}", parameter="rotor.outboard_bearing_offset_m")
     if len(scn.time.te_phases_deg) != len(scn.time.te_harmonics_m):
-        raise ScenarioError("time.te_phases_deg must have one entry per time.te_harmonics_m entry")
+        raise ScenarioError("time.te_phases_deg must have one entry per time.te_harmonics_m entry", parameter="time.te_phases_deg")
 
 
 def load_scenario(path=None, overrides=()) -> Scenario:
-    """Built-in baseline, then the file at ``path`` (if any), then each ``section.key=value``."""
+    """Built-in baseline, then the file at ``path`` (if any), then each ``section.key=value``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike, optional
+        A scenario TOML file.
+    overrides : sequence of str
+        ``"section.key=value"`` entries, applied in order (the value read as TOML).
+
+    Raises
+    ------
+    avc.ScenarioError
+        A missing or unreadable file, an unknown key, a value out of its range.
+    avc.InputTypeError
+        ``path`` not a path, ``overrides`` not a sequence of str.
+    """
+    path, overrides = _check_sources(path, overrides)
     values = _load_values(ROTOR_SCHEMA, builtin_path(), path, overrides)
     scn = Scenario(name=values.get("name", "baseline"),
                    **{s: cls(**values[s]) for s, cls in SECTIONS.items()})
@@ -266,12 +308,12 @@ def load_absorber_scenario(path=None, overrides=()) -> AbsorberScenario:
     g, a, o, s = values["gear"], values["absorber"], values["operation"], values["slowflow"]
     ca = math.cos(math.radians(g["pressure_angle_deg"]))
     if o["k1_n_per_m"] >= min([g["k0_n_per_m"]] + values["time"]["k0_values_n_per_m"]):
-        raise ScenarioError("operation.k1_n_per_m must be smaller than every k0 (mesh stiffness would turn negative)")
+        raise ScenarioError("operation.k1_n_per_m must be smaller than every k0 (mesh stiffness would turn negative)", parameter="operation.k1_n_per_m")
     rp = g["module_m"] * g["pinion_teeth"] * ca / 2.0
     rg = g["module_m"] * g["gear_teeth"] * ca / 2.0
     w_g = rp * o["pinion_speed_rad_s"] / rg
     if a["k_n_per_m"] <= a["m_kg"] * w_g ** 2:
-        raise ScenarioError("absorber.k_n_per_m must exceed m Omega^2 (centrifugal softening)")
+        raise ScenarioError("absorber.k_n_per_m must exceed m Omega^2 (centrifugal softening)", parameter="absorber.k_n_per_m")
     try:
         params = AbsorberParams(
             ip_kg_m2=g["pinion_inertia_kg_m2"], ig_kg_m2=g["gear_inertia_kg_m2"], rp_m=rp, rg_m=rg,

@@ -79,31 +79,31 @@ class Key:
         one-line ScenarioError naming ``key``, the value and what is allowed."""
         if self.kind == "str":
             if not isinstance(value, str):
-                raise ScenarioError(f"{key}: expected a string, got {value!r}")
+                raise ScenarioError(f"{key}: expected a string, got {value!r}", parameter=key)
             if value not in self.choices:
-                raise ScenarioError(f"{key}: {value!r} is not allowed; allowed: {', '.join(self.choices)}")
+                raise ScenarioError(f"{key}: {value!r} is not allowed; allowed: {', '.join(self.choices)}", parameter=key)
             return value
         if self.kind == "bool":
             if not isinstance(value, bool):
-                raise ScenarioError(f"{key}: expected true or false, got {value!r}")
+                raise ScenarioError(f"{key}: expected true or false, got {value!r}", parameter=key)
             return value
         if self.kind == "floats":
             if not isinstance(value, (list, tuple)) or len(value) == 0:
-                raise ScenarioError(f"{key}: expected a non-empty list of numbers, got {value!r}")
+                raise ScenarioError(f"{key}: expected a non-empty list of numbers, got {value!r}", parameter=key)
             if not self.min_items <= len(value) <= self.max_items:
                 raise ScenarioError(f"{key}: {len(value)} entries; allowed {self.min_items} to "
-                                    f"{self.max_items}")
+                                    f"{self.max_items}", parameter=key)
             return tuple(self._number(f"{key}[{i}]", v, float) for i, v in enumerate(value))
         return self._number(key, value, int if self.kind == "int" else float)
 
     def _number(self, key, value, kind):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{key}: expected a number, got {value!r}")
+            raise ScenarioError(f"{key}: expected a number, got {value!r}", parameter=key)
         if math.isnan(value) or (math.isinf(value) and not self.allow_inf):
-            raise ScenarioError(f"{key}: must be finite, got {value!r}")
+            raise ScenarioError(f"{key}: must be finite, got {value!r}", parameter=key)
         if kind is int:
             if not (isinstance(value, int) or float(value).is_integer()):
-                raise ScenarioError(f"{key}: expected a whole number, got {value!r}")
+                raise ScenarioError(f"{key}: expected a whole number, got {value!r}", parameter=key)
             value = int(value)
         else:
             value = float(value)
@@ -112,7 +112,7 @@ class Key:
         lo, hi = self.lower, self.upper
         if (value <= lo if self.lower_open else value < lo) or (value >= hi if self.upper_open else value > hi):
             unit = "" if self.unit == "-" else f" {self.unit}"
-            raise ScenarioError(f"{key}: {value!r} is out of range; allowed {self._interval_text()}{unit}")
+            raise ScenarioError(f"{key}: {value!r} is out of range; allowed {self._interval_text()}{unit}", parameter=key)
         return value
 
 

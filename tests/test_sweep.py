@@ -267,7 +267,7 @@ def test_torn_final_line_is_dropped_and_rerun(local_small, tmp_path):
 def test_existing_out_needs_resume_and_same_spec(local_small, tmp_path):
     f = _write_spec(tmp_path / "s.toml", '[sweep]\nname = "small"\n[grid]\nconcept = ["c3"]\n')
     r = run_cli("sweep", f, "--out", local_small.out_dir, "--quiet")
-    assert r.returncode == 2 and "use --resume or another --out" in r.stderr
+    assert r.returncode == 2 and "resume the sweep or give another folder" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     r = run_cli("sweep", f, "--out", local_small.out_dir, "--resume", "--quiet")   # a different spec
     assert r.returncode == 2 and "different spec" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -10,6 +10,8 @@ from avc.cli import absorber, bench, compare, fxlms, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
 from avc.cli.validate import check_args
 from avc.errors import AvcError
+from controllers.errors import ControllerError
+from plant.errors import PlantError
 
 # Modules that contribute sub-commands, in the order they appear in --help.
 COMMAND_MODULES = (
@@ -34,6 +36,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The library names its parameters; a flag is "--" + the parameter with "-" for "_" wherever the
+# parameter is also the flag's dest in the command's namespace. These are the exceptions.
+FLAG_OF_PARAMETER = {
+    "path": "--scenario",
+    "overrides": "--set",
+    "voltage_limit_v": "--voltage-limit",
+    "check_stability": "--no-stability-check",
+    "t_end_s": "--t-end",
+    "target": "--target-mode",
+    "out_dir": "--out",
+    "dask_address": "--dask",
+}
+
+
+def flag_of(parameter, args) -> str | None:
+    """The command-line flag of a library parameter in this command, or None (a scenario key, or a
+    parameter the command does not expose)."""
+    if not parameter:
+        return None
+    if parameter == "concepts" and args.command == "concepts":
+        return "--combine" if getattr(args, "combine", None) else "--concepts"
+    if parameter in FLAG_OF_PARAMETER:
+        return FLAG_OF_PARAMETER[parameter]
+    if parameter.isidentifier() and hasattr(args, parameter):
+        return "--" + parameter.replace("_", "-")
+    return None
+
+
+def flag_message(exc, args) -> str:
+    """The first line of the error's message, its parameter name turned into this command's flag."""
+    msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+    param = getattr(exc, "parameter", None)
+    flag = flag_of(param, args)
+    if flag is None:
+        return msg
+    for sep in (": ", " "):
+        if msg.startswith(param + sep):
+            return flag + sep + msg[len(param) + len(sep):]
+    return f"{flag}: {msg}"
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -43,9 +86,8 @@ def main(argv=None) -> int:
 
         with blas_threads():          # one BLAS thread unless AVC_BLAS_THREADS says otherwise
             rc = args.func(args)
-    except AvcError as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
-        sys.stderr.write(f"avc {args.command}: error: {msg}\n")
+    except (AvcError, PlantError, ControllerError) as exc:     # bad input, by class: exit status 2
+        sys.stderr.write(f"avc {args.command}: error: {flag_message(exc, args)}\n")
         return 2
     except FileNotFoundError as exc:
         sys.stderr.write(f"avc {args.command}: error: file not found: {exc.filename}\n")

@@ -13,10 +13,10 @@ from functools import cached_property, partial
 import numpy as np
 
 from avc.engine.paths import secondary_path, siso_arrays
-from avc.errors import InputError, StabilityError
+from avc.errors import InputError, StabilityError, translate_errors
 from avc.threads import blas_threads
 from controllers.fxlms import phasor_a_max
-from controllers.stability import StabilityInputError, multichannel_bound, narrowband_mu_max
+from controllers.stability import multichannel_bound, narrowband_mu_max
 
 #: with verify, the structured multichannel mu_max is accepted if the dense loop is stable at (1 - VERIFY_REL) mu_max
 VERIFY_REL = 1e-6
@@ -77,7 +77,8 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
     n = int(keep.sum())
     D = int(delay_samples)
     if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
-        raise ValueError(f"delay_samples must be >= 1 (the computational delay), got {delay_samples}")
+        raise InputError(f"delay_samples: must be >= 1 (the computational delay), got {delay_samples}",
+                         parameter="delay_samples")
     om = np.atleast_1d(omegas_rad)
     nh = len(om)
     per_sensor = K <= J
@@ -164,6 +165,7 @@ def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -
     return lo
 
 
+@translate_errors
 def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float, verify: bool = False) -> float:
     """mu_max of the J x K narrowband loop, exact: the unit-circle crossing of
     :func:`controllers.stability.multichannel_bound` (75-mode rotor: 4-8 ms, 2 sensors ~8 ms). As for one
@@ -177,10 +179,7 @@ def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float, verify: bool =
     crossing" (only a guard: see the module docstring of :mod:`controllers.stability`) always falls
     back to it; 0 ("plant unstable", or a notch branch that moves outward) is exact as it stands.
     ``om`` (H,) [rad/sample], ``shat`` (K, J, H)."""
-    try:
-        b = multichannel_bound(arrays.a, arrays.bu, arrays.ce, arrays.deu, int(delay), om, shat)
-    except StabilityInputError as exc:
-        raise InputError(str(exc)) from exc
+    b = multichannel_bound(arrays.a, arrays.bu, arrays.ce, arrays.deu, int(delay), om, shat)
     if b.mu_max == 0.0:
         return 0.0
     if math.isfinite(b.mu_max):
@@ -212,6 +211,7 @@ def stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, 
     return plant.memo(key, make)
 
 
+@translate_errors
 def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: int = 1, shat_gains=None,
                             method: str = "exact", ref_noise_power: float = 0.0,
                             verify: bool = False) -> StabilityBound:
@@ -235,7 +235,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
     Default mu = ``config.mu_fraction`` * mu_max.
     """
     if method not in ("exact", "phasor"):
-        raise InputError(f"method must be 'exact' or 'phasor', got {method!r}")
+        raise InputError(f"method must be 'exact' or 'phasor', got {method!r}", parameter="method")
     J, K = arrays.bu.shape[0], arrays.ce.shape[0]
     harm = np.asarray(config.harmonics, dtype=float)
     f = harm * float(f_hz)
@@ -272,10 +272,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
     radius = None
     if method == "exact":
         if J * K == 1:
-            try:
-                mu_nb = narrowband_mu_max(*siso_arrays(arrays), int(delay_samples), om, sh[0, 0])
-            except StabilityInputError as exc:
-                raise InputError(str(exc)) from exc
+            mu_nb = narrowband_mu_max(*siso_arrays(arrays), int(delay_samples), om, sh[0, 0])
         else:
             mu_nb = multichannel_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor, verify=verify)
             radius = partial(_radius_at, arrays, om, sh, config.mu_fraction * mu_nb, delay_samples)
@@ -309,10 +306,8 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
 
 
 
+@translate_errors
 def exact_mu_max(arrays, omegas_rad, shat_gains, delay_samples: int = 1, k: int = 0, j: int = 0) -> float:
     """mu_max of the real two-weight narrowband loop on the path j -> k, exact (the unit-circle crossing
     of :func:`controllers.stability.narrowband_mu_max`; 0: no mu > 0 stable, inf: every mu)."""
-    try:
-        return narrowband_mu_max(*siso_arrays(arrays, k, j), int(delay_samples), omegas_rad, shat_gains)
-    except StabilityInputError as exc:
-        raise InputError(str(exc)) from exc
+    return narrowband_mu_max(*siso_arrays(arrays, k, j), int(delay_samples), omegas_rad, shat_gains)

@@ -27,21 +27,14 @@ from avc.engine.drive import check_finite
 from avc.engine.guard import disturbance_l1
 from avc.engine.kernel import FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
 from avc.engine.paths import impulse_responses, secondary_path
-from avc.errors import InputError, StabilityError
+from avc.errors import InputError, StabilityError, translate_errors
 from avc.threads import blas_threads
-from controllers.fxlms import ControllerInputError, FxLMSConfig, fir_matching, fir_response
+from controllers.fxlms import FxLMSConfig, fir_matching, fir_response
 from plant.excitation import noise_rms_for_snr
 
 ID_KINDS = {"identified": 1, "online": 2}
 
 
-def _to_input_error(fn, *a, **k):
-    try:
-        return fn(*a, **k)
-    except ControllerInputError as exc:
-        if "bound" in str(exc):
-            raise StabilityError(str(exc)) from exc
-        raise InputError(str(exc)) from exc
 
 
 def _per_actuator(name, v, J, default):
@@ -52,7 +45,7 @@ def _per_actuator(name, v, J, default):
     if arr.size == 1:
         arr = np.full(J, float(arr[0]))
     if arr.shape != (J,):
-        raise InputError(f"{name}: give one value or one per actuator ({J}), got {np.shape(v)}")
+        raise InputError(f"{name}: give one value or one per actuator ({J}), got {np.shape(v)}", parameter=name)
     return arr
 
 
@@ -66,7 +59,7 @@ def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
     if len(wins) == 1 and J > 1:
         wins = wins * J
     if len(wins) != J:
-        raise InputError(f"v_window_v: one (V_lo, V_hi) pair or None per actuator ({J}), got {len(wins)}")
+        raise InputError(f"v_window_v: one (V_lo, V_hi) pair or None per actuator ({J}), got {len(wins)}", parameter="v_window_v")
     kps = _per_actuator("k_p_n_per_m", 0.0 if k_p_n_per_m is None else k_p_n_per_m, J, 0.0)
     d33 = _per_actuator("d33_m_per_v", 0.0 if d33_m_per_v is None else d33_m_per_v, J, 0.0)
     out = []
@@ -76,10 +69,10 @@ def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
             continue
         vw = tuple(float(x) for x in w)
         if len(vw) != 2 or any(math.isnan(x) for x in vw) or not vw[0] < vw[1]:
-            raise InputError(f"v_window_v must be a pair (V_lo, V_hi) with V_lo < V_hi [V], got {w}")
+            raise InputError(f"v_window_v must be a pair (V_lo, V_hi) with V_lo < V_hi [V], got {w}", parameter="v_window_v")
         for nm_, val in (("k_p_n_per_m", kps[j]), ("d33_m_per_v", d33[j])):
             if not (math.isfinite(val) and val > 0):
-                raise InputError(f"{nm_} must be a positive finite number with v_window_v, got {val}")
+                raise InputError(f"{nm_} must be a positive finite number with v_window_v, got {val}", parameter=nm_)
         kp[j], lo[j], hi[j] = kps[j], d33[j] * vw[0], d33[j] * vw[1]
         out.append(vw)
     return kp, lo, hi, out
@@ -291,7 +284,7 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
         st = p.st._replace(e_lim=1e3 * d_peak + p.noise_e, u_lim=max(1e6 * d_peak / p.s_den, u_floor) + 1e-300)
     out = kernel(p.arr, _signals(drive, p.harm, p.m1, p.m2, p.v), p.mo, st)
     if out[11] and st.g_l1.shape[0] and out[10] < len(drive.d) and not np.all(np.isfinite(drive.d[out[10]])):
-        raise InputError("disturbance: every sample must be finite")
+        raise InputError("disturbance: every sample must be finite", parameter="disturbance")
 
     def finish():
         return metrics.assemble(
@@ -326,12 +319,12 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
              weight_history, initial_weights, check_stability, bound_method, full_records, model_override,
              lazy_reference) -> _Prepared:
     """Everything of :func:`start_closed_loop` before the loop runs, with the checks of its arguments."""
-    _to_input_error(config.validate)
+    translate_errors(config.validate)()
     if int(delay_samples) != delay_samples or delay_samples < 1:
-        raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}")
+        raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}", parameter="delay_samples")
     for nm, v in (("snr_ref_db", snr_ref_db), ("snr_err_db", snr_err_db)):
         if v is None or (isinstance(v, float) and math.isnan(v)):
-            raise InputError(f"{nm} must be a number or inf, got {v}")
+            raise InputError(f"{nm} must be a number or inf, got {v}", parameter=nm)
     if abs(drive.fs_hz - plant.fs_hz) > 1e-9 * plant.fs_hz:
         raise InputError(f"the drive's fs_hz {drive.fs_hz} differs from the plant's {plant.fs_hz}")
     if drive.d.shape[1] != len(plant.disturbance_inputs):
@@ -342,10 +335,10 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     f_sat = _per_actuator("f_sat_n", f_sat_n, J, math.inf)
     if not np.all(f_sat > 0):
-        raise InputError(f"f_sat_n must be > 0 (inf = no saturation), got {f_sat_n}")
+        raise InputError(f"f_sat_n must be > 0 (inf = no saturation), got {f_sat_n}", parameter="f_sat_n")
     betas = _per_actuator("leaks", leaks, J, config.leak)
     if not np.all(np.isfinite(betas) & (betas >= 0)):
-        raise InputError(f"leaks: every beta_j must be finite and >= 0, got {leaks}")
+        raise InputError(f"leaks: every beta_j must be finite and >= 0, got {leaks}", parameter="leaks")
     kp_, s_lo, s_hi, vwins = _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v)
     kernel = kernel or loop_kernel     # (the module's, looked up at each call)
     fs = plant.fs_hz
@@ -413,7 +406,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         kind_o, val = model_override
         if kind_o == "plant":
             if (len(val.actuator_inputs), len(val.error_outputs)) != (J, K) or abs(val.fs_hz - fs) > 1e-9 * fs:
-                raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz")
+                raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz", parameter="model")
             g = np.moveaxis(secondary_path(val, f_lines, dc), 0, -1)
             ir_model = impulse_responses(val, max(M, 4096), dc) if need_ir else None
         elif kind_o == "gains":
@@ -512,7 +505,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
 
     if np.any(float(mu) * betas >= 1.0):    # the update's factor 1 - mu beta would be <= 0: w flips sign each sample
         raise InputError(f"leak: mu x beta = {float(np.max(float(mu) * betas)):.3g} >= 1 makes the weight factor "
-                         f"1 - mu beta <= 0; the leakage beta (--leak) must stay below 1/mu = {1.0 / float(mu):.3g}")
+                         f"1 - mu beta <= 0; the leakage beta (leak) must stay below 1/mu = {1.0 / float(mu):.3g}", parameter="leak")
     form = FORM_FIR if config.form == "fir" else FORM_NB
     L = int(config.taps) if form == FORM_FIR else 1
     nw = L if form == FORM_FIR else 2 * nh
@@ -523,7 +516,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
             w0 = w0[None, :]
         if w0.shape != (J, nw) or not np.all(np.isfinite(w0)):
             raise InputError(f"initial_weights: expected finite ({J}, {nw}) (actuators x "
-                             f"{'taps' if form == FORM_FIR else '2 x harmonics'}), got {np.shape(initial_weights)}")
+                             f"{'taps' if form == FORM_FIR else '2 x harmonics'}), got {np.shape(initial_weights)}", parameter="initial_weights")
         w0 = np.ascontiguousarray(w0)
     # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it (the
     # limits set in _launch, from these and the peak)

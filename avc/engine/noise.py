@@ -50,7 +50,7 @@ def line_noise_powers(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
     """:func:`line_noise_power` for several window lengths from one eigen-decomposition. ``modes``: what
     :func:`noise_modes` returned for these arguments (computed here if not given)."""
     if inject not in ("sensor", "command"):
-        raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}")
+        raise InputError(f"inject must be 'sensor' or 'command', got {inject!r}", parameter="inject")
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     lam, alpha = noise_modes(arrays, om, shat_gains, mu, delay_samples, inject, k, j) if modes is None else modes
     if np.max(np.abs(lam)) >= 1.0:

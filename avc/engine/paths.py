@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from avc.errors import InputError
+
 
 def secondary_path(plant, f_hz, delay_samples: int = 1) -> np.ndarray:
     """S (n_f, K, J), complex: the ZOH response of the error outputs to the actuator inputs, delayed
@@ -26,6 +28,34 @@ def _secondary_path(plant, f, delay_samples):
     s = h * np.exp(-2j * np.pi * f / plant.fs_hz * delay_samples)[:, None, None]
     s.flags.writeable = False
     return s
+
+
+def zero_secondary_paths(plant) -> np.ndarray:
+    """(K, J) bool: True where the actuator j -> error k path is identically zero (no feedthrough and,
+    in every 2x2 block, c b = c A b = 0, so c A^n b = 0 for all n by Cayley-Hamilton)."""
+    act, err = list(plant.actuator_inputs), list(plant.error_outputs)
+    a = plant.a                                  # (4, nb): a11, a12, a21, a22
+    b = plant.b[act]                             # (J, 2, nb)
+    c = plant.c[err]                             # (K, 2, nb)
+    ab0 = a[0] * b[:, 0] + a[1] * b[:, 1]        # (J, nb): A b per block
+    ab1 = a[2] * b[:, 0] + a[3] * b[:, 1]
+    cb = np.einsum("kib,jib->kjb", c, b)
+    cab = c[:, None, 0] * ab0[None] + c[:, None, 1] * ab1[None]
+    return (plant.d[np.ix_(err, act)] == 0) & ~np.any(cb != 0, axis=2) & ~np.any(cab != 0, axis=2)
+
+
+def check_controllable(plant) -> None:
+    """Refuse a plant on which some error output or some actuator has no path at all: the loop could
+    not control it (and its stability bound would be meaningless)."""
+    zero = zero_secondary_paths(plant)
+    for k in np.flatnonzero(zero.all(axis=1)):
+        name = plant.output_names[plant.error_outputs[k]]
+        raise InputError(f"actuator_inputs: the path to error output {k} ({name!r}) is zero; nothing can be "
+                         "controlled", parameter="actuator_inputs")
+    for j in np.flatnonzero(zero.all(axis=0)):
+        name = plant.input_names[plant.actuator_inputs[j]]
+        raise InputError(f"actuator_inputs: actuator {j} ({name!r}) has a zero path to every error output; "
+                         "it can control nothing (leave it out of actuator_inputs)", parameter="actuator_inputs")
 
 
 def primary_path(plant, f_hz) -> np.ndarray:
@@ -74,7 +104,8 @@ def notch_loop_matrix(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
     n = int(keep.sum())
     D = int(delay_samples)
     if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
-        raise ValueError(f"delay_samples must be >= 1 (the computational delay), got {delay_samples}")
+        raise InputError(f"delay_samples: must be >= 1 (the computational delay), got {delay_samples}",
+                         parameter="delay_samples")
     om = np.atleast_1d(omegas_rad)
     shg = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
     nh = len(om)
@@ -115,7 +146,8 @@ def notch_output_rows(arrays, n_harm: int, delay_samples: int = 1, k: int = 0, j
     n = int(keep.sum())
     D = int(delay_samples)
     if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
-        raise ValueError(f"delay_samples must be >= 1 (the computational delay), got {delay_samples}")
+        raise InputError(f"delay_samples: must be >= 1 (the computational delay), got {delay_samples}",
+                         parameter="delay_samples")
     ns = 2 * n + D + 2 * n_harm
     cy = np.zeros(ns)
     cy[:n], cy[n:2 * n] = c0[keep], c1[keep]

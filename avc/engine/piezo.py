@@ -64,7 +64,7 @@ class PiezoTimeResult:
 def _pos(name, v):
     v = float(v)
     if not math.isfinite(v) or v <= 0:
-        raise InputError(f"{name} must be a positive finite number, got {v}")
+        raise InputError(f"{name} must be a positive finite number, got {v}", parameter=name)
     return v
 
 
@@ -89,7 +89,7 @@ def piezo_time(force_n: np.ndarray, x_r_m: np.ndarray, phase_rad: np.ndarray, ha
     kp, d33, c0 = _pos("k_p_n_per_m", k_p_n_per_m), _pos("d33_m_per_v", d33_m_per_v), _pos("c0_f", c0_f)
     vmax, smax = _pos("v_max_v", v_max_v), _pos("stroke_max_m", stroke_max_m)
     if not (0.0 <= float(k2) < 1.0):
-        raise InputError(f"k2 must lie in [0, 1), got {k2}")
+        raise InputError(f"k2 must lie in [0, 1), got {k2}", parameter="k2")
     h = np.atleast_1d(np.asarray(harmonics, dtype=float))
     hrr = np.atleast_1d(np.asarray(h_rr_m_per_n, dtype=complex))
     if hrr.shape != h.shape:

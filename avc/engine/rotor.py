@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from avc import checks
 from avc.engine.drive import Drive, mesh_drive
-from avc.errors import InputError
-from plant.rotor import CONCEPTS
+from avc.errors import InputError, ScenarioError
+from plant.rotor import CONCEPTS, VARIANTS
 
 STACK = ("c3", "c4")
 TORQUE = ("c1_torque", "c2")
@@ -52,21 +53,22 @@ class RotorLoop:
 
 def parse_concepts(concept) -> tuple:
     """'c3' -> ('c3',); 'c3+c4' or ('c3', 'c4') -> ('c3', 'c4'); validated (names, distinct, c2 alone)."""
-    cs = tuple(c.strip() for c in concept.split("+")) if isinstance(concept, str) else tuple(concept)
+    cs = tuple(c.strip() for c in concept.split("+")) if isinstance(concept, str) else checks.names(
+        concept, "concept", "concept names")
     for c in cs:
         if c not in CONCEPTS:
-            raise InputError(f"--concept must be one of {', '.join(CONCEPTS)} or a combination like c3+c4, "
-                             f"got {c!r}")
+            raise InputError(f"concept must be one of {', '.join(CONCEPTS)} or a combination like c3+c4, "
+                             f"got {c!r}", parameter="concept")
     if len(set(cs)) != len(cs):
-        raise InputError(f"--concept: a combination needs distinct concepts, got {'+'.join(cs)}")
+        raise InputError(f"concept: a combination needs distinct concepts, got {'+'.join(cs)}", parameter="concept")
     if "c2" in cs and len(cs) > 1:
-        raise InputError("--concept: c2 has its own 76-DOF plant and cannot be combined; combine c1_force, "
-                         "c1_torque, c3 and c4")
+        raise InputError("concept: c2 has its own 76-DOF plant and cannot be combined; combine c1_force, "
+                         "c1_torque, c3 and c4", parameter="concept")
     return cs
 
 
 # Peak memory per simulated sample of one run (excitation, noise, records): ~160 B measured with
-# /usr/bin/time on `avc fxlms --concept c4` at 10 s and 40 s (one harmonic); 256 B leaves room for more
+# /usr/bin/time on `avc fxlms concept c4` at 10 s and 40 s (one harmonic); 256 B leaves room for more
 # harmonics and sensors.
 BYTES_PER_SAMPLE = 256
 MIN_SAMPLES = 16
@@ -79,10 +81,10 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
 
     t_min = max(1.0 / mesh_hz, MIN_SAMPLES / fs_hz)
     if duration_s < t_min * (1 - 1e-9):
-        raise InputError(f"--duration-s must be at least one mesh period and {MIN_SAMPLES} samples, "
-                         f"{t_min:.4g} s here (mesh {mesh_hz:g} Hz, fs {fs_hz:g} Hz), got {duration_s:g}")
+        raise InputError(f"duration_s must be at least one mesh period and {MIN_SAMPLES} samples, "
+                         f"{t_min:.4g} s here (mesh {mesh_hz:g} Hz, fs {fs_hz:g} Hz), got {duration_s:g}", parameter="duration_s")
     n = duration_s * fs_hz
-    check_memory(n * BYTES_PER_SAMPLE, f"--duration-s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
+    check_memory(n * BYTES_PER_SAMPLE, f"duration_s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
 
 
 PARTS_KEPT = 16
@@ -98,15 +100,19 @@ def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
     for the last PARTS_KEPT set-ups (a study runs the same concept at many mesh frequencies and seeds).
     Their arrays are made read-only, so a kept set-up cannot be changed behind a later run's back; the
     Plant's own memo (paths, bounds) is then kept with it."""
+    from avc.loop_plant import Plant
     from plant.discrete import discretize
-    from plant.loop import Plant
+    from plant.errors import PlantInputError
     from plant.rotor import modal_plant
 
     try:
         modal = modal_plant(rotor, concepts, variant, extra_outputs=sensors[1:])
         dp = discretize(modal, fs_hz, cutoff_hz=cutoff_hz)
-    except ValueError as exc_:
-        raise InputError(str(exc_).replace("cutoff_hz", "time.truncate_above_hz")) from exc_
+    except PlantInputError as exc_:
+        if exc_.parameter != "cutoff_hz":
+            raise
+        key = "time.truncate_above_hz"          # the scenario key the cutoff comes from
+        raise ScenarioError(str(exc_).replace("cutoff_hz", key), parameter=key) from exc_
     outs = [("housing", "acc")] + [(s, "acc") for s in sensors[1:]] + [(a, "disp") for a in _actuator_outputs(concepts)]
     plant = Plant.from_discrete_modal(dp, outputs=outs, disturbance_inputs=("te",), actuator_inputs=concepts,
                                       error_outputs=[f"{s}_acc" for s in sensors])
@@ -124,23 +130,24 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
     ``concept``: a concept or a combination ("c3+c4"); ``sensors``: "housing" and further rotor DOF
     names (e.g. "dvn4.uz"), their accelerations being the error signals; ``mesh_hz`` [Hz] (and
     ``mesh_hz_end`` for a linear run-up), ``duration_s`` [s]."""
+    from plant.errors import PlantInputError
     from plant.excitation import mesh_excitation
 
+    check_scenario(scn)
     concepts = parse_concepts(concept)
-    if not (isinstance(mesh_hz, (int, float)) and math.isfinite(mesh_hz) and mesh_hz > 0):
-        raise InputError(f"--mesh-hz must be > 0, got {mesh_hz}")
     fs = scn.time.fs_hz
-    if mesh_hz >= fs / 2:
-        raise InputError(f"--mesh-hz must be below fs/2 = {fs / 2:.0f} Hz, got {mesh_hz}")
-    if mesh_hz_end is not None and not (math.isfinite(mesh_hz_end) and 0 < mesh_hz_end < fs / 2):
-        raise InputError(f"--mesh-hz-end must be in (0, fs/2 = {fs / 2:.0f}) Hz, got {mesh_hz_end}")
-    if not (math.isfinite(duration_s) and duration_s > 0):
-        raise InputError(f"--duration-s must be > 0, got {duration_s}")
+    mesh_hz = checks.number(mesh_hz, "mesh_hz", 0.0, fs / 2, lo_open=True, hi_open=True, unit="Hz (below fs/2)")
+    if mesh_hz_end is not None:
+        mesh_hz_end = checks.number(mesh_hz_end, "mesh_hz_end", 0.0, fs / 2, lo_open=True, hi_open=True,
+                                    unit="Hz (below fs/2)")
+    duration_s = checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s")
     check_duration(duration_s, fs, min(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end))
-    sensors = tuple(sensors)
-    if not sensors or sensors[0] != "housing" or len(set(sensors)) != len(sensors):
-        raise InputError(f"--sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}")
+    sensors = checks.names(sensors, "sensors", "rotor DOF names")
+    if sensors[0] != "housing" or len(set(sensors)) != len(sensors):
+        raise InputError(f"sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}",
+                         parameter="sensors")
     variant = variant or getattr(scn.study, "variant", "single")
+    checks.choice(variant, "variant", VARIANTS)
     cut = scn.time.truncate_above_hz
     modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, float(fs), cut if cut > 0 else None)
     try:
@@ -149,8 +156,8 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
         speed = mesh_hz if mesh_hz_end is None or mesh_hz_end == mesh_hz else (mesh_hz, mesh_hz_end)
         exc = mesh_excitation(fs, duration_s, mesh_hz=speed, teeth=scn.time.gear_teeth, te_amp_m=te,
                               te_phase_rad=ph)
-    except ValueError as exc_:
-        raise InputError(str(exc_)) from exc_
+    except PlantInputError as exc_:           # the scenario's TE harmonics and teeth
+        raise ScenarioError(str(exc_), parameter="time") from exc_
     act_out = _actuator_outputs(concepts)
     return RotorLoop(concepts=concepts, sensors=sensors, variant=variant, modal=modal, discrete=dp, plant=plant,
                      displacement_outputs=tuple(f"{a}_disp" for a in act_out), exc=exc, drive=mesh_drive(exc))
@@ -168,4 +175,14 @@ def rotor_plant(scn, concept, variant=None, sensors=("housing",)):
     >>> p.input_names, p.output_names, p.n_blocks
     (('te', 'c4'), ('housing_acc', 'actuator_disp'), 75)
     """
-    return rotor_loop(scn, concept, 300.0, 0.01, variant, sensors=sensors).plant
+    check_scenario(scn)
+    mesh_hz = min(300.0, 0.25 * scn.time.fs_hz)      # any line below fs/2: the plant does not depend on it
+    return rotor_loop(scn, concept, mesh_hz, max(0.01, 1.0 / mesh_hz, MIN_SAMPLES / scn.time.fs_hz), variant,
+                      sensors=sensors).plant
+
+
+def check_scenario(scn, param: str = "scn"):
+    """``scn`` must be a rotor Scenario (avc.load_scenario)."""
+    from avc.scenario import Scenario
+
+    return checks.instance(scn, param, Scenario, "a rotor Scenario (avc.load_scenario())")

@@ -115,13 +115,14 @@ def params_report(scn: AbsorberScenario, model: str = "eq2") -> ParamsReport:
 # ------------------------------------------------------------------------------------------------
 def sigma_grid(sigma_min: float, sigma_max: float, sigma_step: float) -> np.ndarray:
     """Inclusive σ grid; validates the range (InputError on NaN, step <= 0, empty range)."""
-    for name, v in (("sigma-min", sigma_min), ("sigma-max", sigma_max), ("sigma-step", sigma_step)):
+    for name, v in (("sigma_min", sigma_min), ("sigma_max", sigma_max), ("sigma_step", sigma_step)):
         if not math.isfinite(v):
-            raise InputError(f"--{name} must be finite, got {v!r}")
+            raise InputError(f"{name}: must be finite, got {v!r}", parameter=name)
     if sigma_step <= 0:
-        raise InputError(f"--sigma-step must be > 0, got {sigma_step:g}")
+        raise InputError(f"sigma_step: must be > 0, got {sigma_step:g}", parameter="sigma_step")
     if sigma_max < sigma_min:
-        raise InputError(f"empty sigma range: --sigma-max {sigma_max:g} < --sigma-min {sigma_min:g}")
+        raise InputError(f"sigma_max: empty sigma range: sigma_max {sigma_max:g} < sigma_min {sigma_min:g}",
+                         parameter="sigma_max")
     n = int(math.floor((sigma_max - sigma_min) / sigma_step + 1e-9)) + 1
     if n > 100001:
         raise InputError(f"too many sigma points ({n}); use a larger --sigma-step")
@@ -246,7 +247,7 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
     t_case, window = case_settings(scn, case)
     if t_end_s is not None:
         if not (math.isfinite(t_end_s) and t_end_s > 0):
-            raise InputError(f"--t-end must be > 0, got {t_end_s!r}")
+            raise InputError(f"t_end_s: must be > 0, got {t_end_s!r}", parameter="t_end_s")
         t_case = t_end_s
     if window > t_case:
         raise InputError(f"amplitude window {window:g} s is longer than the run ({t_case:g} s)")

@@ -40,7 +40,7 @@ def _builder(scn: Scenario, target: str | None):
     ab = scn.absorber_on_rotor
     target = ab.target_mode if target is None else target
     if target not in TARGETS:
-        raise InputError(f"--target-mode: unknown target {target!r}; allowed: {', '.join(TARGETS)}")
+        raise InputError(f"target: unknown target {target!r}; allowed: {', '.join(TARGETS)}", parameter="target")
     return build_rotor_absorber(scn.rotor, ab.mass_kg, ab.radius_m, ab.damping_ratio, target)
 
 
@@ -57,7 +57,7 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
     mesh_hz = [float(f) for f in mesh_hz]
     for f in mesh_hz:
         if not np.isfinite(f) or f <= 0:
-            raise InputError(f"--mesh-hz: every mesh frequency must be a finite value > 0 Hz, got {f}")
+            raise InputError(f"mesh_hz: every mesh frequency must be a finite value > 0 Hz, got {f}", parameter="mesh_hz")
     ra = _builder(scn, target)
     z = scn.time.gear_teeth
     amps = scn.time.te_harmonics_m

@@ -34,13 +34,13 @@ def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False)
     """A checker: a number in lo..hi (lo excluded if lo_open); +inf too if inf_ok; whole numbers if whole."""
     def check(key, v):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or (whole and not isinstance(v, int)):
-            raise InputError(f"{key}: expected {'a whole number' if whole else 'a number'}, got {v!r}")
+            raise InputError(f"{key}: expected {'a whole number' if whole else 'a number'}, got {v!r}", parameter=key)
         if inf_ok and v == math.inf:
             return v
         if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
             lb = "(" if lo_open else "["
             allowed = f"{lb}{lo:g}, {hi:g}]" + (" or inf" if inf_ok else "")
-            raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}")
+            raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}", parameter=key)
         return v
     return check
 
@@ -48,14 +48,14 @@ def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False)
 def _choice(choices):
     def check(key, v):
         if not isinstance(v, str) or v not in choices:
-            raise InputError(f"{key}: {v!r} is not allowed; allowed: {', '.join(choices)}")
+            raise InputError(f"{key}: {v!r} is not allowed; allowed: {', '.join(choices)}", parameter=key)
         return v
     return check
 
 
 def _boolean(key, v):
     if not isinstance(v, bool):
-        raise InputError(f"{key}: expected true or false, got {v!r}")
+        raise InputError(f"{key}: expected true or false, got {v!r}", parameter=key)
     return v
 
 
@@ -90,7 +90,7 @@ def check_case_value(kind: str, key: str, value):
     checks = _value_checks(kind)
     if key not in checks:
         raise InputError(f"{key}: not a key of a {kind!r} case; allowed: {', '.join(CASE_KEYS[kind][1:])} "
-                         "or a scenario key section.name")
+                         "or a scenario key section.name", parameter=key)
     return checks[key](key, value)
 
 
@@ -115,7 +115,7 @@ def _toml_literal(v):
 def _number(case: dict, key: str, default):
     v = case.get(key, default)
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise InputError(f"{key}: expected a number, got {v!r}")
+        raise InputError(f"{key}: expected a number, got {v!r}", parameter=key)
     return float(v)
 
 
@@ -124,10 +124,10 @@ def _frequency_case(case: dict, scn: Scenario) -> dict:
 
     concept = case.get("concept")
     if concept not in CONCEPTS:
-        raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}")
+        raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}", parameter="concept")
     mesh_hz = _number(case, "mesh_hz", 300.0)
     if not math.isfinite(mesh_hz) or mesh_hz <= 0:
-        raise InputError(f"mesh_hz: must be a finite frequency > 0 Hz, got {case.get('mesh_hz')!r}")
+        raise InputError(f"mesh_hz: must be a finite frequency > 0 Hz, got {case.get('mesh_hz')!r}", parameter="mesh_hz")
     variant = case.get("variant", scn.study.variant)
     st = study_on_grid(scn, [mesh_hz], variant, (concept,))
     acc = st.housing_accel_te["c2" if concept == "c2" else "baseline"][0]
@@ -150,10 +150,10 @@ def _fxlms_case(case: dict, scn: Scenario) -> dict:
 
     concept = case.get("concept")
     if concept not in CONCEPTS:
-        raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}")
+        raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}", parameter="concept")
     kw = {}
     if case.get("mu") is not None and case.get("mu_fraction") is not None:
-        raise InputError("mu_fraction: give mu (absolute step) or mu_fraction (of the computed bound), not both")
+        raise InputError("mu_fraction: give mu (absolute step) or mu_fraction (of the computed bound), not both", parameter="mu_fraction")
     for key in ("mesh_hz", "duration_s", "mu", "mu_fraction", "leak", "model_phase_error_deg", "snr_ref_db",
                 "snr_err_db"):
         if key in case and case[key] is not None:
@@ -162,7 +162,7 @@ def _fxlms_case(case: dict, scn: Scenario) -> dict:
         if key in case:
             v = case[key]
             if isinstance(v, bool) or not isinstance(v, int):
-                raise InputError(f"{key}: expected a whole number, got {v!r}")
+                raise InputError(f"{key}: expected a whole number, got {v!r}", parameter=key)
             kw[key] = v
     for key in ("form", "model", "variant"):
         if key in case:
@@ -201,7 +201,7 @@ def run_case(case: dict, scenario_path=None) -> dict:
     as the fundamental's value, with the whole list as ``KEY_h`` when there are several harmonics)."""
     kind = case.get("kind", "frequency")
     if kind not in CASE_KINDS:
-        raise InputError(f"kind: unknown case kind {kind!r}; allowed: {', '.join(CASE_KINDS)}")
+        raise InputError(f"kind: unknown case kind {kind!r}; allowed: {', '.join(CASE_KINDS)}", parameter="kind")
     unknown = [k for k in case if "." not in k and k not in CASE_KEYS[kind]]
     if unknown:
         raise InputError(f"{unknown[0]}: not a key of a {kind!r} case; allowed: {', '.join(CASE_KEYS[kind])} "
@@ -213,6 +213,6 @@ def run_case(case: dict, scenario_path=None) -> dict:
         metrics = _fxlms_case(case, scn)
     else:
         if case.get("concept", "absorber") != "absorber":
-            raise InputError("concept: an 'absorber' case has concept 'absorber' (or none)")
+            raise InputError("concept: an 'absorber' case has concept 'absorber' (or none)", parameter="concept")
         metrics = _absorber_case(case, scn)
     return {**case, "kind": kind, **metrics}

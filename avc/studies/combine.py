@@ -62,20 +62,20 @@ def parse_combine(spec) -> tuple:
     names = tuple(s.strip() for s in str(spec).split("+"))
     for c in names:
         if c == "c2":
-            raise InputError(f"--combine: c2 has its own 76-DOF plant and cannot be combined with the "
-                             f"baseline-plant concepts; allowed: {allowed}")
+            raise InputError(f"concepts: c2 has its own 76-DOF plant and cannot be combined with the "
+                             f"baseline-plant concepts; allowed: {allowed}", parameter="concepts")
         if c not in COMBINABLE:
-            raise InputError(f"--combine: unknown concept {c!r}; allowed: {allowed}")
+            raise InputError(f"concepts: unknown concept {c!r}; allowed: {allowed}", parameter="concepts")
     if len(set(names)) != len(names):
-        raise InputError(f"--combine: duplicate concept in {spec!r}; allowed: {allowed}")
+        raise InputError(f"concepts: duplicate concept in {spec!r}; allowed: {allowed}", parameter="concepts")
     if not 2 <= len(names) <= 3:
-        raise InputError(f"--combine: got {len(names)} concept(s) in {spec!r}; allowed: {allowed}")
+        raise InputError(f"concepts: got {len(names)} concept(s) in {spec!r}; allowed: {allowed}", parameter="concepts")
     return names
 
 
 def check_effort(effort) -> str:
     if effort not in EFFORTS:
-        raise InputError(f"--effort: unknown effort {effort!r}; allowed: {', '.join(EFFORTS)}")
+        raise InputError(f"effort: unknown effort {effort!r}; allowed: {', '.join(EFFORTS)}", parameter="effort")
     return effort
 
 
@@ -285,14 +285,14 @@ def _weights(effort, weights, concepts, w, h_self, piezo):
             wt = np.broadcast_to(wt, (n_f, n))
         if wt.shape != (n_f, n) or not np.all(np.isfinite(wt)) or np.any(wt <= 0):
             raise InputError(f"weights: give {n} finite weights > 0 (one per concept of "
-                             f"{'+'.join(concepts)}), or an array of shape ({n_f}, {n}); got {weights!r}")
+                             f"{'+'.join(concepts)}), or an array of shape ({n_f}, {n}); got {weights!r}", parameter="weights")
         return np.array(wt), "custom"
     check_effort(effort)
     if effort == "force":
         return np.ones((n_f, n)), "force: w_j = 1 (minimum-norm forces)"
     stacks = [j for j, c in enumerate(concepts) if c in PIEZO_CONCEPTS]
     if not stacks:
-        raise InputError(f"--effort power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
+        raise InputError(f"effort power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
                          f"allowed: force, or add c3 or c4")
     wt = np.empty((n_f, n))
     for j in stacks:
@@ -313,7 +313,7 @@ def combine_study(scn: Scenario, concepts, effort="force", weights=None, f_hz=No
     st = scn.study
     variant = st.variant if variant is None else variant
     if variant not in VARIANTS:
-        raise InputError(f"--variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
+        raise InputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
     if f_hz is None:
         f_min_hz = st.f_min_hz if f_min_hz is None else f_min_hz
         f_max_hz = st.f_max_hz if f_max_hz is None else f_max_hz

@@ -57,18 +57,18 @@ BYTES_PER_POINT = 6144
 
 
 def validate_band(f_min_hz, f_max_hz, points):
-    for name, v in (("--f-min-hz", f_min_hz), ("--f-max-hz", f_max_hz)):
+    for name, v in (("f_min_hz", f_min_hz), ("f_max_hz", f_max_hz)):
         if not np.isfinite(v) or v <= 0:
-            raise InputError(f"{name} must be a finite frequency > 0 Hz, got {v}")
+            raise InputError(f"{name} must be a finite frequency > 0 Hz, got {v}", parameter=name)
     if not f_max_hz > f_min_hz:
-        raise InputError(f"empty band: --f-max-hz ({f_max_hz:g}) must exceed --f-min-hz ({f_min_hz:g})")
+        raise InputError(f"empty band: f_max_hz ({f_max_hz:g}) must exceed f_min_hz ({f_min_hz:g})")
     if f_max_hz > F_MAX_HZ:
-        raise InputError(f"--f-max-hz must be at most {F_MAX_HZ:g} Hz (the study.f_max_hz range), got {f_max_hz:g}")
+        raise InputError(f"f_max_hz must be at most {F_MAX_HZ:g} Hz (the study.f_max_hz range), got {f_max_hz:g}", parameter="f_max_hz")
     if int(points) != points or points < 2:
-        raise InputError(f"--points must be a whole number >= 2, got {points}")
+        raise InputError(f"points must be a whole number >= 2, got {points}", parameter="points")
     from avc.memory import check_memory
 
-    check_memory(float(points) * BYTES_PER_POINT, f"--points {int(points)}")
+    check_memory(float(points) * BYTES_PER_POINT, f"points {int(points)}")
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, vari
     variant = st.variant if variant is None else variant
     validate_band(f_min_hz, f_max_hz, points)
     if variant not in VARIANTS:
-        raise InputError(f"--variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
+        raise InputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
     for c in concepts:
         if c not in CONCEPTS:
             raise InputError(f"unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}")
@@ -145,9 +145,9 @@ def study_on_grid(scn: Scenario, f_hz, variant: str = "single", concepts=CONCEPT
     """The concept study on any frequency grid ``f_hz`` (Hz, > 0); see :func:`concept_study`."""
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     if not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise InputError("frequencies must be finite and > 0 Hz")
+        raise InputError("frequencies must be finite and > 0 Hz", parameter="frequencies")
     if variant not in VARIANTS:
-        raise InputError(f"--variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
+        raise InputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
     w = 2 * np.pi * f
     te = scn.excitation.te_amplitude_m
     plants = {"baseline": RotorFRF.build(scn.rotor)}

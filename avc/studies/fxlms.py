@@ -36,7 +36,7 @@ class FxLMSCase:
 
 
 # Upper bound of the FIR length: 4096 taps on a 2 s run take about 2 s (`avc fxlms --concept c4 --form fir
-# --taps 4096`), so a run of the default length stays well under a minute.
+# taps 4096`), so a run of the default length stays well under a minute.
 MAX_TAPS = 4096
 
 
@@ -95,28 +95,28 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 
     if model not in MODEL_KINDS:
-        raise InputError(f"--model must be one of {', '.join(MODEL_KINDS)}, got {model!r}")
+        raise InputError(f"model must be one of {', '.join(MODEL_KINDS)}, got {model!r}", parameter="model")
     if int(taps) != taps or not 1 <= int(taps) <= MAX_TAPS:
-        raise InputError(f"--taps must be a whole number in 1..{MAX_TAPS} (FIR length; a run costs taps x samples), "
-                         f"got {taps}")
+        raise InputError(f"taps must be a whole number in 1..{MAX_TAPS} (FIR length; a run costs taps x samples), "
+                         f"got {taps}", parameter="taps")
     if int(harmonics) != harmonics or int(harmonics) < 1:
-        raise InputError(f"--harmonics must be a whole number >= 1, got {harmonics}")
+        raise InputError(f"harmonics must be a whole number >= 1, got {harmonics}", parameter="harmonics")
     if not (force_limit_n > 0):
-        raise InputError(f"--force-limit-n must be > 0 [N, N m for torque concepts], got {force_limit_n}")
+        raise InputError(f"force_limit_n must be > 0 [N, N m for torque concepts], got {force_limit_n}", parameter="force_limit_n")
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
     concepts = rl.concepts
     J = len(concepts)
     name = "+".join(concepts)
     if voltage_limit_v is not None:
         if not any(c in STACK for c in concepts):
-            raise InputError(f"--voltage-limit applies to the stack concepts {', '.join(STACK)}, not {name}")
+            raise InputError(f"voltage_limit_v applies to the stack concepts {', '.join(STACK)}, not {name}")
         if not (math.isfinite(voltage_limit_v) and voltage_limit_v > 0):
-            raise InputError(f"--voltage-limit must be a positive finite voltage [V], got {voltage_limit_v}")
+            raise InputError(f"voltage_limit_v must be a positive finite voltage [V], got {voltage_limit_v}", parameter="voltage_limit_v")
     leaks = np.atleast_1d(np.asarray(leak, dtype=float))
     if leaks.size not in (1, J):
-        raise InputError(f"--leak: one value or one per actuator ({J}: {name}), got {leaks.size}")
+        raise InputError(f"leak: one value or one per actuator ({J}: {name}), got {leaks.size}", parameter="leak")
     if not np.all(np.isfinite(leaks) & (leaks >= 0)):
-        raise InputError(f"--leak: every beta must be finite and >= 0, got {', '.join(f'{b:g}' for b in leaks)}")
+        raise InputError(f"leak: every beta must be finite and >= 0, got {', '.join(f'{b:g}' for b in leaks)}", parameter="leak")
     kind = "perturbed" if model == "exact" and model_phase_error_deg != 0.0 else model
     cfg_kw = {} if mu_fraction is None else {"mu_fraction": float(mu_fraction)}
     cfg = FxLMSConfig(form=form, harmonics=tuple(range(1, int(harmonics) + 1)), taps=taps, mu=mu,
@@ -240,7 +240,7 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
     from avc.engine.rotor import rotor_loop
 
     if int(seeds) < 1:
-        raise InputError(f"--seeds must be >= 1, got {seeds}")
+        raise InputError(f"seeds must be >= 1, got {seeds}", parameter="seeds")
     rows = []
     rl = None
     for which in ("reference", "sensor"):

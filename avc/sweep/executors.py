@@ -247,13 +247,13 @@ def check_dask_address(address, timeout_s: float) -> None:
     except ValueError:
         host, port = None, None
     if u.scheme not in DASK_SCHEMES or not host or port is None or u.path not in ("", "/") or u.query:
-        raise InputError(f"--dask {text!r}: not a scheduler address; {form}")
+        raise InputError(f"dask_address: {text!r}: not a scheduler address; {form}", parameter="dask_address")
     try:
         socket.create_connection((host, port), timeout=timeout_s).close()
     except OSError as exc:
         why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
-        raise InputError(f"--dask {text}: cannot connect to the scheduler at {host}:{port} within "
-                         f"{timeout_s:g} s ({why}; {DASK_TIMEOUT_ENV} sets the wait)") from None
+        raise InputError(f"dask_address: {text}: cannot connect to the scheduler at {host}:{port} within "
+                         f"{timeout_s:g} s ({why}; {DASK_TIMEOUT_ENV} sets the wait)", parameter="dask_address") from None
 
 
 def dask_client(address):
@@ -263,14 +263,14 @@ def dask_client(address):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise InputError("--dask: dask.distributed is not installed; pip install avc[dask]") from None
+        raise InputError("dask_address: dask.distributed is not installed; pip install avc[dask]", parameter="dask_address") from None
     text = os.environ.get(DASK_TIMEOUT_ENV, "").strip() or "5"
     try:
         timeout_s = float(text)
     except ValueError:
         timeout_s = float("nan")
     if not (0 < timeout_s < float("inf")):
-        raise InputError(f"{DASK_TIMEOUT_ENV} must be a number of seconds > 0, got {text!r}")
+        raise InputError(f"{DASK_TIMEOUT_ENV} must be a number of seconds > 0, got {text!r}", parameter=DASK_TIMEOUT_ENV)
     check_dask_address(address, timeout_s)
     import gc
     import sys
@@ -285,7 +285,7 @@ def dask_client(address):
         gc.collect()
     finally:
         sys.unraisablehook = hook
-    raise InputError(f"--dask {address}: no Dask scheduler answered there ({why})")
+    raise InputError(f"dask_address: {address}: no Dask scheduler answered there ({why})", parameter="dask_address")
 
 
 def _iter_dask(client, jobs, scenario_path, digest):

@@ -37,10 +37,10 @@ def read_journal(path, valid_ids=None):
         except ValueError:
             if end + 1 >= len(data):                         # last line: torn
                 break
-            raise InputError(f"--resume: {path} line {lineno} is corrupt; use another --out") from None
+            raise InputError(f"resume: {path} line {lineno} is corrupt; give another folder", parameter="resume") from None
         if valid_ids is not None and rec["id"] not in valid_ids:
-            raise InputError(f"--resume: {path} line {lineno} has case {rec['id']} that is not in this spec; "
-                             "use another --out")
+            raise InputError(f"resume: {path} line {lineno} has case {rec['id']} that is not in this spec; "
+                             "give another folder", parameter="resume")
         records.setdefault(rec["id"], rec)
         pos = end + 1
     return records, pos
@@ -77,20 +77,20 @@ class Journal:
 
 def _prepare_out(out: Path, spec: SweepSpec, digest: str, resume: bool):
     if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a folder")
+        raise InputError(f"out_dir: {out}: exists and is not a folder", parameter="out_dir")
     nonempty = out.is_dir() and any(out.iterdir())
     if nonempty and not resume:
-        raise InputError(f"--out {out}: folder exists and is not empty; use --resume or another --out")
+        raise InputError(f"out_dir: {out}: folder exists and is not empty; resume the sweep or give another folder", parameter="out_dir")
     copy = out / SPEC_COPY
     if resume and copy.exists():
         try:
             old = json.loads(copy.read_text())["digest"]
         except (ValueError, KeyError, TypeError):
-            raise InputError(f"--resume: {copy} is not a sweep record; use another --out") from None
+            raise InputError(f"resume: {copy} is not a sweep record; give another folder", parameter="resume") from None
         if old != digest:
-            raise InputError(f"--resume: {out} holds a sweep of a different spec or scenario file "
-                             f"(digest {old[:12]} != {digest[:12]}); use another --out")
+            raise InputError(f"resume: {out} holds a sweep of a different spec or scenario file "
+                             f"(digest {old[:12]} != {digest[:12]}); give another folder", parameter="resume")
     elif resume and (out / JOURNAL).exists():
-        raise InputError(f"--resume: {out} has a journal but no {SPEC_COPY}; use another --out")
+        raise InputError(f"resume: {out} has a journal but no {SPEC_COPY}; give another folder", parameter="resume")
     else:
         atomic_write_json(copy, {**spec.to_dict(), "digest": digest, "n_cases": spec.n_cases})

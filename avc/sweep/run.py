@@ -65,18 +65,18 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
     t0 = time.perf_counter()
     spec = spec_path_or_dict if isinstance(spec_path_or_dict, SweepSpec) else load_spec(spec_path_or_dict)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
+        raise InputError(f"workers: expected a whole number >= 1, got {workers!r}", parameter="workers")
     if isinstance(executor, str) and executor not in ("local", "dask"):
-        raise InputError(f"executor: unknown executor {executor!r}; allowed: local, dask")
+        raise InputError(f"executor: unknown executor {executor!r}; allowed: local, dask", parameter="executor")
     if executor == "dask" and not dask_address:
-        raise InputError("--dask: give the scheduler address, e.g. tcp://10.0.0.5:8786")
+        raise InputError("dask_address: give the scheduler address, e.g. tcp://10.0.0.5:8786", parameter="dask_address")
     if executor == "dask" and workers is not None:
-        raise InputError("--workers: applies to the local executor; a Dask cluster has its own workers")
+        raise InputError("workers: applies to the local executor; a Dask cluster has its own workers", parameter="workers")
 
     cases = spec.cases()
     ids = [case_id(c) for c in cases]
     if len(set(ids)) != len(ids):                            # pragma: no cover - sha256 collision
-        raise InputError("spec: two cases have the same id")
+        raise InputError("spec: two cases have the same id", parameter="spec")
     jobs_all = list(zip(ids, cases))
     digest = spec.digest()
     out = Path(out_dir)

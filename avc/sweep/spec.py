@@ -85,12 +85,12 @@ def _check_value(where: str, v):
         return v
     if isinstance(v, float):
         if math.isnan(v):
-            raise InputError(f"{where}: nan is not allowed")
+            raise InputError(f"{where}: nan is not allowed", parameter=where)
         return v
     if isinstance(v, list) and all(isinstance(x, (str, bool, int, float)) and not
                                    (isinstance(x, float) and math.isnan(x)) for x in v):
         return list(v)
-    raise InputError(f"{where}: expected a string, number, bool or flat list of those, got {v!r}")
+    raise InputError(f"{where}: expected a string, number, bool or flat list of those, got {v!r}", parameter=where)
 
 
 def _known_case_keys(kind: str):
@@ -146,7 +146,7 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
     if isinstance(spec, (str, os.PathLike)):
         path = Path(spec)
         if not path.is_file():
-            raise InputError(f"spec: file not found: {path}")
+            raise InputError(f"spec: file not found: {path}", parameter="spec")
         try:
             with open(path, "rb") as fh:
                 data = tomllib.load(fh)
@@ -160,16 +160,16 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
         data = spec
         base = Path(base_dir or os.getcwd()).resolve()
     else:
-        raise InputError(f"spec: expected a TOML path or a dict, got {type(spec).__name__}")
+        raise InputError(f"spec: expected a TOML path or a dict, got {type(spec).__name__}", parameter="spec")
 
     for table in data:
         if table not in SPEC_TABLES:
-            raise InputError(f"spec: unknown table [{table}]; allowed: {', '.join(SPEC_TABLES)}")
+            raise InputError(f"spec: unknown table [{table}]; allowed: {', '.join(SPEC_TABLES)}", parameter="spec")
         if not isinstance(data[table], dict):
-            raise InputError(f"spec: [{table}] must be a table")
+            raise InputError(f"spec: [{table}] must be a table", parameter="spec")
     sw = data.get("sweep")
     if sw is None:
-        raise InputError("spec: missing [sweep] table (with at least name = \"...\")")
+        raise InputError("spec: missing [sweep] table (with at least name = \"...\")", parameter="spec")
     for k in sw:
         if k not in SWEEP_KEYS:
             raise InputError(f"[sweep] {k!r}: unknown key; allowed: {', '.join(SWEEP_KEYS)}")
@@ -192,7 +192,7 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
 
     grid_in = data.get("grid")
     if not grid_in:
-        raise InputError("spec: missing or empty [grid] table (case key -> list of values)")
+        raise InputError("spec: missing or empty [grid] table (case key -> list of values)", parameter="spec")
     scenario_keys = set(all_keys())
     plain_keys = _known_case_keys(kind)
     grid = {}
@@ -220,5 +220,5 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
         fixed[key] = _check_value(f"[fixed] {key}", v)
         _check_case_value("fixed", key, kind, v)
     if "mu" in {**grid, **fixed} and "mu_fraction" in {**grid, **fixed}:
-        raise InputError("spec: give mu (absolute step) or mu_fraction (of the computed bound), not both")
+        raise InputError("spec: give mu (absolute step) or mu_fraction (of the computed bound), not both", parameter="spec")
     return SweepSpec(name=name, kind=kind, scenario=scenario, grid=grid, fixed=fixed)
