@@ -31,9 +31,8 @@ from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 from plant.loop import Plant
 
 FORMS = ("fir", "narrowband")
-MIN_SAMPLES = 16                 # and at least one period of the lowest line
+MIN_SAMPLES = 16                 # the shortest disturbance record a run takes
 MAX_DELAY_SAMPLES = 1000         # the scenario's time.delay_samples range
-SNR_DB_RANGE = (-100.0, 300.0)   # sensor SNR [dB]; beyond 300 dB the noise is below double round-off
 
 
 @dataclass(frozen=True, eq=False)
@@ -205,8 +204,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     mu_fraction = checks.number(mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
     normalized = checks.flag(normalized, "normalized")
     delay_samples = checks.count(delay_samples, "delay_samples", 1, MAX_DELAY_SAMPLES)
-    if snr_err_db != math.inf:
-        snr_err_db = checks.number(snr_err_db, "snr_err_db", *SNR_DB_RANGE, unit="dB (or inf: no sensor noise)")
+    snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
     seed = checks.seed(seed)
     weight_every = checks.count(weight_every, "weight_every", 0)
     check_stability = checks.flag(check_stability, "check_stability")
@@ -216,7 +214,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     if disturbance is None:
         raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)",
                          parameter="disturbance")
-    n_min = max(MIN_SAMPLES, math.ceil(plant.fs_hz / min(fl)))     # one period of the lowest line
+    n_min = MIN_SAMPLES
     disturbance = checks.signal(disturbance, "disturbance", max(len(plant.disturbance_inputs), 1), n_min)
     if reference is not None:
         if form != "fir":

@@ -6,6 +6,10 @@ with ``parameter`` set and the message starting ``"<parameter>: "``.
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from avc.errors import InputError, InputTypeError
 from plant.checks import FS_HZ_RANGE, SEED_MAX, Checker  # noqa: F401 (re-exported)
 
@@ -42,3 +46,19 @@ def names(x, param: str, what: str = "names") -> tuple:
         raise InputTypeError(f"{param}: expected a str or a non-empty sequence of str ({what}), got {x!r}",
                              parameter=param)
     return t
+
+
+SNR_DB_RANGE = (-100.0, 300.0)   # [dB]; beyond 300 dB the noise lies below double round-off
+
+
+def snr_db(x, param: str) -> float:
+    """A signal-to-noise ratio [dB] in SNR_DB_RANGE, or +inf (no noise)."""
+    if not isinstance(x, (bool, np.bool_, str)) and isinstance(x, (int, float, np.integer, np.floating)) \
+            and x == math.inf:
+        return math.inf
+    return number(x, param, *SNR_DB_RANGE, unit="dB (or inf: no noise)")
+
+
+def optional(check, x, param, *args, **kwargs):
+    """``check(x, param, ...)`` unless ``x`` is None (then None)."""
+    return None if x is None else check(x, param, *args, **kwargs)

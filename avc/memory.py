@@ -23,14 +23,15 @@ def memory_budget_mb() -> float:
     except ValueError:
         v = math.nan
     if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{ENV} must be a number of megabytes > 0, got {text!r}", parameter=ENV)
+        raise InputError(f"{ENV} must be a number of megabytes > 0, got {text!r}")
     return v
 
 
-def check_memory(estimate_bytes: float, what: str) -> None:
-    """Raise InputError if ``estimate_bytes`` exceeds the budget; ``what`` names the flags and sizes."""
+def check_memory(estimate_bytes: float, what: str, parameter: str | None = None) -> None:
+    """Raise InputError if ``estimate_bytes`` exceeds the budget; ``what`` names the parameters and sizes
+    (starting with ``parameter``, the one the error is reported on)."""
     budget = memory_budget_mb()
     mb = float(estimate_bytes) / 2**20
     if not mb <= budget:
         raise InputError(f"{what} needs about {mb:.4g} MB, above the memory budget of {budget:g} MB "
-                         f"(set {ENV} to change it)")
+                         f"(set {ENV} to change it)", parameter=parameter)

@@ -111,9 +111,10 @@ def key_table(values: dict, schema=None) -> list:
 # ------------------------------------------------------------------------------------------------
 # shared reading: TOML file, --set, precedence
 # ------------------------------------------------------------------------------------------------
-def _apply(schema: dict, values: dict, table: dict, origin: str) -> None:
+def _apply(schema: dict, values: dict, table: dict, origin: str, parameter: str | None = None) -> None:
     """Validate ``table`` (section -> name -> value, plus an optional top-level ``name``) against
-    ``schema`` into ``values`` in place."""
+    ``schema`` into ``values`` in place; ``origin`` is where the table comes from, ``parameter`` the
+    argument of :func:`load_scenario` that gave it (an unknown key is reported on it)."""
     for section, sub in table.items():
         if section == "name":
             if not isinstance(sub, str):
@@ -121,14 +122,15 @@ def _apply(schema: dict, values: dict, table: dict, origin: str) -> None:
             values["name"] = sub
             continue
         if section not in schema:
-            raise ScenarioError(f"{origin}: unknown section [{section}]; allowed: {', '.join(schema)}", parameter=origin)
+            raise ScenarioError(f"{origin}: unknown section [{section}]; allowed: {', '.join(schema)}",
+                                parameter=parameter)
         if not isinstance(sub, dict):
-            raise ScenarioError(f"{origin}: [{section}] must be a table", parameter=origin)
+            raise ScenarioError(f"{origin}: [{section}] must be a table", parameter=parameter)
         for name, val in sub.items():
             key = f"{section}.{name}"
             if name not in schema[section]:
                 raise ScenarioError(f"{origin}: unknown key {key!r}; allowed in [{section}]: "
-                                    f"{', '.join(sorted(schema[section]))}", parameter=origin)
+                                    f"{', '.join(sorted(schema[section]))}", parameter=parameter)
             values[section][name] = schema[section][name].check(key, val)
 
 
@@ -140,10 +142,10 @@ def _load_values(schema: dict, builtin: Path, path, overrides) -> dict:
     if missing:
         raise ScenarioError(f"built-in {builtin.name} lacks {', '.join(missing)}")
     if path is not None:
-        _apply(schema, values, read_toml(path), str(path))
+        _apply(schema, values, read_toml(path), str(path), "path")
     for text in overrides or ():
         section, name, value = parse_override(text)
-        _apply(schema, values, {section: {name: value}}, "overrides")
+        _apply(schema, values, {section: {name: value}}, "overrides", "overrides")
     return values
 
 

@@ -182,8 +182,9 @@ class Plant(PlantConstructors):
             raise PlantInputError("error_outputs: at least one error output is needed", parameter="error_outputs")
         both = sorted(set(dist) & set(act))
         if both:
-            raise PlantInputError(f"disturbance_inputs, actuator_inputs: input(s) {[self.input_names[i] for i in both]} "
-                             "cannot be both a disturbance and an actuator input", parameter="actuator_inputs")
+            raise PlantInputError(f"actuator_inputs: input(s) {[self.input_names[i] for i in both]} are also "
+                                  "disturbance_inputs; an input is either a disturbance or an actuator",
+                                  parameter="actuator_inputs")
         put("disturbance_inputs", dist)
         put("actuator_inputs", act)
         put("error_outputs", err)
@@ -251,7 +252,7 @@ class Plant(PlantConstructors):
         >>> p.index_in("act")
         1
         """
-        return _index(name, self.input_names, self.n_in, "input")
+        return _index(name, self.input_names, self.n_in, "input", "name")
 
     def index_out(self, name) -> int:
         """Index of an output.
@@ -271,7 +272,7 @@ class Plant(PlantConstructors):
         >>> p.index_out("housing")
         0
         """
-        return _index(name, self.output_names, self.n_out, "output")
+        return _index(name, self.output_names, self.n_out, "output", "name")
 
     def select(self, disturbance_inputs=None, actuator_inputs=None, error_outputs=None) -> "Plant":
         """The same plant with another role assignment (None keeps a role as it is).

@@ -15,10 +15,10 @@ import warnings
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-from plant._validate import _check_kind, _default_actuators, _index, _real_array
+from plant._validate import _check_kind, _default_actuators, _index, _names, _real_array
 from plant.checks import CHECK
 from plant.discrete import DiscreteModalPlant, zoh_mode
-from plant.errors import PlantInputError
+from plant.errors import PlantInputError, PlantTypeError
 
 #: eigenvector-basis condition number above which a state matrix counts as defective
 DEFECTIVE_COND = 1e10
@@ -72,7 +72,7 @@ class PlantConstructors:
         (('housing_acc', 'actuator_disp'), (0,), (1,))
         """
         if not isinstance(dp, DiscreteModalPlant):
-            raise PlantInputError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}", parameter="dp")
+            raise PlantTypeError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}", parameter="dp")
         if output is not None and outputs is not None:
             raise PlantInputError("output, outputs: give one kind for all outputs (output) or a list of "
                              "(output, kind) pairs (outputs), not both", parameter="outputs")
@@ -206,8 +206,10 @@ class PlantConstructors:
                 c[j, 1] = pout[j]
             else:
                 c[j, 0], c[j, 1], d[j] = -pout[j] * w * w, -2.0 * pout[j] * z * w, pout[j] @ pin.T
-        inames = tuple(f"u[{k}]" for k in range(nin)) if input_names is None else tuple(input_names)
-        onames = tuple(f"y[{j}]" for j in range(nout)) if output_names is None else tuple(output_names)
+        inames = tuple(f"u[{k}]" for k in range(nin)) if input_names is None else _names(input_names, nin,
+                                                                                          "input_names")
+        onames = tuple(f"y[{j}]" for j in range(nout)) if output_names is None else _names(output_names, nout,
+                                                                                           "output_names")
         dist, act = _default_actuators(disturbance_inputs, actuator_inputs, inames, nin)
         return cls(fs_hz=fs, a=np.ascontiguousarray(blocks[:, :4].T), b=b, c=c, d=d,
                    input_names=inames, output_names=onames, disturbance_inputs=dist, actuator_inputs=act,
@@ -283,8 +285,8 @@ class PlantConstructors:
         A, B, C, D, dt, source, inames0, onames0 = _read_system(sys)
         fs = _sample_rate_hz(dt, fs_hz)
         n_in, n_out = B.shape[1], C.shape[0]
-        inames = tuple(input_names) if input_names is not None else inames0
-        onames = tuple(output_names) if output_names is not None else onames0
+        inames = _names(input_names, n_in, "input_names") if input_names is not None else inames0
+        onames = _names(output_names, n_out, "output_names") if output_names is not None else onames0
         blk, bb, cc, kind, lam = _block_form(A, B, C, discrete=dt != 0)
         dist, act = _default_actuators(disturbance_inputs, actuator_inputs, inames, n_in)
         err = tuple(range(n_out)) if error_outputs is None else error_outputs
@@ -387,7 +389,7 @@ def _read_system(sys):
         inames = tuple(f"u[{k}]" for k in range(B.shape[1]))
         onames = tuple(f"y[{j}]" for j in range(C.shape[0]))
     else:
-        raise PlantInputError("sys: expected a python-control StateSpace or TransferFunction or a scipy.signal "
+        raise PlantTypeError("sys: expected a python-control StateSpace or TransferFunction or a scipy.signal "
                          f"lti/dlti, got {type(sys).__name__}", parameter="sys")
     if dt is None:
         dt = 0  # python-control: unspecified timebase, treated as continuous

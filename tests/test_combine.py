@@ -203,11 +203,12 @@ def test_ranges():
 def test_parse_combine_refuses(spec, msg):
     with pytest.raises(InputError, match=msg) as e:
         parse_combine(spec)
-    assert "--combine" in str(e.value) and all(c in str(e.value) for c in COMBINABLE)
+    assert str(e.value).startswith("concepts: ") and e.value.parameter == "concepts"
+    assert all(c in str(e.value) for c in COMBINABLE)
 
 
 def test_bad_effort_and_weights(baseline):
-    with pytest.raises(InputError, match="--effort.*allowed: force, power"):
+    with pytest.raises(InputError, match="^effort: expected one of force, power"):
         combine_study(baseline, "c3+c4", "volts", f_hz=F_HZ)
     with pytest.raises(InputError, match="no piezo stack"):
         combine_study(baseline, "c1_force+c1_torque", "power", f_hz=F_HZ)

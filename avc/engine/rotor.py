@@ -84,7 +84,8 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
         raise InputError(f"duration_s must be at least one mesh period and {MIN_SAMPLES} samples, "
                          f"{t_min:.4g} s here (mesh {mesh_hz:g} Hz, fs {fs_hz:g} Hz), got {duration_s:g}", parameter="duration_s")
     n = duration_s * fs_hz
-    check_memory(n * BYTES_PER_SAMPLE, f"duration_s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
+    check_memory(n * BYTES_PER_SAMPLE, f"duration_s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)",
+                 parameter="duration_s")
 
 
 PARTS_KEPT = 16
@@ -109,6 +110,8 @@ def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
         modal = modal_plant(rotor, concepts, variant, extra_outputs=sensors[1:])
         dp = discretize(modal, fs_hz, cutoff_hz=cutoff_hz)
     except PlantInputError as exc_:
+        if exc_.parameter == "extra_outputs":       # the sensors after the housing
+            raise InputError(str(exc_).replace("extra_outputs", "sensors"), parameter="sensors") from exc_
         if exc_.parameter != "cutoff_hz":
             raise
         key = "time.truncate_above_hz"          # the scenario key the cutoff comes from

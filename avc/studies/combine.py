@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from avc import checks
 from avc.errors import InputError
 from avc.studies.frequency import PIEZO_CONCEPTS, RotorFRF, study_on_grid, validate_band
 from avc.scenario import Scenario
@@ -74,9 +75,7 @@ def parse_combine(spec) -> tuple:
 
 
 def check_effort(effort) -> str:
-    if effort not in EFFORTS:
-        raise InputError(f"effort: unknown effort {effort!r}; allowed: {', '.join(EFFORTS)}", parameter="effort")
-    return effort
+    return checks.choice(effort, "effort", EFFORTS)
 
 
 def min_effort_forces(h, y, weights) -> np.ndarray:
@@ -292,8 +291,8 @@ def _weights(effort, weights, concepts, w, h_self, piezo):
         return np.ones((n_f, n)), "force: w_j = 1 (minimum-norm forces)"
     stacks = [j for j, c in enumerate(concepts) if c in PIEZO_CONCEPTS]
     if not stacks:
-        raise InputError(f"effort power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
-                         f"allowed: force, or add c3 or c4")
+        raise InputError(f"effort: power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
+                         f"allowed: force, or add c3 or c4", parameter="effort")
     wt = np.empty((n_f, n))
     for j in stacks:
         wt[:, j] = stack_power_weight(w, h_self[:, j], piezo)
@@ -309,12 +308,24 @@ def _weights(effort, weights, concepts, w, h_self, piezo):
 def combine_study(scn: Scenario, concepts, effort="force", weights=None, f_hz=None, variant=None,
                   f_min_hz=None, f_max_hz=None, points=None) -> CombineResult:
     """The least-effort cancelling forces of ``concepts`` (tuple or "c3+c4") over the band."""
-    concepts = parse_combine("+".join(concepts) if not isinstance(concepts, str) else concepts)
+    checks.instance(scn, "scn", Scenario, "a rotor Scenario (avc.load_scenario())")
+    concepts = parse_combine(concepts if isinstance(concepts, str) else
+                             "+".join(checks.names(concepts, "concepts", "concept names")))
+    check_effort(effort)
+    if effort == "power" and weights is None and not any(c in PIEZO_CONCEPTS for c in concepts):
+        raise InputError(f"effort: power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
+                         f"allowed: force, or add c3 or c4", parameter="effort")
+    if weights is not None:
+        weights = checks.real_array(weights, "weights", (1, 2))
     st = scn.study
     variant = st.variant if variant is None else variant
-    if variant not in VARIANTS:
-        raise InputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
-    if f_hz is None:
+    checks.choice(variant, "variant", VARIANTS)
+    if f_hz is not None:
+        f_hz = checks.real_array(f_hz, "f_hz", 1)
+        if f_hz.size == 0 or np.any(f_hz <= 0):
+            raise InputError(f"f_hz: give at least one frequency, each > 0 Hz, got {f_hz.tolist()[:5]}",
+                             parameter="f_hz")
+    else:
         f_min_hz = st.f_min_hz if f_min_hz is None else f_min_hz
         f_max_hz = st.f_max_hz if f_max_hz is None else f_max_hz
         points = st.points if points is None else points

@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from avc import checks
 from avc.errors import InputError
 from avc.scenario import Scenario
 from plant.modal import ModalSolution, modal_solution
@@ -57,18 +58,17 @@ BYTES_PER_POINT = 6144
 
 
 def validate_band(f_min_hz, f_max_hz, points):
-    for name, v in (("f_min_hz", f_min_hz), ("f_max_hz", f_max_hz)):
-        if not np.isfinite(v) or v <= 0:
-            raise InputError(f"{name} must be a finite frequency > 0 Hz, got {v}", parameter=name)
+    """The band [f_min_hz, f_max_hz] (finite, > 0, ordered, at most F_MAX_HZ) and its point count (>= 2)."""
+    f_min_hz = checks.number(f_min_hz, "f_min_hz", 0.0, lo_open=True, unit="Hz")
+    f_max_hz = checks.number(f_max_hz, "f_max_hz", 0.0, F_MAX_HZ, lo_open=True,
+                             unit="Hz (the study.f_max_hz range)")
     if not f_max_hz > f_min_hz:
-        raise InputError(f"empty band: f_max_hz ({f_max_hz:g}) must exceed f_min_hz ({f_min_hz:g})")
-    if f_max_hz > F_MAX_HZ:
-        raise InputError(f"f_max_hz must be at most {F_MAX_HZ:g} Hz (the study.f_max_hz range), got {f_max_hz:g}", parameter="f_max_hz")
-    if int(points) != points or points < 2:
-        raise InputError(f"points must be a whole number >= 2, got {points}", parameter="points")
+        raise InputError(f"f_max_hz: empty band: f_max_hz ({f_max_hz:g}) must exceed f_min_hz ({f_min_hz:g})",
+                         parameter="f_max_hz")
+    points = checks.count(points, "points", 2)
     from avc.memory import check_memory
 
-    check_memory(float(points) * BYTES_PER_POINT, f"points {int(points)}")
+    check_memory(float(points) * BYTES_PER_POINT, f"points {int(points)}", parameter="points")
 
 
 @dataclass(frozen=True)
@@ -127,17 +127,20 @@ def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, vari
                   concepts=CONCEPTS) -> ConceptStudy:
     """Required actuation of each concept to cancel the housing response to the TE (Eq. 13),
     piezo drive of concepts 3 and 4 (Eqs. 15-19), SI (Eq. 22) and the 3/4 cross-point."""
+    checks.instance(scn, "scn", Scenario, "a rotor Scenario (avc.load_scenario())")
     st = scn.study
     f_min_hz = st.f_min_hz if f_min_hz is None else f_min_hz
     f_max_hz = st.f_max_hz if f_max_hz is None else f_max_hz
     points = st.points if points is None else points
     variant = st.variant if variant is None else variant
     validate_band(f_min_hz, f_max_hz, points)
-    if variant not in VARIANTS:
-        raise InputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
+    checks.choice(variant, "variant", VARIANTS)
+    concepts = checks.names(concepts, "concepts", "concept names")
     for c in concepts:
         if c not in CONCEPTS:
-            raise InputError(f"unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}")
+            raise InputError(f"concepts: unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}", parameter="concepts")
+    if len(set(concepts)) != len(concepts):
+        raise InputError(f"concepts: a concept is listed twice in {list(concepts)}", parameter="concepts")
     return study_on_grid(scn, np.linspace(f_min_hz, f_max_hz, int(points)), variant, concepts)
 
 

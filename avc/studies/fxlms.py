@@ -13,10 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from avc.engine.rotor import STACK, TORQUE
-from avc.errors import InputError
+from avc import checks
+from avc.engine.rotor import STACK, TORQUE, check_scenario, parse_concepts
+from avc.errors import InputError, InputTypeError
 from avc.threads import single_threaded
 from avc.io import to_jsonable
+from controllers.fxlms import FORMS
+from plant.rotor import VARIANTS
 
 CONCEPTS = ("c1_torque", "c1_force", "c2", "c3", "c4")
 MODEL_KINDS = ("exact", "identified", "online")
@@ -94,25 +97,43 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 
-    if model not in MODEL_KINDS:
-        raise InputError(f"model must be one of {', '.join(MODEL_KINDS)}, got {model!r}", parameter="model")
-    if int(taps) != taps or not 1 <= int(taps) <= MAX_TAPS:
-        raise InputError(f"taps must be a whole number in 1..{MAX_TAPS} (FIR length; a run costs taps x samples), "
-                         f"got {taps}", parameter="taps")
-    if int(harmonics) != harmonics or int(harmonics) < 1:
-        raise InputError(f"harmonics must be a whole number >= 1, got {harmonics}", parameter="harmonics")
-    if not (force_limit_n > 0):
-        raise InputError(f"force_limit_n must be > 0 [N, N m for torque concepts], got {force_limit_n}", parameter="force_limit_n")
+    check_scenario(scn)
+    model = checks.choice(model, "model", MODEL_KINDS)
+    form = checks.choice(form, "form", FORMS)
+    taps = checks.count(taps, "taps", 1, MAX_TAPS)
+    harmonics = checks.count(harmonics, "harmonics", 1)
+    nyquist = scn.time.fs_hz / 2
+    top_hz = harmonics * max(checks.number(mesh_hz, "mesh_hz", 0.0, nyquist, lo_open=True, hi_open=True,
+                                           unit="Hz (below fs/2)"),
+                             checks.optional(checks.number, mesh_hz_end, "mesh_hz_end", 0.0, nyquist, lo_open=True,
+                                             hi_open=True, unit="Hz (below fs/2)") or 0.0)
+    if top_hz >= scn.time.fs_hz / 2:
+        raise InputError(f"harmonics: {harmonics} harmonics of the mesh frequency reach {top_hz:g} Hz, at or above "
+                         f"fs/2 = {scn.time.fs_hz / 2:g} Hz", parameter="harmonics")
+    mu = checks.optional(checks.number, mu, "mu", 0.0, lo_open=True)
+    mu_fraction = checks.optional(checks.number, mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
+    for name, v in (("normalized", normalized), ("keep_result", keep_result), ("check_stability", check_stability),
+                    ("track_model", track_model), ("loop_radius", loop_radius)):
+        checks.flag(v, name)
+    model_phase_error_deg = checks.number(model_phase_error_deg, "model_phase_error_deg", -180.0, 180.0, unit="deg")
+    snr_ref_db = checks.snr_db(snr_ref_db, "snr_ref_db")
+    snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
+    seed = checks.seed(seed)
+    force_limit_n = checks.number(force_limit_n, "force_limit_n", 0.0, lo_open=True, allow_inf=True,
+                                  unit="N (N m for torque concepts; inf: no limit)")
+    voltage_limit_v = checks.optional(checks.number, voltage_limit_v, "voltage_limit_v", 0.0, lo_open=True, unit="V")
+    if isinstance(leak, (bool, np.bool_)):
+        raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
+    leak = checks.real_array(leak, "leak", (0, 1))
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
     concepts = rl.concepts
     J = len(concepts)
     name = "+".join(concepts)
     if voltage_limit_v is not None:
         if not any(c in STACK for c in concepts):
-            raise InputError(f"voltage_limit_v applies to the stack concepts {', '.join(STACK)}, not {name}")
-        if not (math.isfinite(voltage_limit_v) and voltage_limit_v > 0):
-            raise InputError(f"voltage_limit_v must be a positive finite voltage [V], got {voltage_limit_v}", parameter="voltage_limit_v")
-    leaks = np.atleast_1d(np.asarray(leak, dtype=float))
+            raise InputError(f"voltage_limit_v applies to the stack concepts {', '.join(STACK)}, not {name}",
+                             parameter="voltage_limit_v")
+    leaks = np.atleast_1d(leak)
     if leaks.size not in (1, J):
         raise InputError(f"leak: one value or one per actuator ({J}: {name}), got {leaks.size}", parameter="leak")
     if not np.all(np.isfinite(leaks) & (leaks >= 0)):
@@ -239,8 +260,23 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
     from avc.engine.paths import secondary_path
     from avc.engine.rotor import rotor_loop
 
-    if int(seeds) < 1:
-        raise InputError(f"seeds must be >= 1, got {seeds}", parameter="seeds")
+    check_scenario(scn)
+    seeds = checks.count(seeds, "seeds", 1)
+    seed = checks.seed(seed)
+    if progress is not None and not callable(progress):
+        raise InputTypeError(f"progress: expected a callable or None, got {type(progress).__name__}",
+                             parameter="progress")
+    if isinstance(snrs_db, (str, bytes)) or np.ndim(snrs_db) != 1:
+        raise InputTypeError(f"snrs_db: expected a sequence of SNRs [dB], got {snrs_db!r}", parameter="snrs_db")
+    snrs_db = tuple(checks.snr_db(v, "snrs_db") for v in snrs_db)
+    if not snrs_db:
+        raise InputError("snrs_db: give at least one SNR [dB]", parameter="snrs_db")
+    parse_concepts(concept)
+    checks.number(mesh_hz, "mesh_hz", 0.0, scn.time.fs_hz / 2, lo_open=True, hi_open=True, unit="Hz (below fs/2)")
+    checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s")
+    checks.choice(form, "form", FORMS)
+    checks.count(taps, "taps", 1, MAX_TAPS)
+    checks.optional(checks.choice, variant, "variant", VARIANTS)
     rows = []
     rl = None
     for which in ("reference", "sensor"):

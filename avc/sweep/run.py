@@ -2,6 +2,7 @@
 results files."""
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -10,7 +11,8 @@ from contextlib import contextmanager
 from concurrent.futures import Executor
 from pathlib import Path
 
-from avc.errors import InputError
+from avc import checks
+from avc.errors import InputError, InputTypeError
 from avc.sweep.executors import _iter_dask, _iter_local, dask_client, default_workers, local_pool
 from avc.sweep.journal import JOURNAL, SPEC_COPY, Journal, _prepare_out, read_journal
 from avc.sweep.results import SweepResult, make_rows, write_results
@@ -63,11 +65,20 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
     :class:`SweepInterrupted` (a KeyboardInterrupt) is raised; the journal holds every finished case.
     """
     t0 = time.perf_counter()
+    if not isinstance(spec_path_or_dict, (SweepSpec, dict, str, os.PathLike)):
+        raise InputTypeError(f"spec_path_or_dict: expected a spec file path, a dict or a SweepSpec, got "
+                             f"{type(spec_path_or_dict).__name__}", parameter="spec_path_or_dict")
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise InputTypeError(f"out_dir: expected a folder path, got {type(out_dir).__name__}", parameter="out_dir")
+    workers = checks.optional(checks.count, workers, "workers", 1)
+    if not isinstance(executor, Executor):
+        checks.choice(executor, "executor", ("local", "dask"))
+    if dask_address is not None and not isinstance(dask_address, str):
+        raise InputTypeError(f"dask_address: expected a str such as tcp://10.0.0.5:8786, got "
+                             f"{type(dask_address).__name__}", parameter="dask_address")
+    resume = checks.flag(resume, "resume")
+    progress = checks.flag(progress, "progress")
     spec = spec_path_or_dict if isinstance(spec_path_or_dict, SweepSpec) else load_spec(spec_path_or_dict)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"workers: expected a whole number >= 1, got {workers!r}", parameter="workers")
-    if isinstance(executor, str) and executor not in ("local", "dask"):
-        raise InputError(f"executor: unknown executor {executor!r}; allowed: local, dask", parameter="executor")
     if executor == "dask" and not dask_address:
         raise InputError("dask_address: give the scheduler address, e.g. tcp://10.0.0.5:8786", parameter="dask_address")
     if executor == "dask" and workers is not None:
