@@ -181,6 +181,17 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     -------
     FxLMSRun
 
+    Raises
+    ------
+    avc.InputError, avc.InputTypeError
+        A wrong value or type, checked before the run (the ``parameter`` attribute names the argument;
+        counts take any integer, not a bool or 1.5; ``seed`` in 0..2**63-1; ``snr_err_db`` in
+        -100..300 dB or inf; ``delay_samples`` in 1..1000; ``disturbance`` at least 16 samples), or a
+        plant whose actuators reach some error output, or some actuator reaches none, only through an
+        identically zero path.
+    avc.StabilityError
+        ``mu`` beyond the stability bound (with ``check_stability``).
+
     Examples
     --------
     >>> import control, numpy as np, avc

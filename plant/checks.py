@@ -127,9 +127,7 @@ class Checker:
         """Distinct finite lines > 0 and below fs/2, as a tuple of float."""
         if x is None:
             raise self._value(param, "give the line frequencies [Hz]")
-        f = self.real_array(np.atleast_1d(x) if np.ndim(x) == 0 and not isinstance(x, (str, bytes)) else x,
-                            param, 1)
-        fl = f.tolist()
+        fl = np.atleast_1d(self.real_array(x, param, (0, 1))).tolist()
         if not fl:
             raise self._value(param, "give at least one frequency [Hz]")
         if any(v <= 0 for v in fl) or len(set(fl)) != len(fl):

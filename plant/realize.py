@@ -74,7 +74,7 @@ class PlantConstructors:
         if not isinstance(dp, DiscreteModalPlant):
             raise PlantTypeError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}", parameter="dp")
         if output is not None and outputs is not None:
-            raise PlantInputError("output, outputs: give one kind for all outputs (output) or a list of "
+            raise PlantInputError("outputs: give one kind for all outputs (output) or a list of "
                              "(output, kind) pairs (outputs), not both", parameter="outputs")
         onames = tuple(dp.output_names) or tuple(f"y[{j}]" for j in range(dp.n_out))
         inames = tuple(dp.input_names) or tuple(f"u[{k}]" for k in range(dp.n_in))
@@ -145,7 +145,7 @@ class PlantConstructors:
         phi_out : array_like, shape (n_out, n_modes)
             Mode shape at each output.
         fs_hz : float
-            Sample rate [Hz].
+            Sample rate [Hz], 1 Hz to 10 MHz (:data:`plant.checks.FS_HZ_RANGE`).
         output : {"disp", "vel", "acc"} or sequence of them, optional
             Kind of every output, or one kind per output.
         input_names, output_names : sequence of str, optional
@@ -240,8 +240,8 @@ class PlantConstructors:
             The plant. Continuous if its dt is 0 (python-control) or it is an ``lti``; discrete if dt
             is a positive number, or True (then ``fs_hz`` gives the rate).
         fs_hz : float, optional
-            Sample rate [Hz]: required for a continuous system; for a discrete one None (use 1/dt) or
-            equal to 1/dt (within 1e-9 relative).
+            Sample rate [Hz], 1 Hz to 10 MHz: required for a continuous system; for a discrete one None
+            (use 1/dt) or equal to 1/dt (within 1e-9 relative).
         disturbance_inputs : sequence of str or int, optional
             Default () (no disturbance input).
         actuator_inputs : sequence of str or int, optional
@@ -259,7 +259,7 @@ class PlantConstructors:
 
         Raises
         ------
-        ValueError
+        plant.errors.PlantInputError (a ValueError; ``avc.InputError`` through ``avc.Plant``)
             If the state matrix is defective (a repeated eigenvalue without a full set of
             eigenvectors: eigenvector condition number > 1e10 or relative reconstruction error
             > 1e-8), e.g. a double integrator given as a state space: give rigid-body modes to

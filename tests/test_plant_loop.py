@@ -354,7 +354,7 @@ def test_select_and_roles():
     q = p.select(disturbance_inputs=[], actuator_inputs=["te", "act"], error_outputs=["housing_acc", 1])
     assert q.disturbance_inputs == () and q.actuator_inputs == (0, 1) and q.error_outputs == (0, 1)
     assert p.actuator_inputs == (1,)  # unchanged
-    with pytest.raises(ValueError, match="disturbance_inputs, actuator_inputs"):
+    with pytest.raises(ValueError, match=r"^actuator_inputs: input\(s\) \['te'\] are also disturbance_inputs"):
         p.select(actuator_inputs=["te"])
     with pytest.raises(ValueError, match="actuator_inputs: at least one"):
         p.select(actuator_inputs=[])
@@ -381,7 +381,7 @@ def _sys2():
     (dict(fs_hz=-1.0), "fs_hz: expected a finite number in"),
     (dict(fs_hz=float("nan")), "fs_hz: expected a finite number in"),
     (dict(fs_hz=FS, actuator_inputs=[3]), "actuator_inputs: input index 3 out of range"),
-    (dict(fs_hz=FS, disturbance_inputs=[0], actuator_inputs=[0]), "disturbance_inputs, actuator_inputs"),
+    (dict(fs_hz=FS, disturbance_inputs=[0], actuator_inputs=[0]), "actuator_inputs: input.* also disturbance_inputs"),
     (dict(fs_hz=FS, disturbance_inputs=[0, 1]), "actuator_inputs: at least one"),
     (dict(fs_hz=FS, error_outputs=["y[1]"]), "error_outputs: unknown output"),
     (dict(fs_hz=FS, error_outputs=[1]), "error_outputs: output index 1 out of range 0..0"),
@@ -395,7 +395,7 @@ def test_from_statespace_bad_input(kwargs, match):
 
 
 def test_from_statespace_bad_system_and_dt():
-    with pytest.raises(ValueError, match="sys: expected a python-control"):
+    with pytest.raises(TypeError, match="sys: expected a python-control"):
         Plant.from_statespace(np.eye(2), fs_hz=FS)
     sysd = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 1e-3)
     with pytest.raises(ValueError, match="fs_hz: 2000.0 Hz disagrees"):
@@ -430,9 +430,9 @@ def test_from_modal_bad_input(args, kwargs, match):
 
 def test_from_discrete_modal_bad_input():
     dp = discretize(synthetic_plant(4), FS)
-    with pytest.raises(ValueError, match="dp: expected"):
+    with pytest.raises(TypeError, match="dp: expected"):
         Plant.from_discrete_modal(synthetic_plant(4))
-    with pytest.raises(ValueError, match="output, outputs"):
+    with pytest.raises(ValueError, match="^outputs: give one kind"):
         Plant.from_discrete_modal(dp, output="acc", outputs=[("housing", "acc")])
     with pytest.raises(ValueError, match="outputs: unknown output 'nope'"):
         Plant.from_discrete_modal(dp, outputs=[("nope", "acc")])

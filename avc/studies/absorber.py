@@ -125,7 +125,7 @@ def sigma_grid(sigma_min: float, sigma_max: float, sigma_step: float) -> np.ndar
                          parameter="sigma_max")
     n = int(math.floor((sigma_max - sigma_min) / sigma_step + 1e-9)) + 1
     if n > 100001:
-        raise InputError(f"too many sigma points ({n}); use a larger --sigma-step")
+        raise InputError(f"sigma_step: too many sigma points ({n}); use a larger sigma_step", parameter="sigma_step")
     return np.round(sigma_min + sigma_step * np.arange(n), 12)
 
 

@@ -216,7 +216,7 @@ def _iter_local(pool, jobs, scenario_path, owned: bool):
                 rec = fut.result()
             except BrokenProcessPool as exc:
                 raise InputError(f"a worker process died ({exc}); the finished cases are in the journal, "
-                                 "run again with --resume") from None
+                                 "run the sweep again with resume") from None
             yield futures[fut], rec
         finished = True
     finally:
@@ -235,7 +235,7 @@ DASK_TIMEOUT_ENV = "AVC_DASK_CONNECT_TIMEOUT_S"
 
 def check_dask_address(address, timeout_s: float) -> None:
     """``address`` must be SCHEME://HOST:PORT (scheme one of DASK_SCHEMES) or HOST:PORT, and a TCP
-    connection to it must open within ``timeout_s``; InputError naming --dask otherwise."""
+    connection to it must open within ``timeout_s``; InputError naming dask_address otherwise."""
     import socket
     from urllib.parse import urlsplit
 
