@@ -88,8 +88,9 @@ class Checker:
             raise self._value(param, f"expected one of {', '.join(map(str, choices))}, got {x!r}")
         return x
 
-    def real_array(self, x, param: str, ndim=None) -> np.ndarray:
-        """A finite real float array (``ndim`` an int or a tuple of allowed ndims)."""
+    def real_array(self, x, param: str, ndim=None, noun: str = "entry") -> np.ndarray:
+        """A finite real float array (``ndim`` an int or a tuple of allowed ndims; ``noun`` names an
+        element in the message)."""
         if isinstance(x, (str, bytes, dict, set)):
             raise self._type(param, f"expected an array of real numbers, got {type(x).__name__}")
         try:
@@ -107,12 +108,12 @@ class Checker:
                 want = " or ".join(f"{d}-D" for d in dims)
                 raise self._value(param, f"expected a {want} array, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            raise self._value(param, "contains NaN or inf")
+            raise self._value(param, f"every {noun} must be finite, got NaN or inf")
         return arr
 
     def signal(self, x, param: str, n_columns: int = 1, min_samples: int = 1) -> np.ndarray:
         """Samples (N,) or (N, n_columns), N >= min_samples, returned as (N, n_columns)."""
-        arr = self.real_array(x, param, (1, 2))
+        arr = self.real_array(x, param, (1, 2), noun="sample")
         if arr.ndim == 1:
             if n_columns != 1:
                 raise self._value(param, f"expected shape (N, {n_columns}) (one column per input), got {arr.shape}")

@@ -360,7 +360,7 @@ def test_voltage_limit_keeps_the_stack_voltage_in_its_window(scn):
         assert np.max(np.abs(v)) > 99.0   # the clamp is what holds it, not a small demand
     js500 = fxlms_case(scn, "c4", 300.0, duration_s=0.6, voltage_limit_v=500.0)
     assert not js500["saturated"] and js500["voltage_v"][0] == pytest.approx(382.0, rel=0.01)
-    with pytest.raises(InputError, match="voltage-limit"):
+    with pytest.raises(InputError, match="^voltage_limit_v applies to the stack concepts"):
         fxlms_case(scn, "c1_force", 300.0, duration_s=0.1, voltage_limit_v=100.0)
 
 

@@ -387,3 +387,15 @@ def test_cli_exit_status_and_line_for_a_library_refusal(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1
     assert err[0].startswith("avc fxlms: error: --sensors: unknown output DOF 'nope'")
+
+
+def test_every_public_function_translates_plant_and_controllers_errors():
+    import inspect
+
+    funcs = [n for n in avc.__all__ if inspect.isfunction(getattr(avc, n))]
+    assert {"fxlms", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study", "noise_sweep", "concept_study",
+            "combine_study", "compare", "sweep"} <= set(funcs)
+    for n in funcs:
+        assert getattr(getattr(avc, n), "__wrapped__", None) is not None, n
+    for n in ("from_statespace", "from_modal", "from_discrete_modal", "select", "index_in", "impulse_response"):
+        assert getattr(avc.Plant, n).__wrapped__ is not None, n

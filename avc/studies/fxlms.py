@@ -108,8 +108,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                              checks.optional(checks.number, mesh_hz_end, "mesh_hz_end", 0.0, nyquist, lo_open=True,
                                              hi_open=True, unit="Hz (below fs/2)") or 0.0)
     if top_hz >= scn.time.fs_hz / 2:
-        raise InputError(f"harmonics: {harmonics} harmonics of the mesh frequency reach {top_hz:g} Hz, at or above "
-                         f"fs/2 = {scn.time.fs_hz / 2:g} Hz", parameter="harmonics")
+        raise InputError(f"harmonics: harmonic {harmonics} of the mesh frequency lies at {top_hz:g} Hz, at or "
+                         f"above fs/2 = {nyquist:g} Hz", parameter="harmonics")
     mu = checks.optional(checks.number, mu, "mu", 0.0, lo_open=True)
     mu_fraction = checks.optional(checks.number, mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
     for name, v in (("normalized", normalized), ("keep_result", keep_result), ("check_stability", check_stability),
