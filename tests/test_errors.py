@@ -364,12 +364,13 @@ class _Args:
     mesh_hz = 300.0
     voltage_limit = None
     overrides = ()
+    scenario = None
 
 
 @pytest.mark.parametrize("exc,line", [
     (avc.InputError("taps: expected an integer >= 1, got 0", parameter="taps"),
      "--taps: expected an integer >= 1, got 0"),
-    (avc.InputError("mesh_hz must be below fs/2", parameter="mesh_hz"), "--mesh-hz must be below fs/2"),
+    (avc.InputError("mesh_hz must be below fs/2", parameter="mesh_hz"), "--mesh-hz: must be below fs/2"),
     (avc.InputError("voltage_limit_v: expected a finite number > 0 V", parameter="voltage_limit_v"),
      "--voltage-limit: expected a finite number > 0 V"),
     (avc.ScenarioError("overrides: 'x': expected KEY=VALUE", parameter="overrides"), "--set: 'x': expected KEY=VALUE"),
@@ -377,6 +378,8 @@ class _Args:
      "rotor.modal_damping: must be > 0"),                     # a scenario key has no flag: kept
     (avc.InputError("seeds: must be >= 1", parameter="seeds"), "seeds: must be >= 1"),   # not a flag of fxlms
     (avc.InputError("no parameter here"), "no parameter here"),
+    (avc.InputError("out_dir: not a folder", parameter="out_dir"), "out_dir: not a folder"),   # no --out in _Args
+    (avc.ScenarioError("path: file not found: x.toml", parameter="path"), "--scenario: file not found: x.toml"),
 ])
 def test_the_cli_turns_the_parameter_into_its_flag(exc, line):
     assert flag_message(exc, _Args()) == line

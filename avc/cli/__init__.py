@@ -57,23 +57,21 @@ def flag_of(parameter, args) -> str | None:
         return None
     if parameter == "concepts" and args.command == "concepts":
         return "--combine" if getattr(args, "combine", None) else "--concepts"
-    if parameter in FLAG_OF_PARAMETER:
-        return FLAG_OF_PARAMETER[parameter]
-    if parameter.isidentifier() and hasattr(args, parameter):
-        return "--" + parameter.replace("_", "-")
-    return None
+    flag = FLAG_OF_PARAMETER.get(parameter) or "--" + parameter.replace("_", "-")
+    dest = "overrides" if flag == "--set" else flag[2:].replace("-", "_")
+    return flag if dest.isidentifier() and hasattr(args, dest) else None
 
 
 def flag_message(exc, args) -> str:
-    """The first line of the error's message, its parameter name turned into this command's flag."""
+    """The first line of the error's message as ``--flag: ...``, its parameter turned into this command's flag."""
     msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
     param = getattr(exc, "parameter", None)
     flag = flag_of(param, args)
     if flag is None:
         return msg
-    for sep in (": ", " "):
+    for sep in (": ", " "):          # "taps: expected ..." and "taps must be ..." alike
         if msg.startswith(param + sep):
-            return flag + sep + msg[len(param) + len(sep):]
+            return f"{flag}: {msg[len(param) + len(sep):]}"
     return f"{flag}: {msg}"
 
 
