@@ -112,7 +112,8 @@ def _model(model, plant, J, K, nh):
     or ("fir", (K, J, M))."""
     if isinstance(model, str):
         if model != "exact":
-            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}", parameter="model")
+            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}",
+                             parameter="model")
         return None
     if isinstance(model, Plant):
         return ("plant", model)
@@ -120,13 +121,15 @@ def _model(model, plant, J, K, nh):
     if np.iscomplexobj(arr):
         g = arr.reshape(K, J, nh) if arr.size == K * J * nh else None
         if g is None:
-            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}", parameter="model")
+            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}",
+                             parameter="model")
         return ("gains", g)
     fir = arr.astype(float)
     if fir.ndim == 1:
         fir = fir[None, None, :]
     if fir.ndim != 3 or fir.shape[:2] != (K, J) or fir.shape[2] < 1 or not np.all(np.isfinite(fir)):
-        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}", parameter="model")
+        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}",
+                         parameter="model")
     return ("fir", np.ascontiguousarray(fir))
 
 

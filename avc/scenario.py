@@ -186,7 +186,8 @@ def read_toml(path) -> dict:
             return tomllib.load(fh)
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"path: {path}: not UTF-8 text (byte {exc.start}: "
-                            f"{exc.object[exc.start:exc.start + 1]!r}); TOML files are UTF-8", parameter="path") from None
+                            f"{exc.object[exc.start:exc.start + 1]!r}); TOML files are UTF-8",
+                            parameter="path") from None
     except tomllib.TOMLDecodeError as exc:
         msg = " ".join(str(exc).split())
         raise ScenarioError(f"path: {path}: not valid TOML ({msg})", parameter="path") from None
@@ -223,13 +224,16 @@ def _check_sources(path, overrides):
 def _cross_checks(scn: Scenario) -> None:
     st = scn.study
     if not st.f_max_hz > st.f_min_hz:
-        raise ScenarioError(f"study: empty band, f_max_hz={st.f_max_hz:g} must exceed f_min_hz={st.f_min_hz:g}", parameter="study")
+        raise ScenarioError(f"study: empty band, f_max_hz={st.f_max_hz:g} must exceed f_min_hz={st.f_min_hz:g}",
+                            parameter="study")
     r = scn.rotor
     for name in ("driven_shaft_length_m", "driving_shaft_length_m"):
         if not r.outboard_bearing_offset_m < getattr(r, name):
-            raise ScenarioError(f"rotor.outboard_bearing_offset_m must be smaller than rotor.{name}", parameter="rotor.outboard_bearing_offset_m")
+            raise ScenarioError(f"rotor.outboard_bearing_offset_m must be smaller than rotor.{name}",
+                                parameter="rotor.outboard_bearing_offset_m")
     if len(scn.time.te_phases_deg) != len(scn.time.te_harmonics_m):
-        raise ScenarioError("time.te_phases_deg must have one entry per time.te_harmonics_m entry", parameter="time.te_phases_deg")
+        raise ScenarioError("time.te_phases_deg must have one entry per time.te_harmonics_m entry",
+                            parameter="time.te_phases_deg")
 
 
 def load_scenario(path=None, overrides=()) -> Scenario:
@@ -310,12 +314,14 @@ def load_absorber_scenario(path=None, overrides=()) -> AbsorberScenario:
     g, a, o, s = values["gear"], values["absorber"], values["operation"], values["slowflow"]
     ca = math.cos(math.radians(g["pressure_angle_deg"]))
     if o["k1_n_per_m"] >= min([g["k0_n_per_m"]] + values["time"]["k0_values_n_per_m"]):
-        raise ScenarioError("operation.k1_n_per_m must be smaller than every k0 (mesh stiffness would turn negative)", parameter="operation.k1_n_per_m")
+        raise ScenarioError("operation.k1_n_per_m must be smaller than every k0 (mesh stiffness would turn negative)",
+                            parameter="operation.k1_n_per_m")
     rp = g["module_m"] * g["pinion_teeth"] * ca / 2.0
     rg = g["module_m"] * g["gear_teeth"] * ca / 2.0
     w_g = rp * o["pinion_speed_rad_s"] / rg
     if a["k_n_per_m"] <= a["m_kg"] * w_g ** 2:
-        raise ScenarioError("absorber.k_n_per_m must exceed m Omega^2 (centrifugal softening)", parameter="absorber.k_n_per_m")
+        raise ScenarioError("absorber.k_n_per_m must exceed m Omega^2 (centrifugal softening)",
+                            parameter="absorber.k_n_per_m")
     try:
         params = AbsorberParams(
             ip_kg_m2=g["pinion_inertia_kg_m2"], ig_kg_m2=g["gear_inertia_kg_m2"], rp_m=rp, rg_m=rg,

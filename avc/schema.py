@@ -81,7 +81,8 @@ class Key:
             if not isinstance(value, str):
                 raise ScenarioError(f"{key}: expected a string, got {value!r}", parameter=key)
             if value not in self.choices:
-                raise ScenarioError(f"{key}: {value!r} is not allowed; allowed: {', '.join(self.choices)}", parameter=key)
+                raise ScenarioError(f"{key}: {value!r} is not allowed; allowed: {', '.join(self.choices)}",
+                                    parameter=key)
             return value
         if self.kind == "bool":
             if not isinstance(value, bool):
@@ -112,7 +113,8 @@ class Key:
         lo, hi = self.lower, self.upper
         if (value <= lo if self.lower_open else value < lo) or (value >= hi if self.upper_open else value > hi):
             unit = "" if self.unit == "-" else f" {self.unit}"
-            raise ScenarioError(f"{key}: {value!r} is out of range; allowed {self._interval_text()}{unit}", parameter=key)
+            raise ScenarioError(f"{key}: {value!r} is out of range; allowed {self._interval_text()}{unit}",
+                                parameter=key)
         return value
 
 

@@ -77,7 +77,8 @@ class SecondaryPathModel:
 
     def validate(self) -> "SecondaryPathModel":
         if self.kind not in MODELS:
-            raise ControllerInputError(f"model: must be one of {', '.join(MODELS)}, got {self.kind!r}", parameter="model")
+            raise ControllerInputError(f"model: must be one of {', '.join(MODELS)}, got {self.kind!r}",
+                                       parameter="model")
         _num("model gain_error", self.gain_error, lo=-1.0, lo_open=True)
         _num("model phase_error_deg", self.phase_error_deg)
         if int(self.extra_delay) != self.extra_delay or self.extra_delay < 0:
@@ -137,7 +138,8 @@ class FxLMSConfig:
             _num("mu", self.mu, lo=0.0, lo_open=True)
         _num("mu_fraction", self.mu_fraction, lo=0.0, lo_open=True)
         if self.mu_fraction >= 1.0:
-            raise ControllerInputError(f"mu_fraction: must be < 1 (a fraction of the bound), got {self.mu_fraction}", parameter="mu_fraction")
+            raise ControllerStabilityError(f"mu_fraction: must be < 1 (a fraction of the bound), got {self.mu_fraction}",
+                                           parameter="mu_fraction")
         _num("leak", self.leak, lo=0.0)
         _num("eps", self.eps, lo=0.0, lo_open=True)
         if not isinstance(self.model, SecondaryPathModel):

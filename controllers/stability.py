@@ -327,9 +327,11 @@ def _notch_angles(om, grid_factor):
     cw = np.cos(om)
     th_h = np.arccos(np.clip(cw, -1.0, 1.0))
     if np.any(np.sin(th_h) < 1e-9):
-        raise ControllerInputError("omegas_rad: must not be 0 or pi (mod 2 pi): the notch would be a double pole", parameter="omegas_rad")
+        raise ControllerInputError("omegas_rad: must not be 0 or pi (mod 2 pi): the notch would be a double pole",
+                                   parameter="omegas_rad")
     if len(om) > 1 and np.min(np.diff(np.sort(th_h))) < 1e-9:
-        raise ControllerInputError("omegas_rad: must be distinct after folding into [0, pi] (mod 2 pi, w ~ -w)", parameter="omegas_rad")
+        raise ControllerInputError("omegas_rad: must be distinct after folding into [0, pi] (mod 2 pi, w ~ -w)",
+                                   parameter="omegas_rad")
     return cw, th_h
 
 
@@ -507,7 +509,8 @@ def multichannel_bound(a, bu, ce, deu, delay, omegas_rad, shat_gains,
     om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
     sh = np.asarray(shat_gains, dtype=complex)
     if om.ndim != 1 or len(om) == 0 or sh.shape != (K, J, len(om)):
-        raise ControllerInputError(f"omegas_rad: must be 1-D (H >= 1) and shat_gains ({K}, {J}, H)", parameter="omegas_rad")
+        raise ControllerInputError(f"omegas_rad: must be 1-D (H >= 1) and shat_gains ({K}, {J}, H)",
+                                   parameter="omegas_rad")
     if not (np.all(np.isfinite(om)) and np.all(np.isfinite(sh)) and np.all(np.isfinite(deu))):
         raise ControllerInputError("omegas_rad, shat_gains, deu: must be finite", parameter="omegas_rad")
     cw, th_h = _notch_angles(om, grid_factor)

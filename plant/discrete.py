@@ -173,9 +173,11 @@ def discretize(plant: ModalPlant, fs_hz: float = DEFAULT_FS_HZ, cutoff_hz: float
     c = np.asarray(plant.c_disp, dtype=float)
     n = omega.shape[0]
     if b.ndim != 2 or b.shape[0] != n:
-        raise PlantInputError(f"b_modal: expected {n} rows (one per mode) instead of {b.shape[0] if b.ndim else 0}", parameter="b_modal")
+        raise PlantInputError(f"b_modal: expected {n} rows (one per mode) instead of {b.shape[0] if b.ndim else 0}",
+                              parameter="b_modal")
     if c.ndim != 2 or c.shape[1] != n:
-        raise PlantInputError(f"c_disp: expected {n} columns (one per mode) instead of {c.shape[-1] if c.ndim else 0}", parameter="c_disp")
+        raise PlantInputError(f"c_disp: expected {n} columns (one per mode) instead of {c.shape[-1] if c.ndim else 0}",
+                              parameter="c_disp")
     for nm, arr in (("omega_rad_s", omega), ("zeta", zeta), ("b_modal", b), ("c_disp", c)):
         if not np.all(np.isfinite(arr)):
             raise PlantInputError(f"{nm}: contains NaN or inf", parameter=nm)

@@ -75,7 +75,8 @@ def mesh_excitation(fs_hz: float, duration_s: float, rpm=None, mesh_hz=None, tee
     else:
         sp = np.atleast_1d(np.asarray(mesh_hz, dtype=float)) / teeth
     if sp.size not in (1, 2) or not np.all(np.isfinite(sp)) or np.any(sp < 0):
-        raise PlantInputError(f"speed must be one value or a (start, end) pair, finite and >= 0, got {sp * 60} rpm", parameter="speed")
+        raise PlantInputError(f"speed must be one value or a (start, end) pair, finite and >= 0, got {sp * 60} rpm",
+                              parameter="speed")
     n0, n1 = (sp[0], sp[0]) if sp.size == 1 else (sp[0], sp[1])
     amp = np.atleast_1d(np.asarray(te_amp_m, dtype=float))
     h = np.arange(1, amp.size + 1) if harmonics is None else np.atleast_1d(np.asarray(harmonics, dtype=int))

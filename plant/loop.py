@@ -138,7 +138,8 @@ class Plant(PlantConstructors):
         put("fs_hz", fs)
         a = _real_array(self.a, "a", ndim=2)
         if a.shape[0] != 4:
-            raise PlantInputError(f"a: expected shape (4, n_blocks) (a11, a12, a21, a22 per block), got {a.shape}", parameter="a")
+            raise PlantInputError(f"a: expected shape (4, n_blocks) (a11, a12, a21, a22 per block), got {a.shape}",
+                                  parameter="a")
         nb = a.shape[1]
         b = _real_array(self.b, "b", ndim=3)
         c = _real_array(self.c, "c", ndim=3)

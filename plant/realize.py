@@ -72,7 +72,8 @@ class PlantConstructors:
         (('housing_acc', 'actuator_disp'), (0,), (1,))
         """
         if not isinstance(dp, DiscreteModalPlant):
-            raise PlantTypeError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}", parameter="dp")
+            raise PlantTypeError(f"dp: expected a plant.discrete.DiscreteModalPlant, got {type(dp).__name__}",
+                                 parameter="dp")
         if output is not None and outputs is not None:
             raise PlantInputError("outputs: give one kind for all outputs (output) or a list of "
                              "(output, kind) pairs (outputs), not both", parameter="outputs")
@@ -97,7 +98,8 @@ class PlantConstructors:
             except (TypeError, ValueError) as exc:
                 if isinstance(exc, ValueError) and str(exc).startswith("outputs"):
                     raise
-                raise PlantInputError(f"outputs: expected a sequence of (output, kind) pairs, got {outputs!r}", parameter="outputs") from None
+                raise PlantInputError(f"outputs: expected a sequence of (output, kind) pairs, got {outputs!r}",
+                                      parameter="outputs") from None
             if not picks:
                 raise PlantInputError("outputs: at least one (output, kind) pair is needed", parameter="outputs")
             names = tuple(f"{onames[j]}_{kind}" for j, kind in picks)
@@ -176,7 +178,8 @@ class PlantConstructors:
         if n < 1:
             raise PlantInputError("omega_rad_s: at least one mode is needed", parameter="omega_rad_s")
         if np.any(w < 0):
-            raise PlantInputError(f"omega_rad_s: natural frequencies must be >= 0, got {w[w < 0][:3].tolist()}", parameter="omega_rad_s")
+            raise PlantInputError(f"omega_rad_s: natural frequencies must be >= 0, got {w[w < 0][:3].tolist()}",
+                                  parameter="omega_rad_s")
         z = np.asarray(zeta, dtype=float)
         if z.ndim == 0:
             z = np.full(n, float(z))
@@ -188,11 +191,13 @@ class PlantConstructors:
         if pin.shape[1] != n or pin.shape[0] < 1:
             raise PlantInputError(f"phi_in: expected shape (n_in, n_modes={n}), got {pin.shape}", parameter="phi_in")
         if pout.shape[1] != n or pout.shape[0] < 1:
-            raise PlantInputError(f"phi_out: expected shape (n_out, n_modes={n}), got {pout.shape}", parameter="phi_out")
+            raise PlantInputError(f"phi_out: expected shape (n_out, n_modes={n}), got {pout.shape}",
+                                  parameter="phi_out")
         nin, nout = pin.shape[0], pout.shape[0]
         kinds = [output] * nout if isinstance(output, str) else list(output)
         if len(kinds) != nout:
-            raise PlantInputError(f"output: expected one kind or {nout} kinds (one per output), got {len(kinds)}", parameter="output")
+            raise PlantInputError(f"output: expected one kind or {nout} kinds (one per output), got {len(kinds)}",
+                                  parameter="output")
         for kd in kinds:
             _check_kind(kd, "output")
         blocks = np.array([zoh_mode(wi, zi, 1.0 / fs) for wi, zi in zip(w, z)], dtype=float)  # (n, 6)
@@ -335,11 +340,13 @@ def _sample_rate_hz(dt, fs_hz):
     """The plant's sample rate [Hz] from a system's dt (0, True or a period [s], see _read_system) and fs_hz."""
     if dt == 0:
         if fs_hz is None:
-            raise PlantInputError("fs_hz: required for a continuous-time sys (the ZOH sample rate, Hz)", parameter="fs_hz")
+            raise PlantInputError("fs_hz: required for a continuous-time sys (the ZOH sample rate, Hz)",
+                                  parameter="fs_hz")
         fs = CHECK.rate_hz(fs_hz, "fs_hz")
     elif dt is True:
         if fs_hz is None:
-            raise PlantInputError("fs_hz: required for a discrete sys with an unspecified sample time (dt=True)", parameter="fs_hz")
+            raise PlantInputError("fs_hz: required for a discrete sys with an unspecified sample time (dt=True)",
+                                  parameter="fs_hz")
         fs = CHECK.rate_hz(fs_hz, "fs_hz")
     else:
         fs_dt = 1.0 / float(dt)
@@ -376,7 +383,8 @@ def _read_system(sys):
         try:
             ss = sys.to_ss()
         except ValueError as exc:
-            raise PlantInputError(f"sys: cannot realise the scipy system as a state space: {exc}", parameter="sys") from None
+            raise PlantInputError(f"sys: cannot realise the scipy system as a state space: {exc}",
+                                  parameter="sys") from None
         A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (ss.A, ss.B, ss.C, ss.D))
         if isinstance(sys, sig.lti):
             dt, source = 0, "lti"
@@ -422,7 +430,8 @@ def _realise_tf(num, den):
             nm = np.trim_zeros(nm, "f")
             dn = np.trim_zeros(dn, "f")
             if dn.size == 0:
-                raise PlantInputError(f"sys: transfer function entry ({o}, {k}) has a zero denominator", parameter="sys")
+                raise PlantInputError(f"sys: transfer function entry ({o}, {k}) has a zero denominator",
+                                      parameter="sys")
             if nm.size > dn.size:
                 raise PlantInputError(f"sys: transfer function entry ({o}, {k}) is improper (numerator degree "
                                  f"{nm.size - 1} > denominator degree {dn.size - 1})", parameter="sys")

@@ -117,14 +117,17 @@ def _check(params: RotorParams) -> None:
     if params.c4_side not in ("in", "out"):
         raise PlantInputError(f"c4_side must be 'in' or 'out', got {params.c4_side!r}", parameter="c4_side")
     if params.conn_lateral not in ("clamped", "free"):
-        raise PlantInputError(f"conn_lateral must be 'clamped' or 'free', got {params.conn_lateral!r}", parameter="conn_lateral")
+        raise PlantInputError(f"conn_lateral must be 'clamped' or 'free', got {params.conn_lateral!r}",
+                              parameter="conn_lateral")
     if params.element_refinement < 1:
         raise PlantInputError("element_refinement must be >= 1", parameter="element_refinement")
     for L in (params.driven_shaft_length_m, params.driving_shaft_length_m):
         if not 0 < params.outboard_bearing_offset_m < L:
-            raise PlantInputError("outboard_bearing_offset_m must lie inside the shaft length", parameter="outboard_bearing_offset_m")
+            raise PlantInputError("outboard_bearing_offset_m must lie inside the shaft length",
+                                  parameter="outboard_bearing_offset_m")
     if not 0 < params.gear_position_fraction < 1:
-        raise PlantInputError("gear_position_fraction must lie strictly between 0 and 1", parameter="gear_position_fraction")
+        raise PlantInputError("gear_position_fraction must lie strictly between 0 and 1",
+                              parameter="gear_position_fraction")
 
 
 def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> RotorModel:
@@ -241,9 +244,11 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
 def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> np.ndarray:
     """Unit actuation vector f of a concept (gear_rotor.md §6): generalised force per N (or N m)."""
     if concept not in CONCEPTS:
-        raise PlantInputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}", parameter="concept")
+        raise PlantInputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}",
+                              parameter="concept")
     if variant not in VARIANTS:
-        raise PlantInputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}", parameter="variant")
+        raise PlantInputError(f"variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}",
+                              parameter="variant")
     if (concept == "c2") != model.concept2:
         raise PlantInputError("concept: c2 needs the 76-DOF model (build_rotor(concept2=True)) and the others the 75-DOF one",
                               parameter="concept")

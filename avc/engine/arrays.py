@@ -98,7 +98,8 @@ def _loop_arrays(plant, displacement_outputs, tones, base_hz) -> LoopPlantArrays
     else:
         xo = [plant.index_out(o) for o in displacement_outputs]
         if len(xo) != J:
-            raise InputError(f"displacement_outputs: one per actuator ({J}), got {len(xo)}", parameter="displacement_outputs")
+            raise InputError(f"displacement_outputs: one per actuator ({J}), got {len(xo)}",
+                             parameter="displacement_outputs")
         cx, dxu, dxd = plant.c[xo], plant.d[np.ix_(xo, act)], plant.d[np.ix_(xo, dist)]
     bd = plant.b[dist].copy()
     tone_rows, orders, grid, u0, du = _tone_arrays(plant, tones, base_hz)
@@ -133,7 +134,8 @@ def _tone_arrays(plant, tones, base_hz):
     slope = (f_b - f_a) / (N - 1)
     dev = float(np.max(np.abs(fm - (f_a + slope * np.arange(N)))))
     if not dev <= 1e-9 * float(np.max(np.abs(fm))):
-        raise InputError(f"base_hz must ramp linearly in a run-up (deviation {dev:.3g} Hz from a line)", parameter="base_hz")
+        raise InputError(f"base_hz must ramp linearly in a run-up (deviation {dev:.3g} Hz from a line)",
+                         parameter="base_hz")
     f_lo, f_hi = min(f_a, f_b), max(f_a, f_b)
     step = tone_grid_step_hz(plant.fs_hz, float(np.max(orders)))
     n_int = max(int(math.ceil((f_hi - f_lo) / step)), 1)

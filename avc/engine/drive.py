@@ -134,14 +134,16 @@ def array_drive(fs_hz, disturbance=None, reference=None, n_disturbance=1, base_h
             d = d[:, None]
         if d.ndim != 2 or d.shape[1] != n_disturbance:
             raise InputError(f"disturbance: expected shape (N,) or (N, {n_disturbance}) for the plant's "
-                             f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}", parameter="disturbance")
+                             f"{n_disturbance} disturbance input(s), got {np.shape(disturbance)}",
+                             parameter="disturbance")
         d_absmax = channel_peaks(d) if check_samples else None
         n = d.shape[0]
     x = None
     if reference is not None:
         x = np.ascontiguousarray(np.asarray(reference, dtype=float))
         if x.ndim != 1 or not np.all(np.isfinite(x)):
-            raise InputError(f"reference: expected a finite 1-D array, got shape {np.shape(reference)}", parameter="reference")
+            raise InputError(f"reference: expected a finite 1-D array, got shape {np.shape(reference)}",
+                             parameter="reference")
         if n is not None and x.shape[0] != n:
             raise InputError(f"reference: {x.shape[0]} samples, the disturbance has {n}", parameter="reference")
         n = x.shape[0]

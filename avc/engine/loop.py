@@ -59,7 +59,8 @@ def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
     if len(wins) == 1 and J > 1:
         wins = wins * J
     if len(wins) != J:
-        raise InputError(f"v_window_v: one (V_lo, V_hi) pair or None per actuator ({J}), got {len(wins)}", parameter="v_window_v")
+        raise InputError(f"v_window_v: one (V_lo, V_hi) pair or None per actuator ({J}), got {len(wins)}",
+                         parameter="v_window_v")
     kps = _per_actuator("k_p_n_per_m", 0.0 if k_p_n_per_m is None else k_p_n_per_m, J, 0.0)
     d33 = _per_actuator("d33_m_per_v", 0.0 if d33_m_per_v is None else d33_m_per_v, J, 0.0)
     out = []
@@ -69,7 +70,8 @@ def _windows(v_window_v, J, k_p_n_per_m, d33_m_per_v):
             continue
         vw = tuple(float(x) for x in w)
         if len(vw) != 2 or any(math.isnan(x) for x in vw) or not vw[0] < vw[1]:
-            raise InputError(f"v_window_v must be a pair (V_lo, V_hi) with V_lo < V_hi [V], got {w}", parameter="v_window_v")
+            raise InputError(f"v_window_v must be a pair (V_lo, V_hi) with V_lo < V_hi [V], got {w}",
+                             parameter="v_window_v")
         for nm_, val in (("k_p_n_per_m", kps[j]), ("d33_m_per_v", d33[j])):
             if not (math.isfinite(val) and val > 0):
                 raise InputError(f"{nm_} must be a positive finite number with v_window_v, got {val}", parameter=nm_)
@@ -321,7 +323,8 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     """Everything of :func:`start_closed_loop` before the loop runs, with the checks of its arguments."""
     translate_errors(config.validate)()
     if int(delay_samples) != delay_samples or delay_samples < 1:
-        raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}", parameter="delay_samples")
+        raise InputError(f"delay_samples must be an integer >= 1 (the computational delay), got {delay_samples}",
+                         parameter="delay_samples")
     for nm, v in (("snr_ref_db", snr_ref_db), ("snr_err_db", snr_err_db)):
         if v is None or (isinstance(v, float) and math.isnan(v)):
             raise InputError(f"{nm} must be a number or inf, got {v}", parameter=nm)
@@ -406,7 +409,8 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         kind_o, val = model_override
         if kind_o == "plant":
             if (len(val.actuator_inputs), len(val.error_outputs)) != (J, K) or abs(val.fs_hz - fs) > 1e-9 * fs:
-                raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz", parameter="model")
+                raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz",
+                                 parameter="model")
             g = np.moveaxis(secondary_path(val, f_lines, dc), 0, -1)
             ir_model = impulse_responses(val, max(M, 4096), dc) if need_ir else None
         elif kind_o == "gains":
@@ -505,7 +509,8 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
 
     if np.any(float(mu) * betas >= 1.0):    # the update's factor 1 - mu beta would be <= 0: w flips sign each sample
         raise InputError(f"leak: mu x beta = {float(np.max(float(mu) * betas)):.3g} >= 1 makes the weight factor "
-                         f"1 - mu beta <= 0; the leakage beta (leak) must stay below 1/mu = {1.0 / float(mu):.3g}", parameter="leak")
+                         f"1 - mu beta <= 0; the leakage beta (leak) must stay below 1/mu = {1.0 / float(mu):.3g}",
+                         parameter="leak")
     form = FORM_FIR if config.form == "fir" else FORM_NB
     L = int(config.taps) if form == FORM_FIR else 1
     nw = L if form == FORM_FIR else 2 * nh
@@ -516,7 +521,8 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
             w0 = w0[None, :]
         if w0.shape != (J, nw) or not np.all(np.isfinite(w0)):
             raise InputError(f"initial_weights: expected finite ({J}, {nw}) (actuators x "
-                             f"{'taps' if form == FORM_FIR else '2 x harmonics'}), got {np.shape(initial_weights)}", parameter="initial_weights")
+                             f"{'taps' if form == FORM_FIR else '2 x harmonics'}), got {np.shape(initial_weights)}",
+                             parameter="initial_weights")
         w0 = np.ascontiguousarray(w0)
     # divergence: error 1e3 x the uncontrolled peak; command 1e6 x the force that would cancel it (the
     # limits set in _launch, from these and the peak)

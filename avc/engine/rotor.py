@@ -82,7 +82,8 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
     t_min = max(1.0 / mesh_hz, MIN_SAMPLES / fs_hz)
     if duration_s < t_min * (1 - 1e-9):
         raise InputError(f"duration_s must be at least one mesh period and {MIN_SAMPLES} samples, "
-                         f"{t_min:.4g} s here (mesh {mesh_hz:g} Hz, fs {fs_hz:g} Hz), got {duration_s:g}", parameter="duration_s")
+                         f"{t_min:.4g} s here (mesh {mesh_hz:g} Hz, fs {fs_hz:g} Hz), got {duration_s:g}",
+                         parameter="duration_s")
     n = duration_s * fs_hz
     check_memory(n * BYTES_PER_SAMPLE, f"duration_s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)",
                  parameter="duration_s")

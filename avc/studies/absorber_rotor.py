@@ -57,7 +57,8 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=DEFAU
     mesh_hz = [float(f) for f in mesh_hz]
     for f in mesh_hz:
         if not np.isfinite(f) or f <= 0:
-            raise InputError(f"mesh_hz: every mesh frequency must be a finite value > 0 Hz, got {f}", parameter="mesh_hz")
+            raise InputError(f"mesh_hz: every mesh frequency must be a finite value > 0 Hz, got {f}",
+                             parameter="mesh_hz")
     ra = _builder(scn, target)
     z = scn.time.gear_teeth
     amps = scn.time.te_harmonics_m

@@ -127,7 +127,8 @@ def _frequency_case(case: dict, scn: Scenario) -> dict:
         raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}", parameter="concept")
     mesh_hz = _number(case, "mesh_hz", 300.0)
     if not math.isfinite(mesh_hz) or mesh_hz <= 0:
-        raise InputError(f"mesh_hz: must be a finite frequency > 0 Hz, got {case.get('mesh_hz')!r}", parameter="mesh_hz")
+        raise InputError(f"mesh_hz: must be a finite frequency > 0 Hz, got {case.get('mesh_hz')!r}",
+                         parameter="mesh_hz")
     variant = case.get("variant", scn.study.variant)
     st = study_on_grid(scn, [mesh_hz], variant, (concept,))
     acc = st.housing_accel_te["c2" if concept == "c2" else "baseline"][0]
@@ -153,7 +154,8 @@ def _fxlms_case(case: dict, scn: Scenario) -> dict:
         raise InputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}", parameter="concept")
     kw = {}
     if case.get("mu") is not None and case.get("mu_fraction") is not None:
-        raise InputError("mu_fraction: give mu (absolute step) or mu_fraction (of the computed bound), not both", parameter="mu_fraction")
+        raise InputError("mu_fraction: give mu (absolute step) or mu_fraction (of the computed bound), not both",
+                         parameter="mu_fraction")
     for key in ("mesh_hz", "duration_s", "mu", "mu_fraction", "leak", "model_phase_error_deg", "snr_ref_db",
                 "snr_err_db"):
         if key in case and case[key] is not None:

@@ -284,7 +284,8 @@ def _weights(effort, weights, concepts, w, h_self, piezo):
             wt = np.broadcast_to(wt, (n_f, n))
         if wt.shape != (n_f, n) or not np.all(np.isfinite(wt)) or np.any(wt <= 0):
             raise InputError(f"weights: give {n} finite weights > 0 (one per concept of "
-                             f"{'+'.join(concepts)}), or an array of shape ({n_f}, {n}); got {weights!r}", parameter="weights")
+                             f"{'+'.join(concepts)}), or an array of shape ({n_f}, {n}); got {weights!r}",
+                             parameter="weights")
         return np.array(wt), "custom"
     check_effort(effort)
     if effort == "force":

@@ -137,7 +137,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     if leaks.size not in (1, J):
         raise InputError(f"leak: one value or one per actuator ({J}: {name}), got {leaks.size}", parameter="leak")
     if not np.all(np.isfinite(leaks) & (leaks >= 0)):
-        raise InputError(f"leak: every beta must be finite and >= 0, got {', '.join(f'{b:g}' for b in leaks)}", parameter="leak")
+        raise InputError(f"leak: every beta must be finite and >= 0, got {', '.join(f'{b:g}' for b in leaks)}",
+                         parameter="leak")
     kind = "perturbed" if model == "exact" and model_phase_error_deg != 0.0 else model
     cfg_kw = {} if mu_fraction is None else {"mu_fraction": float(mu_fraction)}
     cfg = FxLMSConfig(form=form, harmonics=tuple(range(1, int(harmonics) + 1)), taps=taps, mu=mu,

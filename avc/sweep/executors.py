@@ -253,7 +253,8 @@ def check_dask_address(address, timeout_s: float) -> None:
     except OSError as exc:
         why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
         raise InputError(f"dask_address: {text}: cannot connect to the scheduler at {host}:{port} within "
-                         f"{timeout_s:g} s ({why}; {DASK_TIMEOUT_ENV} sets the wait)", parameter="dask_address") from None
+                         f"{timeout_s:g} s ({why}; {DASK_TIMEOUT_ENV} sets the wait)",
+                         parameter="dask_address") from None
 
 
 def dask_client(address):
@@ -263,14 +264,16 @@ def dask_client(address):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise InputError("dask_address: dask.distributed is not installed; pip install avc[dask]", parameter="dask_address") from None
+        raise InputError("dask_address: dask.distributed is not installed; pip install avc[dask]",
+                         parameter="dask_address") from None
     text = os.environ.get(DASK_TIMEOUT_ENV, "").strip() or "5"
     try:
         timeout_s = float(text)
     except ValueError:
         timeout_s = float("nan")
     if not (0 < timeout_s < float("inf")):
-        raise InputError(f"{DASK_TIMEOUT_ENV} must be a number of seconds > 0, got {text!r}", parameter=DASK_TIMEOUT_ENV)
+        raise InputError(f"{DASK_TIMEOUT_ENV} must be a number of seconds > 0, got {text!r}",
+                         parameter=DASK_TIMEOUT_ENV)
     check_dask_address(address, timeout_s)
     import gc
     import sys

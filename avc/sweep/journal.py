@@ -37,7 +37,8 @@ def read_journal(path, valid_ids=None):
         except ValueError:
             if end + 1 >= len(data):                         # last line: torn
                 break
-            raise InputError(f"resume: {path} line {lineno} is corrupt; give another folder", parameter="resume") from None
+            raise InputError(f"resume: {path} line {lineno} is corrupt; give another folder",
+                             parameter="resume") from None
         if valid_ids is not None and rec["id"] not in valid_ids:
             raise InputError(f"resume: {path} line {lineno} has case {rec['id']} that is not in this spec; "
                              "give another folder", parameter="resume")
@@ -80,7 +81,8 @@ def _prepare_out(out: Path, spec: SweepSpec, digest: str, resume: bool):
         raise InputError(f"out_dir: {out}: exists and is not a folder", parameter="out_dir")
     nonempty = out.is_dir() and any(out.iterdir())
     if nonempty and not resume:
-        raise InputError(f"out_dir: {out}: folder exists and is not empty; resume the sweep or give another folder", parameter="out_dir")
+        raise InputError(f"out_dir: {out}: folder exists and is not empty; resume the sweep or give another folder",
+                         parameter="out_dir")
     copy = out / SPEC_COPY
     if resume and copy.exists():
         try:

@@ -82,7 +82,8 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
     if executor == "dask" and not dask_address:
         raise InputError("dask_address: give the scheduler address, e.g. tcp://10.0.0.5:8786", parameter="dask_address")
     if executor == "dask" and workers is not None:
-        raise InputError("workers: applies to the local executor; a Dask cluster has its own workers", parameter="workers")
+        raise InputError("workers: applies to the local executor; a Dask cluster has its own workers",
+                         parameter="workers")
 
     cases = spec.cases()
     ids = [case_id(c) for c in cases]

@@ -220,5 +220,6 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
         fixed[key] = _check_value(f"[fixed] {key}", v)
         _check_case_value("fixed", key, kind, v)
     if "mu" in {**grid, **fixed} and "mu_fraction" in {**grid, **fixed}:
-        raise InputError("spec: give mu (absolute step) or mu_fraction (of the computed bound), not both", parameter="spec")
+        raise InputError("spec: give mu (absolute step) or mu_fraction (of the computed bound), not both",
+                         parameter="spec")
     return SweepSpec(name=name, kind=kind, scenario=scenario, grid=grid, fixed=fixed)

@@ -60,7 +60,8 @@ class AbsorberParams:
             if getattr(self, name) < 0.0:
                 raise PlantInputError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.k1_n_per_m >= self.k0_n_per_m:
-            raise PlantInputError("k1_n_per_m must be < k0_n_per_m (mesh stiffness would become negative)", parameter="k1_n_per_m")
+            raise PlantInputError("k1_n_per_m must be < k0_n_per_m (mesh stiffness would become negative)",
+                                  parameter="k1_n_per_m")
 
     def with_(self, **kw) -> "AbsorberParams":
         """A copy with some fields replaced."""
