@@ -419,7 +419,7 @@ def test_unstable_continuous_accepted():
     (([1.0], 0.1, [[1.0]], [1.0], FS), {}, "phi_out: expected a 2-D array"),
     (([1.0], 0.1, [[1.0]], [[1.0]], 0.0), {}, "fs_hz"),
     (([1.0], 0.1, [[1.0]], [[1.0]], FS), dict(output="jerk"), "output: output kind must be one of"),
-    (([1.0], 0.1, [[1.0]], [[np.nan]], FS), {}, "phi_out: contains NaN"),
+    (([1.0], 0.1, [[1.0]], [[np.nan]], FS), {}, "phi_out: every entry must be finite"),
     (([1.0], 0.1, [[1.0]], [[1.0]], FS), dict(output_names=("a", "b")), "output_names: expected 1"),
     (([1.0], 0.1, [[1.0]], [[1.0]], FS), dict(disturbance_inputs=[0]), "actuator_inputs: at least one"),
 ])
