@@ -40,7 +40,7 @@ def _builder(scn: Scenario, target: str | None):
     ab = scn.absorber_on_rotor
     target = ab.target_mode if target is None else target
     if target not in TARGETS:
-        raise InputError(f"--target-mode: unknown target {target!r}; allowed: {', '.join(TARGETS)}")
+        raise InputError(f"target: unknown target {target!r}; allowed: {', '.join(TARGETS)}", parameter="target")
     return build_rotor_absorber(scn.rotor, ab.mass_kg, ab.radius_m, ab.damping_ratio, target)
 
 
@@ -75,7 +75,8 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=None,
     mesh_hz = default_mesh_hz(scn, target) if mesh_hz is None else [float(f) for f in mesh_hz]
     for f in mesh_hz:
         if not np.isfinite(f) or f <= 0:
-            raise InputError(f"--mesh-hz: every mesh frequency must be a finite value > 0 Hz, got {f}")
+            raise InputError(f"mesh_hz: every mesh frequency must be a finite value > 0 Hz, got {f}",
+                             parameter="mesh_hz")
     ra = _builder(scn, target)
     bare = build_rotor_absorber(scn.rotor, 0.0, ra.radius_m, ra.damping_ratio, target or scn.absorber_on_rotor.target_mode)
     z = scn.time.gear_teeth

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from avc import checks
 from avc.errors import InputError
 from avc.studies.frequency import PIEZO_CONCEPTS, RotorFRF, study_on_grid, validate_band
 from avc.scenario import Scenario
@@ -62,21 +63,19 @@ def parse_combine(spec) -> tuple:
     names = tuple(s.strip() for s in str(spec).split("+"))
     for c in names:
         if c == "c2":
-            raise InputError(f"--combine: c2 has its own 76-DOF plant and cannot be combined with the "
-                             f"baseline-plant concepts; allowed: {allowed}")
+            raise InputError(f"concepts: c2 has its own 76-DOF plant and cannot be combined with the "
+                             f"baseline-plant concepts; allowed: {allowed}", parameter="concepts")
         if c not in COMBINABLE:
-            raise InputError(f"--combine: unknown concept {c!r}; allowed: {allowed}")
+            raise InputError(f"concepts: unknown concept {c!r}; allowed: {allowed}", parameter="concepts")
     if len(set(names)) != len(names):
-        raise InputError(f"--combine: duplicate concept in {spec!r}; allowed: {allowed}")
+        raise InputError(f"concepts: duplicate concept in {spec!r}; allowed: {allowed}", parameter="concepts")
     if not 2 <= len(names) <= 3:
-        raise InputError(f"--combine: got {len(names)} concept(s) in {spec!r}; allowed: {allowed}")
+        raise InputError(f"concepts: got {len(names)} concept(s) in {spec!r}; allowed: {allowed}", parameter="concepts")
     return names
 
 
 def check_effort(effort) -> str:
-    if effort not in EFFORTS:
-        raise InputError(f"--effort: unknown effort {effort!r}; allowed: {', '.join(EFFORTS)}")
-    return effort
+    return checks.choice(effort, "effort", EFFORTS)
 
 
 def min_effort_forces(h, y, weights) -> np.ndarray:
@@ -285,15 +284,16 @@ def _weights(effort, weights, concepts, w, h_self, piezo):
             wt = np.broadcast_to(wt, (n_f, n))
         if wt.shape != (n_f, n) or not np.all(np.isfinite(wt)) or np.any(wt <= 0):
             raise InputError(f"weights: give {n} finite weights > 0 (one per concept of "
-                             f"{'+'.join(concepts)}), or an array of shape ({n_f}, {n}); got {weights!r}")
+                             f"{'+'.join(concepts)}), or an array of shape ({n_f}, {n}); got {weights!r}",
+                             parameter="weights")
         return np.array(wt), "custom"
     check_effort(effort)
     if effort == "force":
         return np.ones((n_f, n)), "force: w_j = 1 (minimum-norm forces)"
     stacks = [j for j, c in enumerate(concepts) if c in PIEZO_CONCEPTS]
     if not stacks:
-        raise InputError(f"--effort power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
-                         f"allowed: force, or add c3 or c4")
+        raise InputError(f"effort: power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
+                         f"allowed: force, or add c3 or c4", parameter="effort")
     wt = np.empty((n_f, n))
     for j in stacks:
         wt[:, j] = stack_power_weight(w, h_self[:, j], piezo)
@@ -309,12 +309,24 @@ def _weights(effort, weights, concepts, w, h_self, piezo):
 def combine_study(scn: Scenario, concepts, effort="force", weights=None, f_hz=None, variant=None,
                   f_min_hz=None, f_max_hz=None, points=None) -> CombineResult:
     """The least-effort cancelling forces of ``concepts`` (tuple or "c3+c4") over the band."""
-    concepts = parse_combine("+".join(concepts) if not isinstance(concepts, str) else concepts)
+    checks.instance(scn, "scn", Scenario, "a rotor Scenario (avc.load_scenario())")
+    concepts = parse_combine(concepts if isinstance(concepts, str) else
+                             "+".join(checks.names(concepts, "concepts", "concept names")))
+    check_effort(effort)
+    if effort == "power" and weights is None and not any(c in PIEZO_CONCEPTS for c in concepts):
+        raise InputError(f"effort: power: {'+'.join(concepts)} has no piezo stack (c3, c4) to price; "
+                         f"allowed: force, or add c3 or c4", parameter="effort")
+    if weights is not None:
+        weights = checks.real_array(weights, "weights", (1, 2))
     st = scn.study
     variant = st.variant if variant is None else variant
-    if variant not in VARIANTS:
-        raise InputError(f"--variant: unknown variant {variant!r}; allowed: {', '.join(VARIANTS)}")
-    if f_hz is None:
+    checks.choice(variant, "variant", VARIANTS)
+    if f_hz is not None:
+        f_hz = checks.real_array(f_hz, "f_hz", 1)
+        if f_hz.size == 0 or np.any(f_hz <= 0):
+            raise InputError(f"f_hz: give at least one frequency, each > 0 Hz, got {f_hz.tolist()[:5]}",
+                             parameter="f_hz")
+    else:
         f_min_hz = st.f_min_hz if f_min_hz is None else f_min_hz
         f_max_hz = st.f_max_hz if f_max_hz is None else f_max_hz
         points = st.points if points is None else points
