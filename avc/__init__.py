@@ -32,8 +32,8 @@ from avc.sweep import run_sweep as sweep  # noqa: E402
 # The boundary: whatever plant or controllers refuse inside these leaves as an AvcError (avc.Plant
 # does the same for its constructors and methods, avc/loop_plant.py).
 (fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study, fxlms_case, fxlms_study, noise_sweep,
- sweep) = map(translate_errors, (fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study,
-                                 fxlms_case, fxlms_study, noise_sweep, sweep))
+ path_study, sweep) = map(translate_errors, (fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study,
+                                             fxlms_case, fxlms_study, noise_sweep, path_study, sweep))
 del translate_errors
 
 __all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",

@@ -22,7 +22,7 @@ def main(out_dir):
     sensor = {r["snr_db"]: r for r in js["rows"] if r["noise"] == "sensor"}
     print(f"uncontrolled line: {sensor[0]['uncontrolled_db']:.2f} dB re 1 m/s^2")
     for snr, r in sorted(sensor.items()):
-        print(f"sensor SNR {snr:2d} dB: residual {r['residual_db']:.2f} dB, Eq. 21 {r['eq21_db']:.2f} dB, "
+        print(f"sensor SNR {snr:4.0f} dB: residual {r['residual_db']:.2f} dB, Eq. 21 {r['eq21_db']:.2f} dB, "
               f"loop {r['loop_db']:.2f} dB")
     print("wrote " + ", ".join(files) + f" to {out_dir}")
     drop = sensor[0]["residual_db"] - sensor[40]["residual_db"]
