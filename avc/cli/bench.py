@@ -18,7 +18,8 @@ import time
 
 from avc.errors import InputError
 
-BENCHMARKS = ("bench_compare", "bench_closedloop", "bench_absorber", "bench_frequency", "bench_sweep", "bench_stability")
+BENCHMARKS = ("bench_compare", "bench_closedloop", "bench_absorber", "bench_frequency", "bench_sweep", "bench_stability",
+              "bench_plant_build")
 
 
 def register(sub) -> None:
