@@ -126,10 +126,24 @@ def _model(model, plant, J, K, nh):
     return ("fir", np.ascontiguousarray(fir))
 
 
+def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_large):
+    """The run's estimated time and memory against :mod:`avc.worklimits` (before any array of the run)."""
+    from avc import worklimits
+
+    J, K = len(plant.actuator_inputs), len(plant.error_outputs)
+    n = np.shape(disturbance)[0] if np.ndim(disturbance) else 0
+    nw = float(taps) if form == "fir" else 2.0 * n_lines
+    every = int(weight_every) if int(weight_every) == weight_every and weight_every > 0 else 0
+    est = worklimits.closed_loop(n, plant.n_blocks, len(plant.disturbance_inputs) + J + K, nw, J * K,
+                                 n_lines=n_lines, weight_history_every=every, n_actuators=J,
+                                 inputs=(("taps", taps),) if form == "fir" else (("frequencies_hz", f"{n_lines} lines"),))
+    worklimits.check(est, allow_large)
+
+
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
           model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
-          weight_every: int = 1, check_stability: bool = True) -> FxLMSRun:
+          weight_every: int = 1, check_stability: bool = True, allow_large: bool = False) -> FxLMSRun:
     """Filtered-X LMS on a linear plant, sample by sample (the fused numba loop of avc.engine).
 
     Parameters
@@ -172,6 +186,10 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         Record the weights every this many samples.
     check_stability : bool
         Refuse a ``mu`` beyond the bound.
+    allow_large : bool
+        Run even when the estimated time or memory (samples x lines or taps, the weight history) is
+        above the limits of :mod:`avc.worklimits`; without it such a call raises
+        :class:`avc.errors.WorkLimitError` with the estimate, before anything large is allocated.
 
     Returns
     -------
@@ -211,6 +229,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     if int(weight_every) != weight_every or weight_every < 0:
         raise InputError(f"weight_every: a whole number >= 0 (0: no weight history), got {weight_every}")
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
+    _check_work(plant, disturbance, form, taps, len(fl), weight_every, allow_large)
     base = min(fl)
     orders = tuple(x / base for x in fl)   # lines as orders of the lowest: phase 2 pi f_min n T
     kind = _model(model, plant, J, K, len(f))

@@ -6,7 +6,7 @@ import math
 import sys
 from pathlib import Path
 
-from avc.cli.common import parse_hz_list
+from avc.cli.common import add_allow_large_arg, parse_hz_list, work_limit_in_flags
 from avc.cli.progress import Progress, add_quiet_arg
 from avc.scenario import load_absorber_scenario
 from avc.errors import InputError
@@ -47,6 +47,7 @@ def register(sub) -> None:
     p.add_argument("--t-end", type=float, default=None, dest="t_end",
                    help="shorten the run to this many seconds (checks after it are dropped)")
     p.add_argument("--out", metavar="DIR", default=None, help="write simulate_CASE.json, an npz and the PNGs")
+    add_allow_large_arg(p)
     add_quiet_arg(p)
     p.set_defaults(func=cmd_simulate)
 
@@ -155,8 +156,10 @@ def cmd_simulate(args) -> int:
         raise InputError(f"unknown case {args.case!r}; expected one of {', '.join(CASES)}")
     model = _model(args, "eq2")
     scn = load_absorber_scenario(args.scenario, args.overrides)
-    with Progress(f"absorber {args.case}", unit="step", unit_scale=True, quiet=args.quiet) as bar:
-        res = dict(simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=bar if bar.active else None))
+    with work_limit_in_flags({"t_end_s": "--t-end"}), \
+            Progress(f"absorber {args.case}", unit="step", unit_scale=True, quiet=args.quiet) as bar:
+        res = dict(simulate_case(scn, args.case, model, t_end_s=args.t_end, progress=bar if bar.active else None,
+                                 allow_large=args.allow_large))
     if args.out:
         with atomic_dir(args.out) as stage:      # the whole set appears at once, or none of it
             res["files"] = [str(Path(args.out) / Path(p).name) for p in simulate_outputs(res, stage)]

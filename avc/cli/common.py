@@ -4,8 +4,9 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from contextlib import contextmanager
 
-from avc.errors import InputError
+from avc.errors import InputError, WorkLimitError
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -49,3 +50,25 @@ def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
     """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
     return parse_number_list(text, name, "frequencies in Hz", lambda v: math.isfinite(v) and v > 0,
                              "every frequency must be finite and > 0 Hz", "give at least one frequency in Hz")
+
+
+def add_allow_large_arg(parser: argparse.ArgumentParser) -> None:
+    """``--allow-large``: run work estimated above the limits of :mod:`avc.worklimits`."""
+    from avc.worklimits import LIMIT_BYTES, LIMIT_S, format_bytes, format_seconds
+
+    parser.add_argument("--allow-large", action="store_true", dest="allow_large",
+                        help=f"run even when the work is estimated above {format_seconds(LIMIT_S)} or "
+                             f"{format_bytes(LIMIT_BYTES)} (default: refuse it, with the estimate)")
+
+
+@contextmanager
+def work_limit_in_flags(flags: dict):
+    """A WorkLimitError of the library restated with the command line's flags (``flags``: API
+    parameter -> flag) and ``--allow-large`` instead of ``allow_large=True``."""
+    try:
+        yield
+    except WorkLimitError as exc:
+        est = getattr(exc, "estimate", None)
+        if est is None:
+            raise
+        raise WorkLimitError(est.message(flags, allow="--allow-large"), parameter="--allow-large") from None

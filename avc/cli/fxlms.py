@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from avc.cli.common import add_scenario_args
+from avc.cli.common import add_allow_large_arg, add_scenario_args, work_limit_in_flags
 from avc.cli.progress import Progress, add_quiet_arg
 from avc.cli.validate import parse_snrs_db
 from avc.errors import InputError
@@ -109,6 +109,10 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_noise)
 
 
+# the library's parameters that size a run, as the command line names them (avc.worklimits' messages)
+FLAGS = {"harmonics": "--harmonics", "taps": "--taps", "duration_s": "--duration-s", "seeds": "--seeds"}
+
+
 def _common(p):
     p.add_argument("--concept", required=True, help=f"actuation concept, one of {', '.join(CONCEPTS)} (required)")
     p.add_argument("--mesh-hz", type=_float_arg, default=300.0, help="mesh frequency [Hz] (default 300)")
@@ -118,6 +122,7 @@ def _common(p):
     p.add_argument("--variant", default=None,
                    help="actuation variant: single or reaction (default: the scenario's, else single)")
     p.add_argument("--json", action="store_true", help="print the JSON result on stdout (default: a summary)")
+    add_allow_large_arg(p)
 
 
 def _write_out(outdir, js, r):
@@ -247,12 +252,14 @@ def cmd_fxlms(args) -> int:
     scn = load_scenario(args.scenario, args.overrides)
     if args.taps < 1:
         raise InputError(f"--taps must be >= 1, got {args.taps}")
-    js, r = fxlms_case(scn, args.concept, args.mesh_hz, args.harmonics, args.duration_s, args.form, args.taps,
-                       args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,
-                       args.snr_ref_db, args.snr_err_db, args.seed, args.variant, keep_result=True,
-                       force_limit_n=args.force_limit_n, voltage_limit_v=args.voltage_limit,
-                       mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
-                       sensors=tuple(x.strip() for x in str(args.sensors).split(",")))
+    with work_limit_in_flags(FLAGS):
+        js, r = fxlms_case(scn, args.concept, args.mesh_hz, args.harmonics, args.duration_s, args.form, args.taps,
+                           args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,
+                           args.snr_ref_db, args.snr_err_db, args.seed, args.variant, keep_result=True,
+                           force_limit_n=args.force_limit_n, voltage_limit_v=args.voltage_limit,
+                           mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
+                           sensors=tuple(x.strip() for x in str(args.sensors).split(",")),
+                           allow_large=args.allow_large)
     if args.out:
         _write_out(args.out, js, r)
     if args.json:
@@ -337,9 +344,10 @@ def cmd_noise(args) -> int:
     scn = load_scenario(args.scenario, args.overrides)
     snrs = parse_snrs_db(args.snrs_db)
     n_runs = 2 * len(snrs) * max(int(args.seeds), 0)
-    with Progress("avc noise", total=n_runs, unit="run", quiet=args.quiet) as bar:
+    with work_limit_in_flags(FLAGS), Progress("avc noise", total=n_runs, unit="run", quiet=args.quiet) as bar:
         js = noise_sweep(scn, args.concept, args.mesh_hz, snrs, args.duration_s, args.form, args.taps, args.seed,
-                         args.variant, seeds=args.seeds, progress=bar if bar.active else None)
+                         args.variant, seeds=args.seeds, progress=bar if bar.active else None,
+                         allow_large=args.allow_large)
     if args.out:
         from avc.io import atomic_dir
         from avc.report.plots import _fig

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from avc.cli.common import add_scenario_args
+from avc.cli.common import add_allow_large_arg, add_scenario_args, work_limit_in_flags
 from avc.errors import InputError
 from avc.io import atomic_dir, atomic_write_json, atomic_write_text, to_jsonable
 from avc.scenario import key_table, load_scenario
@@ -35,6 +35,7 @@ def register(sub) -> None:
     p.add_argument("--f-min-hz", type=float, default=None, help="band start [Hz] (default 100)")
     p.add_argument("--f-max-hz", type=float, default=None, help="band end [Hz] (default 1000)")
     p.add_argument("--points", type=int, default=None, help="number of frequency points (default 901)")
+    add_allow_large_arg(p)
     p.add_argument("--variant", default=None, help="single (paper, default) or reaction (force pair on housing)")
     p.add_argument("--concepts", default=",".join(CONCEPTS),
                    help=f"comma-separated subset of {','.join(CONCEPTS)} (default: all)")
@@ -127,7 +128,9 @@ def cmd_concepts(args) -> int:
             raise InputError(f"--concepts: unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}")
     if not concepts:
         raise InputError(f"--concepts: give at least one of {', '.join(CONCEPTS)}")
-    study = concept_study(scn, args.f_min_hz, args.f_max_hz, args.points, args.variant, concepts)
+    with work_limit_in_flags({"points": "--points"}):
+        study = concept_study(scn, args.f_min_hz, args.f_max_hz, args.points, args.variant, concepts,
+                              allow_large=args.allow_large)
     js = study.to_dict()
     js["scenario"] = scn.name
     js["summary"] = band_summary(study)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import sys
 
+from avc.cli.common import add_allow_large_arg, work_limit_in_flags
 from avc.cli.progress import bar_enabled
 from avc.errors import InputError
 
@@ -41,6 +42,7 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true",
                    help='print JSON {"n_cases", "n_failed", "out", "wall_s", "files", "rows"} (no progress bar)')
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_allow_large_arg(p)
     p.set_defaults(func=cmd_sweep)
 
 
@@ -94,8 +96,10 @@ def _cmd_sweep(args) -> int:
         raise InputError(f"--workers: expected a whole number >= 1, got {args.workers}")
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(f"sweep-{spec.name}")
-    res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
-                    dask_address=args.dask, resume=args.resume, progress=bar_enabled(args.quiet or args.json))
+    with work_limit_in_flags({"grid": "[grid]"}):
+        res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
+                        dask_address=args.dask, resume=args.resume, progress=bar_enabled(args.quiet or args.json),
+                        allow_large=args.allow_large)
     if args.json:
         print(json.dumps(to_jsonable(encode_inf({"n_cases": res.n_cases, "n_failed": res.n_failed,
                                                  "out": str(out), "wall_s": res.wall_s,

@@ -235,11 +235,13 @@ def case_settings(scn: AbsorberScenario, case: str) -> tuple[float, float]:
 
 
 def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s: float | None = None,
-                  progress=None) -> AbsorberSimulation:
+                  progress=None, allow_large: bool = False) -> AbsorberSimulation:
     """Run every reading of a case with and without the absorber; amplitudes (half peak-to-peak of
     delta, µm) at the paper's check times beside the paper's numbers. Returns the JSON-able record plus
     ``_series`` (arrays for the plots/npz, removed before printing). ``progress``: a callback,
-    ``progress(0, total=n_steps)`` once, then ``progress(n)`` after each chunk of n RK4 steps."""
+    ``progress(0, total=n_steps)`` once, then ``progress(n)`` after each chunk of n RK4 steps.
+    ``allow_large``: run even when the RK4 steps are estimated above :mod:`avc.worklimits`' limits
+    (refused otherwise, with the estimate, before the first step)."""
     if case not in CASES:
         raise InputError(f"unknown case {case!r}; expected one of {', '.join(CASES)}")
     _check_model(model)
@@ -255,7 +257,10 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
     runs = _runs(scn, case, model)
     npp = scn.get("time", "n_per_period")
     hs = [A.step_size(r["params"], npp, model)[0] for r in runs]
-    total = sum(int(math.ceil(t_case / h / 100)) * 100 for h in hs)
+    total = sum(math.ceil(t_case / h / 100) * 100 for h in hs)
+    from avc import worklimits
+
+    worklimits.check(worklimits.absorber_steps(total, inputs=(("t_end_s", t_case),)), allow_large)
     progress = progress if callable(progress) else None
     if progress is not None:
         progress(0, total=total)

@@ -124,9 +124,11 @@ def crossings_down(f_hz, a, b) -> list:
 
 
 def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, variant=None,
-                  concepts=CONCEPTS) -> ConceptStudy:
+                  concepts=CONCEPTS, allow_large: bool = False) -> ConceptStudy:
     """Required actuation of each concept to cancel the housing response to the TE (Eq. 13),
-    piezo drive of concepts 3 and 4 (Eqs. 15-19), SI (Eq. 22) and the 3/4 cross-point."""
+    piezo drive of concepts 3 and 4 (Eqs. 15-19), SI (Eq. 22) and the 3/4 cross-point.
+    ``allow_large``: run even when the points are estimated above :mod:`avc.worklimits`' limits
+    (refused otherwise, with the estimate, before the receptances are computed)."""
     st = scn.study
     f_min_hz = st.f_min_hz if f_min_hz is None else f_min_hz
     f_max_hz = st.f_max_hz if f_max_hz is None else f_max_hz
@@ -138,6 +140,9 @@ def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, vari
     for c in concepts:
         if c not in CONCEPTS:
             raise InputError(f"unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}")
+    from avc import worklimits
+
+    worklimits.check(worklimits.frequency_points(int(points), inputs=(("points", int(points)),)), allow_large)
     return study_on_grid(scn, np.linspace(f_min_hz, f_max_hz, int(points)), variant, concepts)
 
 

@@ -46,6 +46,19 @@ def fxlms_study(scn, concept, **kw) -> FxLMSCase:
     return FxLMSCase(js, r)
 
 
+def rotor_run_work(rl, form: str, harmonics: int, taps: int, n_runs: int, allow_large: bool, inputs):
+    """Check ``n_runs`` runs on the rotor loop ``rl`` against :mod:`avc.worklimits` (before the lines'
+    tuple or any array of the run is made)."""
+    from avc import worklimits
+
+    p = rl.plant
+    J, K = len(p.actuator_inputs), len(p.error_outputs)
+    nw = taps if form == "fir" else 2 * harmonics
+    est = worklimits.closed_loop(rl.drive.n_samples, p.n_blocks, len(p.disturbance_inputs) + J + K, nw, J * K,
+                                 n_lines=harmonics, n_runs=n_runs, n_actuators=J, inputs=inputs)
+    return worklimits.check(est, allow_large)
+
+
 def _piezo(scn, r, j, hrr, voltage_limit_v):
     from avc.engine.piezo import piezo_from_result
 
@@ -64,7 +77,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
                mesh_hz_end: float | None = None, check_stability: bool = True, track_model: bool = True,
                sensors=("housing",), mu_fraction: float | None = None, kernel=None,
-               loop_radius: bool = True):
+               loop_radius: bool = True, allow_large: bool = False):
     """One closed-loop run on the rotor plant of ``concept`` (a concept, or a combination "c3+c4" of
     actuators driven together by one multichannel FxLMS). Returns the JSON-ready dict (and the
     ``ClosedLoopResult`` too if ``keep_result``). Keys: concept, variant, mesh_hz, fs_hz, harmonics,
@@ -89,7 +102,9 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``mu_fraction``: the default mu as this fraction of the computed bound (default 0.3).
     ``loop_radius`` (a combination): report ``radius_at_default``, the loop's spectral radius at the
     default mu (mu_fraction of the bound, whatever ``mu`` the run takes): one dense eigenvalue problem, about
-    twice as costly as the bound itself; null when False or when no bound could be computed."""
+    twice as costly as the bound itself; null when False or when no bound could be computed.
+    ``allow_large``: run even when the estimated time or memory is above :mod:`avc.worklimits`'
+    limits (refused otherwise with the estimate, before anything large is allocated)."""
     from avc.engine.loop import start_closed_loop
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
@@ -106,6 +121,9 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
     concepts = rl.concepts
     J = len(concepts)
+    rotor_run_work(rl, form, int(harmonics), int(taps), 1, allow_large,
+                   (("harmonics", int(harmonics)),) + ((("taps", int(taps)),) if form == "fir" else ())
+                   + (("duration_s", duration_s),))
     name = "+".join(concepts)
     if voltage_limit_v is not None:
         if not any(c in STACK for c in concepts):
@@ -206,7 +224,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 @single_threaded
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
                 form: str = "narrowband", taps: int = 32, seed: int = 0, variant=None, seeds: int = 8,
-                progress=None) -> dict:
+                progress=None, allow_large: bool = False) -> dict:
     """Reference-noise and sensor-noise sweeps at the controlled line (harmonic 1), like with like.
     ``progress(1, label=...)`` (optional) is called after each of the 2 x len(snrs_db) x seeds runs.
 
@@ -233,6 +251,9 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
       lies BELOW eq21_db by the loop's suppression (loop_db - eq21_db), and the m1 terms of the weight
       update (second order, the misadjustment) are neglected, so with a fast loop (large mu |S|^2) the
       simulated residual can sit above loop_db.
+
+    ``allow_large``: run even when the 2 x len(snrs_db) x seeds runs are estimated above
+    :mod:`avc.worklimits`' limits (refused otherwise, with the estimate, before the first run).
     """
     from avc.engine.metrics import line_amplitudes, tail_window
     from avc.engine.noise import line_noise_power
@@ -241,6 +262,10 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
 
     if int(seeds) < 1:
         raise InputError(f"--seeds must be >= 1, got {seeds}")
+    snrs_db = tuple(snrs_db)
+    n_runs = 2 * len(snrs_db) * int(seeds)
+    rotor_run_work(rotor_loop(scn, concept, mesh_hz, duration_s, variant), form, 1, int(taps), n_runs, allow_large,
+                   (("seeds", int(seeds)), ("duration_s", duration_s)))
     rows = []
     rl = None
     for which in ("reference", "sensor"):
@@ -249,7 +274,7 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
             pw, pn, div = [], [], False
             for k in range(int(seeds)):
                 js, r = fxlms_case(scn, concept, mesh_hz, 1, duration_s, form, taps, seed=seed + k,
-                                   variant=variant, keep_result=True, **kw)
+                                   variant=variant, keep_result=True, allow_large=True, **kw)
                 if progress is not None:
                     progress(1, label=f"{which} {snr:g} dB")
                 div = div or js["diverged"]

@@ -49,8 +49,40 @@ def _stop_on_signals():
             signal.signal(s, h)
 
 
+def _case_mean(spec: SweepSpec, key: str, default):
+    """The mean of ``key`` over the cases: its grid values' mean (each value is in the same number of
+    cases), its fixed value, else ``default``."""
+    if key in spec.grid:
+        vals = [v for v in spec.grid[key] if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        return sum(vals) / len(vals) if vals else default
+    v = spec.fixed.get(key, default)
+    return v if isinstance(v, (int, float)) and not isinstance(v, bool) else default
+
+
+def sweep_work(spec: SweepSpec, workers: int):
+    """The estimated time and memory of ``spec``'s cases on ``workers`` processes (:mod:`avc.worklimits`),
+    from the grid's sizes alone: no case is made."""
+    from avc import worklimits
+
+    if spec.kind == "fxlms":
+        from avc.scenario import load_scenario
+
+        fs = _case_mean(spec, "time.fs_hz", None) or load_scenario(spec.scenario).time.fs_hz
+        n = _case_mean(spec, "duration_s", 2.0) * fs
+        harm, taps = _case_mean(spec, "harmonics", 1), _case_mean(spec, "taps", 32)
+        fir = spec.fixed.get("form") == "fir" or "fir" in spec.grid.get("form", ())
+        per_case = worklimits.closed_loop(n, worklimits.ROTOR_BLOCKS, 3, taps if fir else 2 * harm, 1,
+                                          n_lines=harm).seconds
+    elif spec.kind == "absorber":
+        per_case = worklimits.SWEEP_S_ABSORBER_CASE
+    else:
+        per_case = worklimits.SWEEP_S_FREQUENCY_CASE
+    sizes = " x ".join(str(len(v)) for v in spec.grid.values())
+    return worklimits.sweep_cases(spec.n_cases, per_case, workers, inputs=(("grid", f"{sizes} values"),))
+
+
 def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_address=None,
-              resume=False, progress=True) -> SweepResult:
+              resume=False, progress=True, allow_large: bool = False) -> SweepResult:
     """Run every case of a spec that is not yet in ``out_dir``'s journal; write the results.
 
     executor: "local" (a pool of ``workers`` spawned processes, default all cores), "dask"
@@ -61,6 +93,9 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
     SIGINT (Ctrl-C) and SIGTERM, when run in the main thread, stop the sweep at once: local workers
     are terminated without waiting for their running cases, Dask futures cancelled, and
     :class:`SweepInterrupted` (a KeyboardInterrupt) is raised; the journal holds every finished case.
+
+    allow_large: run even when the grid's cases are estimated above :mod:`avc.worklimits`' limits
+    (refused otherwise, with the estimate, before any case is made).
     """
     t0 = time.perf_counter()
     spec = spec_path_or_dict if isinstance(spec_path_or_dict, SweepSpec) else load_spec(spec_path_or_dict)
@@ -72,7 +107,9 @@ def run_sweep(spec_path_or_dict, out_dir, executor="local", workers=None, dask_a
         raise InputError("--dask: give the scheduler address, e.g. tcp://10.0.0.5:8786")
     if executor == "dask" and workers is not None:
         raise InputError("--workers: applies to the local executor; a Dask cluster has its own workers")
+    from avc import worklimits
 
+    worklimits.check(sweep_work(spec, workers or (default_workers() if executor == "local" else 1)), allow_large)
     cases = spec.cases()
     ids = [case_id(c) for c in cases]
     if len(set(ids)) != len(ids):                            # pragma: no cover - sha256 collision
