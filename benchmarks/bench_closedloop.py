@@ -323,7 +323,10 @@ def _interleaved(repeat, *fns):
 def _rotation_row(quick):
     """The tones' cos/sin rotated at the constant speed (LoopSettings.phase_step, what the engine runs on a
     ramp phase) against math.cos/sin every sample (phase_step = 0), narrowband on the 75-mode rotor, the two
-    timed in turn (medians). Answer: the rotation ran, and the error records agree to 1e-9 of their peak."""
+    timed in turn (medians). Answers: (1) the rotated cos/sin, read out of the kernel through a probe plant
+    (one block with A = 0 and unit tone gains: e(n + 1) = cos, sin of order_0 phi(n)), against the exact
+    phasor within the rotation's round-off; (2) the two rotor loops' error records agree within what that
+    round-off can move them (:func:`_phasor_error_bound`, :func:`_loop_tolerance`)."""
     from avc.engine.kernel import loop_kernel
 
     n = 200_000 if quick else 1_000_000
@@ -332,12 +335,72 @@ def _rotation_row(quick):
     loop_kernel(P, S, Mo, St)
     ((_, t_rot), (_, t_lib)), (o_rot, o_lib) = _interleaved(5 if quick else 9, lambda: loop_kernel(P, S, Mo, St),
                                                             lambda: loop_kernel(P, S, Mo, lib))
+    phasor_err, phasor_bound = _probe_phasor(P, S, Mo, St)
     err = float(np.max(np.abs(o_rot[1] - o_lib[1])) / np.max(np.abs(o_lib[1])))
+    tol = _loop_tolerance(P, S, Mo, lib, o_lib, phasor_bound)
     return dict(name="tones' cos/sin rotated at a constant speed, narrowband, rotor c3, 75 modes",
                 samples_per_s=n / t_rot, realtime_factor=n / t_rot / FS,
                 baseline="math.cos/sin every sample (phase_step = 0)", baseline_samples_per_s=n / t_lib,
-                ratio=t_lib / t_rot, compile_s=0.0, ok=bool(St.phase_step > 0 and 0 < err < 1e-9),
-                macs_per_sample=macs_per_sample(P.a.shape[1], "narrowband"), rotation_err=err, n_samples=n)
+                ratio=t_lib / t_rot, compile_s=0.0,
+                ok=bool(St.phase_step > 0 and 0 < phasor_err <= phasor_bound and err <= tol),
+                macs_per_sample=macs_per_sample(P.a.shape[1], "narrowband"), phasor_err=phasor_err,
+                phasor_bound=phasor_bound, rotation_err=err, rotation_tol=tol, n_samples=n)
+
+
+def _phasor_error_bound(phase, step, order):
+    """How far the kernel's rotated (cos, sin) may lie from the exact phasor of order ``order``: each
+    rotation adds at most 4 eps (two products and a sum per component), over at most PHASOR_RESYNC - 1
+    steps since the last resync from the phase, plus ``order`` times the phase's own deviation from the
+    ramp ``step`` within a resync window (the rotation follows the ramp, the exact phasor the samples),
+    plus the rounding of the phasor's argument order phi(n) (eps order |phi|, at the resync and here)."""
+    from avc.engine.records import PHASOR_RESYNC
+
+    eps = np.finfo(float).eps
+    idx = np.arange(len(phase))
+    k = idx % PHASOR_RESYNC
+    ramp_dev = float(np.max(np.abs(phase - phase[idx - k] - k * step)))
+    return 4.0 * eps * (PHASOR_RESYNC - 1) + abs(order) * (ramp_dev + 2.0 * eps * float(np.max(np.abs(phase))))
+
+
+def _probe_phasor(P, S, Mo, St):
+    """(max error, bound): the rotated cos/sin as the kernel computes them, against cos/sin(order phi(n))."""
+    from avc.engine.kernel import FORM_OFF, loop_kernel
+
+    tone = np.zeros((1, 4, 1))
+    tone[0, 0, 0], tone[0, 3, 0] = 1.0, -1.0          # s0 += cos, s1 += sin (Re and Im of 1 and -j)
+    ce = np.zeros((2, 2, 1))
+    ce[0, 0, 0] = ce[1, 1, 0] = 1.0                   # e_0 = s0, e_1 = s1
+    probe = P._replace(a=np.zeros((4, 1)), bu=np.zeros((1, 2, 1)), bd=np.zeros((P.bd.shape[0], 2, 1)), ce=ce,
+                       deu=np.zeros((2, 1)), ded=np.zeros((2, P.ded.shape[1])), cx=np.zeros((1, 2, 1)),
+                       dxu=np.zeros((1, 1)), dxd=np.zeros((1, P.dxd.shape[1])), tone=tone,
+                       tone_order=P.tone_order[:1].copy(), tone_grid=np.zeros((1, 0, 4, 1)))
+    n = len(S.phase)
+    sig = S._replace(d=np.zeros_like(S.d), m2=np.zeros((0, 2)), v=np.zeros((0, 1)))
+    mo = Mo._replace(g_re=np.zeros((2, 1) + Mo.g_re.shape[2:]), g_im=np.zeros((2, 1) + Mo.g_im.shape[2:]),
+                     shat=np.zeros((2, 1, Mo.shat.shape[2])), w0=Mo.w0[:1])
+    st = St._replace(form=FORM_OFF, n_tail=0, leak=np.ones(1), f_sat=np.full(1, math.inf), kp=np.zeros(1),
+                     s_lo=np.full(1, -math.inf), s_hi=np.full(1, math.inf), e_lim=1e300, u_lim=1e300)
+    tail = loop_kernel(probe, sig, mo, st)[7]          # (n, 2): e(n) = (cos, sin) of phi(n - 1)
+    q = float(P.tone_order[0])
+    err = max(float(np.max(np.abs(tail[1:, 0] - np.cos(q * S.phase[:n - 1])))),
+              float(np.max(np.abs(tail[1:, 1] - np.sin(q * S.phase[:n - 1])))))
+    return err, _phasor_error_bound(S.phase, St.phase_step, q)
+
+
+def _loop_tolerance(P, S, Mo, lib, o_lib, phasor_bound):
+    """The largest relative difference the rotation's round-off can make in the error record: at every
+    sample it moves the tones' (cos, sin) by at most ``phasor_bound``, and what such a change does to the
+    record depends on the loop's conditioning (lightly damped modes, the weights' slow dynamics) and
+    grows with its length. So the exact loop ``lib`` is run again over the same length with each
+    sample's phasor turned by ``phasor_bound`` in a seeded random direction (the phase moved by
+    +-phasor_bound / order): its change of the record, times 2, is the tolerance. (The rotation's own
+    difference lies ~10x below it at 2e5 and 1e6 samples: its error is the phase's smooth deviation
+    from the ramp, not a fresh one every sample.)"""
+    from avc.engine.kernel import loop_kernel
+
+    signs = np.random.default_rng(21).choice([-1.0, 1.0], len(S.phase))
+    moved = loop_kernel(P, S._replace(phase=S.phase + phasor_bound / float(P.tone_order[0]) * signs), Mo, lib)
+    return 2.0 * float(np.max(np.abs(moved[1] - o_lib[1])) / np.max(np.abs(o_lib[1])))
 
 
 def _library_row(quick, label, plant, f0, amp, setup_s):
