@@ -9,7 +9,8 @@ import sys
 
 def bench_main(run, describe, doc: str, argv=None, quick_help: str = "shorter runs (a smoke test)") -> int:
     """Parse --json/--quick, call ``run(quick)``, print the rows as JSON or ``describe(row)`` each;
-    exit status 1 when any benchmark's answer check failed."""
+    exit status 1 when any benchmark's answer check failed (a row with ``skipped``, e.g. one whose
+    optional dependency is not installed, checked nothing)."""
     ap = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print the result rows as JSON")
     ap.add_argument("--quick", action="store_true", help=quick_help)
@@ -24,4 +25,4 @@ def bench_main(run, describe, doc: str, argv=None, quick_help: str = "shorter ru
         sys.stdout.flush()
     except BrokenPipeError:          # the reader went away (``... | head``): no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    return 0 if all(r["ok"] for r in rows) else 1
+    return 0 if all(r["ok"] for r in rows if not r.get("skipped")) else 1

@@ -37,7 +37,10 @@ def _serial_loop(cases):
 
 
 def run(quick: bool = False) -> list:
-    from dask.distributed import Client, LocalCluster
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:                 # the dask extra is not installed: its row is skipped, with a note
+        Client = LocalCluster = None
 
     from avc.sweep import case_id, load_spec, local_pool, make_rows, run_sweep, start_pool
 
@@ -73,6 +76,10 @@ def run(quick: bool = False) -> list:
                 "ok": bool(serial_ok and res.n_failed == 0 and res.rows == serial_rows)}
 
         out.append(row(f"local pool x{WORKERS}", res, t_start, t_cold))
+        if LocalCluster is None:
+            out.append({"name": f"sweep, {n} frequency cases, Dask LocalCluster {WORKERS}x1", "ok": None,
+                        "skipped": "dask[distributed] is not installed (pip install -e '.[dask]')"})
+            return out
 
         # Dask LocalCluster, 2 worker processes x 1 thread
         t0 = time.perf_counter()
@@ -94,6 +101,8 @@ def run(quick: bool = False) -> list:
 
 
 def _describe(r) -> str:
+    if r.get("skipped"):
+        return f"{r['name']}: skipped, {r['skipped']}"
     return (f"{r['name']}: {r['samples_per_s']:.3g} cases/s vs serial {r['baseline_samples_per_s']:.3g} "
             f"cases/s, ratio {r['ratio']:.2f}, parallel efficiency {100 * r['parallel_efficiency']:.0f} %, "
             f"start-up {r['compile_s']:.2f} s (ratio with start-up {r['ratio_cold']:.2f}), ok={r['ok']}")

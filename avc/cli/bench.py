@@ -2,7 +2,9 @@
 
 Each benchmark module ``benchmarks/bench_*.py`` has ``run(quick) -> list[dict]`` with keys
 ``name, samples_per_s, baseline, baseline_samples_per_s, ratio, compile_s, ok``; every one checks
-its own answer, and ``avc bench`` exits 1 when any answer is wrong. Each benchmark runs in its own
+its own answer, and ``avc bench`` exits 1 when any answer is wrong. A row that could not run (its
+optional dependency, such as the dask extra, is not installed) carries ``skipped``, a note, instead of
+a result: it is listed, and counts neither way. Each benchmark runs in its own
 process (``python -m benchmarks.bench_X --json``), so avc never imports benchmarks (they import avc)
 and every compile time is a cold one.
 """
@@ -94,6 +96,9 @@ def cmd_bench(args) -> int:
         print(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
         print(f"{'benchmark':<58} {'samples/s':>11} {'baseline':>11} {'ratio':>8} {'compile s':>9}  ok  baseline")
         for r in out["results"]:
+            if r.get("skipped"):
+                print(f"{r['name'][:58]:<58} skipped: {r['skipped']}")
+                continue
             sps = r.get("samples_per_s")
             bps = r.get("baseline_samples_per_s")
             ratio = r.get("ratio")
@@ -101,7 +106,7 @@ def cmd_bench(args) -> int:
             print(f"{r['name'][:58]:<58} {_g(sps):>11} {_g(bps):>11} {_g(ratio, 'x'):>8} {_g(comp):>9}  "
                   f"{'yes' if r.get('ok') else 'NO '} {r.get('baseline', '')}")
         print(f"total {out['wall_s']:.1f} s")
-    return 0 if all(r.get("ok") for r in results) else 1
+    return 0 if all(r.get("ok") for r in results if not r.get("skipped")) else 1
 
 
 def _run_benchmark(name: str, spec, quick: bool) -> list:
