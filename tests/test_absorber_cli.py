@@ -37,8 +37,16 @@ def test_params_set_override_changes_result():
 
 
 def test_params_human_table():
+    """The table's numbers are the model's: omega1 and k = m omega1^2 against plant.absorber, to the
+    6 significant digits printed (half a unit of the last printed digit)."""
     r = run("params")
-    assert r.returncode == 0 and "omega1" in r.stdout and "34019.8" in r.stdout
+    assert r.returncode == 0, r.stderr
+    rows = {line.split("  ")[1].strip(): line.split() for line in r.stdout.splitlines()[2:] if line.strip()}
+    p = A.AbsorberParams()
+    w1 = A.omega1_rad_s(p)
+    assert float(rows["omega1 [rad/s]"][-2]) == pytest.approx(w1, abs=0.05)
+    assert float(rows["omega1 [rad/s]"][-1]) == 34026.0                      # the paper's value beside it
+    assert float(rows["k = m omega1^2 [N/m]"][-2]) == pytest.approx(p.m_kg * w1 ** 2, rel=5e-6)
 
 
 def test_slowflow_json_and_out(tmp_path):

@@ -52,10 +52,19 @@ def test_comparison_is_frozen_and_its_json_is_its_summary(baseline):
     from avc.report.compare import summary_json
     from avc.studies.compare import Comparison, run_compare
 
+    from avc.studies.frequency import study_on_grid
+
     cmp = run_compare(baseline, [300.0], duration_s=0.3, snr_err_db=40.0)
     assert isinstance(cmp, Comparison)
     js = json.loads(cmp.to_json())
     assert js == summary_json(cmp)
+    # the numbers in it are the physics': the converged FxLMS force of c4 at 300 Hz is the force the
+    # frequency-domain study needs to cancel the housing line (Eq. 13), within 1 % after 0.3 s; the
+    # band's cross-point is the concept study's
+    row = next(r for r in js["rows"] if r["concept"] == "c4" and r["mesh_hz"] == 300.0)
+    f_fd = float(study_on_grid(baseline, [300.0], concepts=("c4",)).force_n("c4")[0])
+    assert row["force_n"] == pytest.approx(f_fd, rel=0.01)
+    assert cmp.band.crosspoint_hz == pytest.approx(concept_study(baseline).crosspoint_hz, abs=1e-9)
     assert [r["concept"] for r in js["rows"]].count("absorber") == len(cmp.settings["mesh_hz"])
     assert js["verdicts"] and js["verdicts"] == cmp.verdicts
     with pytest.raises(dataclasses.FrozenInstanceError):
