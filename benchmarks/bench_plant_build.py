@@ -44,14 +44,14 @@ def _rel_err(h, ref):
 
 def _former_build(build):
     """``build()`` with the whole A decomposed as one coupled set: the realisation as it was."""
-    from plant import realize
+    from plant import blockform
 
-    keep = realize._coupled_components
-    realize._coupled_components = lambda a: [np.arange(a.shape[0])]
+    keep = blockform.coupled_components
+    blockform.coupled_components = lambda a: [np.arange(a.shape[0])]
     try:
         return build()
     finally:
-        realize._coupled_components = keep
+        blockform.coupled_components = keep
 
 
 def run(quick: bool = False) -> list:
@@ -65,6 +65,8 @@ def run(quick: bool = False) -> list:
     f_chk = np.linspace(10.0, 9_500.0, 40)
     rows = []
     with blas_threads(1):
+        A, B, C, _ = _modal(4)          # imports (scipy.sparse's graph search) before the timings
+        avc.Plant.from_statespace(control.ss(A, B, C, np.zeros((2, 2))), fs_hz=FS)
         for n in sizes:
             A, B, C, modes = _modal(n)
             sys = control.ss(A, B, C, np.zeros((2, 2)))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from plant import realize
+from plant import blockform
 from plant.loop import Plant
 
 FS = 20_000.0
@@ -56,23 +56,23 @@ def rel_err(h, ref):
 
 
 def dense_block_form(A, B, C, discrete=False):
-    """The dense path: the whole A decomposed as one coupled set (what _block_form did for every A)."""
-    real_components = realize._coupled_components
+    """The dense path: the whole A decomposed as one coupled set (what the realisation did for every A)."""
+    real_components = blockform.coupled_components
     try:
-        realize._coupled_components = lambda a: [np.arange(a.shape[0])]
-        return realize._block_form(A, B, C, discrete)
+        blockform.coupled_components = lambda a: [np.arange(a.shape[0])]
+        return blockform.block_form(A, B, C, discrete)
     finally:
-        realize._coupled_components = real_components
+        blockform.coupled_components = real_components
 
 
 def test_a_modal_model_splits_into_one_component_per_mode():
     A, B, C, D = modal_statespace(40)
-    comps = realize._coupled_components(A)
+    comps = blockform.coupled_components(A)
     assert len(comps) == 40 and sorted(len(c) for c in comps) == [2] * 40
     assert sorted(np.concatenate(comps).tolist()) == list(range(80))
     # a dense A is one component
     rng = np.random.default_rng(3)
-    assert len(realize._coupled_components(rng.standard_normal((7, 7)))) == 1
+    assert len(blockform.coupled_components(rng.standard_normal((7, 7)))) == 1
 
 
 @pytest.mark.parametrize("extra_dense", [0, 5])
@@ -81,7 +81,7 @@ def test_split_realisation_equals_the_dense_path_and_a_dense_zoh_model(extra_den
     sys = control.ss(A, B, C, D)
     p = Plant.from_statespace(sys, fs_hz=FS, disturbance_inputs=[0], actuator_inputs=[1])
     # the same eigenvalues (blocks) as the dense path, in the same order
-    blk, bb, cc, kind, lam = realize._block_form(A, B, C)
+    blk, bb, cc, kind, lam = blockform.block_form(A, B, C)
     blk0, bb0, cc0, kind0, lam0 = dense_block_form(A, B, C)
     assert np.array_equal(kind, kind0)
     assert np.max(np.abs(lam - lam0) / np.abs(lam0)) < 1e-12
@@ -104,7 +104,7 @@ def test_a_dense_matrix_is_one_set_and_matches_the_dense_zoh_model():
     B, C, D = rng.standard_normal((9, 2)), rng.standard_normal((3, 9)), np.zeros((3, 2))
     p = Plant.from_statespace(control.ss(A, B, C, D), fs_hz=FS)
     assert rel_err(p.frequency_response(F), dense_zoh_response(A, B, C, D, F)) < 1e-8
-    assert len(realize._coupled_components(A)) == 1
+    assert len(blockform.coupled_components(A)) == 1
 
 
 def test_a_defective_component_is_still_refused():
@@ -118,7 +118,7 @@ def test_a_defective_component_is_still_refused():
 def test_discrete_modal_model_splits_too():
     A, B, C, D = modal_statespace(12)
     sysd = control.c2d(control.ss(A, B, C, D), 1.0 / FS, "zoh")
-    blk, bb, cc, kind, lam = realize._block_form(np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), True)
+    blk, bb, cc, kind, lam = blockform.block_form(np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), True)
     blk0, *_ , lam0 = dense_block_form(np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), True)
     assert np.max(np.abs(lam - lam0)) < 1e-12
     p = Plant.from_statespace(sysd)
