@@ -132,7 +132,8 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
 
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     n = np.shape(disturbance)[0] if np.ndim(disturbance) else 0
-    nw = float(taps) if form == "fir" else 2.0 * n_lines
+    whole = isinstance(taps, (int, np.integer)) and not isinstance(taps, bool)
+    nw = (float(taps) if whole else 1.0) if form == "fir" else 2.0 * n_lines   # (a bad taps is refused later)
     every = int(weight_every) if int(weight_every) == weight_every and weight_every > 0 else 0
     est = worklimits.closed_loop(n, plant.n_blocks, len(plant.disturbance_inputs) + J + K, nw, J * K,
                                  n_lines=n_lines, weight_history_every=every, n_actuators=J,

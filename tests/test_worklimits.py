@@ -78,6 +78,7 @@ CLI_CASES = [
     (("absorber", "simulate", "--case", "fig5", "--t-end", "1e9"), "--t-end 1e+09"),
     (("fxlms", "--concept", "c4", "--harmonics", "1000000000"), "--harmonics 1000000000"),
     (("concepts", "--points", "200002"), "--points 200002"),
+    (("parametric", "--set", "study.points=200001"), "study.points 200001"),
 ]
 
 

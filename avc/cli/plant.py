@@ -56,6 +56,7 @@ def register(sub) -> None:
     p.add_argument("--variant", default=None, help="single (default) or reaction")
     p.add_argument("--out", metavar="DIR", default=None, help="write parametric.json and fig14_parametric.png")
     p.add_argument("--json", action="store_true", help="print the JSON result")
+    add_allow_large_arg(p)
     p.set_defaults(func=cmd_parametric)
 
 
@@ -299,7 +300,8 @@ def cmd_parametric(args) -> int:
 
     _check_variant(args.variant)
     scn = _scenario(args)
-    rows = parametric_study(scn, variant=args.variant)
+    with work_limit_in_flags({"points": "study.points"}):
+        rows = parametric_study(scn, variant=args.variant, allow_large=args.allow_large)
     js = {"variant": rows[0]["variant"], "scenario": scn.name,
           "cases": [to_jsonable({k: v for k, v in r.items() if not k.startswith("_")}) for r in rows]}
     if args.out:

@@ -275,13 +275,14 @@ PARAMETRIC_CASES = (
 
 
 def parametric_study(scn: Scenario, cases=PARAMETRIC_CASES, variant=None, f_min_hz=None, f_max_hz=None,
-                     points=None) -> list:
-    """§7: shaft diameter 6.35 / 9.52 / 12.7 mm and bearing stiffness x0.5 / x2 (K_btheta unchanged)."""
+                     points=None, allow_large: bool = False) -> list:
+    """§7: shaft diameter 6.35 / 9.52 / 12.7 mm and bearing stiffness x0.5 / x2 (K_btheta unchanged).
+    ``allow_large``: as :func:`concept_study` (each case is one concept study)."""
     rows = []
     for d_mm, kscale in cases:
         s = with_rotor(scn, shaft_radius_m=d_mm * 1e-3 / 2,
                        bearing_k_n_per_m=scn.rotor.bearing_k_n_per_m * kscale)
-        st = concept_study(s, f_min_hz, f_max_hz, points, variant)
+        st = concept_study(s, f_min_hz, f_max_hz, points, variant, allow_large=allow_large)
         summ = band_summary(st)
         rows.append({
             "shaft_diameter_mm": d_mm,
