@@ -4,26 +4,20 @@ python-control / scipy.signal system to discrete real 2x2 blocks.
 :class:`PlantConstructors` holds the classmethods ``from_discrete_modal``, ``from_modal`` and
 ``from_statespace``; :class:`plant.loop.Plant` inherits them (``cls`` is Plant). The machinery they
 call works on arrays: reading a system (:func:`_read_system`, :func:`_realise_tf`), the
-eigen-decomposition to real 2x2 blocks with the defective check (:func:`_block_form`), and the
+eigen-decomposition to real 2x2 blocks with the defective check (:mod:`plant.blockform`), and the
 exact per-block ZOH discretisation (:func:`_zoh_blocks`). This module does not import
 :mod:`plant.loop`.
 """
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-from scipy.linalg import expm, matrix_balance
+from scipy.linalg import expm
 
 from plant._validate import _check_kind, _default_actuators, _index, _names, _real_array
+from plant.blockform import DEFECTIVE_COND, DEFECTIVE_RESIDUAL, block_form as _block_form  # noqa: F401
 from plant.checks import CHECK
 from plant.discrete import DiscreteModalPlant, zoh_mode
 from plant.errors import PlantInputError, PlantTypeError
-
-#: eigenvector-basis condition number above which a state matrix counts as defective
-DEFECTIVE_COND = 1e10
-#: relative reconstruction error of A from its eigen-decomposition above which A counts as defective
-DEFECTIVE_RESIDUAL = 1e-8
 # a padding state's continuous pole [in units of fs, rad/s]: exp(-1000) is exactly 0.0 in float64
 _PAD_POLE_FS = -1000.0
 
@@ -451,74 +445,3 @@ def _realise_tf(num, den):
     from scipy.linalg import block_diag
 
     return block_diag(*As), np.vstack(Bs), np.hstack(Cs), D
-
-
-def _block_form(A, B, C, discrete=False):
-    """Real 2x2 block-diagonal form of (A, B, C).
-
-    Returns (blk (4, nb), bb (n_in, 2, nb), cc (n_out, 2, nb), kind (nb,) 0 complex pair / 1 two real
-    eigenvalues / 2 one real eigenvalue and a padding state, lam (nb,) complex: the block's
-    eigenvalue with positive imaginary part, or its first real one). Complex pairs come first, ordered
-    by natural frequency (|lam|, or |log lam| when ``discrete``), then the real eigenvalues by value;
-    the padding state, if any, is the last state."""
-    n = A.shape[0]
-    n_in, n_out = B.shape[1], C.shape[0]
-    if n == 0:
-        return np.zeros((4, 0)), np.zeros((n_in, 2, 0)), np.zeros((n_out, 2, 0)), np.zeros(0, int), np.zeros(0, complex)
-    from scipy.linalg import eig, inv
-
-    Ab, (scale, _) = matrix_balance(A, permute=False, separate=True)  # Ab = D^-1 A D, D = diag(scale)
-    lam, V = eig(Ab, check_finite=False)
-    cpx = np.nonzero(lam.imag > 0)[0]
-    real = np.nonzero(lam.imag == 0)[0]
-    if 2 * cpx.size + real.size != n:  # pragma: no cover - LAPACK returns exact conjugate pairs
-        raise PlantInputError("sys: the eigenvalues of A do not come in conjugate pairs", parameter="sys")
-    wn = np.abs(np.log(lam[cpx])) if discrete else np.abs(lam[cpx])
-    cpx = cpx[np.lexsort((lam[cpx].imag, wn))]
-    real = real[np.argsort(lam[real].real, kind="stable")]
-    m, r = cpx.size, real.size
-    nb = m + (r + 1) // 2
-    # the basis of the block states: [vr_1, vi_1, ..., vr_m, vi_m, v_real_1, ..., v_real_r]; the
-    # padding state (r odd) is state 2 nb - 1 = n, outside the basis
-    Vc = V[:, cpx] / np.linalg.norm(V[:, cpx], axis=0)
-    Tb = np.empty((n, n))
-    Tb[:, 0:2 * m:2], Tb[:, 1:2 * m:2] = Vc.real, Vc.imag
-    Tb[:, 2 * m:] = V[:, real].real
-    sig_, w_, lr = lam[cpx].real, lam[cpx].imag, lam[real].real
-    lr_pad = np.concatenate([lr, [0.0]]) if r % 2 else lr
-    blk = np.zeros((4, nb))
-    blk[0, :m], blk[1, :m], blk[2, :m], blk[3, :m] = sig_, w_, -w_, sig_
-    blk[0, m:], blk[3, m:] = lr_pad[0::2], lr_pad[1::2]
-    kind = np.zeros(nb, dtype=int)
-    kind[m:] = 1
-    if r % 2:
-        kind[-1] = 2
-    lams = np.concatenate([lam[cpx], lam[real][0::2]])
-    # Tb J (J the block-diagonal matrix of the blocks), column by column
-    TJ = np.empty_like(Tb)
-    TJ[:, 0:2 * m:2] = sig_ * Vc.real - w_ * Vc.imag
-    TJ[:, 1:2 * m:2] = w_ * Vc.real + sig_ * Vc.imag
-    TJ[:, 2 * m:] = Tb[:, 2 * m:] * lr
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")  # an ill-conditioned basis is reported below as defective
-        try:
-            Tinv = inv(Tb, check_finite=False)
-        except np.linalg.LinAlgError:
-            Tinv = np.full_like(Tb, np.inf)
-        cond = np.linalg.norm(Tb, 1) * np.linalg.norm(Tinv, 1)
-        resid = np.linalg.norm(TJ @ Tinv - Ab) / max(np.linalg.norm(Ab), np.finfo(float).tiny)
-    if not (cond <= DEFECTIVE_COND) or not (resid <= DEFECTIVE_RESIDUAL):
-        raise PlantInputError(
-            "sys: the state matrix A is defective (a repeated eigenvalue without a full set of independent "
-            f"eigenvectors, i.e. a Jordan block: eigenvector condition number {cond:.3g} (limit "
-            f"{DEFECTIVE_COND:.0e}), relative reconstruction error {resid:.3g} (limit {DEFECTIVE_RESIDUAL:.0e})), "
-            "so it has no modal form of real 2x2 blocks. A double integrator or other rigid-body mode: give it as "
-            "modal data with Plant.from_modal (omega_rad_s = 0); otherwise realise the plant without the "
-            "repeated (Jordan) pole.", parameter="sys")
-    bs = np.zeros((2 * nb, n_in))
-    bs[:n] = Tinv @ (B / scale[:, None])
-    cs = np.zeros((n_out, 2 * nb))
-    cs[:, :n] = (C * scale[None, :]) @ Tb
-    bb = np.ascontiguousarray(bs.reshape(nb, 2, n_in).transpose(2, 1, 0))
-    cc = np.ascontiguousarray(cs.reshape(n_out, nb, 2).transpose(0, 2, 1))
-    return blk, bb, cc, kind, lams

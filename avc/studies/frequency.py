@@ -124,9 +124,11 @@ def crossings_down(f_hz, a, b) -> list:
 
 
 def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, variant=None,
-                  concepts=CONCEPTS) -> ConceptStudy:
+                  concepts=CONCEPTS, allow_large: bool = False) -> ConceptStudy:
     """Required actuation of each concept to cancel the housing response to the TE (Eq. 13),
-    piezo drive of concepts 3 and 4 (Eqs. 15-19), SI (Eq. 22) and the 3/4 cross-point."""
+    piezo drive of concepts 3 and 4 (Eqs. 15-19), SI (Eq. 22) and the 3/4 cross-point.
+    ``allow_large``: run even when the points are estimated above :mod:`avc.worklimits`' limits
+    (refused otherwise, with the estimate, before the receptances are computed)."""
     checks.instance(scn, "scn", Scenario, "a rotor Scenario (avc.load_scenario())")
     st = scn.study
     f_min_hz = st.f_min_hz if f_min_hz is None else f_min_hz
@@ -141,6 +143,9 @@ def concept_study(scn: Scenario, f_min_hz=None, f_max_hz=None, points=None, vari
             raise InputError(f"concepts: unknown concept {c!r}; allowed: {', '.join(CONCEPTS)}", parameter="concepts")
     if len(set(concepts)) != len(concepts):
         raise InputError(f"concepts: a concept is listed twice in {list(concepts)}", parameter="concepts")
+    from avc import worklimits
+
+    worklimits.check(worklimits.frequency_points(int(points), inputs=(("points", int(points)),)), allow_large)
     return study_on_grid(scn, np.linspace(f_min_hz, f_max_hz, int(points)), variant, concepts)
 
 
@@ -273,13 +278,14 @@ PARAMETRIC_CASES = (
 
 
 def parametric_study(scn: Scenario, cases=PARAMETRIC_CASES, variant=None, f_min_hz=None, f_max_hz=None,
-                     points=None) -> list:
-    """§7: shaft diameter 6.35 / 9.52 / 12.7 mm and bearing stiffness x0.5 / x2 (K_btheta unchanged)."""
+                     points=None, allow_large: bool = False) -> list:
+    """§7: shaft diameter 6.35 / 9.52 / 12.7 mm and bearing stiffness x0.5 / x2 (K_btheta unchanged).
+    ``allow_large``: as :func:`concept_study` (each case is one concept study)."""
     rows = []
     for d_mm, kscale in cases:
         s = with_rotor(scn, shaft_radius_m=d_mm * 1e-3 / 2,
                        bearing_k_n_per_m=scn.rotor.bearing_k_n_per_m * kscale)
-        st = concept_study(s, f_min_hz, f_max_hz, points, variant)
+        st = concept_study(s, f_min_hz, f_max_hz, points, variant, allow_large=allow_large)
         summ = band_summary(st)
         rows.append({
             "shaft_diameter_mm": d_mm,
