@@ -76,7 +76,6 @@ def warm(scn):
 CLI_CASES = [
     (("noise", "--concept", "c4", "--seeds", "1000000000"), "--seeds 1000000000"),
     (("absorber", "simulate", "--case", "fig5", "--t-end", "1e9"), "--t-end 1e+09"),
-    (("fxlms", "--concept", "c4", "--harmonics", "1000000000"), "--harmonics 1000000000"),
     (("concepts", "--points", "200002"), "--points 200002"),
     (("parametric", "--set", "study.points=200001"), "study.points 200001"),
 ]
@@ -161,22 +160,28 @@ def test_library_default_noise_sweep_is_within_the_limits(scn, warm):
     assert not est.too_large and est.seconds > 80 * wl.LOOP_S_PER_RUN
 
 
-def test_library_fxlms_case_harmonics_1e9(scn, warm, monkeypatch):
+def test_harmonics_1e9_refused_before_any_work(scn, warm, cli):
+    """10^9 harmonics of a 300 Hz mesh lie far above fs/2: the line check refuses them (with or without
+    allow_large, which cannot make a line above Nyquist mean something) before the work estimate, fast,
+    in one line naming the parameter (the flag on the command line)."""
+    import tracemalloc
+
+    from avc.errors import InputError
     from avc.studies.fxlms import fxlms_case
 
-    exc = refused_quickly(lambda: fxlms_case(scn, "c4", harmonics=10 ** 9))
-    # memory: the metrics' exponentials of 1e9 lines over the 20 % tail of 40000 samples
-    assert exc.estimate.bytes >= wl.LOOP_BYTES_PER_LINE_TAIL * 1e9 * 0.2 * 40_000
-    from avc.studies import fxlms as fx
-
-    real = fx.rotor_run_work
-
-    def passed(*a, **k):                  # the estimator ran and let the call through: stop there
-        real(*a, **k)
-        raise Reached
-    monkeypatch.setattr(fx, "rotor_run_work", passed)
-    with pytest.raises(Reached):
-        fxlms_case(scn, "c4", harmonics=10 ** 9, allow_large=True)
+    for allow in (False, True):
+        tracemalloc.start()
+        t = time.perf_counter()
+        try:
+            with pytest.raises(InputError) as ei:
+                fxlms_case(scn, "c4", harmonics=10 ** 9, allow_large=allow)
+        finally:
+            wall, peak = time.perf_counter() - t, tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+        assert wall < REFUSAL_S and peak < SMALL_PEAK_BYTES
+        assert ei.value.parameter == "harmonics" and "fs/2 = 10000 Hz" in str(ei.value)
+    r = cli("fxlms", "--concept", "c4", "--harmonics", "1000000000")
+    assert r.returncode == 2 and r.stderr.startswith("avc fxlms: error: --harmonics: harmonic 1000000000")
 
 
 def test_library_absorber_t_end_1e9(monkeypatch):
