@@ -170,3 +170,27 @@ def test_compare_report_leaves_nothing_when_the_study_fails(tmp_path, monkeypatc
     with pytest.raises(InputError, match="refused for the test"):
         compare_report(load_scenario(), tmp_path / "rep", mesh_hz=(300.0,), duration_s=0.2)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("kw, cls, param", [
+    (dict(mesh_hz=-1), TypeError, "mesh_hz"), (dict(mesh_hz=[-1.0]), ValueError, "mesh_hz"),
+    (dict(mesh_hz=[]), ValueError, "mesh_hz"), (dict(duration_s="2"), TypeError, "duration_s"),
+    (dict(duration_s=0.1), ValueError, "duration_s"), (dict(snr_err_db=float("nan")), ValueError, "snr_err_db"),
+    (dict(seed=-1), ValueError, "seed"), (dict(seed=1.5), TypeError, "seed"), (dict(form="iir"), ValueError, "form"),
+    (dict(absorber_target="bogus"), ValueError, "absorber_target"), (dict(pairs=("c3+c9",)), ValueError, "pairs"),
+    (dict(pairs=("c4",)), ValueError, "pairs"), (dict(progress=5), TypeError, "progress"),
+])
+def test_library_compare_refuses_bad_arguments_before_any_work(kw, cls, param, monkeypatch):
+    """avc.compare checks its arguments at the edge: an AvcError that is the built-in a user expects,
+    naming the API parameter (not a CLI flag), raised before the first run."""
+    import avc
+    import avc.studies.compare as cmp_mod
+
+    monkeypatch.setattr(cmp_mod, "_run_active", lambda *a, **k: pytest.fail("work started before the checks"))
+    with pytest.raises(cls) as ei:
+        avc.compare(avc.load_scenario(), **kw)
+    assert isinstance(ei.value, avc.AvcError) and ei.value.parameter == param
+    assert str(ei.value).startswith(param + ":") and "--" not in str(ei.value)
+    with pytest.raises(TypeError) as ei:
+        avc.compare("baseline")
+    assert isinstance(ei.value, avc.AvcError) and ei.value.parameter == "scn"

@@ -14,7 +14,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from avc.errors import InputError
+from avc import checks
+from avc.engine.rotor import check_scenario, parse_concepts
+from avc.errors import InputError, InputTypeError
 from avc.io import to_jsonable
 from avc.scenario import Scenario
 from avc.wording import level_change
@@ -59,16 +61,29 @@ class Comparison:
         return json.dumps(self.to_dict(), allow_nan=False)
 
 
-def check_settings(mesh_hz, duration_s, snr_err_db):
-    if not mesh_hz:
-        raise InputError("--mesh-hz: give at least one mesh frequency in Hz")
-    for f in mesh_hz:
-        if not math.isfinite(f) or f <= 0:
-            raise InputError(f"--mesh-hz: every mesh frequency must be finite and > 0 Hz, got {f}")
-    if not (math.isfinite(duration_s) and duration_s >= 0.2):
-        raise InputError(f"--duration-s must be a finite time >= 0.2 s, got {duration_s}")
-    if math.isnan(snr_err_db):
-        raise InputError("--snr-err-db must be a number in dB or inf, got nan")
+def check_settings(mesh_hz, duration_s, snr_err_db, seed=0, form="narrowband", pairs=PAIRS, progress=None) -> list:
+    """The arguments of :func:`run_compare`, checked before any work; returns the mesh frequencies as
+    floats. Messages name the parameter (the command line turns it into its flag)."""
+    if isinstance(mesh_hz, (str, bytes)) or np.ndim(mesh_hz) != 1:
+        raise InputTypeError(f"mesh_hz: expected a sequence of mesh frequencies [Hz], got {mesh_hz!r}",
+                             parameter="mesh_hz")
+    mesh = [checks.number(f, "mesh_hz", 0.0, lo_open=True, unit="Hz") for f in mesh_hz]
+    if not mesh:
+        raise InputError("mesh_hz: give at least one mesh frequency [Hz]", parameter="mesh_hz")
+    checks.number(duration_s, "duration_s", 0.2, unit="s")
+    checks.snr_db(snr_err_db, "snr_err_db")
+    checks.seed(seed)
+    checks.choice(form, "form", ("narrowband", "fir"))
+    for p in checks.names(pairs, "pairs", "combinations such as c3+c4") if pairs else ():
+        try:
+            if len(parse_concepts(p)) < 2:
+                raise InputError(f"a pair needs two or more concepts, got {p!r}")
+        except InputError as exc:
+            raise InputError(f"pairs: {exc}", parameter="pairs") from None
+    if progress is not None and not callable(progress):
+        raise InputTypeError(f"progress: expected a callable or None, got {type(progress).__name__}",
+                             parameter="progress")
+    return mesh
 
 
 ABSORBER_TARGETS = ("torsion", "mesh")
@@ -82,8 +97,7 @@ def absorber_point_hz(scn: Scenario, target: str) -> float:
     20 g absorber, 192.3 Hz without)."""
     from avc.studies.absorber_rotor import _builder
 
-    if target not in ABSORBER_TARGETS:
-        raise InputError(f"--absorber-target must be one of {', '.join(ABSORBER_TARGETS)}, got {target!r}")
+    checks.choice(target, "absorber_target", ABSORBER_TARGETS)
     return float(_builder(scn, target).target_f_hz)
 
 
@@ -93,8 +107,8 @@ def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
     mesh = [float(f) for f in mesh_hz]
     f_t = absorber_point_hz(scn, target)
     if f_t >= scn.time.fs_hz / 2:
-        raise InputError(f"--absorber-target {target}: its mode ({f_t:.0f} Hz) lies above fs/2 = "
-                         f"{scn.time.fs_hz / 2:.0f} Hz, no mesh frequency can sit on it")
+        raise InputError(f"absorber_target: the {target} mode ({f_t:.0f} Hz) lies above fs/2 = "
+                         f"{scn.time.fs_hz / 2:.0f} Hz, no mesh frequency can sit on it", parameter="absorber_target")
     if all(abs(f - f_t) > 0.1 for f in mesh):
         mesh.append(f_t)
     return sorted(mesh), f_t
@@ -113,7 +127,8 @@ def run_compare(scn: Scenario, mesh_hz=DEFAULT_MESH_HZ, duration_s: float = 2.0,
     from avc.studies.absorber_rotor import absorber_rotor_study
     from avc.studies.fxlms import fxlms_case
 
-    check_settings([float(f) for f in mesh_hz], duration_s, snr_err_db)
+    check_scenario(scn)
+    mesh_hz = check_settings(mesh_hz, duration_s, snr_err_db, seed, form, pairs, progress)
     mesh_hz, f_target = compare_mesh_hz(scn, mesh_hz, absorber_target)
     tick = progress or (lambda label: None)
 
