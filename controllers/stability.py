@@ -38,7 +38,7 @@ Im k(theta) = 0, with mu = R/Re k; theta = 0 and pi (real roots at z = +-1) alwa
   move and mu_max = 0.
 
 Cost: O(n_grid n_modes) with n_grid ~ 2 sum_i log(cell_i/sigma_i)/log(1 + c) + (D + H + 2) pi/c over
-the plant poles not shadowed by a closer one (about 500 points on the 75-mode rotor: ~3 ms).
+the plant poles not shadowed by a closer one (about 500 points on the 75-mode rotor).
 
 Several actuators (J) and sensors (K), :func:`multichannel_bound`: G_jk = -mu sum_h N_kjh/D_h (N_kjh from
 Shat_kjh as above), the loop det(I - S G) = 0 with S = z^{-D} H (K x J). With Q = sum_h N_h prod_{k!=h} R_k
@@ -46,7 +46,7 @@ Shat_kjh as above), the loop det(I - S G) = 0 with S = z^{-D} H (K x J). With Q 
 K(theta) = -z^{-D-1} H Q (K <= J; -z^{-D-1} Q H else) has a real eigenvalue kappa: mu = R/kappa (M = 1:
 the k above). The notch roots start inward iff eig(S Shat^H) at each line have Re > 0 (the classical
 condition). Crossings of the real axis by eigenvalues are counted and refined as :func:`_multi_roots`
-says, so branches that swap order do not matter (rotor, J = 2: ~4 ms with K = 1, ~8 ms with K = 2).
+says, so branches that swap order do not matter.
 """
 from __future__ import annotations
 

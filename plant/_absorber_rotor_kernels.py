@@ -23,9 +23,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-# LLVM may reassociate sums (the modal dot products then vectorise) and fuse multiply-adds: ~30 % off
-# the absorber's integration (1.25-1.4 -> 0.95-1.03 s for avc compare's five lines); its housing levels
-# moved by <= 1.3e-14 relative. The order of the sums follows the CPU's vector width, so the round-off
+# LLVM may reassociate sums (the modal dot products then vectorise) and fuse multiply-adds, which
+# speeds the integration up well past the house's 15 % (benchmarks/NOTES.md) and moves the housing
+# levels at round-off only. The order of the sums follows the CPU's vector width, so the round-off
 # may differ from one CPU to another (as LAPACK's does). No assumption about NaN or inf (fastmath's
 # nnan/ninf are left out: a diverging run still shows as one).
 FASTMATH = {"reassoc", "contract"}

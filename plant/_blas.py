@@ -1,7 +1,7 @@
 """One BLAS/LAPACK thread for a block, cheaply: a threadpoolctl controller made once per process.
 
-``threadpoolctl.threadpool_limits`` scans every loaded shared library on each call (1-4 ms with
-numpy, scipy and numba loaded: more than a short closed-loop run costs); the controller made here
+``threadpoolctl.threadpool_limits`` scans every loaded shared library on each call (with numpy,
+scipy and numba loaded that costs more than a short closed-loop run); the controller made here
 scans once, after numpy's and scipy's BLAS copies are loaded, and each :func:`limited` block then
 only gets and sets the pools' thread counts. A BLAS library loaded later than the first call is not
 limited by it (numpy and scipy are the only ones avc uses).

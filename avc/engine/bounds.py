@@ -29,8 +29,8 @@ class StabilityBound:
     ``mu_max`` is the bound used (``method``); ``mu_max_phasor`` the phasor-rule value beside it;
     ``model_eigs`` per harmonic the eigenvalues of Shat^H S (multichannel: all must have Re > 0);
     ``radius_at_default`` (multichannel) the spectral radius of the loop at mu_fraction times the narrowband
-    mu_max, exact: one dense eigenvalue problem (8-14 ms on the 75-mode rotor, about twice the bound itself),
-    solved at its first reading and kept; ``radius_of`` the function that solves it (None: one actuator
+    mu_max, exact: one dense eigenvalue problem (dearer than the bound itself), solved at its first reading
+    and kept; ``radius_of`` the function that solves it (None: one actuator
     and one sensor)."""
 
     mu_max: float
@@ -168,14 +168,14 @@ def _dense_mu_max(arrays, om, shat, delay, mu_guess: float, rel: float = 1e-3) -
 @translate_errors
 def multichannel_mu_max(arrays, om, shat, delay, mu_guess: float, verify: bool = False) -> float:
     """mu_max of the J x K narrowband loop, exact: the unit-circle crossing of
-    :func:`controllers.stability.multichannel_bound` (75-mode rotor: 4-8 ms, 2 sensors ~8 ms). As for one
+    :func:`controllers.stability.multichannel_bound`. As for one
     actuator and one sensor, no dense eigenvalue problem is solved by default: the structured bound
     agrees with the dense reference (the spectral-radius bisection, to 1e-10) within 6.4e-10 on every
     case of tests/test_multichannel_bound.py (rotor pairs, two sensors, harmonics, delays 1-3, model
     phase and gain errors, a plant with feedthrough). ``verify``: check it by ONE dense eigenvalue
     problem too (the loop of :func:`multichannel_loop_matrix` must be stable at (1 - VERIFY_REL) mu_max:
-    a crossing the grid missed would show here; 8-14 ms on the 75-mode rotor, twice the bound itself)
-    and fall back to the dense bisection :func:`_dense_mu_max` (to 0.1 %, ~100 ms) where it fails. "No
+    a crossing the grid missed would show here; it costs about twice the bound itself) and fall back to
+    the dense bisection :func:`_dense_mu_max` (to 0.1 %, slower still) where it fails. "No
     crossing" (only a guard: see the module docstring of :mod:`controllers.stability`) always falls
     back to it; 0 ("plant unstable", or a notch branch that moves outward) is exact as it stands.
     ``om`` (H,) [rad/sample], ``shat`` (K, J, H)."""
@@ -225,7 +225,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
       filter, so the loop's poles give mu_max: for one actuator and one sensor by the unit-circle
       crossing condition (:func:`controllers.stability.narrowband_mu_max`, exact), for several by its
       multichannel form (:func:`multichannel_mu_max`, exact; with ``verify`` also checked against the
-      dense poles of :func:`multichannel_loop_matrix`, 8-14 ms more on the 75-mode rotor).
+      dense poles of :func:`multichannel_loop_matrix`).
     * FIR form (a stated conservative bound): L taps act like the two-weight form with mu_nb = mu L/2;
       we take half: mu_max_fir = 0.5 (2/L) mu_max_nb, and at most 2/trR_hat,
       trR_hat = L (sum |Shat|^2/2 + m1 power sum |Shat|^2).

@@ -32,7 +32,7 @@ def legend_outside(ax, fontsize=8, **kw):
     return ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
 
 
-PNG_KW = {"pil_kwargs": {"compress_level": 3}}   # zlib level 3: ~40 % less encoding time than 6, ~3 % larger
+PNG_KW = {"pil_kwargs": {"compress_level": 3}}   # zlib level 3: much less encoding time than 6, files barely larger
 
 
 def fit_layout(fig, dpi, pad_in=None):
@@ -42,7 +42,7 @@ def fit_layout(fig, dpi, pad_in=None):
 
     What ``fig.tight_layout()`` does, measured with the renderer the save at ``dpi`` then draws
     with (the figure is set to ``dpi``), so the draw reuses the measured ticks and text: about as
-    cheap as no layout at all, where tight_layout costs 0.05-0.4 s more per figure. Any other
+    cheap as no layout at all, where tight_layout lays every figure out a second time. Any other
     arrangement of axes gets ``tight_layout``. ``pad_in``: the space at the edges and between the
     rows, tight_layout's default 1.08 font sizes if not given."""
     import matplotlib

@@ -52,8 +52,8 @@ class RotorFRF:
 
 # The band's upper bound, as the scenario key study.f_max_hz allows (the FE rotor means nothing far above).
 F_MAX_HZ = 5e4
-# Peak memory per frequency point of `avc concepts` (75-DOF receptances of every concept): ~4 kB
-# measured with /usr/bin/time at 20000 and 60000 points; 6 kB with room.
+# Peak memory per frequency point of `avc concepts` (75-DOF receptances of every concept), the
+# measured peak with room (benchmarks/NOTES.md).
 BYTES_PER_POINT = 6144
 
 
