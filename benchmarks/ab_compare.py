@@ -8,8 +8,9 @@ Each round runs both checkouts once, in alternating order (A B, then B A, ...), 
 speeds up or slows down during the run weighs on both alike. One warm-up run of each comes first (it
 compiles or loads the numba cache, and is not counted). Both use this interpreter, with PYTHONPATH
 naming the checkout, so the same packages serve both. Reported: every round's wall time, the medians,
-and their ratio (this / baseline). The answer is checked: both runs' summary.json hold the same rows
-(numbers within 1e-9 relative), or the row says ok=False.
+and their ratio (this / baseline). The answer is checked: the active concepts' rows of both runs'
+summary.json hold the same numbers (within 1e-9 relative; their words and the absorber's rows may
+change between versions), or the row says ok=False.
 """
 from __future__ import annotations
 
@@ -35,9 +36,15 @@ def _run(checkout: Path, out: Path) -> float:
     return time.perf_counter() - t0
 
 
+def _numbers(rows) -> list:
+    """The active concepts' rows, their numeric fields only."""
+    return [{k: v for k, v in r.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+            for r in rows if r["concept"] != "absorber"]
+
+
 def _same(a, b, rel=1e-9) -> bool:
     if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_same(a[k], b[k], rel) for k in a)
+        return all(_same(a[k], b[k], rel) for k in a.keys() & b.keys())
     if isinstance(a, list) and isinstance(b, list):
         return len(a) == len(b) and all(_same(x, y, rel) for x, y in zip(a, b))
     if isinstance(a, float) and isinstance(b, (int, float)):
@@ -62,17 +69,17 @@ def main(argv=None) -> int:
             order = list(sides) if i % 2 == 0 else list(reversed(list(sides)))
             for k in order:
                 times[k].append(_run(sides[k], outs[k]))
-        rows = {k: json.loads((outs[k] / "summary.json").read_text())["rows"] for k in sides}
+        rows = {k: _numbers(json.loads((outs[k] / "summary.json").read_text())["rows"]) for k in sides}
     med = {k: statistics.median(v) for k, v in times.items()}
     row = {"name": "avc compare, fresh command, warm", "this_s": times["this"], "baseline_s": times["baseline"],
            "this_median_s": med["this"], "baseline_median_s": med["baseline"],
            "ratio": med["this"] / med["baseline"], "baseline": str(sides["baseline"]),
-           "ok": _same(rows["this"], rows["baseline"])}
+           "ok": len(rows["this"]) == len(rows["baseline"]) > 0 and _same(rows["this"], rows["baseline"])}
     if a.json:
         print(json.dumps(row, indent=2))
     else:
         print(f"{row['name']}: this {med['this']:.2f} s, baseline {med['baseline']:.2f} s (medians of "
-              f"{a.rounds}), ratio {row['ratio']:.2f}; same rows: {row['ok']}\n"
+              f"{a.rounds}), ratio {row['ratio']:.2f}; same active rows: {row['ok']}\n"
               f"    this     {', '.join(f'{t:.2f}' for t in times['this'])}\n"
               f"    baseline {', '.join(f'{t:.2f}' for t in times['baseline'])}")
     return 0 if row["ok"] else 1
