@@ -71,7 +71,9 @@ class Key:
     def _interval_text(self) -> str:
         lb = "(" if self.lower_open else "["
         rb = ")" if self.upper_open else "]"
-        text = f"{lb}{self.lower:g}, {self.upper:g}{rb}"
+        def num(x):
+            return str(int(x)) if self.kind == "int" and math.isfinite(x) else f"{x:g}"
+        text = f"{lb}{num(self.lower)}, {num(self.upper)}{rb}"
         return text if self.off is None else f"{self.off:g} (off) or {text}"
 
     def check(self, key: str, value):
@@ -99,19 +101,24 @@ class Key:
     def _number(self, key, value, kind):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{key}: expected a number, got {value!r}")
-        if math.isnan(value) or (math.isinf(value) and not self.allow_inf):
-            raise ScenarioError(f"{key}: must be finite, got {value!r}")
+        unit = "" if self.unit == "-" else f" {self.unit}"
         if kind is int:
-            if not (isinstance(value, int) or float(value).is_integer()):
-                raise ScenarioError(f"{key}: expected a whole number, got {value!r}")
-            value = int(value)
-        else:
-            value = float(value)
+            # 901.0 is refused, not read as 901: a count written as a float is most often a typo
+            if not isinstance(value, int):
+                raise ScenarioError(f"{key}: expected a whole number (no decimal point) in "
+                                    f"{self._interval_text()}{unit}, got {value!r}")
+        elif isinstance(value, int):
+            try:
+                value = float(value)
+            except OverflowError:           # an integer beyond the float range (e.g. 10**400)
+                raise ScenarioError(f"{key}: an integer of {len(str(abs(value)))} digits is out of range; allowed "
+                                    f"{self._interval_text()}{unit}") from None
+        if isinstance(value, float) and (math.isnan(value) or (math.isinf(value) and not self.allow_inf)):
+            raise ScenarioError(f"{key}: must be finite, got {value!r}")
         if self.off is not None and value == self.off:
             return value
         lo, hi = self.lower, self.upper
         if (value <= lo if self.lower_open else value < lo) or (value >= hi if self.upper_open else value > hi):
-            unit = "" if self.unit == "-" else f" {self.unit}"
             raise ScenarioError(f"{key}: {value!r} is out of range; allowed {self._interval_text()}{unit}")
         return value
 
@@ -233,10 +240,11 @@ ABSORBER_SCHEMA = {
         "c_n_s_per_m": _f(*_DAMP_NS, "c, absorber damping"),
     },
     "operation": {
-        "pinion_speed_rad_s": _f(0.0, 1e4, "rad/s", "pinion speed"),
+        # the absorber works through the gear's spin (its Q term is m r Omega^2): a standing gear has none
+        "pinion_speed_rad_s": _f(1.0, 1e4, "rad/s", "pinion speed (> 0: the absorber acts through the spin)"),
         "tg_n_m": _f(-1e4, 1e4, "N m", "load torque T_g"),
         "k1_n_per_m": _f(0.0, 1e10, "N/m", "k1, mesh stiffness variation (< every k0)"),
-        "mesh_freq_rad_s": _f(0.0, 1e6, "rad/s", "omega_m, mesh frequency"),
+        "mesh_freq_rad_s": _f(1.0, 1e6, "rad/s", "omega_m, mesh frequency (teeth x speed, > 0)"),
         "e0_m": _f(-1e-3, 1e-3, "m", "e0, static transmission error"),
         "e1_m": _f(0.0, 1e-3, "m", "e1, TE amplitude (case te)"),
     },

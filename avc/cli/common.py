@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from avc.errors import InputError
@@ -46,6 +45,6 @@ def parse_number_list(text, name: str, plural: str, ok, must_be: str, at_least_o
 
 
 def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
-    """'150,300' -> [150.0, 300.0]; every entry a finite frequency > 0 Hz."""
-    return parse_number_list(text, name, "frequencies in Hz", lambda v: math.isfinite(v) and v > 0,
-                             "every frequency must be finite and > 0 Hz", "give at least one frequency in Hz")
+    """'150,300' -> [150.0, 300.0]; every entry a frequency in (0, 5e4] Hz (a sweep's mesh_hz range)."""
+    return parse_number_list(text, name, "frequencies in Hz", lambda v: 0.0 < v <= 5e4,
+                             "every frequency must be in (0, 50000] Hz", "give at least one frequency in Hz")

@@ -1,9 +1,11 @@
 """Checks of command-line values shared by several commands, run before any computing.
 
 ``check_args(args)`` looks at the attributes a sub-command's parser defines (``seed``, ``snr_*_db``,
-``out``, ``max_hz``, ``only``, ``snrs_db``) and raises :class:`avc.errors.InputError` naming the flag
-and what is allowed. ``check_out`` refuses an ``--out`` that is an existing file or a place that
-cannot be written, so that a long run does not fail at its end."""
+``out``, ``max_hz``, ``only``, ``snrs_db`` and the numbers of :data:`FLAG_RANGES`) and raises
+:class:`avc.errors.InputError` naming the flag and what is allowed. Every numeric flag has a range,
+checked before any arithmetic, so no overflow or numpy RuntimeWarning reaches the terminal.
+``check_out`` refuses an ``--out`` that is an existing file or a place that cannot be written, so
+that a long run does not fail at its end."""
 from __future__ import annotations
 
 import math
@@ -12,6 +14,57 @@ import tempfile
 from pathlib import Path
 
 from avc.errors import InputError
+from avc.schema import ABSORBER_SCHEMA, ROTOR_SCHEMA, Key
+
+# Flags that are also keys of a sweep's fxlms case take that case's range (avc.studies.cases); the
+# others are given here. A flag of the same name in several commands has the same range everywhere.
+CASE_FLAGS = ("mesh_hz", "harmonics", "duration_s", "taps", "mu", "leak", "model_phase_error_deg",
+              "snr_ref_db", "snr_err_db", "seed")
+MAX_COUNT = 2**31 - 1          # a count beyond this is no run (and would overflow the kernels' int)
+FLAG_RANGES = {
+    "mesh_hz_end": Key("float", "Hz", 0.0, 5e4, lower_open=True),
+    "force_limit_n": Key("float", "N or N m", 1e-3, 1e9, allow_inf=True, off=math.inf),
+    "voltage_limit": Key("float", "V", 1e-2, 1e4),
+    "seeds": Key("int", "-", 1, MAX_COUNT),
+    "points": ROTOR_SCHEMA["study"]["points"],
+    "f_min_hz": ROTOR_SCHEMA["study"]["f_min_hz"],
+    "f_max_hz": ROTOR_SCHEMA["study"]["f_max_hz"],
+    "max_hz": Key("float", "Hz", 0.0, 1e7, lower_open=True),
+    "sigma_min": Key("float", "-", -10.0, 10.0),
+    "sigma_max": Key("float", "-", -10.0, 10.0),
+    "sigma_step": Key("float", "-", 1e-6, 10.0),
+    "t_end": ABSORBER_SCHEMA["time"]["fig5_t_end_s"],
+    "workers": Key("int", "-", 1, 4096),
+}
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def check_number_flags(args) -> None:
+    """Each numeric attribute of ``args`` named in CASE_FLAGS or FLAG_RANGES within its range (a list,
+    e.g. ``--leak 0,0.1``, entry by entry); text values (comma lists) are parsed and checked by their
+    command."""
+    from avc.errors import ScenarioError
+    from avc.studies.cases import check_case_value
+
+    for dest in CASE_FLAGS + tuple(FLAG_RANGES):
+        value = getattr(args, dest, None)
+        if value is None or isinstance(value, str):
+            continue
+        flag = _flag(dest)
+        for v in (value if isinstance(value, list) else [value]):
+            try:
+                if dest in FLAG_RANGES:
+                    FLAG_RANGES[dest].check(flag, v)
+                else:
+                    check_case_value("fxlms", dest, v)
+            except (InputError, ScenarioError) as exc:
+                msg = str(exc)
+                if msg.startswith(dest):
+                    msg = flag + msg[len(dest):]
+                raise InputError(msg, parameter=dest) from None
 
 
 def check_out(path, flag: str = "--out") -> None:
@@ -37,6 +90,7 @@ def check_args(args) -> None:
     seed = getattr(args, "seed", None)
     if seed is not None and seed < 0:
         raise InputError(f"--seed must be a whole number >= 0, got {seed}")
+    check_number_flags(args)
     for name in ("snr_err_db", "snr_ref_db"):
         v = getattr(args, name, None)
         if v is not None and (math.isnan(v) or v == -math.inf):
@@ -57,8 +111,10 @@ def check_args(args) -> None:
 
 
 def parse_snrs_db(text) -> list:
-    """'0,10,20' -> [0.0, 10.0, 20.0]; at least one finite SNR in dB."""
+    """'0,10,20' -> [0.0, 10.0, 20.0]; at least one SNR, each in [-60, 300] dB (the sweep's range of
+    snr_*_db; inf, no noise, is no point of an SNR sweep)."""
     from avc.cli.common import parse_number_list
 
-    return parse_number_list(text, "--snrs-db", "SNRs in dB", math.isfinite, "every SNR must be a finite number of dB",
+    return parse_number_list(text, "--snrs-db", "SNRs in dB", lambda v: -60.0 <= v <= 300.0,
+                             "every SNR must be a number of dB in [-60, 300]",
                              f"give at least one SNR in dB, got {str(text)!r}")

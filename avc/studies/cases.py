@@ -25,6 +25,9 @@ CASE_KEYS = {
                         "model_phase_error_deg", "snr_ref_db", "snr_err_db", "seed"),
     "absorber": ("kind", "concept", "mesh_hz", "target_mode"),
 }
+# mu and leak (their units depend on the concept) are capped far above any stable value, so that
+# mu x leak cannot overflow
+MAX_STEP = 1e30
 # per-harmonic metrics reported as the fundamental's value (and the whole list as KEY_h)
 PER_HARMONIC = ("attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v", "current_a",
                 "power_va", "voltage_fd_v", "td_vs_fd_db")
@@ -39,7 +42,8 @@ def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False)
             return v
         if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
             lb = "(" if lo_open else "["
-            allowed = f"{lb}{lo:g}, {hi:g}]" + (" or inf" if inf_ok else "")
+            lo_t, hi_t = (str(lo), str(hi)) if whole else (f"{lo:g}", f"{hi:g}")
+            allowed = f"{lb}{lo_t}, {hi_t}]" + (" or inf" if inf_ok else "")
             raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}")
         return v
     return check
@@ -72,9 +76,11 @@ def _value_checks(kind: str) -> dict:
               "variant": _choice(VARIANTS)}
     if kind == "fxlms":
         checks.update(harmonics=_finite(1, 64, whole=True), duration_s=_finite(0.0, 3600.0, lo_open=True),
-                      form=_choice(FORMS), taps=_finite(1, 4096, whole=True), mu=_finite(0.0, lo_open=True),
+                      form=_choice(FORMS), taps=_finite(1, 4096, whole=True),
+                      mu=_finite(0.0, MAX_STEP, lo_open=True),
                       mu_fraction=_finite(0.0, 1.0 - 1e-12, lo_open=True), normalized=_boolean,
-                      leak=_finite(0.0), model=_choice(MODEL_KINDS), model_phase_error_deg=_finite(-180.0, 180.0),
+                      leak=_finite(0.0, MAX_STEP), model=_choice(MODEL_KINDS),
+                      model_phase_error_deg=_finite(-180.0, 180.0),
                       snr_ref_db=_finite(-60.0, 300.0, inf_ok=True), snr_err_db=_finite(-60.0, 300.0, inf_ok=True),
                       seed=_finite(0, 2**32 - 1, whole=True))
     return checks
@@ -84,8 +90,8 @@ def check_case_value(kind: str, key: str, value):
     """``value`` of the plain case key ``key`` of a ``kind`` case, checked before any case runs (the
     ranges of scenario keys section.name are in avc.schema); InputError naming key, value and range.
     Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in (0, 5e4] Hz;
-    fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu > 0, mu_fraction in (0, 1),
-    leak >= 0, model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
+    fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu in (0, 1e30], mu_fraction in
+    (0, 1), leak in [0, 1e30], model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
     seed 0..2^32-1, form/model/variant one of their names, normalized true or false."""
     checks = _value_checks(kind)
     if key not in checks:
