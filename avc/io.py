@@ -16,12 +16,17 @@ def atomic_write_bytes(path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual permissions
-        os.replace(tmp, path)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual permissions
+            os.replace(tmp, path)
+        except OSError as exc:          # e.g. a full disk: the error names the file the user asked for
+            if exc.filename is None or str(exc.filename) == tmp:
+                raise OSError(exc.errno, exc.strerror, str(path)) from exc
+            raise
     except BaseException:
         try:
             os.unlink(tmp)
@@ -174,6 +179,11 @@ class atomic_dir:
                 self._commit()
         finally:
             shutil.rmtree(self.tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.filename is not None:
+            name = os.fspath(exc.filename)
+            if isinstance(name, str) and name.startswith(str(self.tmp) + os.sep):
+                # a file that failed in the stage (a full disk) is named as the user asked for it
+                raise OSError(exc.errno, exc.strerror, str(self.path) + name[len(str(self.tmp)):]) from exc
         return False
 
     def _commit(self) -> None:

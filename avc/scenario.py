@@ -159,6 +159,9 @@ def parse_override(text: str) -> tuple[str, str, object]:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
+    except RecursionError:          # tomllib recurses per nesting level
+        raise ScenarioError(f"--set {key}: the value is nested too deeply to read; a scenario value is a "
+                            "number, a string or a flat list") from None
     if isinstance(value, float) and math.isnan(value):
         raise ScenarioError(f"{key}: must be finite, got nan")
     return section, name, value
@@ -169,8 +172,9 @@ def builtin_path(name: str = "baseline") -> Path:
 
 
 def read_toml(path) -> dict:
-    """A scenario file as a dict; a missing file, a directory, an unreadable or non-UTF-8 file and a
-    TOML syntax error are each a one-line ScenarioError naming the file."""
+    """A scenario file as a dict; a missing file, a directory, an unreadable or non-UTF-8 file, a
+    TOML syntax error and nesting deeper than the parser's recursion are each a one-line
+    ScenarioError naming the file."""
     path = Path(path)
     if path.is_dir():
         raise ScenarioError(f"--scenario {path}: is a directory, expected a TOML file")
@@ -185,6 +189,9 @@ def read_toml(path) -> dict:
     except tomllib.TOMLDecodeError as exc:
         msg = " ".join(str(exc).split())
         raise ScenarioError(f"--scenario {path}: not valid TOML ({msg})") from None
+    except RecursionError:          # tomllib recurses per level of nested arrays or inline tables
+        raise ScenarioError(f"--scenario {path}: nested too deeply to read (arrays or inline tables hundreds "
+                            "of levels deep); a scenario holds numbers, strings and flat lists") from None
     except OSError as exc:
         raise ScenarioError(f"--scenario {path}: cannot read ({exc.strerror})") from None
 

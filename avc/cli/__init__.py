@@ -8,6 +8,7 @@ import sys
 
 from avc.cli import absorber, bench, compare, fxlms, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
+from avc.cli.common import describe_os_error, stdout_named
 from avc.cli.validate import check_args
 from avc.errors import AvcError
 
@@ -41,8 +42,9 @@ def main(argv=None) -> int:
         check_args(args)
         from avc.threads import blas_threads
 
-        with blas_threads():          # one BLAS thread unless AVC_BLAS_THREADS says otherwise
+        with blas_threads(), stdout_named():    # one BLAS thread unless AVC_BLAS_THREADS says otherwise
             rc = args.func(args)
+            sys.stdout.flush()        # a full disk under stdout shows here, not at the interpreter's exit
     except AvcError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
         sys.stderr.write(f"avc {args.command}: error: {msg}\n")
@@ -53,6 +55,9 @@ def main(argv=None) -> int:
     except BrokenPipeError:          # the reader went away (e.g. `avc concepts --json | head`)
         sys.stdout = None
         return 0
+    except OSError as exc:           # an output that cannot be written: disk full, name too long, no permission
+        sys.stderr.write(f"avc {args.command}: error: {describe_os_error(exc)}\n")
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write("avc: interrupted\n")
         return 130

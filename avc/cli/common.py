@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from avc.errors import InputError
@@ -45,6 +46,68 @@ def parse_number_list(text, name: str, plural: str, ok, must_be: str, at_least_o
 
 
 def parse_hz_list(text: str, name: str = "--mesh-hz") -> list:
-    """'150,300' -> [150.0, 300.0]; every entry a frequency in (0, 5e4] Hz (a sweep's mesh_hz range)."""
-    return parse_number_list(text, name, "frequencies in Hz", lambda v: 0.0 < v <= 5e4,
-                             "every frequency must be in (0, 50000] Hz", "give at least one frequency in Hz")
+    """'150,300' -> [150.0, 300.0]; every entry a frequency in [1, 5e4] Hz (a sweep's mesh_hz range)."""
+    return parse_number_list(text, name, "frequencies in Hz", lambda v: 1.0 <= v <= 5e4,
+                             "every frequency must be in [1, 50000] Hz", "give at least one frequency in Hz")
+
+
+
+STDOUT = "standard output"
+
+
+class _NamedStdout:
+    """Standard output whose failed writes raise an OSError naming it (``> /dev/full``), so the
+    one-line message can say which output failed; everything else is the stream's own."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text):
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, STDOUT) from exc
+
+    def flush(self):
+        try:
+            return self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, STDOUT) from exc
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+class stdout_named:
+    """``with stdout_named():`` a write error on standard output names it (see :class:`_NamedStdout`);
+    sys.stdout is restored on leaving."""
+
+    def __enter__(self):
+        self._saved = sys.stdout
+        if sys.stdout is not None:
+            sys.stdout = _NamedStdout(sys.stdout)
+        return self
+
+    def __exit__(self, *exc):
+        sys.stdout = self._saved
+        return False
+
+
+def describe_os_error(exc: OSError) -> str:
+    """One line for an OSError that ended a command: the path (or standard output) and the system's
+    reason. Text standard output could not take is dropped, so that the interpreter's exit does not
+    fail on it a second time."""
+    reason = exc.strerror or str(exc)
+    if exc.filename == STDOUT:
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+        return f"cannot write to {STDOUT}: {reason}"
+    return reason if exc.filename is None else f"{exc.filename}: {reason}"

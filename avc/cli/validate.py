@@ -22,7 +22,7 @@ CASE_FLAGS = ("mesh_hz", "harmonics", "duration_s", "taps", "mu", "leak", "model
               "snr_ref_db", "snr_err_db", "seed")
 MAX_COUNT = 2**31 - 1          # a count beyond this is no run (and would overflow the kernels' int)
 FLAG_RANGES = {
-    "mesh_hz_end": Key("float", "Hz", 0.0, 5e4, lower_open=True),
+    "mesh_hz_end": Key("float", "Hz", 1.0, 5e4),
     "force_limit_n": Key("float", "N or N m", 1e-3, 1e9, allow_inf=True, off=math.inf),
     "voltage_limit": Key("float", "V", 1e-2, 1e4),
     "seeds": Key("int", "-", 1, MAX_COUNT),
@@ -67,11 +67,23 @@ def check_number_flags(args) -> None:
                 raise InputError(msg, parameter=dest) from None
 
 
+_STAGE_EXTRA = len(".") + len(".old.") + 8 + len(".lock")
+
+
 def check_out(path, flag: str = "--out") -> None:
-    """``path`` must be a folder (new or existing) whose parent can be written."""
-    p = Path(os.path.realpath(os.path.expanduser(str(path))))
+    """``path`` must be a folder (new or existing) whose parent can be written. A path the system
+    refuses (a name over the file system's limit, no permission, a read-only place) is an InputError
+    naming the path and the system's reason."""
     if str(path).strip() == "":
         raise InputError(f"{flag}: give a folder path, got an empty string")
+    try:
+        _check_out(path, flag)
+    except OSError as exc:
+        raise InputError(f"{flag} {path}: {exc.strerror or exc}", parameter="out") from None
+
+
+def _check_out(path, flag: str) -> None:
+    p = Path(os.path.realpath(os.path.expanduser(str(path))))
     if p.exists() and not p.is_dir():
         raise InputError(f"{flag} {path}: exists and is a file, not a folder; give a new or existing folder")
     a = p.parent
@@ -79,11 +91,19 @@ def check_out(path, flag: str = "--out") -> None:
         a = a.parent
     if not a.is_dir():
         raise InputError(f"{flag} {path}: {a} is a file, not a folder, so the folder cannot be made")
+    # avc.io.atomic_dir stages the folder as a sibling ".NAME.xxxxxxxx" (".NAME.old.xxxxxxxx" aside)
+    name_max = os.pathconf(a, "PC_NAME_MAX")
+    n = len(os.fsencode(p.name))
+    if n + _STAGE_EXTRA > name_max:
+        raise InputError(f"{flag} {path}: the folder name is {n} bytes long; at most {name_max - _STAGE_EXTRA} "
+                         f"here (the file system allows {name_max}; the atomic write adds a prefix)",
+                         parameter="out")
     for where in ([a, p] if p.exists() else [a]):
         try:
             os.rmdir(tempfile.mkdtemp(prefix=".avc-probe.", dir=where))
         except OSError as exc:
-            raise InputError(f"{flag} {path}: cannot write in {where} ({exc.strerror or exc})") from None
+            raise InputError(f"{flag} {path}: cannot write in {where} ({exc.strerror or exc})",
+                             parameter="out") from None
 
 
 def check_args(args) -> None:

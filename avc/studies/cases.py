@@ -25,6 +25,8 @@ CASE_KEYS = {
                         "model_phase_error_deg", "snr_ref_db", "snr_err_db", "seed"),
     "absorber": ("kind", "concept", "mesh_hz", "target_mode"),
 }
+# a mesh line below 1 Hz needs a run of a second or more per period: no gear transmission's
+MIN_MESH_HZ = 1.0
 # mu and leak (their units depend on the concept) are capped far above any stable value, so that
 # mu x leak cannot overflow
 MAX_STEP = 1e30
@@ -70,9 +72,9 @@ def _value_checks(kind: str) -> dict:
     from avc.studies.fxlms import MODEL_KINDS
 
     if kind == "absorber":
-        return {"concept": _choice(("absorber",)), "mesh_hz": _finite(0.0, 5e4, lo_open=True),
+        return {"concept": _choice(("absorber",)), "mesh_hz": _finite(MIN_MESH_HZ, 5e4),
                 "target_mode": _choice(("mesh", "torsion"))}
-    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": _finite(0.0, 5e4, lo_open=True),
+    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": _finite(MIN_MESH_HZ, 5e4),
               "variant": _choice(VARIANTS)}
     if kind == "fxlms":
         checks.update(harmonics=_finite(1, 64, whole=True), duration_s=_finite(0.0, 3600.0, lo_open=True),
@@ -89,7 +91,7 @@ def _value_checks(kind: str) -> dict:
 def check_case_value(kind: str, key: str, value):
     """``value`` of the plain case key ``key`` of a ``kind`` case, checked before any case runs (the
     ranges of scenario keys section.name are in avc.schema); InputError naming key, value and range.
-    Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in (0, 5e4] Hz;
+    Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in [1, 5e4] Hz;
     fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu in (0, 1e30], mu_fraction in
     (0, 1), leak in [0, 1e30], model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
     seed 0..2^32-1, form/model/variant one of their names, normalized true or false."""

@@ -151,7 +151,10 @@ def load_spec(spec, base_dir=None) -> SweepSpec:
             with open(path, "rb") as fh:
                 data = tomllib.load(fh)
         except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"spec {path}: not valid TOML ({exc})") from None
+            raise InputError(f"spec {path}: not valid TOML ({' '.join(str(exc).split())})") from None
+        except RecursionError:      # tomllib recurses per level of nested arrays or inline tables
+            raise InputError(f"spec {path}: nested too deeply to read (arrays or inline tables hundreds of "
+                             "levels deep); a sweep spec holds numbers, strings and flat lists") from None
         except UnicodeDecodeError as exc:
             raise InputError(f"spec {path}: not UTF-8 text (byte {exc.start}); a sweep spec is a UTF-8 TOML file") \
                 from None
