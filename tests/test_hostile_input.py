@@ -8,6 +8,7 @@ import subprocess
 import sys
 import warnings
 
+import numpy as np
 import pytest
 
 from avc.cli.validate import CASE_FLAGS, FLAG_RANGES
@@ -251,3 +252,72 @@ def test_a_disk_full_while_writing_leaves_nothing_half_written(cli, tmp_path, mo
     line = _one_line_refusal(cli("concepts", "--points", "3", "--out", out), str(out))
     assert line.endswith(os.strerror(errno.ENOSPC)) and len(calls) == 3
     assert os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------------------------------------
+# silently ignored or silently wrapped
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("args,needle", [
+    (FX + ("--taps", "8"), "--taps: the narrowband form has no taps"),
+    (NOISE + ("--taps", "8"), "--taps: the narrowband form has no taps"),
+    (NOISE + ("--harmonics", "2"), "--harmonics: the noise study measures the controlled line, harmonic 1"),
+    (NOISE + ("--harmonics", "1"), "--harmonics: the noise study measures the controlled line, harmonic 1"),
+    (FX + ("--model-phase-error-deg", "720"), "allowed [-180, 180]"),
+    (FX + ("--seed", HUGE_INT), "allowed [0, 4294967295]"),
+    (FX + ("--force-limit-n", "1e-300"), "allowed inf (off) or [0.001, 1e+09]"),
+    (FX + ("--voltage-limit", "1e-300"), "allowed [0.01, 10000] V"),
+    (("sweep", "x.toml", "--dask", ""), "--dask: give the scheduler's address"),
+    (("sweep", "x.toml", "--dask", "  "), "--dask: give the scheduler's address"),
+    (("concepts", "--set", "study.points=901.0"), "study.points: expected a whole number"),
+    (FX + ("--set", "time.truncate_above_hz=200"), "time.truncate_above_hz: 200 Hz is not above the mesh frequency"),
+    (FX + ("--mesh-hz", "300", "--mesh-hz-end", "600", "--set", "time.truncate_above_hz=500"),
+     "time.truncate_above_hz: 500 Hz is not above the run-up's highest mesh frequency, 600 Hz"),
+])
+def test_what_was_ignored_or_wrapped_is_refused(cli, args, needle):
+    assert needle in _one_line_refusal(cli(*args), needle.split(":")[0].split(" ")[0])
+
+
+def test_taps_keep_their_meaning_in_the_fir_form(cli):
+    import json
+
+    r = cli(*FX, "--form", "fir", "--taps", "8", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["form"] == "fir"
+    assert "--harmonics" not in cli("noise", "--help").stdout
+
+
+def test_library_refuses_taps_with_the_narrowband_form(baseline):
+    from avc.studies.fxlms import fxlms_case
+
+    with pytest.raises(InputError, match=r"^taps: the narrowband form has no taps") as e:
+        fxlms_case(baseline, "c3", 300.0, duration_s=0.05, taps=8)
+    assert e.value.parameter == "taps"
+
+
+def test_truncation_above_the_controlled_lines_runs_and_below_them_is_refused(baseline):
+    """A cut at 2 x 300 Hz with harmonics 1..2 sits on the second line: refused; a cut above it runs
+    and is what the run used (the harmonic check comes first, before any plant is built)."""
+    import dataclasses
+
+    from avc.studies.fxlms import fxlms_case
+
+    te = dataclasses.replace(baseline.time, te_harmonics_m=(10e-6, 5e-6), te_phases_deg=(0.0, 0.0))
+    for cut, ok in ((600.0, False), (650.0, True)):
+        scn = dataclasses.replace(baseline, time=dataclasses.replace(te, truncate_above_hz=cut))
+        if ok:
+            js = fxlms_case(scn, "c3", 300.0, harmonics=2, duration_s=0.1)
+            assert js["harmonics"] == [1, 2]
+        else:
+            with pytest.raises(InputError, match=r"^time.truncate_above_hz: 600 Hz is not above the highest "
+                                                 r"controlled line \(harmonic 2\), 600 Hz") as e:
+                fxlms_case(scn, "c3", 300.0, harmonics=2, duration_s=0.1)
+            assert e.value.parameter == "time.truncate_above_hz"
+
+
+@pytest.mark.parametrize("snrs", [(), [], np.array([]), "10", [float("nan")], [1e308], [10, None]])
+def test_noise_sweep_refuses_an_empty_or_bad_snr_list(baseline, snrs):
+    from avc.studies.fxlms import noise_sweep
+
+    with pytest.raises(InputError, match=r"^snrs_db: ") as e:
+        noise_sweep(baseline, "c3", snrs_db=snrs, duration_s=0.05, seeds=1)
+    assert e.value.parameter == "snrs_db"

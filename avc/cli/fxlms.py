@@ -6,6 +6,7 @@ concepts report the equivalent force T/R_g.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -54,7 +55,8 @@ def register(sub) -> None:
                         "(the tachometer phase follows; the exact narrowband model tracks the instantaneous "
                         "frequency). Default: none (constant speed)")
     p.add_argument("--form", default="narrowband", help="controller form: fir or narrowband (default narrowband)")
-    p.add_argument("--taps", type=int, default=32, help="FIR taps L, >= 1 (default 32; fir form only)")
+    p.add_argument("--taps", type=int, default=None,
+                   help="FIR taps L, 1..4096 (default 32; fir form only: refused with --form narrowband)")
     p.add_argument("--mu", type=_float_arg, default=None,
                    help="step size, > 0 [N^2 s^4/m^2 for the plain form (weights in N, error and filtered "
                         "reference in m/s^2 and m/s^2 per N; N m for torque concepts); dimensionless mu_bar "
@@ -95,12 +97,14 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_fxlms)
 
     p = sub.add_parser("noise", help="SNR sweep of the FxLMS loop: simulated residual vs Eq. 21",
-                       description="Reference-noise and sensor-noise sweeps on a concept's plant; the simulated "
-                                   "line residual beside the Eq. 21 (coherence) prediction.")
+                       description="Reference-noise and sensor-noise sweeps on a concept's plant at the "
+                                   "controlled line (harmonic 1); the simulated line residual beside the Eq. 21 "
+                                   "(coherence) prediction.")
     add_scenario_args(p)
-    _common(p)
+    _common(p, harmonics=False)
     p.add_argument("--form", default="narrowband", help="controller form: fir or narrowband (default narrowband)")
-    p.add_argument("--taps", type=int, default=32, help="FIR taps L, >= 1 (default 32; fir form only)")
+    p.add_argument("--taps", type=int, default=None,
+                   help="FIR taps L, 1..4096 (default 32; fir form only: refused with --form narrowband)")
     p.add_argument("--snrs-db", default="0,10,20,30,40", help="comma-separated SNRs [dB] (default 0,10,20,30,40)")
     p.add_argument("--seeds", type=int, default=8,
                    help="noise realisations averaged per SNR (line power mean), >= 1 (default 4)")
@@ -109,10 +113,13 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_noise)
 
 
-def _common(p):
+def _common(p, harmonics: bool = True):
     p.add_argument("--concept", required=True, help=f"actuation concept, one of {', '.join(CONCEPTS)} (required)")
     p.add_argument("--mesh-hz", type=_float_arg, default=300.0, help="mesh frequency [Hz] (default 300)")
-    p.add_argument("--harmonics", type=int, default=1, help="control mesh harmonics 1..N (default 1)")
+    if harmonics:
+        p.add_argument("--harmonics", type=int, default=1, help="control mesh harmonics 1..N (default 1)")
+    else:           # the noise study measures harmonic 1 only: the flag is refused, not ignored
+        p.add_argument("--harmonics", type=int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--duration-s", type=_float_arg, default=2.0, help="simulated time [s] (default 2)")
     p.add_argument("--seed", type=int, default=0, help="noise seed, an integer (default 0)")
     p.add_argument("--variant", default=None,
@@ -241,12 +248,17 @@ def _null_as_na(js):
     return out
 
 
+def _check_taps(args) -> None:
+    if args.taps is not None and args.form == "narrowband":
+        raise InputError(f"--taps: the narrowband form has no taps (two weights per line), got --taps {args.taps}; "
+                         "give --taps with --form fir only", parameter="taps")
+
+
 def cmd_fxlms(args) -> int:
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
-    if args.taps < 1:
-        raise InputError(f"--taps must be >= 1, got {args.taps}")
+    _check_taps(args)
     js, r = fxlms_case(scn, args.concept, args.mesh_hz, args.harmonics, args.duration_s, args.form, args.taps,
                        args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,
                        args.snr_ref_db, args.snr_err_db, args.seed, args.variant, keep_result=True,
@@ -335,6 +347,10 @@ def cmd_noise(args) -> int:
     from avc.scenario import load_scenario
 
     scn = load_scenario(args.scenario, args.overrides)
+    if args.harmonics is not None:
+        raise InputError("--harmonics: the noise study measures the controlled line, harmonic 1, only; leave "
+                         "--harmonics out (avc fxlms --harmonics N runs several lines)", parameter="harmonics")
+    _check_taps(args)
     snrs = parse_snrs_db(args.snrs_db)
     n_runs = 2 * len(snrs) * max(int(args.seeds), 0)
     with Progress("avc noise", total=n_runs, unit="run", quiet=args.quiet) as bar:

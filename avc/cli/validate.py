@@ -125,6 +125,10 @@ def check_args(args) -> None:
     snrs = getattr(args, "snrs_db", None)
     if snrs is not None:
         parse_snrs_db(snrs)
+    dask = getattr(args, "dask", None)
+    if dask is not None and not str(dask).strip():
+        raise InputError("--dask: give the scheduler's address, e.g. tcp://10.0.0.5:8786, got an empty string "
+                         "(leave --dask out to run on local worker processes)", parameter="dask_address")
     out = getattr(args, "out", None)
     if out is not None:
         check_out(out)

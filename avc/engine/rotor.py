@@ -85,6 +85,18 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
     check_memory(n * BYTES_PER_SAMPLE, f"--duration-s {duration_s:g} at time.fs_hz {fs_hz:g} ({n:.3g} samples)")
 
 
+def check_truncation(scn, top_line_hz: float, what: str) -> None:
+    """``time.truncate_above_hz`` (when on) must lie above ``top_line_hz`` [Hz], the highest line the
+    run controls (``what`` says which): a cut below it would drop the very modes that respond there and
+    leave only their static correction, a model of another plant."""
+    cut = scn.time.truncate_above_hz
+    if cut > 0 and cut <= top_line_hz:
+        raise InputError(f"time.truncate_above_hz: {cut:g} Hz is not above {what}, {top_line_hz:g} Hz: the modes "
+                         f"that respond there would be cut out of the model; give a cut above {top_line_hz:g} Hz "
+                         "(a few times above keeps the model close) or 0 to keep every mode",
+                         parameter="time.truncate_above_hz")
+
+
 PARTS_KEPT = 16
 
 
@@ -141,6 +153,8 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
     if not sensors or sensors[0] != "housing" or len(set(sensors)) != len(sensors):
         raise InputError(f"--sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}")
     variant = variant or getattr(scn.study, "variant", "single")
+    top = max(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end)
+    check_truncation(scn, top, "the mesh frequency" if mesh_hz_end is None else "the run-up's highest mesh frequency")
     cut = scn.time.truncate_above_hz
     modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, float(fs), cut if cut > 0 else None)
     try:

@@ -38,6 +38,7 @@ class FxLMSCase:
 # Upper bound of the FIR length: 4096 taps on a 2 s run take about 2 s (`avc fxlms --concept c4 --form fir
 # --taps 4096`), so a run of the default length stays well under a minute.
 MAX_TAPS = 4096
+DEFAULT_TAPS = 32          # the FIR form's length when taps is not given
 
 
 def fxlms_study(scn, concept, **kw) -> FxLMSCase:
@@ -58,7 +59,7 @@ def _piezo(scn, r, j, hrr, voltage_limit_v):
 
 @single_threaded
 def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duration_s: float = 2.0,
-               form: str = "narrowband", taps: int = 32, mu=None, normalized: bool = False, leak=0.0,
+               form: str = "narrowband", taps: int | None = None, mu=None, normalized: bool = False, leak=0.0,
                model: str = "exact", model_phase_error_deg: float = 0.0, snr_ref_db: float = math.inf,
                snr_err_db: float = math.inf, seed: int = 0, variant=None, keep_result: bool = False,
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
@@ -81,6 +82,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``leaks``; several ``sensors`` (the housing first, then rotor DOF names) add ``sensors`` (levels per
     sensor).
 
+    ``taps``: the FIR form's length L (default 32); the narrowband form has no taps and refuses them.
     ``leak``: beta, or one per actuator ("an effort weight per actuator": the converged split minimises
     sum_k |e_k|^2 + sum_j beta_j |w_j|^2). ``force_limit_n`` [N, or N m for c1_torque/c2]: force clamp.
     ``voltage_limit_v`` [V] (stack concepts): the dynamic stack voltage clamped to +-voltage_limit_v
@@ -94,8 +96,14 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 
+    from avc.engine.rotor import check_truncation
+
     if model not in MODEL_KINDS:
         raise InputError(f"--model must be one of {', '.join(MODEL_KINDS)}, got {model!r}")
+    if form == "narrowband" and taps is not None:
+        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
+                         f"taps={taps}; give taps with form='fir' only", parameter="taps")
+    taps = DEFAULT_TAPS if taps is None else taps
     if int(taps) != taps or not 1 <= int(taps) <= MAX_TAPS:
         raise InputError(f"--taps must be a whole number in 1..{MAX_TAPS} (FIR length; a run costs taps x samples), "
                          f"got {taps}")
@@ -103,6 +111,9 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
         raise InputError(f"--harmonics must be a whole number >= 1, got {harmonics}")
     if not (force_limit_n > 0):
         raise InputError(f"--force-limit-n must be > 0 [N, N m for torque concepts], got {force_limit_n}")
+    if isinstance(mesh_hz, (int, float)) and math.isfinite(mesh_hz) and int(harmonics) > 1:
+        top = int(harmonics) * max(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end)
+        check_truncation(scn, top, f"the highest controlled line (harmonic {int(harmonics)})")
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
     concepts = rl.concepts
     J = len(concepts)
@@ -205,7 +216,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 
 @single_threaded
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
-                form: str = "narrowband", taps: int = 32, seed: int = 0, variant=None, seeds: int = 8,
+                form: str = "narrowband", taps: int | None = None, seed: int = 0, variant=None, seeds: int = 8,
                 progress=None) -> dict:
     """Reference-noise and sensor-noise sweeps at the controlled line (harmonic 1), like with like.
     ``progress(1, label=...)`` (optional) is called after each of the 2 x len(snrs_db) x seeds runs.
@@ -241,6 +252,15 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
 
     if int(seeds) < 1:
         raise InputError(f"--seeds must be >= 1, got {seeds}")
+    snrs_db = list(snrs_db) if isinstance(snrs_db, (list, tuple, np.ndarray)) else snrs_db
+    if not isinstance(snrs_db, list) or not snrs_db:
+        raise InputError(f"snrs_db: give at least one SNR in dB (a list such as [0, 10, 20]), got {snrs_db!r}",
+                         parameter="snrs_db")
+    for snr in snrs_db:
+        if isinstance(snr, bool) or not isinstance(snr, (int, float, np.integer, np.floating)) \
+                or not -60.0 <= snr <= 300.0:
+            raise InputError(f"snrs_db: every SNR must be a number of dB in [-60, 300], got {snr!r}",
+                             parameter="snrs_db")
     rows = []
     rl = None
     for which in ("reference", "sensor"):
