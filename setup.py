@@ -12,7 +12,7 @@ from pathlib import Path
 from setuptools import setup
 from setuptools.command.editable_wheel import editable_wheel
 
-PACKAGES = ("avc", "plant", "controllers", "benchmarks")
+PACKAGES = ("avc", "jit_cache", "plant", "controllers", "benchmarks")
 
 
 class editable_wheel_compiled(editable_wheel):

@@ -12,7 +12,7 @@ Every kernel has a plain-Python twin in ``controllers/reference.py`` (tested to 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 # the per-sample steps are the single source of every update (controllers/steps.py)
 from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_output,  # noqa: F401
@@ -21,7 +21,7 @@ from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, n
 # numba's cache checks only this file's stamp: what it inlines from steps.py is fingerprinted here, so that a
 # change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py",)
-DEPENDENCY_DIGEST = "e48df127a4c8a3da"
+DEPENDENCY_DIGEST = "0e7662bc1e39688d"
 
 
 @njit(**JIT)

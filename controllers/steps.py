@@ -24,7 +24,7 @@ Units: whatever the caller's signals carry; mu in 1/(e unit * r_hat unit) per sa
 """
 from __future__ import annotations
 
-from numba import njit
+from jit_cache import njit
 
 # Compiler flags, in one place. fastmath without 'nnan'/'ninf': divergence checks rely on NaN/inf
 # comparisons behaving as IEEE says. 'reassoc' lets LLVM vectorise the dot products.

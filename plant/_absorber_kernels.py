@@ -23,7 +23,7 @@ so a positive transmission error e *reduces* the mesh compression (delta = e is 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 # ---- layout of the parameter vector p (all SI) --------------------------------------------------
 IP = 0        # pinion inertia, kg m^2

@@ -19,7 +19,7 @@ Integrator: classical RK4 at fixed step h.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 # LLVM may reassociate sums (the modal dot products then vectorise) and fuse multiply-adds: ~30 % off
 # the absorber's integration (1.25-1.4 -> 0.95-1.03 s for avc compare's five lines); its housing levels

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("avc", "plant", "controllers", "benchmarks")
+PACKAGES = ("avc", "jit_cache", "plant", "controllers", "benchmarks")
 MAX_LINES = 550
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
@@ -42,7 +42,7 @@ from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "57fa31d6b294ccd7"
+DEPENDENCY_DIGEST = "8f474321019012c2"
 
 
 @njit(**JIT)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 from controllers.steps import INLINE
 
