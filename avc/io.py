@@ -1,4 +1,4 @@
-"""Atomic output: a failed run leaves no half-written file."""
+"""Atomic output: a failed run leaves no half-written file; one writer per output folder."""
 from __future__ import annotations
 
 import json
@@ -158,7 +158,8 @@ class atomic_dir:
     renamed in) and the old one removed. Files of the old folder that the new set does not write
     (a user's files in a folder passed as ``--out``) are hard-linked into the stage first, so they are
     kept. Readers and concurrent writers see either the old complete set or one new complete set,
-    never a mix: with two writers the last to swap wins, and neither fails. A folder that holds
+    never a mix: with two writers the last to swap wins, and neither fails (the command line takes
+    :class:`out_lock` first, so that a second run refuses instead). A folder that holds
     subfolders, is a mount point or holds the current folder is not swapped: each file is replaced in
     it by one ``os.replace`` (whole files, but concurrent writers may mix there).
     """
@@ -233,3 +234,91 @@ class atomic_dir:
             finally:
                 shutil.rmtree(aside, ignore_errors=True)
         raise OSError(errno.EBUSY, "too many concurrent writers", str(self.path))
+
+
+def _pid_in(fd) -> int | None:
+    os.lseek(fd, 0, os.SEEK_SET)
+    text = os.read(fd, 64).decode("ascii", "replace").strip()
+    return int(text) if text.isdigit() else None
+
+
+class out_lock:
+    """``with out_lock(out):`` this process is the only avc run writing the folder ``out``.
+
+    The lock is the file ``.NAME.lock`` beside ``out`` (in its parent), made with O_CREAT|O_EXCL and
+    holding the writer's process id; the writer also holds an flock on it, which the system drops when
+    the process ends however it ends. A second run finds the file: while its flock is held it refuses
+    with an InputError giving the other's process id; a file left by a run that died (no flock) is
+    taken over. The file is removed on leaving. (flock is advisory and may not work on a network
+    folder; there the O_EXCL file alone refuses a second run, and a dead run's file must be removed
+    by hand, as the message says.)"""
+
+    GRACE_S = 2.0          # a lock file still empty after this long belongs to a run that died
+
+    def __init__(self, path, what: str = "--out"):
+        self.path = Path(os.path.realpath(path))
+        self.lock = self.path.parent / f".{self.path.name}.lock"
+        self.what = what
+        self.fd = None
+
+    def __enter__(self):
+        import fcntl
+        import time
+
+        from avc.errors import InputError
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        t0 = time.monotonic()
+        while True:
+            try:
+                fd = os.open(self.lock, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o644)
+            except FileExistsError:
+                fd = None
+            if fd is not None:                                 # ours: flock, then the pid
+                fcntl.flock(fd, fcntl.LOCK_EX)                 # (a looker holds it a moment at most)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                self.fd = fd
+                return self
+            try:
+                fd = os.open(self.lock, os.O_RDWR)
+            except FileNotFoundError:                          # released meanwhile: try again
+                continue
+            try:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:                        # a live run holds it
+                    pid = _pid_in(fd)
+                    raise InputError(f"{self.what} {self.path}: another avc run (process {pid}) is writing "
+                                     f"this folder; wait for it to finish or give another folder (lock file "
+                                     f"{self.lock})", parameter="out") from None
+                try:
+                    same = os.stat(self.lock).st_ino == os.fstat(fd).st_ino
+                except FileNotFoundError:
+                    same = False
+                if not same:                                   # released and replaced meanwhile
+                    continue
+                pid = _pid_in(fd)
+                if pid is None and time.monotonic() - t0 < self.GRACE_S:
+                    os.close(fd)                               # a run between its O_EXCL and its flock
+                    fd = None
+                    time.sleep(0.01)
+                    continue
+                # no flock: the run that made it has ended (its pid, if any, is stale): take it over
+                os.ftruncate(fd, 0)
+                os.lseek(fd, 0, os.SEEK_SET)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                self.fd, fd = fd, None
+                return self
+            finally:
+                if fd is not None:
+                    os.close(fd)
+
+    def __exit__(self, *exc):
+        try:
+            os.unlink(self.lock)          # before the flock goes, so no one takes over a removed file
+        except FileNotFoundError:
+            pass
+        finally:
+            os.close(self.fd)
+            self.fd = None
+        return False

@@ -321,3 +321,66 @@ def test_noise_sweep_refuses_an_empty_or_bad_snr_list(baseline, snrs):
     with pytest.raises(InputError, match=r"^snrs_db: ") as e:
         noise_sweep(baseline, "c3", snrs_db=snrs, duration_s=0.05, seeds=1)
     assert e.value.parameter == "snrs_db"
+
+
+# ------------------------------------------------------------------------------------------------
+# two runs writing the same --out
+# ------------------------------------------------------------------------------------------------
+HOLDER = """
+import sys, time
+from avc.io import out_lock
+with out_lock(sys.argv[1]):
+    print("locked", flush=True)
+    sys.stdin.readline()            # hold the lock until the test says so (or kills us)
+"""
+
+
+def _holder(out):
+    p = subprocess.Popen([sys.executable, "-c", HOLDER, str(out)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                         text=True)
+    assert p.stdout.readline().strip() == "locked"
+    return p
+
+
+def test_a_second_run_on_the_same_out_refuses_with_the_first_ones_pid(tmp_path):
+    out = tmp_path / "rep"
+    first = _holder(out)
+    try:
+        r = subprocess.run([sys.executable, "-m", "avc", "concepts", "--points", "3", "--out", str(out)],
+                           capture_output=True, text=True, timeout=600)
+        line = _one_line_refusal(r, f"--out {out}: another avc run (process {first.pid}) is writing this folder")
+        assert str(tmp_path / ".rep.lock") in line
+        assert not out.exists()                       # the second run wrote nothing
+    finally:
+        first.communicate("\n", timeout=60)
+    assert first.returncode == 0
+    assert not (tmp_path / ".rep.lock").exists()      # released on leaving
+    r = subprocess.run([sys.executable, "-m", "avc", "concepts", "--points", "3", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert (out / "concepts.json").is_file() and not (tmp_path / ".rep.lock").exists()
+
+
+def test_the_lock_of_a_run_that_died_is_taken_over(tmp_path, cli):
+    out = tmp_path / "rep"
+    dead = _holder(out)
+    dead.kill()
+    dead.wait(timeout=60)
+    lock = tmp_path / ".rep.lock"
+    assert lock.read_text().strip() == str(dead.pid)    # left behind by the killed run
+    r = cli("concepts", "--points", "3", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert (out / "concepts.json").is_file() and not lock.exists()
+
+
+def test_out_lock_in_one_process_refuses_a_second_holder(tmp_path):
+    """Two locks on one folder in one process (two open files: flock is per open file)."""
+    from avc.io import out_lock
+
+    with out_lock(tmp_path / "x"):
+        with pytest.raises(InputError, match=rf"another avc run \(process {os.getpid()}\)"):
+            with out_lock(tmp_path / "x"):
+                pass
+        with out_lock(tmp_path / "y"):                # another folder: its own lock
+            assert sorted(p.name for p in tmp_path.iterdir()) == [".x.lock", ".y.lock"]
+    assert list(tmp_path.iterdir()) == []

@@ -9,7 +9,7 @@ import sys
 from avc.cli import absorber, bench, compare, fxlms, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
 from avc.cli.common import describe_os_error, stdout_named
-from avc.cli.validate import check_args
+from avc.cli.validate import check_args, out_locked
 from avc.errors import AvcError
 
 # Modules that contribute sub-commands, in the order they appear in --help.
@@ -42,7 +42,7 @@ def main(argv=None) -> int:
         check_args(args)
         from avc.threads import blas_threads
 
-        with blas_threads(), stdout_named():    # one BLAS thread unless AVC_BLAS_THREADS says otherwise
+        with blas_threads(), stdout_named(), out_locked(args):    # one BLAS thread unless AVC_BLAS_THREADS says so
             rc = args.func(args)
             sys.stdout.flush()        # a full disk under stdout shows here, not at the interpreter's exit
     except AvcError as exc:

@@ -142,3 +142,15 @@ def parse_snrs_db(text) -> list:
     return parse_number_list(text, "--snrs-db", "SNRs in dB", lambda v: -60.0 <= v <= 300.0,
                              "every SNR must be a number of dB in [-60, 300]",
                              f"give at least one SNR in dB, got {str(text)!r}")
+
+
+def out_locked(args):
+    """The lock on ``args.out`` (avc.io.out_lock) for the command's whole run, so that a second run on
+    the same folder refuses at its start instead of replacing the first one's files at its end; a
+    no-op context without ``--out``."""
+    import contextlib
+
+    from avc.io import out_lock
+
+    out = getattr(args, "out", None)
+    return out_lock(os.path.expanduser(str(out))) if out else contextlib.nullcontext()
