@@ -384,3 +384,17 @@ def test_out_lock_in_one_process_refuses_a_second_holder(tmp_path):
         with out_lock(tmp_path / "y"):                # another folder: its own lock
             assert sorted(p.name for p in tmp_path.iterdir()) == [".x.lock", ".y.lock"]
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("line,needle", [
+    ("leak = 18446744073709551616", "leak: the integer 18446744073709551616 is too large to keep exactly"),
+    ("mu_fraction = 1e-300", "mu_fraction: 1e-300 is out of range; allowed [1e-06, 1]"),
+    ("harmonics = 2.0", "harmonics: expected a whole number, got 2.0"),
+    ('"study.points" = 901.0', "study.points: expected a whole number (no decimal point)"),
+])
+def test_sweep_spec_edge_values_are_refused_before_any_case(cli, tmp_path, line, needle):
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nname = "e"\nkind = "fxlms"\n[grid]\nmesh_hz = [300.0]\n[fixed]\nconcept = "c4"\n'
+                    f'duration_s = 0.05\n{line}\n')
+    assert needle in _one_line_refusal(cli("sweep", spec, "--out", tmp_path / "o"), needle.split(":")[0])
+    assert not (tmp_path / "o").exists()

@@ -27,6 +27,8 @@ CASE_KEYS = {
 }
 # a mesh line below 1 Hz needs a run of a second or more per period: no gear transmission's
 MIN_MESH_HZ = 1.0
+# a step a millionth of the bound adapts in no run of plausible length (1e-300 gave attenuation 0)
+MIN_MU_FRACTION = 1e-6
 # mu and leak (their units depend on the concept) are capped far above any stable value, so that
 # mu x leak cannot overflow
 MAX_STEP = 1e30
@@ -40,6 +42,10 @@ def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False)
     def check(key, v):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or (whole and not isinstance(v, int)):
             raise InputError(f"{key}: expected {'a whole number' if whole else 'a number'}, got {v!r}")
+        if not whole and isinstance(v, int) and abs(v) > 2**53:
+            # (beyond float's exact integers, and beyond the int64 of the results table)
+            raise InputError(f"{key}: the integer {v} is too large to keep exactly; give a number in the "
+                             f"range as a float, e.g. {_float_text(v)}")
         if inf_ok and v == math.inf:
             return v
         if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
@@ -49,6 +55,13 @@ def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False)
             raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}")
         return v
     return check
+
+
+def _float_text(v: int) -> str:
+    try:
+        return f"{float(v):g}"
+    except OverflowError:
+        return "1e+30"
 
 
 def _choice(choices):
@@ -80,7 +93,7 @@ def _value_checks(kind: str) -> dict:
         checks.update(harmonics=_finite(1, 64, whole=True), duration_s=_finite(0.0, 3600.0, lo_open=True),
                       form=_choice(FORMS), taps=_finite(1, 4096, whole=True),
                       mu=_finite(0.0, MAX_STEP, lo_open=True),
-                      mu_fraction=_finite(0.0, 1.0 - 1e-12, lo_open=True), normalized=_boolean,
+                      mu_fraction=_finite(MIN_MU_FRACTION, 1.0 - 1e-12), normalized=_boolean,
                       leak=_finite(0.0, MAX_STEP), model=_choice(MODEL_KINDS),
                       model_phase_error_deg=_finite(-180.0, 180.0),
                       snr_ref_db=_finite(-60.0, 300.0, inf_ok=True), snr_err_db=_finite(-60.0, 300.0, inf_ok=True),
@@ -93,7 +106,7 @@ def check_case_value(kind: str, key: str, value):
     ranges of scenario keys section.name are in avc.schema); InputError naming key, value and range.
     Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in [1, 5e4] Hz;
     fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu in (0, 1e30], mu_fraction in
-    (0, 1), leak in [0, 1e30], model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
+    [1e-6, 1), leak in [0, 1e30], model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
     seed 0..2^32-1, form/model/variant one of their names, normalized true or false."""
     checks = _value_checks(kind)
     if key not in checks:
