@@ -242,6 +242,18 @@ def _pid_in(fd) -> int | None:
     return int(text) if text.isdigit() else None
 
 
+def _alive(pid) -> bool:
+    if pid is None:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:         # another user's live process
+        return True
+    return True
+
+
 class out_lock:
     """``with out_lock(out):`` this process is the only avc run writing the folder ``out``.
 
@@ -249,9 +261,8 @@ class out_lock:
     holding the writer's process id; the writer also holds an flock on it, which the system drops when
     the process ends however it ends. A second run finds the file: while its flock is held it refuses
     with an InputError giving the other's process id; a file left by a run that died (no flock) is
-    taken over. The file is removed on leaving. (flock is advisory and may not work on a network
-    folder; there the O_EXCL file alone refuses a second run, and a dead run's file must be removed
-    by hand, as the message says.)"""
+    taken over. The file is removed on leaving. Where the file system has no flock, a file whose
+    process id is no live process is taken over instead."""
 
     GRACE_S = 2.0          # a lock file still empty after this long belongs to a run that died
 
@@ -275,7 +286,10 @@ class out_lock:
             except FileExistsError:
                 fd = None
             if fd is not None:                                 # ours: flock, then the pid
-                fcntl.flock(fd, fcntl.LOCK_EX)                 # (a looker holds it a moment at most)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX)             # (a looker holds it a moment at most)
+                except OSError:                                # no flock here: the pid alone
+                    pass
                 os.write(fd, f"{os.getpid()}\n".encode())
                 self.fd = fd
                 return self
@@ -286,11 +300,17 @@ class out_lock:
             try:
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    held = False
                 except BlockingIOError:                        # a live run holds it
+                    held = True
+                except OSError:                                # no flock here: is its process alive?
+                    held = _alive(_pid_in(fd))
+                if held:
                     pid = _pid_in(fd)
-                    raise InputError(f"{self.what} {self.path}: another avc run (process {pid}) is writing "
-                                     f"this folder; wait for it to finish or give another folder (lock file "
-                                     f"{self.lock})", parameter="out") from None
+                    raise InputError(f"{self.what} {self.path}: another avc run (process "
+                                     f"{'unknown' if pid is None else pid}) is writing this folder; wait for it "
+                                     f"to finish or give another folder (lock file {self.lock})",
+                                     parameter="out") from None
                 try:
                     same = os.stat(self.lock).st_ino == os.fstat(fd).st_ino
                 except FileNotFoundError:

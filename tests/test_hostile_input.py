@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -398,3 +399,25 @@ def test_sweep_spec_edge_values_are_refused_before_any_case(cli, tmp_path, line,
                     f'duration_s = 0.05\n{line}\n')
     assert needle in _one_line_refusal(cli("sweep", spec, "--out", tmp_path / "o"), needle.split(":")[0])
     assert not (tmp_path / "o").exists()
+
+
+def test_without_flock_the_pid_decides(tmp_path, monkeypatch):
+    """A file system without flock: a lock file naming a live process refuses, one naming a process
+    that is gone (a pid past the system's limit) is taken over."""
+    import fcntl
+
+    from avc.io import out_lock
+
+    def no_flock(fd, op):
+        raise OSError(errno.ENOLCK, os.strerror(errno.ENOLCK))
+    monkeypatch.setattr(fcntl, "flock", no_flock)
+    lock = tmp_path / ".x.lock"
+    lock.write_text(f"{os.getpid()}\n")
+    with pytest.raises(InputError, match=rf"another avc run \(process {os.getpid()}\)"):
+        with out_lock(tmp_path / "x"):
+            pass
+    gone = int(Path("/proc/sys/kernel/pid_max").read_text()) + 1
+    lock.write_text(f"{gone}\n")
+    with out_lock(tmp_path / "x"):
+        assert lock.read_text().strip() == str(os.getpid())
+    assert not lock.exists()

@@ -67,7 +67,9 @@ def check_number_flags(args) -> None:
                 raise InputError(msg, parameter=dest) from None
 
 
-_STAGE_EXTRA = len(".") + len(".old.") + 8 + len(".lock")
+# the longest sibling of the folder avc writes: atomic_dir's ".NAME.old.xxxxxxxx" (out_lock's
+# ".NAME.lock" is shorter)
+_STAGE_EXTRA = len(".") + len(".old.") + 8
 
 
 def check_out(path, flag: str = "--out") -> None:
@@ -91,7 +93,6 @@ def _check_out(path, flag: str) -> None:
         a = a.parent
     if not a.is_dir():
         raise InputError(f"{flag} {path}: {a} is a file, not a folder, so the folder cannot be made")
-    # avc.io.atomic_dir stages the folder as a sibling ".NAME.xxxxxxxx" (".NAME.old.xxxxxxxx" aside)
     name_max = os.pathconf(a, "PC_NAME_MAX")
     n = len(os.fsencode(p.name))
     if n + _STAGE_EXTRA > name_max:
