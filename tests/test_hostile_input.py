@@ -421,3 +421,33 @@ def test_without_flock_the_pid_decides(tmp_path, monkeypatch):
     with out_lock(tmp_path / "x"):
         assert lock.read_text().strip() == str(os.getpid())
     assert not lock.exists()
+
+
+def _numeric_keys():
+    from avc.schema import ABSORBER_SCHEMA, ROTOR_SCHEMA
+
+    return [(kind, f"{s}.{k}", spec) for kind, schema in (("rotor", ROTOR_SCHEMA), ("absorber", ABSORBER_SCHEMA))
+            for s, sec in schema.items() for k, spec in sec.items() if spec.numeric]
+
+
+def test_every_numeric_scenario_key_has_a_finite_range():
+    import math
+
+    keys = _numeric_keys()
+    assert len(keys) > 60
+    open_ended = [k for _, k, spec in keys if not (math.isfinite(spec.lower) and math.isfinite(spec.upper))]
+    assert open_ended == []
+
+
+@pytest.mark.parametrize("kind,key", [(kind, key) for kind, key, _ in _numeric_keys()])
+def test_every_numeric_scenario_key_refuses_the_edges_of_floating_point(kind, key):
+    load = load_scenario if kind == "rotor" else load_absorber_scenario
+    spec = dict((k, s) for _, k, s in _numeric_keys())[key]
+    values = ["1e308", "-1e308", "nan", "inf", "-inf", "1e400", str(10**400)]
+    if spec.kind == "floats":
+        values = [f"[{v}]" for v in values]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")            # a RuntimeWarning would fail the test
+        for v in values:
+            with pytest.raises(ScenarioError, match=rf"^{key}(\[0\])?: "):
+                load(overrides=[f"{key}={v}"])
