@@ -451,3 +451,21 @@ def test_every_numeric_scenario_key_refuses_the_edges_of_floating_point(kind, ke
         for v in values:
             with pytest.raises(ScenarioError, match=rf"^{key}(\[0\])?: "):
                 load(overrides=[f"{key}={v}"])
+
+
+@pytest.mark.parametrize("kw,parameter", [
+    (dict(snr_err_db=1e308), "snr_err_db"), (dict(snr_ref_db=-1e308), "snr_ref_db"), (dict(leak=1e308), "leak"),
+    (dict(leak=[0.0, 1e308]), "leak"), (dict(mesh_hz=1e308), "mesh_hz"), (dict(mesh_hz=1e-300), "mesh_hz"),
+    (dict(model_phase_error_deg=720.0), "model_phase_error_deg"), (dict(mu=float("nan")), "mu"),
+    (dict(snr_ref_db=10**400), "snr_ref_db"), (dict(duration_s=float("inf")), "duration_s"),
+])
+def test_the_library_run_checks_its_numbers_first(baseline, kw, parameter):
+    """fxlms_case itself (no CLI in front): an InputError naming the parameter, no OverflowError and
+    no RuntimeWarning."""
+    from avc.studies.fxlms import fxlms_case
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match=rf"^{parameter}: ") as e:
+            fxlms_case(baseline, "c3", **{"duration_s": 0.05, **kw})
+    assert e.value.parameter == parameter

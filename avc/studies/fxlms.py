@@ -97,7 +97,20 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 
     from avc.engine.rotor import check_truncation
+    from avc.studies.cases import check_case_value
 
+    # the numbers a sweep case shares with this run get its ranges, before any arithmetic on them
+    for name, value in (("mesh_hz", mesh_hz), ("duration_s", duration_s), ("mu", mu),
+                        ("model_phase_error_deg", model_phase_error_deg), ("snr_ref_db", snr_ref_db),
+                        ("snr_err_db", snr_err_db), ("mu_fraction", mu_fraction),
+                        *((("leak", b) for b in leak) if isinstance(leak, (list, tuple)) else (("leak", leak),))):
+        if isinstance(value, (float, np.floating)) or (isinstance(value, int) and not isinstance(value, bool)):
+            try:
+                check_case_value("fxlms", name, float(value))
+            except InputError as exc:
+                raise InputError(str(exc), parameter=name) from None
+            except OverflowError:
+                raise InputError(f"{name}: {value} is beyond the floating-point range", parameter=name) from None
     if model not in MODEL_KINDS:
         raise InputError(f"--model must be one of {', '.join(MODEL_KINDS)}, got {model!r}")
     if form == "narrowband" and taps is not None:
