@@ -469,3 +469,17 @@ def test_the_library_run_checks_its_numbers_first(baseline, kw, parameter):
         with pytest.raises(InputError, match=rf"^{parameter}: ") as e:
             fxlms_case(baseline, "c3", **{"duration_s": 0.05, **kw})
     assert e.value.parameter == parameter
+
+
+def test_the_absorber_studies_check_their_numbers_first():
+    from avc.studies.absorber import sigma_grid, simulate_case
+
+    scn = load_absorber_scenario()
+    for t in (1e308, 1e9):
+        with pytest.raises(ScenarioError, match=r"^t_end_s: .* is out of range; allowed \[0.001, 100\] s"):
+            simulate_case(scn, "fig5", t_end_s=t)
+    with pytest.raises(InputError, match=r"--sigma-max must lie in \[-10, 10\], got 1e\+308"):
+        sigma_grid(-0.4, 1e308, 0.05)
+    with pytest.raises(InputError, match=r"too many sigma points \(7.5e\+299\)"):
+        sigma_grid(-0.4, 0.35, 1e-300)
+    assert sigma_grid(-0.4, 0.35, 0.05).tolist() == pytest.approx([-0.4 + 0.05 * i for i in range(16)], abs=1e-12)

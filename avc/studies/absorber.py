@@ -113,18 +113,24 @@ def params_report(scn: AbsorberScenario, model: str = "eq2") -> ParamsReport:
 # ------------------------------------------------------------------------------------------------
 # slow flow
 # ------------------------------------------------------------------------------------------------
+SIGMA_LIMIT = 10.0
+
+
 def sigma_grid(sigma_min: float, sigma_max: float, sigma_step: float) -> np.ndarray:
     """Inclusive σ grid; validates the range (InputError on NaN, step <= 0, empty range)."""
     for name, v in (("sigma-min", sigma_min), ("sigma-max", sigma_max), ("sigma-step", sigma_step)):
         if not math.isfinite(v):
             raise InputError(f"--{name} must be finite, got {v!r}")
+        if abs(v) > SIGMA_LIMIT:      # (a detuning of order 1 is already far outside the resonance)
+            raise InputError(f"--{name} must lie in [-{SIGMA_LIMIT:g}, {SIGMA_LIMIT:g}], got {v!r}")
     if sigma_step <= 0:
         raise InputError(f"--sigma-step must be > 0, got {sigma_step:g}")
     if sigma_max < sigma_min:
         raise InputError(f"empty sigma range: --sigma-max {sigma_max:g} < --sigma-min {sigma_min:g}")
+    n_f = (sigma_max - sigma_min) / sigma_step + 1
+    if n_f > 100001:
+        raise InputError(f"too many sigma points ({n_f:.3g}); use a larger --sigma-step")
     n = int(math.floor((sigma_max - sigma_min) / sigma_step + 1e-9)) + 1
-    if n > 100001:
-        raise InputError(f"too many sigma points ({n}); use a larger --sigma-step")
     return np.round(sigma_min + sigma_step * np.arange(n), 12)
 
 
@@ -247,6 +253,9 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
     if t_end_s is not None:
         if not (math.isfinite(t_end_s) and t_end_s > 0):
             raise InputError(f"--t-end must be > 0, got {t_end_s!r}")
+        from avc.schema import ABSORBER_SCHEMA
+
+        ABSORBER_SCHEMA["time"][f"{case}_t_end_s"].check("t_end_s", t_end_s)     # the case's own range
         t_case = t_end_s
     if window > t_case:
         raise InputError(f"amplitude window {window:g} s is longer than the run ({t_case:g} s)")
