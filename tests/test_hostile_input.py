@@ -483,3 +483,20 @@ def test_the_absorber_studies_check_their_numbers_first():
     with pytest.raises(InputError, match=r"too many sigma points \(7.5e\+299\)"):
         sigma_grid(-0.4, 0.35, 1e-300)
     assert sigma_grid(-0.4, 0.35, 0.05).tolist() == pytest.approx([-0.4 + 0.05 * i for i in range(16)], abs=1e-12)
+
+
+def test_a_sweep_into_its_default_folder_is_locked_too(tmp_path, monkeypatch):
+    """Without --out the sweep writes sweep-NAME/ in the current folder: a second sweep of the same
+    spec there refuses with the first one's pid."""
+    monkeypatch.chdir(tmp_path)
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nname = "d"\nkind = "fxlms"\n[grid]\nmesh_hz = [300.0]\n[fixed]\nconcept = "c4"\n'
+                    'duration_s = 0.05\n')
+    first = _holder(tmp_path / "sweep-d")
+    try:
+        r = subprocess.run([sys.executable, "-m", "avc", "sweep", str(spec), "--quiet"], capture_output=True,
+                           text=True, timeout=600, cwd=tmp_path)
+        _one_line_refusal(r, f"another avc run (process {first.pid})")
+        assert not (tmp_path / "sweep-d").exists()
+    finally:
+        first.communicate("\n", timeout=60)

@@ -85,17 +85,20 @@ def cmd_sweep(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    import contextlib
     from pathlib import Path
 
-    from avc.io import to_jsonable
+    from avc.io import out_lock, to_jsonable
     from avc.sweep import default_workers, encode_inf, load_spec, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a whole number >= 1, got {args.workers}")
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(f"sweep-{spec.name}")
-    res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
-                    dask_address=args.dask, resume=args.resume, progress=bar_enabled(args.quiet or args.json))
+    # a given --out is locked by main for the whole command; the default folder is locked here
+    with contextlib.nullcontext() if args.out else out_lock(out):
+        res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
+                        dask_address=args.dask, resume=args.resume, progress=bar_enabled(args.quiet or args.json))
     if args.json:
         print(json.dumps(to_jsonable(encode_inf({"n_cases": res.n_cases, "n_failed": res.n_failed,
                                                  "out": str(out), "wall_s": res.wall_s,
