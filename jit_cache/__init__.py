@@ -48,10 +48,11 @@ def njit(*args, **flags):
         except RuntimeError as exc:
             if "no locator available" not in str(exc):    # numba's only sign of it (numba.core.caching)
                 raise
-            if not _uncached:
-                warnings.warn(f"numba cannot cache compiled kernels here (no writable NUMBA_CACHE_DIR, source "
-                              f"__pycache__ or user cache folder for {func.__module__}); they compile at each "
-                              "run's first call", CacheUnavailableWarning, stacklevel=3)
+            if not _uncached:       # (line 0 of the kernel's file: one line, without a source line)
+                warnings.warn_explicit(f"numba cannot cache compiled kernels here (no writable NUMBA_CACHE_DIR, "
+                                       f"source __pycache__ or user cache folder for {func.__module__}); they "
+                                       "compile at each run's first call", CacheUnavailableWarning,
+                                       func.__code__.co_filename, 0, module=func.__module__)
             _uncached.append(f"{func.__module__}.{func.__qualname__}")
             return numba.njit(**{**flags, "cache": False})(func)
     return decorate

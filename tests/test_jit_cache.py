@@ -50,7 +50,7 @@ def test_no_writable_cache_folder_compiles_without_a_cache_and_warns_once(tmp_pa
     assert out["file"].startswith(str(src)), out["file"]           # the copy ran, not the checkout
     assert out["numba_cache_dir"] == "/proc/avc-no-cache"          # numba's own setting left as it was
     warn = [ln for ln in r.stderr.splitlines() if "CacheUnavailableWarning" in ln]
-    assert len(warn) == 1, r.stderr
+    assert len(warn) == 1 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "compile at each run's first call" in warn[0]
     assert "controllers._kernels.fxlms_fir_batch" in out["uncached"]
     # the uncached kernel computes what the cached one does (same flags, same machine)

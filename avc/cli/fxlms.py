@@ -107,7 +107,7 @@ def register(sub) -> None:
                    help="FIR taps L, 1..4096 (default 32; fir form only: refused with --form narrowband)")
     p.add_argument("--snrs-db", default="0,10,20,30,40", help="comma-separated SNRs [dB] (default 0,10,20,30,40)")
     p.add_argument("--seeds", type=int, default=8,
-                   help="noise realisations averaged per SNR (line power mean), >= 1 (default 4)")
+                   help="noise realisations averaged per SNR (line power mean), >= 1 (default 8)")
     p.add_argument("--out", metavar="DIR", default=None, help="write noise.json and noise.png into DIR (default: none)")
     add_quiet_arg(p)
     p.set_defaults(func=cmd_noise)
