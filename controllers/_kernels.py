@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 # the per-sample steps are the single source of every update (controllers/steps.py)
 from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_output,  # noqa: F401
@@ -23,7 +23,7 @@ from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, n
 # numba's cache checks only this file's stamp: what it inlines from steps.py is fingerprinted here, so that a
 # change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py",)
-DEPENDENCY_DIGEST = "a5075ae6d8446960"
+DEPENDENCY_DIGEST = "823cdae88f0fcec6"
 
 
 class FirRecords(NamedTuple):

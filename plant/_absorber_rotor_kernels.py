@@ -21,7 +21,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from jit_cache import njit
 
 # LLVM may reassociate sums (the modal dot products then vectorise) and fuse multiply-adds, which
 # speeds the integration up well past the house's 15 % (benchmarks/NOTES.md) and moves the housing

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("avc", "plant", "controllers", "benchmarks")
+PACKAGES = ("avc", "jit_cache", "plant", "controllers", "benchmarks")
 # a module is split when it does two jobs, not when it crosses a count: about 800 lines is a hint,
 # and a module past this many is asked whether it does two jobs (the test names it)
 MAX_LINES = 900

@@ -9,7 +9,8 @@ import sys
 from avc import __version__
 from avc.cli import absorber, bench, compare, fxlms, paths, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
-from avc.cli.validate import check_args
+from avc.cli.common import describe_os_error, stdout_named
+from avc.cli.validate import check_args, out_locked
 from avc.errors import AvcError
 from controllers.errors import ControllerError
 from plant.errors import PlantError
@@ -104,8 +105,9 @@ def main(argv=None) -> int:
         check_args(args)
         from avc.threads import blas_threads
 
-        with blas_threads():          # one BLAS thread unless AVC_BLAS_THREADS says otherwise
+        with blas_threads(), stdout_named(), out_locked(args):    # one BLAS thread unless AVC_BLAS_THREADS says so
             rc = args.func(args)
+            sys.stdout.flush()        # a full disk under stdout shows here, not at the interpreter's exit
     except (AvcError, PlantError, ControllerError) as exc:     # bad input, by class: exit status 2
         sys.stderr.write(f"avc {args.command}: error: {flag_message(exc, args)}\n")
         return 2
@@ -115,6 +117,9 @@ def main(argv=None) -> int:
     except BrokenPipeError:          # the reader went away (e.g. `avc concepts --json | head`)
         _silence_broken_stdout()
         return 0
+    except OSError as exc:           # an output that cannot be written: disk full, name too long, no permission
+        sys.stderr.write(f"avc {args.command}: error: {describe_os_error(exc)}\n")
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write("avc: interrupted\n")
         return 130

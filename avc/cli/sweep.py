@@ -87,16 +87,18 @@ def cmd_sweep(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    import contextlib
     from pathlib import Path
 
-    from avc.io import to_jsonable
+    from avc.io import out_lock, to_jsonable
     from avc.sweep import default_workers, encode_inf, load_spec, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a whole number >= 1, got {args.workers}")
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(f"sweep-{spec.name}")
-    with work_limit_in_flags({"grid": "[grid]"}):
+    # a given --out is locked by main for the whole command; the default folder is locked here
+    with contextlib.nullcontext() if args.out else out_lock(out), work_limit_in_flags({"grid": "[grid]"}):
         res = run_sweep(spec, out, executor="dask" if args.dask else "local", workers=args.workers,
                         dask_address=args.dask, resume=args.resume, progress=bar_enabled(args.quiet or args.json),
                         allow_large=args.allow_large)

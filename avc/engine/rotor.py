@@ -89,6 +89,18 @@ def check_duration(duration_s: float, fs_hz: float, mesh_hz: float) -> None:
                  parameter="duration_s")
 
 
+def check_truncation(scn, top_line_hz: float, what: str) -> None:
+    """``time.truncate_above_hz`` (when on) must lie above ``top_line_hz`` [Hz], the highest line the
+    run controls (``what`` says which): a cut below it would drop the very modes that respond there and
+    leave only their static correction, a model of another plant."""
+    cut = scn.time.truncate_above_hz
+    if cut > 0 and cut <= top_line_hz:
+        raise InputError(f"time.truncate_above_hz: {cut:g} Hz is not above {what}, {top_line_hz:g} Hz: the modes "
+                         f"that respond there would be cut out of the model; give a cut above {top_line_hz:g} Hz "
+                         "(a few times above keeps the model close) or 0 to keep every mode",
+                         parameter="time.truncate_above_hz")
+
+
 PARTS_KEPT = 16
 
 
@@ -152,6 +164,8 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
                          parameter="sensors")
     variant = variant or getattr(scn.study, "variant", "single")
     checks.choice(variant, "variant", VARIANTS)
+    top = max(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end)
+    check_truncation(scn, top, "the mesh frequency" if mesh_hz_end is None else "the run-up's highest mesh frequency")
     cut = scn.time.truncate_above_hz
     modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, float(fs), cut if cut > 0 else None)
     try:

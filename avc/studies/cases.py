@@ -25,6 +25,13 @@ CASE_KEYS = {
                         "model_phase_error_deg", "snr_ref_db", "snr_err_db", "seed"),
     "absorber": ("kind", "concept", "mesh_hz", "target_mode"),
 }
+# a mesh line below 1 Hz needs a run of a second or more per period: no gear transmission's
+MIN_MESH_HZ = 1.0
+# a step a millionth of the bound adapts in no run of plausible length (1e-300 gave attenuation 0)
+MIN_MU_FRACTION = 1e-6
+# mu and leak (their units depend on the concept) are capped far above any stable value, so that
+# mu x leak cannot overflow
+MAX_STEP = 1e30
 # per-harmonic metrics reported as the fundamental's value (and the whole list as KEY_h)
 PER_HARMONIC = ("attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v", "current_a",
                 "power_va", "voltage_fd_v", "td_vs_fd_db")
@@ -35,14 +42,26 @@ def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False)
     def check(key, v):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or (whole and not isinstance(v, int)):
             raise InputError(f"{key}: expected {'a whole number' if whole else 'a number'}, got {v!r}", parameter=key)
+        if not whole and isinstance(v, int) and abs(v) > 2**53:
+            # (beyond float's exact integers, and beyond the int64 of the results table)
+            raise InputError(f"{key}: the integer {v} is too large to keep exactly; give a number in the "
+                             f"range as a float, e.g. {_float_text(v)}", parameter=key)
         if inf_ok and v == math.inf:
             return v
         if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
             lb = "(" if lo_open else "["
-            allowed = f"{lb}{lo:g}, {hi:g}]" + (" or inf" if inf_ok else "")
+            lo_t, hi_t = (str(lo), str(hi)) if whole else (f"{lo:g}", f"{hi:g}")
+            allowed = f"{lb}{lo_t}, {hi_t}]" + (" or inf" if inf_ok else "")
             raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}", parameter=key)
         return v
     return check
+
+
+def _float_text(v: int) -> str:
+    try:
+        return f"{float(v):g}"
+    except OverflowError:
+        return "1e+30"
 
 
 def _choice(choices):
@@ -66,15 +85,17 @@ def _value_checks(kind: str) -> dict:
     from avc.studies.fxlms import MODEL_KINDS
 
     if kind == "absorber":
-        return {"concept": _choice(("absorber",)), "mesh_hz": _finite(0.0, 5e4, lo_open=True),
+        return {"concept": _choice(("absorber",)), "mesh_hz": _finite(MIN_MESH_HZ, 5e4),
                 "target_mode": _choice(("mesh", "torsion"))}
-    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": _finite(0.0, 5e4, lo_open=True),
+    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": _finite(MIN_MESH_HZ, 5e4),
               "variant": _choice(VARIANTS)}
     if kind == "fxlms":
         checks.update(harmonics=_finite(1, 64, whole=True), duration_s=_finite(0.0, 3600.0, lo_open=True),
-                      form=_choice(FORMS), taps=_finite(1, 4096, whole=True), mu=_finite(0.0, lo_open=True),
-                      mu_fraction=_finite(0.0, 1.0 - 1e-12, lo_open=True), normalized=_boolean,
-                      leak=_finite(0.0), model=_choice(MODEL_KINDS), model_phase_error_deg=_finite(-180.0, 180.0),
+                      form=_choice(FORMS), taps=_finite(1, 4096, whole=True),
+                      mu=_finite(0.0, MAX_STEP, lo_open=True),
+                      mu_fraction=_finite(MIN_MU_FRACTION, 1.0 - 1e-12), normalized=_boolean,
+                      leak=_finite(0.0, MAX_STEP), model=_choice(MODEL_KINDS),
+                      model_phase_error_deg=_finite(-180.0, 180.0),
                       snr_ref_db=_finite(-60.0, 300.0, inf_ok=True), snr_err_db=_finite(-60.0, 300.0, inf_ok=True),
                       seed=_finite(0, 2**32 - 1, whole=True))
     return checks
@@ -83,9 +104,9 @@ def _value_checks(kind: str) -> dict:
 def check_case_value(kind: str, key: str, value):
     """``value`` of the plain case key ``key`` of a ``kind`` case, checked before any case runs (the
     ranges of scenario keys section.name are in avc.schema); InputError naming key, value and range.
-    Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in (0, 5e4] Hz;
-    fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu > 0, mu_fraction in (0, 1),
-    leak >= 0, model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
+    Allowed: concept one of the concepts (an absorber case: "absorber"); mesh_hz in [1, 5e4] Hz;
+    fxlms: duration_s in (0, 3600] s, harmonics 1..64, taps 1..4096, mu in (0, 1e30], mu_fraction in
+    [1e-6, 1), leak in [0, 1e30], model_phase_error_deg in [-180, 180], snr_*_db in [-60, 300] dB or inf (no noise),
     seed 0..2^32-1, form/model/variant one of their names, normalized true or false."""
     checks = _value_checks(kind)
     if key not in checks:

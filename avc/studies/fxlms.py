@@ -41,6 +41,7 @@ class FxLMSCase:
 # Upper bound of the FIR length: 4096 taps on a 2 s run take about 2 s (`avc fxlms --concept c4 --form fir
 # taps 4096`), so a run of the default length stays well under a minute.
 MAX_TAPS = 4096
+DEFAULT_TAPS = 32          # the FIR form's length when taps is not given
 
 
 def fxlms_study(scn, concept, **kw) -> FxLMSCase:
@@ -74,7 +75,7 @@ def _piezo(scn, r, j, hrr, voltage_limit_v):
 
 @single_threaded
 def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duration_s: float = 2.0,
-               form: str = "narrowband", taps: int = 32, mu=None, normalized: bool = False, leak=0.0,
+               form: str = "narrowband", taps: int | None = None, mu=None, normalized: bool = False, leak=0.0,
                model: str = "exact", model_phase_error_deg: float = 0.0, snr_ref_db: float = math.inf,
                snr_err_db: float = math.inf, seed: int = 0, variant=None, keep_result: bool = False,
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
@@ -97,6 +98,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``leaks``; several ``sensors`` (the housing first, then rotor DOF names) add ``sensors`` (levels per
     sensor).
 
+    ``taps``: the FIR form's length L (default 32); the narrowband form has no taps and refuses them.
     ``leak``: beta, or one per actuator ("an effort weight per actuator": the converged split minimises
     ``sum_k |e_k|^2 + sum_j beta_j |w_j|^2``). ``force_limit_n`` [N, or N m for c1_torque/c2]: force clamp.
     ``voltage_limit_v`` [V] (stack concepts): the dynamic stack voltage clamped to +-voltage_limit_v
@@ -115,7 +117,10 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     check_scenario(scn)
     model = checks.choice(model, "model", MODEL_KINDS)
     form = checks.choice(form, "form", FORMS)
-    taps = checks.count(taps, "taps", 1, MAX_TAPS)
+    if form == "narrowband" and taps is not None:
+        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
+                         f"taps={taps}; give taps with form='fir' only", parameter="taps")
+    taps = checks.count(DEFAULT_TAPS if taps is None else taps, "taps", 1, MAX_TAPS)
     harmonics = checks.count(harmonics, "harmonics", 1)
     nyquist = scn.time.fs_hz / 2
     top_hz = harmonics * max(checks.number(mesh_hz, "mesh_hz", 0.0, nyquist, lo_open=True, hi_open=True,
@@ -140,6 +145,21 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     if isinstance(leak, (bool, np.bool_)):
         raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
     leak = checks.real_array(leak, "leak", (0, 1))
+    from avc.engine.rotor import check_truncation
+    from avc.studies.cases import check_case_value
+
+    # the numbers a sweep case shares with this run get its ranges too
+    for name, value in (("mesh_hz", mesh_hz), ("duration_s", duration_s), ("mu", mu),
+                        ("model_phase_error_deg", model_phase_error_deg), ("snr_ref_db", snr_ref_db),
+                        ("snr_err_db", snr_err_db), ("mu_fraction", mu_fraction),
+                        *(("leak", float(b)) for b in np.atleast_1d(leak))):
+        if isinstance(value, (float, np.floating)) or (isinstance(value, int) and not isinstance(value, bool)):
+            try:
+                check_case_value("fxlms", name, float(value))
+            except InputError as exc:
+                raise InputError(str(exc), parameter=name) from None
+    if harmonics > 1:
+        check_truncation(scn, top_hz, f"the highest controlled line (harmonic {harmonics})")
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
     concepts = rl.concepts
     J = len(concepts)
@@ -245,7 +265,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 
 @single_threaded
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
-                form: str = "narrowband", taps: int = 32, seed: int = 0, variant=None, seeds: int = 8,
+                form: str = "narrowband", taps: int | None = None, seed: int = 0, variant=None, seeds: int = 8,
                 progress=None, allow_large: bool = False) -> dict:
     """Reference-noise and sensor-noise sweeps at the controlled line (harmonic 1), like with like.
     ``progress(1, label=...)`` (optional) is called after each of the 2 x len(snrs_db) x seeds runs.
@@ -297,7 +317,10 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
     checks.number(mesh_hz, "mesh_hz", 0.0, scn.time.fs_hz / 2, lo_open=True, hi_open=True, unit="Hz (below fs/2)")
     checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s")
     checks.choice(form, "form", FORMS)
-    checks.count(taps, "taps", 1, MAX_TAPS)
+    if form == "narrowband" and taps is not None:
+        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
+                         f"taps={taps}; give taps with form='fir' only", parameter="taps")
+    taps = checks.count(DEFAULT_TAPS if taps is None else taps, "taps", 1, MAX_TAPS)
     checks.optional(checks.choice, variant, "variant", VARIANTS)
     n_runs = 2 * len(snrs_db) * int(seeds)
     rotor_run_work(rotor_loop(scn, concept, mesh_hz, duration_s, variant), form, 1, int(taps), n_runs, allow_large,
