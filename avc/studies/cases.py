@@ -14,6 +14,7 @@ import numpy as np
 
 from avc.errors import InputError
 from avc.scenario import Scenario, load_scenario
+from avc.studies.ranges import RUN_NUMBERS
 from plant.rotor import CONCEPTS
 
 CASE_KINDS = ("frequency", "fxlms", "absorber")
@@ -25,43 +26,9 @@ CASE_KEYS = {
                         "model_phase_error_deg", "snr_ref_db", "snr_err_db", "seed"),
     "absorber": ("kind", "concept", "mesh_hz", "target_mode"),
 }
-# a mesh line below 1 Hz needs a run of a second or more per period: no gear transmission's
-MIN_MESH_HZ = 1.0
-# a step a millionth of the bound adapts in no run of plausible length (1e-300 gave attenuation 0)
-MIN_MU_FRACTION = 1e-6
-# mu and leak (their units depend on the concept) are capped far above any stable value, so that
-# mu x leak cannot overflow
-MAX_STEP = 1e30
 # per-harmonic metrics reported as the fundamental's value (and the whole list as KEY_h)
 PER_HARMONIC = ("attenuation_db", "residual_db", "uncontrolled_db", "force_n", "voltage_v", "current_a",
                 "power_va", "voltage_fd_v", "td_vs_fd_db")
-
-
-def _finite(lo=-math.inf, hi=math.inf, lo_open=False, inf_ok=False, whole=False):
-    """A checker: a number in lo..hi (lo excluded if lo_open); +inf too if inf_ok; whole numbers if whole."""
-    def check(key, v):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (whole and not isinstance(v, int)):
-            raise InputError(f"{key}: expected {'a whole number' if whole else 'a number'}, got {v!r}")
-        if not whole and isinstance(v, int) and abs(v) > 2**53:
-            # (beyond float's exact integers, and beyond the int64 of the results table)
-            raise InputError(f"{key}: the integer {v} is too large to keep exactly; give a number in the "
-                             f"range as a float, e.g. {_float_text(v)}")
-        if inf_ok and v == math.inf:
-            return v
-        if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
-            lb = "(" if lo_open else "["
-            lo_t, hi_t = (str(lo), str(hi)) if whole else (f"{lo:g}", f"{hi:g}")
-            allowed = f"{lb}{lo_t}, {hi_t}]" + (" or inf" if inf_ok else "")
-            raise InputError(f"{key}: {v!r} is out of range; allowed {allowed}")
-        return v
-    return check
-
-
-def _float_text(v: int) -> str:
-    try:
-        return f"{float(v):g}"
-    except OverflowError:
-        return "1e+30"
 
 
 def _choice(choices):
@@ -85,19 +52,11 @@ def _value_checks(kind: str) -> dict:
     from avc.studies.fxlms import MODEL_KINDS
 
     if kind == "absorber":
-        return {"concept": _choice(("absorber",)), "mesh_hz": _finite(MIN_MESH_HZ, 5e4),
+        return {"concept": _choice(("absorber",)), "mesh_hz": RUN_NUMBERS["mesh_hz"],
                 "target_mode": _choice(("mesh", "torsion"))}
-    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": _finite(MIN_MESH_HZ, 5e4),
-              "variant": _choice(VARIANTS)}
+    checks = {"concept": _choice(tuple(CONCEPTS)), "mesh_hz": RUN_NUMBERS["mesh_hz"], "variant": _choice(VARIANTS)}
     if kind == "fxlms":
-        checks.update(harmonics=_finite(1, 64, whole=True), duration_s=_finite(0.0, 3600.0, lo_open=True),
-                      form=_choice(FORMS), taps=_finite(1, 4096, whole=True),
-                      mu=_finite(0.0, MAX_STEP, lo_open=True),
-                      mu_fraction=_finite(MIN_MU_FRACTION, 1.0 - 1e-12), normalized=_boolean,
-                      leak=_finite(0.0, MAX_STEP), model=_choice(MODEL_KINDS),
-                      model_phase_error_deg=_finite(-180.0, 180.0),
-                      snr_ref_db=_finite(-60.0, 300.0, inf_ok=True), snr_err_db=_finite(-60.0, 300.0, inf_ok=True),
-                      seed=_finite(0, 2**32 - 1, whole=True))
+        checks.update(RUN_NUMBERS, form=_choice(FORMS), normalized=_boolean, model=_choice(MODEL_KINDS))
     return checks
 
 

@@ -97,7 +97,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 
     from avc.engine.rotor import check_truncation
-    from avc.studies.cases import check_case_value
+    from avc.studies.ranges import RUN_NUMBERS
 
     # the numbers a sweep case shares with this run get its ranges, before any arithmetic on them
     for name, value in (("mesh_hz", mesh_hz), ("duration_s", duration_s), ("mu", mu),
@@ -106,7 +106,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                         *((("leak", b) for b in leak) if isinstance(leak, (list, tuple)) else (("leak", leak),))):
         if isinstance(value, (float, np.floating)) or (isinstance(value, int) and not isinstance(value, bool)):
             try:
-                check_case_value("fxlms", name, float(value))
+                RUN_NUMBERS[name](name, float(value))
             except InputError as exc:
                 raise InputError(str(exc), parameter=name) from None
             except OverflowError:
