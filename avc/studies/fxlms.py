@@ -146,7 +146,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
         raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
     leak = checks.real_array(leak, "leak", (0, 1))
     from avc.engine.rotor import check_truncation
-    from avc.studies.cases import check_case_value
+    from avc.studies.ranges import RUN_NUMBERS
 
     # the numbers a sweep case shares with this run get its ranges too
     for name, value in (("mesh_hz", mesh_hz), ("duration_s", duration_s), ("mu", mu),
@@ -155,7 +155,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                         *(("leak", float(b)) for b in np.atleast_1d(leak))):
         if isinstance(value, (float, np.floating)) or (isinstance(value, int) and not isinstance(value, bool)):
             try:
-                check_case_value("fxlms", name, float(value))
+                RUN_NUMBERS[name](name, float(value))
             except InputError as exc:
                 raise InputError(str(exc), parameter=name) from None
     if harmonics > 1:
