@@ -67,6 +67,9 @@ class Checker:
             v = float(x)
         except (TypeError, ValueError):
             raise self._type(param, f"expected a real number{(' ' + rng) if rng else ''}{u}, got {x!r}") from None
+        except OverflowError:             # an integer beyond the float range (10**400)
+            raise self._value(param, f"expected a finite number{(' ' + rng) if rng else ''}{u}, got an integer "
+                                     f"of {len(str(abs(int(x))))} digits") from None
         bad = math.isnan(v) or (math.isinf(v) and not allow_inf)
         if not bad and lo is not None:
             bad = v <= lo if lo_open else v < lo

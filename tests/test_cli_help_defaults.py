@@ -43,6 +43,7 @@ def _as_text(v) -> set:
 def _resolved():
     from avc.scenario import load_scenario
     from avc.studies.absorber_rotor import DEFAULT_MESH_HZ
+    from avc.studies.fxlms import DEFAULT_TAPS
     from controllers.fxlms import FxLMSConfig
 
     scn = load_scenario()
@@ -54,6 +55,8 @@ def _resolved():
         ("paths", "--f-min-hz"): f"{scn.study.f_min_hz:g}",
         ("paths", "--f-max-hz"): f"{scn.study.f_max_hz:g}",
         ("paths", "--points"): str(scn.study.points),
+        ("fxlms", "--taps"): str(DEFAULT_TAPS),
+        ("noise", "--taps"): str(DEFAULT_TAPS),
         ("concepts", "--variant"): scn.study.variant,
         ("parametric", "--variant"): scn.study.variant,
         ("fxlms", "--mu"): f"{mu_fraction:g}",
@@ -105,7 +108,7 @@ def test_every_printed_default_is_the_default_used():
     assert not wrong and not unknown, wrong + unknown
 
 
-@pytest.mark.parametrize("cmd, flag, value", [("noise", "--seeds", 8), ("fxlms", "--taps", 32),
+@pytest.mark.parametrize("cmd, flag, value", [("noise", "--seeds", 8), ("fxlms", "--mesh-hz", 300.0),
                                               ("compare", "--duration-s", 2.0)])
 def test_the_walk_reads_the_numbers_it_compares(cmd, flag, value):
     """The walk finds the options and reads their printed default (the check above cannot pass by

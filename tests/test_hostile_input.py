@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import avc.errors as avc_errors
+
 from avc.cli.validate import CASE_FLAGS, FLAG_RANGES
 from avc.errors import InputError, ScenarioError
 from avc.scenario import load_absorber_scenario, load_scenario
@@ -104,21 +106,24 @@ def test_no_runtime_warning_reaches_the_terminal(args):
     _one_line_refusal(r, args[-2])
 
 
-def test_flag_messages_give_the_range():
-    from avc.cli import main  # noqa: F401 - the CLI's own check
+def test_flag_messages_give_the_range(cli):
+    """The flags' range checks name the parameter (main turns it into the flag, as for the library's)."""
     from argparse import Namespace
 
     from avc.cli.validate import check_number_flags
 
-    with pytest.raises(InputError, match=r"--seed: 18446744073709551616 is out of range; allowed \[0, 4294967295\]"):
+    with pytest.raises(InputError, match=r"^seed: 18446744073709551616 is out of range; allowed \[0, 4294967295\]"):
         check_number_flags(Namespace(seed=2**64))
-    with pytest.raises(InputError, match=r"--model-phase-error-deg: 720.0 is out of range; allowed \[-180, 180\]") as e:
+    with pytest.raises(InputError, match=r"^model_phase_error_deg: 720.0 is out of range; allowed \[-180, 180\]") as e:
         check_number_flags(Namespace(model_phase_error_deg=720.0))
     assert e.value.parameter == "model_phase_error_deg"
-    with pytest.raises(InputError, match=r"--force-limit-n: 1e-300 is out of range; allowed inf \(off\) or"):
+    with pytest.raises(InputError, match=r"^force_limit_n: 1e-300 is out of range; allowed inf \(off\) or"):
         check_number_flags(Namespace(force_limit_n=1e-300))
-    with pytest.raises(InputError, match=r"--leak: 1e\+308 is out of range"):
+    with pytest.raises(InputError, match=r"^leak: 1e\+308 is out of range"):
         check_number_flags(Namespace(leak=[0.0, 1e308]))
+    r = cli("fxlms", "--concept", "c4", "--model-phase-error-deg", "720")
+    assert r.returncode == 2 and r.stderr == ("avc fxlms: error: --model-phase-error-deg: 720.0 is out of range; "
+                                              "allowed [-180, 180]\n")
     check_number_flags(Namespace(force_limit_n=float("inf"), leak=[0.0, 0.1], seed=2**32 - 1, points=901))
 
 
@@ -319,7 +324,8 @@ def test_truncation_above_the_controlled_lines_runs_and_below_them_is_refused(ba
 def test_noise_sweep_refuses_an_empty_or_bad_snr_list(baseline, snrs):
     from avc.studies.fxlms import noise_sweep
 
-    with pytest.raises(InputError, match=r"^snrs_db: ") as e:
+    # (a str or a None among them is a wrong type: an InputTypeError, which is an AvcError too)
+    with pytest.raises((InputError, avc_errors.InputTypeError), match=r"^snrs_db: ") as e:
         noise_sweep(baseline, "c3", snrs_db=snrs, duration_s=0.05, seeds=1)
     assert e.value.parameter == "snrs_db"
 
@@ -478,9 +484,9 @@ def test_the_absorber_studies_check_their_numbers_first():
     for t in (1e308, 1e9):
         with pytest.raises(ScenarioError, match=r"^t_end_s: .* is out of range; allowed \[0.001, 100\] s"):
             simulate_case(scn, "fig5", t_end_s=t)
-    with pytest.raises(InputError, match=r"--sigma-max must lie in \[-10, 10\], got 1e\+308"):
+    with pytest.raises(InputError, match=r"^sigma_max: must lie in \[-10, 10\], got 1e\+308"):
         sigma_grid(-0.4, 1e308, 0.05)
-    with pytest.raises(InputError, match=r"too many sigma points \(7.5e\+299\)"):
+    with pytest.raises(InputError, match=r"^sigma_step: too many sigma points \(7.5e\+299\)"):
         sigma_grid(-0.4, 0.35, 1e-300)
     assert sigma_grid(-0.4, 0.35, 0.05).tolist() == pytest.approx([-0.4 + 0.05 * i for i in range(16)], abs=1e-12)
 

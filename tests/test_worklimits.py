@@ -75,8 +75,8 @@ def warm(scn):
 # ---------------------------------------------------------------------- the command line
 CLI_CASES = [
     (("noise", "--concept", "c4", "--seeds", "1000000000"), "--seeds 1000000000"),
-    (("absorber", "simulate", "--case", "fig5", "--t-end", "1e9"), "--t-end 1e+09"),
-    (("concepts", "--points", "200002"), "--points 200002"),
+    (("absorber", "simulate", "--case", "fig5", "--t-end", "100"), "--t-end 100"),
+    (("concepts", "--points", "200001"), "--points 200001"),
     (("parametric", "--set", "study.points=200001"), "study.points 200001"),
 ]
 
@@ -181,19 +181,22 @@ def test_harmonics_1e9_refused_before_any_work(scn, warm, cli):
         assert wall < REFUSAL_S and peak < SMALL_PEAK_BYTES
         assert ei.value.parameter == "harmonics" and "fs/2 = 10000 Hz" in str(ei.value)
     r = cli("fxlms", "--concept", "c4", "--harmonics", "1000000000")
-    assert r.returncode == 2 and r.stderr.startswith("avc fxlms: error: --harmonics: harmonic 1000000000")
+    # (the command line holds --harmonics to its range, 1..64, before the library sees it)
+    assert r.returncode == 2 and r.stderr.startswith("avc fxlms: error: --harmonics: 1000000000 is out of range")
 
 
-def test_library_absorber_t_end_1e9(monkeypatch):
+def test_library_absorber_t_end_100_s(monkeypatch):
     from avc.scenario import load_absorber_scenario
     from avc.studies import absorber as ab
     from plant import absorber as A
 
     scn = load_absorber_scenario()
-    exc = refused_quickly(lambda: ab.simulate_case(scn, "fig5", t_end_s=1e9))
+    # (1e9 s lies outside the case's range, [0.001, 100] s, refused before any estimate; 100 s is the
+    # longest run the range allows, and its estimate is above the limit)
+    exc = refused_quickly(lambda: ab.simulate_case(scn, "fig5", t_end_s=100.0))
     # the closed-form count: every run's ceil(t / h / 100) x 100 steps
     npp = scn.get("time", "n_per_period")
-    steps = sum(math.ceil(1e9 / A.step_size(r["params"], npp, "eq2")[0] / 100) * 100
+    steps = sum(math.ceil(100.0 / A.step_size(r["params"], npp, "eq2")[0] / 100) * 100
                 for r in ab._runs(scn, "fig5", "eq2"))
     assert exc.estimate.seconds == pytest.approx(steps * wl.ABSORBER_S_PER_STEP, rel=1e-12)
     assert f"({steps:.3g} RK4 steps)" in str(exc)
@@ -203,7 +206,7 @@ def test_library_absorber_t_end_1e9(monkeypatch):
     assert not wl.absorber_steps(steps8).too_large
     monkeypatch.setattr(A, "simulate", sentinel)
     with pytest.raises(Reached):
-        ab.simulate_case(scn, "fig5", t_end_s=1e9, allow_large=True)
+        ab.simulate_case(scn, "fig5", t_end_s=100.0, allow_large=True)
 
 
 def test_library_concept_study_points(scn, monkeypatch):

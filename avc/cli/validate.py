@@ -53,18 +53,14 @@ def check_number_flags(args) -> None:
         value = getattr(args, dest, None)
         if value is None or isinstance(value, str):
             continue
-        flag = _flag(dest)
         for v in (value if isinstance(value, list) else [value]):
             try:
                 if dest in FLAG_RANGES:
-                    FLAG_RANGES[dest].check(flag, v)
+                    FLAG_RANGES[dest].check(dest, v)
                 else:
                     check_case_value("fxlms", dest, v)
-            except (InputError, ScenarioError) as exc:
-                msg = str(exc)
-                if msg.startswith(dest):
-                    msg = flag + msg[len(dest):]
-                raise InputError(msg, parameter=dest) from None
+            except (InputError, ScenarioError) as exc:      # "dest: ...": main names the flag
+                raise InputError(str(exc), parameter=dest) from None
 
 
 # the longest sibling of the folder avc writes: atomic_dir's ".NAME.old.xxxxxxxx" (out_lock's

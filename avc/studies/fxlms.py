@@ -332,8 +332,8 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
             kw = dict(snr_ref_db=snr) if which == "reference" else dict(snr_err_db=snr)
             pw, pn, div = [], [], False
             for k in range(int(seeds)):
-                js, r = fxlms_case(scn, concept, mesh_hz, 1, duration_s, form, taps, seed=seed + k,
-                                   variant=variant, keep_result=True, allow_large=True, **kw)
+                js, r = fxlms_case(scn, concept, mesh_hz, 1, duration_s, form, taps if form == "fir" else None,
+                                   seed=seed + k, variant=variant, keep_result=True, allow_large=True, **kw)
                 if progress is not None:
                     progress(1, label=f"{which} {snr:g} dB")
                 div = div or js["diverged"]
