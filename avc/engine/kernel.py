@@ -68,8 +68,8 @@ def loop_kernel(plant, signals, model, settings):
     b1, kx, kb = window_gains(plant, settings.kp)
     held = held_inputs(plant)
     # The one-pass loops (J = 1 or 2 actuators, one sensor) run over zero blocks up to nbp, a multiple of
-    # PAD: no scalar remainder after the vector loop (1.2-1.5x on 75 blocks). The zero blocks stay 0.
-    # Below 2 PAD blocks the loop runs scalar anyway, and padding 2 blocks to 8 cost 1.3x on a 2-mode plant.
+    # PAD: no scalar remainder after the vector loop. The zero blocks stay 0. Below 2 PAD blocks the loop
+    # runs scalar anyway and padding would only add work (benchmarks/NOTES.md).
     nbp = (nbk + PAD - 1) // PAD * PAD if nbk >= 2 * PAD else nbk
     s0 = np.zeros(nbp)
     s1 = np.zeros(nbp)
@@ -156,7 +156,7 @@ def loop_kernel(plant, signals, model, settings):
                 st_e_lim, st_u_lim = guard_limits(settings.g_l1, run_pk, settings.e_lim, settings.e_scale,
                                                   settings.u_lim, settings.u_scale)
         # 1. forces out of the delay lines, force clamp, start-of-hold voltage window
-        for j in range(J):            # (a J = 1 loop costs ~1 ns: fine here)
+        for j in range(J):            # (a loop of one actuator costs next to nothing here)
             fj = delay_line[j, slot]
             if fj > st_f_sat[j]:
                 fj = st_f_sat[j]
@@ -207,7 +207,7 @@ def loop_kernel(plant, signals, model, settings):
             dn = d[n, 0] if has_d else 0.0
             yk = ded00 * dn + deu00 * f0
             xk = dxd00 * dn + dxu00 * f0
-            if not (n_in_dec == 0 or n >= n_tail):   # x_j(n) is read only where it is recorded: 2-4 % here
+            if not (n_in_dec == 0 or n >= n_tail):   # x_j(n) is summed only where it is recorded
                 for i in range(nbp):
                     q0 = s0[i]
                     q1 = s1[i]

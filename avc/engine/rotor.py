@@ -67,9 +67,8 @@ def parse_concepts(concept) -> tuple:
     return cs
 
 
-# Peak memory per simulated sample of one run (excitation, noise, records): ~160 B measured with
-# /usr/bin/time on `avc fxlms concept c4` at 10 s and 40 s (one harmonic); 256 B leaves room for more
-# harmonics and sensors.
+# Peak memory per simulated sample of one run (excitation, noise, records): the measured peak with
+# room for more harmonics and sensors (benchmarks/NOTES.md).
 BYTES_PER_SAMPLE = 256
 MIN_SAMPLES = 16
 
