@@ -9,8 +9,6 @@ decomposition instead of a Lyapunov solve and N matrix-vector products.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from avc.engine.paths import notch_loop_matrix, notch_output_rows

@@ -8,7 +8,6 @@ discretisation, the :class:`plant.loop.Plant` with its roles, the mesh excitatio
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
