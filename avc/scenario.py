@@ -49,7 +49,7 @@ class StudyParams:
 
 @dataclass(frozen=True)
 class TimeParams:
-    """Time-domain settings (gear_rotor.md §9)."""
+    """Time-domain settings (docs/rotor.rst)."""
 
     fs_hz: float = 20000.0
     pinion_teeth: int = 27
@@ -62,7 +62,7 @@ class TimeParams:
 
 @dataclass(frozen=True)
 class AbsorberOnRotorParams:
-    """The internal-resonance absorber mounted on the driven gear (gear_rotor.md §9)."""
+    """The internal-resonance absorber mounted on the driven gear (docs/rotor.rst)."""
 
     mass_kg: float = 0.020
     radius_m: float = 0.030

@@ -23,7 +23,7 @@ from controllers.steps import (FASTMATH, JIT, dot_buf, energy_buf, lms_update, n
 # numba's cache checks only this file's stamp: what it inlines from steps.py is fingerprinted here, so that a
 # change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py",)
-DEPENDENCY_DIGEST = "823cdae88f0fcec6"
+DEPENDENCY_DIGEST = "7cbf9cc1400bd078"
 
 
 class FirRecords(NamedTuple):

@@ -1,6 +1,6 @@
 """FxLMS controllers: configuration objects, validation, secondary-path models, stability theory.
 
-Three separate things (fxlms.md): the true plant S (lives in ``plant``), the model Shat
+Three separate things (docs/fxlms.rst): the true plant S (lives in ``plant``), the model Shat
 (:class:`SecondaryPathModel` and the arrays built from it here) and the controller W
 (:class:`FxLMSConfig`, run by the kernels in ``controllers/_kernels.py``).
 
@@ -154,7 +154,7 @@ class FxLMSConfig:
 
 def phasor_a_max(delay: int, phase_error_rad: float = 0.0) -> float:
     """Largest a = mu |S||Shat| A^2 for which z^{D+1} - z^D + a e^{j phi} = 0 has all roots inside
-    the unit circle (the phasor tonal loop, fxlms.md result 3), in closed form:
+    the unit circle (the phasor tonal loop, docs/fxlms.rst), in closed form:
 
         a_max(D, phi) = 2 sin((pi/2 - |phi|)/(2D + 1)),  0 for |phi| >= 90 deg.
 
@@ -188,7 +188,7 @@ def phasor_root_radius(delay: int, a: float, phase_error_rad: float = 0.0) -> fl
 
 
 def lms_misadjustment(mu: float, tr_r: float) -> float:
-    """M = (mu trR/2) / (1 - mu trR/2) for the update w <- w - mu e x (fxlms.md result 5)."""
+    """M = (mu trR/2) / (1 - mu trR/2) for the update w <- w - mu e x (docs/fxlms.rst)."""
     x = 0.5 * mu * tr_r
     return x / (1.0 - x)
 

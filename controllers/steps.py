@@ -5,7 +5,7 @@ The standalone kernels (``controllers/_kernels.py``) and the fused closed loop
 loop pays nothing for the indirection. The plain-Python twins of the kernels that call them live in
 ``avc/reference.py``.
 
-Conventions (fxlms.md):
+Conventions (docs/fxlms.rst):
 
 * the error is e = d + S u (the actuator *adds* to the disturbance at the sensor);
 * every update is a steepest descent on e^2 with leakage:

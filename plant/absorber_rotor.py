@@ -1,8 +1,8 @@
-"""The internal-resonance absorber mounted on the driven gear of the FE rotor (gear_rotor.md §9).
+"""The internal-resonance absorber mounted on the driven gear of the FE rotor (docs/rotor.rst).
 
 The absorber mass m_a sits at radius r_a on the driven gear: m_a adds to the gear's translational
 mass and m_a r_a^2 to its polar inertia (the linear part, in M); its radial sliding x couples
-nonlinearly to the gear rotation theta_g (Coriolis and centrifugal terms of absorber.md Eq. 2).
+nonlinearly to the gear rotation theta_g (Coriolis and centrifugal terms of docs/absorber.rst (Eq. 2)).
 It is tuned to a target rotor mode: k_a = m_a w_t^2, c_a = 2 xi_a m_a w_t.
 The rigid-body roll carries the spin (gear speed Omega_g = 2 pi f_m / z_g), so the kinetic energy is
 the exact Lagrangian one and energy is conserved without damping and forcing.

@@ -1,6 +1,6 @@
 """Excitation signals: the gear transmission error, the tachometer phase, seeded noise.
 
-Transmission error (gear_rotor.md section 9)::
+Transmission error (docs/rotor.rst)::
 
     e(t) = sum_h e_h cos(h phi_m(t) + phi_h),   phi_m(t) = z * phi_s(t),   phi_s(t) = 2 pi int n(t) dt
 

@@ -1,4 +1,4 @@
-"""Piezo stack actuator in the frequency domain (gear_rotor.md §7; Eqs. 15-19 with Eq. 17 corrected).
+"""Piezo stack actuator in the frequency domain (docs/piezo.rst; Eqs. 15-19 with Eq. 17 corrected).
 
 All quantities are peak amplitudes (complex phasors) in SI units.
 """

@@ -1,4 +1,4 @@
-"""The single-stage geared rotor FE model of gear_rotor.md (Guan et al. 2004).
+"""The single-stage geared rotor FE model of docs/rotor.rst (Guan et al. 2004).
 
 75 DOF (76 for concept 2): 24 three-DOF shaft nodes (u_z, theta_x, theta_y), motor theta_y,
 load theta_y, housing u_z (and, for concept 2, the gear-body theta_y). SI units throughout.
@@ -27,7 +27,7 @@ TORQUE_CONCEPTS = ("c1_torque", "c2")
 
 @dataclass(frozen=True)
 class RotorParams:
-    """Every parameter of the baseline of gear_rotor.md §2, SI units. Defaults = the baseline."""
+    """Every parameter of the baseline of docs/rotor.rst, SI units. Defaults = the baseline."""
 
     driven_shaft_length_m: float = 0.216
     driving_shaft_length_m: float = 0.213
@@ -131,7 +131,7 @@ def _check(params: RotorParams) -> None:
 
 
 def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> RotorModel:
-    """Assemble M and K of the geared rotor (gear_rotor.md §1-3, §6 for ``concept2``)."""
+    """Assemble M and K of the geared rotor (docs/rotor.rst and docs/concepts.rst for ``concept2``)."""
     _check(params)
     p = params
     r = p.element_refinement
@@ -162,7 +162,7 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
             add(K, idx, Ke)
             add(M, idx, Me)
 
-    # motor and load stubs (gear_rotor.md §3): the stub lies outboard of its coupling, on
+    # motor and load stubs (docs/rotor.rst): the stub lies outboard of its coupling, on
     # x in [-L_stub, 0]. With the element axis along +x, end 1 is the motor/load end (u_z, theta_x
     # clamped, theta_y = the motor/load DOF) and end 2 is the coupling node, so the coupling node
     # takes the end-2 block (K_{u_z theta_x} = -6EI/L^2, opposite in sign to the shaft element
@@ -242,7 +242,7 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
 
 
 def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> np.ndarray:
-    """Unit actuation vector f of a concept (gear_rotor.md §6): generalised force per N (or N m)."""
+    """Unit actuation vector f of a concept (docs/concepts.rst): generalised force per N (or N m)."""
     if concept not in CONCEPTS:
         raise PlantInputError(f"concept: unknown concept {concept!r}; allowed: {', '.join(CONCEPTS)}",
                               parameter="concept")

@@ -117,3 +117,20 @@ def test_quoted_absorber_constants_are_the_models():
     for target in ("mesh", "torsion"):
         f_t = build_rotor_absorber(RotorParams(), 0.02, 0.03, 0.007, target).target_f_hz
         assert (f"{f_t:.2f} Hz" if target == "mesh" else f"{f_t:.3f} Hz") in text, (target, f_t)
+
+
+def test_no_module_cites_the_specification_folder():
+    """A clone has no ../shared/spec: the code, the scenarios and the help cite the project's docs/
+    instead (issue 22, item 8)."""
+    root = Path(__file__).resolve().parent.parent
+    cited = []
+    for pkg in ("avc", "plant", "controllers", "jit_cache", "benchmarks", "examples"):
+        for path in (root / pkg).rglob("*"):
+            if path.suffix in (".py", ".toml") and "__pycache__" not in path.parts:
+                text = path.read_text()
+                for name in ("shared/spec", "gear_rotor.md", "absorber.md", "fxlms.md"):
+                    if name in text:
+                        cited.append(f"{path.relative_to(root)}: {name}")
+    assert cited == []
+    for page in ("rotor", "concepts", "piezo", "absorber", "fxlms"):
+        assert (root / "docs" / f"{page}.rst").is_file()

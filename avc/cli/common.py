@@ -20,7 +20,8 @@ class OneLineParser(argparse.ArgumentParser):
 def add_scenario_args(parser: argparse.ArgumentParser) -> None:
     """``--scenario FILE`` and repeatable ``--set KEY=VALUE`` (precedence: --set > file > built-in)."""
     parser.add_argument("--scenario", metavar="FILE", default=None,
-                        help="scenario TOML file (default: the built-in baseline of gear_rotor.md)")
+                        help="scenario TOML file (default: the built-in baseline, avc/scenarios/baseline.toml, "
+                             "described in docs/rotor.rst)")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                         help="override one scenario value, e.g. --set rotor.bearing_k_n_per_m=4e7 "
                              "(repeatable; `avc modes --list-keys` lists the keys)")

@@ -217,7 +217,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
                             verify: bool = False) -> StabilityBound:
     """Step-size bound from the secondary paths at the controlled harmonics of base frequency ``f_hz``.
 
-    * ``method="phasor"`` (fxlms.md result 3): a = mu |S||Shat| A^2 < a_max(D, phi), a_max closed form,
+    * ``method="phasor"`` (docs/fxlms.rst): a = mu |S||Shat| A^2 < a_max(D, phi), a_max closed form,
       D = D_c + the path's group delay at the line (a resonance's slow envelope acts as delay); the
       real two-weight form adapts at half the phasor rate: mu_max = 2 a_max/(|S||Shat|). It treats S
       as gain plus delay, so on a resonant plant it can be an order of magnitude optimistic.

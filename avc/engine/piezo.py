@@ -1,4 +1,4 @@
-"""The piezo stack in the time domain (concepts 3 and 4; gear_rotor.md section 9).
+"""The piezo stack in the time domain (concepts 3 and 4; docs/piezo.rst).
 
 The stack is a spring K_p in series with its free stroke d33 V, so the structure sees
 F_r = K_p (d33 V - x_r), i.e.

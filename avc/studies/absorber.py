@@ -1,9 +1,9 @@
 """Study layer of the internal-resonance absorber (Jin et al. 2022): design constants, slow flow
 (Table 3, Figs. 3, 6, 7, 8) and the time-domain cases of Figs. 4-5 and Sec. 5.2-5.3, each result
-beside the paper's claim, with the assumptions of absorber.md (d) that were used.
+beside the paper's claim, with the assumptions of docs/absorber.rst that were used.
 
 SI inside; µm only in the ``*_um`` output keys. The paper's time-domain numbers are not expected to
-reproduce (absorber.md (e)): the physics is reported as found, never tuned.
+reproduce (docs/absorber.rst): the physics is reported as found, never tuned.
 """
 from __future__ import annotations
 
@@ -338,7 +338,7 @@ def simulate_case(scn: AbsorberScenario, case: str, model: str = "eq2", t_end_s:
         "assumptions": [ASSUMPTIONS[i] for i in CASE_ASSUMPTIONS[case]]
                        + (["case 'te': e0 = 0 (not given), e1 from operation.e1_m, phase 0"] if case == "te" else [])
                        + (["readings B and C need the rigid mode: eq2 model only"] if case == "transient" and model == "paper" else []),
-        "note": "the paper's time-domain numbers are not expected to reproduce (absorber.md (e)); "
+        "note": "the paper's time-domain numbers are not expected to reproduce (docs/absorber.rst); "
                 "physics reported as found, not tuned",
         "_series": series,
     })

@@ -5,14 +5,14 @@ forces with the least weighted effort sum_j w_j |F_j|^2 are
 
     F = -W^-1 H^H (H W^-1 H^H)^-1 y_TE,     i.e.  F_j = -(conj(H_j)/w_j) y_TE / sum_k |H_k|^2/w_k,
 
-with y_TE = te_amplitude_m * H_hTE (gear_rotor.md §5). W = I gives the minimum-norm forces. All
+with y_TE = te_amplitude_m * H_hTE (docs/rotor.rst). W = I gives the minimum-norm forces. All
 actuation is in N: a torque concept (c1_torque) acts through the unit vector scaled by R_g, so its
 force is the equivalent force T/R_g as in every other table.
 
 Efforts (``effort=``):
 * "force": w_j = 1 for every actuator (minimum 2-norm of the forces).
 * "power": w_j = the stack's apparent power per N^2 at that frequency, Eq. 19 with its own self
-  receptance (gear_rotor.md §7): w_j = |1 + K_p H_rr,j|^2 |Y_j| / (2 (K_p d33)^2) [VA/N^2], so the
+  receptance (docs/piezo.rst): w_j = |1 + K_p H_rr,j|^2 |Y_j| / (2 (K_p d33)^2) [VA/N^2], so the
   effort is the total paper-style stack power sum_j W_A,j. A non-stack actuator (c1_force, c1_torque)
   has no modelled electrical power; it counts by force, priced at the mean of the stack weights of the
   combination at that frequency (a newton from it costs what an average stack newton costs). A
@@ -28,8 +28,8 @@ Q_j = C0 (1 - k^2) V_j + (C0 k^2 / d33) x_r,j:
     V_j = (F_j + K_p x_r,j) / (K_p d33),   I_j = s [C0 (1 - k^2) V_j + (C0 k^2/d33) x_r,j],
     W_j = |V_j| |I_j| / 2.
 
-As in gear_rotor.md §7 (Eq. 16), x_r holds the motion the actuator forces cause, not the TE-induced
-motion of the actuator coordinate, which is reported beside (``te_stroke_m``) and is larger. With the other forces zero these are gear_rotor.md §7's V = F_r(1 + K_p H_rr)/(K_p d33), I = Y V and
+As in docs/piezo.rst (Eq. 16), x_r holds the motion the actuator forces cause, not the TE-induced
+motion of the actuator coordinate, which is reported beside (``te_stroke_m``) and is larger. With the other forces zero these are docs/piezo.rst's V = F_r(1 + K_p H_rr)/(K_p d33), I = Y V and
 W_A = |V|^2 |Y|/2. The paper-style single-actuator figure (its own displacement only) is kept beside.
 
 One sensor facts (what the summary shows): the minimum-norm |F|_2 = |y|/sqrt(sum |H_k|^2) never
@@ -254,7 +254,7 @@ class CombineResult:
                                      "the combination a stack with a small force still draws power to follow "
                                      "the motion the other forces cause at its coordinate",
                       "te_stroke_m": "the TE-induced motion at each stack coordinate (|H_r,TE| e); like "
-                                     "gear_rotor.md §7 (Eq. 16), V, I and W leave it out"},
+                                     "docs/piezo.rst (Eq. 16), V, I and W leave it out"},
         }
         if self.stacks:
             js["totals"].update(sum_power_va=self.sum_power_va, sum_power_own_va=self.sum_power_own_va)

@@ -236,7 +236,7 @@ def band_summary(study: ConceptStudy) -> dict:
 
 
 def housing_level_origin(scn: Scenario, study: ConceptStudy) -> dict:
-    """What sets the housing level: the counterfactual with equal shaft lengths (gear_rotor.md §5).
+    """What sets the housing level: the counterfactual with equal shaft lengths (docs/rotor.rst).
 
     The mesh force pair is equal and opposite and the 1-DOF housing sees only the net bearing force,
     so with equal shaft lengths (the driving shaft given the driven shaft's length; the actuated driven

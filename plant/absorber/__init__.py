@@ -1,5 +1,5 @@
 """Gear pair with a radially sliding internal-resonance absorber (Jin, Bian, Tian, Gao, Machines 2022,
-10, 269), following ``shared/spec/absorber.md`` (the spec wins where the paper is wrong).
+10, 269), following docs/absorber.rst (the corrected forms where the paper's printed equations are wrong).
 
 Two models:
 

@@ -31,7 +31,7 @@ def c_for_xi2(p: AbsorberParams, xi2: float) -> float:
 
 
 def modal_constants(p: AbsorberParams, model: str = "paper") -> dict:
-    """Modal and slow-flow constants (absorber.md (b), (c)).
+    """Modal and slow-flow constants (docs/absorber.rst).
 
     SI: ``omega1_rad_s``, ``omega2_rad_s``, ``k_tuned_n_per_m``, ``c_n_s_per_m`` (c for ξ2 = 0.007 is
     ``c_xi2_0p007_n_s_per_m``), ``kappa_phys_rad_s``, ``omega_g_rad_s``. Nondimensional: ``xi1``

@@ -1,5 +1,5 @@
 """Parameters of the gear pair + radially sliding absorber (Jin et al. 2022): :class:`AbsorberParams`
-(SI, defaults from Tables 1-2 with the readings of ``shared/spec/absorber.md``) and the model names."""
+(SI, defaults from Tables 1-2 with the readings of docs/absorber.rst) and the model names."""
 from __future__ import annotations
 
 import math
@@ -20,7 +20,7 @@ def _check_model(model):
 @dataclass(frozen=True)
 class AbsorberParams:
     """Parameters of the gear pair + absorber, SI units (defaults: Tables 1-2 of the paper with the
-    readings of absorber.md (d); base radii for a 25° pressure angle, assumption 3).
+    readings of docs/absorber.rst; base radii for a 25° pressure angle, assumption 3).
 
     Slow-flow constants ``xi1_slow``, ``epsilon``, ``a10`` are nondimensional.
     """

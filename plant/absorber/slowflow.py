@@ -1,4 +1,4 @@
-"""Slow flow of the absorber (multiple scales, absorber.md (c)): closed form and numerical
+"""Slow flow of the absorber (multiple scales, docs/absorber.rst): closed form and numerical
 trajectories, Δa1, bandwidth, decay rate and optimal ξ2. All nondimensional, slow time T1 = ε ω1 t."""
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from plant.errors import PlantInputError
 
 
 # ------------------------------------------------------------------------------------------------
-# slow flow (multiple scales, absorber.md (c)); all nondimensional, slow time T1 = ε ω1 t
+# slow flow (multiple scales, docs/absorber.rst); all nondimensional, slow time T1 = ε ω1 t
 # ------------------------------------------------------------------------------------------------
 def slowflow_matrix(p: AbsorberParams, sigma: float, xi1: float, xi2: float, model: str = "paper") -> np.ndarray:
     """Constant matrix of the linear slow flow for (A1, A2 e^{jσT1}):
