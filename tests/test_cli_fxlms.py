@@ -122,3 +122,28 @@ def test_truncated_plant_agrees_with_the_full_plant():
     assert cut["force_n"][0] != full["force_n"][0]
     assert full["modes_dropped"] == 0 and cut["modes_dropped"] > 0
     assert cut["modes_kept"] + cut["modes_dropped"] == full["modes_kept"] == 75
+
+
+def test_noise_rows_give_a_confidence_interval_that_holds_the_prediction(baseline):
+    """avc noise at its default seeds (8) and duration (2 s): each row's simulated line residual comes
+    with the 95 % interval of the seeds' mean power (chi-square, 2 x seeds degrees of freedom), and
+    the converged loop's prediction lies inside it for the sensor and the reference noise; the seeds'
+    spread is that of the exponential distribution the interval assumes (std / mean within 0.4-1.6)."""
+    from scipy.stats import chi2
+
+    from avc.studies.fxlms import line_power_ci_db, noise_sweep
+
+    js = noise_sweep(baseline, "c4", 300.0, (0.0, 20.0, 40.0))
+    assert js["seeds"] == 8
+    for r in js["rows"]:
+        lo, hi = r["residual_ci95_db"]
+        assert lo < r["residual_db"] < hi and r["loop_in_ci95"] is True, r
+        assert lo <= r["loop_db"] <= hi
+        assert 0.4 < r["seed_spread"] < 1.6, r
+    # the interval itself against its closed form: 2 S m / chi2 quantiles
+    p = [1.0, 2.0, 0.5, 1.5]
+    lo, hi = line_power_ci_db(p)
+    m = np.mean(p)
+    assert lo == pytest.approx(10 * np.log10(8 * m / chi2.ppf(0.975, 8)), abs=1e-12)
+    assert hi == pytest.approx(10 * np.log10(8 * m / chi2.ppf(0.025, 8)), abs=1e-12)
+    assert line_power_ci_db([1.0]) is None

@@ -280,7 +280,9 @@ def cmd_noise(args) -> int:
         def _f(x):
             return "   n/a" if x is None else f"{x:7.1f}"
         for r in js["rows"]:
-            print(f"  {r['noise']:9s} SNR {r['snr_db']:5.1f} dB: simulated {_f(r['residual_db'])} dB, "
+            ci = r["residual_ci95_db"]
+            ci_txt = f" [95 %: {ci[0]:.1f} to {ci[1]:.1f}]" if ci else ""
+            print(f"  {r['noise']:9s} SNR {r['snr_db']:5.1f} dB: simulated {_f(r['residual_db'])} dB{ci_txt}, "
                   f"Eq. 21 per bin {_f(r['eq21_db'])} dB, loop {_f(r['loop_db'])} dB "
                   f"(simulated - loop {_f(r['difference_db'])} dB)"
                   + (f", drawn m2 bin {_f(r['realised_noise_db'])} dB" if r["realised_noise_db"] is not None else "")

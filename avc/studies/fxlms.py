@@ -264,6 +264,30 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 
 
 @single_threaded
+def line_power_ci_db(powers, level: float = 0.95):
+    """The ``level`` confidence interval [dB] of the mean line power from the seeds' values, or None
+    for fewer than two. The line power of Gaussian noise in one DFT bin is exponentially distributed,
+    so 2 S mean / P is chi-square with 2 S degrees of freedom (the exact interval for S seeds); the
+    mean of the powers is an unbiased estimate of P (its dB, 10 log10 of the mean, is what the rows
+    report; the mean of the dB values would be biased low by about 2.5 dB for one seed)."""
+    p = np.asarray(powers, dtype=float)
+    if p.size < 2 or not np.all(np.isfinite(p)) or np.mean(p) <= 0:
+        return None
+    from scipy.stats import chi2
+
+    dof = 2 * p.size
+    lo, hi = chi2.ppf([(1 + level) / 2, (1 - level) / 2], dof)
+    m = float(np.mean(p))
+    return [10 * math.log10(dof * m / lo), 10 * math.log10(dof * m / hi)]
+
+
+def seed_spread(powers):
+    """The seeds' spread of the line power, std / mean (1 for the exponential distribution the
+    interval assumes), or None for fewer than two seeds."""
+    p = np.asarray(powers, dtype=float)
+    return None if p.size < 2 or np.mean(p) <= 0 else float(np.std(p, ddof=1) / np.mean(p))
+
+
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
                 form: str = "narrowband", taps: int | None = None, seed: int = 0, variant=None, seeds: int = 8,
                 progress=None, allow_large: bool = False) -> dict:
@@ -365,7 +389,10 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
                 else:
                     var = 0.5 / snr_lin * float(np.sum(np.asarray(r.weights) ** 2))
                     loop = 10 * math.log10(var * line_noise_power(arr, om, s_, r.mu, r.delay_samples, nw, "command"))
+            ci = line_power_ci_db(pw)
             rows.append(dict(noise=which, snr_db=snr, seeds=int(seeds), tail_samples=nw, residual_db=sim,
+                             residual_ci95_db=ci, loop_in_ci95=None if (ci is None or loop is None)
+                             else bool(ci[0] <= loop <= ci[1]), seed_spread=seed_spread(pw),
                              eq21_db=eq21, loop_db=loop, uncontrolled_db=unc,
                              realised_noise_db=(10 * math.log10(max(np.mean(pn), 1e-300))
                                                 if which == "sensor" and pn else None),
@@ -374,7 +401,9 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
                              below_eq21_db=None if sim is None else eq21 - sim, diverged=div))
     return to_jsonable(dict(concept=concept, mesh_hz=mesh_hz, form=form, seeds=int(seeds), rows=rows,
                             note="line residual = single-bin DFT power of the physical housing acceleration "
-                                 "over the steady tail, mean over the seeds. eq21 = Eq. 21 with per-bin "
+                                 "over the steady tail, mean over the seeds, with its 95 % confidence interval "
+                                 "from the seeds (the mean power is chi-square with 2 x seeds degrees of "
+                                 "freedom). eq21 = Eq. 21 with per-bin "
                                  "densities (sensor: 4 sigma^2/N_w; reference: unc - 10 log10(1 + SNR_r N_w/2)); "
                                  "loop = the converged feedback notch's prediction (exact for sensor noise; "
                                  "reference noise: fed through the weights and S, then suppressed by the loop's "
