@@ -57,6 +57,9 @@ class FxLMSRun:
     frequencies_hz : tuple
     mu, mu_max : float
         The step size used and the computed bound (None when not computed).
+    fs_hz : float
+        The sample rate [Hz]; ``time_s`` and ``uncontrolled_error`` (computed when first asked for)
+        give the time vector and the error without control beside ``error``.
     diverged : bool
         The error or the command left the guard band (the records stop there): ``|e|`` above 1e3 times the
         uncontrolled error's peak (without sensor noise or identification: an l1 bound of it from the
@@ -77,7 +80,20 @@ class FxLMSRun:
     mu: float
     mu_max: float | None
     diverged: bool
+    fs_hz: float
     _pending: object = field(repr=False)   # avc.engine.loop.PendingRun: assembles ``result`` when first asked
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """(N,): the time of each sample of ``error`` and ``command`` [s], from 0."""
+        return np.arange(self.error.shape[0]) / self.fs_hz
+
+    @property
+    def uncontrolled_error(self) -> np.ndarray:
+        """(N, K): the error without control, beside ``error`` (the same disturbance and reference, the
+        controller off, no sensor noise). The open-loop pass runs at the first access (once, shared
+        with ``result``), so a run that does not ask for it pays nothing."""
+        return np.asarray(self._pending.reference().error[:self.error.shape[0]])
 
     def __repr__(self) -> str:
         """One short line: the form, the shape of the run, its lines and attenuation (the arrays stay
@@ -303,4 +319,4 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     return FxLMSRun(error=records.error[:n_done], command=records.force[:n_done], weights=np.asarray(records.weights),
                     weight_history=np.asarray(records.weight_history), frequencies_hz=tuple(fl), mu=pending.mu,
                     mu_max=None if pending.bound is None else pending.bound.mu_max, diverged=bool(records.diverged),
-                    _pending=pending)
+                    fs_hz=float(plant.fs_hz), _pending=pending)

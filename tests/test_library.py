@@ -217,3 +217,29 @@ def test_repr_is_one_short_line():
     assert "\n" not in text and len(text) <= 200, text
     assert text.startswith("FxLMSRun(form='fir', samples=20000, actuators=1, sensors=1, lines_hz=[150]")
     assert f"attenuation_db=[{run.attenuation_db[0]:.1f}]" in text and "diverged=False" in text
+
+
+def test_time_vector_and_uncontrolled_error_beside_the_run():
+    """FxLMSRun.time_s is the samples' time; uncontrolled_error is the plant's response to the same
+    disturbance without control: equal to python-control's forced response of the ZOH model (an
+    independent reference) within 1e-9 of its peak; it is computed only when asked for."""
+    import control
+
+    import avc
+
+    wn, z, fs = 2 * np.pi * 200.0, 0.05, 20_000
+    sys_ = control.ss([[0, 1], [-wn ** 2, -2 * z * wn]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    plant = avc.Plant.from_statespace(sys_, fs_hz=fs, disturbance_inputs=[0], actuator_inputs=[1],
+                                      error_outputs=[0])
+    n = 4000
+    d = np.cos(2 * np.pi * 150.0 * np.arange(n) / fs) + 0.3 * np.sin(2 * np.pi * 410.0 * np.arange(n) / fs)
+    run = avc.fxlms(plant, disturbance=d, form="fir", taps=16, frequencies_hz=[150.0, 410.0])
+    assert run._pending._result is None            # nothing but the loop has run yet
+    np.testing.assert_allclose(run.time_s, np.arange(n) / fs, rtol=0, atol=0)
+    u0 = run.uncontrolled_error
+    assert u0.shape == run.error.shape == (n, 1)
+    dsys = control.c2d(control.ss(sys_.A, sys_.B[:, :1], sys_.C, sys_.D[:, :1]), 1.0 / fs, "zoh")
+    ref = control.forced_response(dsys, U=d).outputs
+    np.testing.assert_allclose(u0[:, 0], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+    # beside each other they show the control at work: the last tenth is quieter with it
+    assert np.sqrt(np.mean(run.error[-400:] ** 2)) < 0.5 * np.sqrt(np.mean(u0[-400:] ** 2))

@@ -86,10 +86,11 @@ class PendingRun:
     :class:`~avc.engine.result.ClosedLoopResult` is assembled at the first :meth:`result` call (with a
     lazy reference, only then is the open-loop reference pass run)."""
 
-    __slots__ = ("records", "mu", "bound", "_finish", "_result")
+    __slots__ = ("records", "mu", "bound", "_finish", "_result", "reference")
 
-    def __init__(self, records, mu, bound, finish):
+    def __init__(self, records, mu, bound, finish, reference):
         self.records, self.mu, self.bound, self._finish, self._result = records, mu, bound, finish, None
+        self.reference = reference           # () -> the open-loop pass's LoopRecords (run at the first call)
 
     def result(self):
         """The run's ClosedLoopResult (computed once)."""
@@ -268,9 +269,13 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     over d before it, and a non-finite sample ends the run there; else from the uncontrolled peak), the
     loop, and the result to be assembled."""
     kernel = kernel or loop_kernel
+    kept = [prep.reference_records]          # the open-loop pass, run at most once
 
     def reference_pass():
-        return _reference_pass(kernel, prep.arrays, drive, prep.harm, prep.open_loop_model, prep.open_loop_settings)
+        if kept[0] is None:
+            kept[0] = _reference_pass(kernel, prep.arrays, drive, prep.harm, prep.open_loop_model,
+                                      prep.open_loop_settings)
+        return kept[0]
 
     reference, d_peak = prep.reference_records, prep.d_peak
     u_floor = 1e6 * prep.f_stack if prep.f_stack is not None else 0.0
@@ -291,11 +296,11 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     def finish():
         return metrics.assemble(
             plant=plant, arrays=prep.arrays, drive=drive, config=config, records=records,
-            reference=reference_pass() if reference is None else reference, mu=prep.mu, bound=prep.bound,
+            reference=reference_pass(), mu=prep.mu, bound=prep.bound,
             n_on=prep.n_on, n_tail=prep.n_tail, tail_n=prep.tail_n, dec=prep.dec, nb=prep.nb, delay=prep.dc,
             f_sat=prep.f_sat, windows=prep.vwins, kp=prep.kp, s_lo=prep.s_lo, s_hi=prep.s_hi, m1_rms=prep.m1_rms,
             m2_rms=prep.m2_rms, m2=prep.m2, g_est=prep.g_est, tracking=prep.tracking, betas=prep.betas)
-    return PendingRun(records, prep.mu, prep.bound, finish)
+    return PendingRun(records, prep.mu, prep.bound, finish, reference_pass)
 
 
 def _signals(drive, harm, m1, m2, v) -> LoopSignals:
