@@ -31,6 +31,7 @@ from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 from plant.loop import Plant
 
 FORMS = ("fir", "narrowband")
+WEIGHT_RECORDS = 1000       # weight vectors a run keeps by default (avc.fxlms' weight_every)
 MIN_SAMPLES = 16                 # the shortest disturbance record a run takes
 MAX_DELAY_SAMPLES = 1000         # the scenario's time.delay_samples range
 
@@ -177,7 +178,7 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
           model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
-          weight_every: int = 1, check_stability: bool = True, allow_large: bool = False) -> FxLMSRun:
+          weight_every: int | None = None, check_stability: bool = True, allow_large: bool = False) -> FxLMSRun:
     """Filtered-X LMS on a linear plant, sample by sample (the fused numba loop of avc.engine).
 
     Parameters
@@ -216,8 +217,10 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         Computational delay D_c >= 1.
     snr_err_db : float
         Sensor noise re the uncontrolled error power [dB] (inf: none), seeded by ``seed``.
-    weight_every : int
-        Record the weights every this many samples.
+    weight_every : int, optional
+        Record the weights every this many samples (0: never). Default: about 1000 records over the
+        run (every ceil(N / WEIGHT_RECORDS) samples), so a default run keeps no megabytes of weights
+        nobody asked for; 1 keeps every sample's.
     check_stability : bool
         Refuse a ``mu`` beyond the bound.
     allow_large : bool
@@ -265,6 +268,9 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     delay_samples = checks.count(delay_samples, "delay_samples", 1, MAX_DELAY_SAMPLES)
     snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
     seed = checks.seed(seed)
+    if weight_every is None:
+        n_samples = np.shape(disturbance)[0] if np.ndim(disturbance) else 0
+        weight_every = max(1, -(-n_samples // WEIGHT_RECORDS))
     weight_every = checks.count(weight_every, "weight_every", 0)
     check_stability = checks.flag(check_stability, "check_stability")
     if not isinstance(model, (str, Plant, np.ndarray, list, tuple)):

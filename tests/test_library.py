@@ -243,3 +243,28 @@ def test_time_vector_and_uncontrolled_error_beside_the_run():
     np.testing.assert_allclose(u0[:, 0], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
     # beside each other they show the control at work: the last tenth is quieter with it
     assert np.sqrt(np.mean(run.error[-400:] ** 2)) < 0.5 * np.sqrt(np.mean(u0[-400:] ** 2))
+
+
+def test_default_weight_history_is_decimated_and_equals_the_explicit_one():
+    """A default run keeps about WEIGHT_RECORDS weight vectors, not one per sample: the same records
+    as weight_every = ceil(N / WEIGHT_RECORDS), bit for bit; weight_every=1 keeps every sample's."""
+    import control
+
+    import avc
+    from avc.api import WEIGHT_RECORDS
+
+    wn, z, fs = 2 * np.pi * 200.0, 0.05, 20_000
+    sys_ = control.ss([[0, 1], [-wn ** 2, -2 * z * wn]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    plant = avc.Plant.from_statespace(sys_, fs_hz=fs, disturbance_inputs=[0], actuator_inputs=[1],
+                                      error_outputs=[0])
+    n = 40_000
+    d = np.cos(2 * np.pi * 150.0 * np.arange(n) / fs)
+    default = avc.fxlms(plant, disturbance=d, form="fir", taps=32, frequencies_hz=[150.0])
+    every = -(-n // WEIGHT_RECORDS)
+    explicit = avc.fxlms(plant, disturbance=d, form="fir", taps=32, frequencies_hz=[150.0], weight_every=every)
+    full = avc.fxlms(plant, disturbance=d, form="fir", taps=32, frequencies_hz=[150.0], weight_every=1)
+    assert every == 40 and WEIGHT_RECORDS <= default.weight_history.shape[0] <= WEIGHT_RECORDS + 1
+    assert np.array_equal(default.weight_history, explicit.weight_history)
+    assert full.weight_history.shape[0] >= n
+    np.testing.assert_array_equal(full.weight_history[::every][:default.weight_history.shape[0]],
+                                  default.weight_history)

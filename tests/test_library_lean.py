@@ -66,7 +66,7 @@ def test_lean_run_equals_the_eager_run():
     once on the same drive, field by field (records bit for bit; the guard band differs but is not hit)."""
     p = _plant()
     d = np.cos(2 * np.pi * F0 * np.arange(20_000) / FS)
-    run = avc.fxlms(p, disturbance=d, form="narrowband", frequencies_hz=[F0])
+    run = avc.fxlms(p, disturbance=d, form="narrowband", frequencies_hz=[F0], weight_every=1)
     drv = array_drive(FS, d, None, 1, base_hz=F0)
     cfg = FxLMSConfig(form="narrowband", harmonics=(1.0,), model=SecondaryPathModel(kind="exact", seed=1))
     eager = run_closed_loop(p, drv, cfg, full_records=True, weight_history=1)

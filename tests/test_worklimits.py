@@ -115,7 +115,7 @@ def test_library_fxlms_taps_1e9_refused_and_allowed(monkeypatch):
     p = avc.Plant.from_modal([2 * np.pi * 100.0], 0.02, [[1.0], [0.5]], [[1.0]], fs_hz=10_000.0,
                              disturbance_inputs=[0])
     d = np.cos(0.06 * np.arange(10_000))
-    exc = refused_quickly(lambda: avc.fxlms(p, disturbance=d, frequencies_hz=[100.0], taps=10 ** 9))
+    exc = refused_quickly(lambda: avc.fxlms(p, disturbance=d, frequencies_hz=[100.0], taps=10 ** 9, weight_every=1))
     assert str(exc).startswith("taps=1000000000 (10000 samples): about ")
     est = exc.estimate
     # memory: the weight history alone is samples x taps x 8 B (weight_every=1)
