@@ -25,7 +25,7 @@ import numpy as np
 from avc import checks
 from avc.engine.drive import array_drive
 from avc.engine.loop import start_closed_loop
-from avc.engine.paths import check_controllable
+from avc.engine.paths import check_controllable, model_override
 from avc.errors import InputError, InputTypeError
 from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 from plant.loop import Plant
@@ -132,32 +132,6 @@ class FxLMSRun:
         from avc.io import to_jsonable
 
         return json.dumps(to_jsonable(self.to_dict()), allow_nan=False)
-
-
-def _model(model, plant, J, K, nh):
-    """None for the exact model, else the engine's model_override: ("plant", Plant), ("gains", (K, J, H))
-    or ("fir", (K, J, M))."""
-    if isinstance(model, str):
-        if model != "exact":
-            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}",
-                             parameter="model")
-        return None
-    if isinstance(model, Plant):
-        return ("plant", model)
-    arr = np.asarray(model)
-    if np.iscomplexobj(arr):
-        g = arr.reshape(K, J, nh) if arr.size == K * J * nh else None
-        if g is None:
-            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}",
-                             parameter="model")
-        return ("gains", g)
-    fir = arr.astype(float)
-    if fir.ndim == 1:
-        fir = fir[None, None, :]
-    if fir.ndim != 3 or fir.shape[:2] != (K, J) or fir.shape[2] < 1 or not np.all(np.isfinite(fir)):
-        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}",
-                         parameter="model")
-    return ("fir", np.ascontiguousarray(fir))
 
 
 def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_large):
@@ -301,7 +275,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     _check_work(plant, disturbance, form, taps, len(fl), weight_every, allow_large)
     base = min(fl)
     orders = tuple(x / base for x in fl)   # lines as orders of the lowest: phase 2 pi f_min n T
-    kind = _model(model, plant, J, K, len(f))
+    kind = model_override(model, J, K, len(f))
     if form == "fir" and reference is None:
         nn = len(np.asarray(disturbance))
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)

@@ -6,6 +6,8 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
@@ -342,3 +344,47 @@ class out_lock:
             os.close(self.fd)
             self.fd = None
         return False
+
+
+def load_path_model(path) -> np.ndarray:
+    """A secondary-path model measured elsewhere, as ``avc.fxlms``' ``model`` takes it.
+
+    * ``.csv``: the impulse response [error unit per actuator unit, one value per sample, from the
+      command's sample on]: one column for one path, or one column per (sensor, actuator) path in
+      row-major order (sensor 0 actuator 0, sensor 0 actuator 1, ...); lines starting with ``#`` are
+      comments. Returns (M,) or (M, paths).
+    * ``.mat``: a variable ``impulse_response`` of shape (M,) or (K, J, M), or ``frf`` (complex, the
+      per-line gains (K, J, H) or (H,)).
+    A missing file, another suffix or another layout raises InputError naming ``model_file``.
+    """
+    from avc.errors import InputError
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"model_file: {p}: no such file", parameter="model_file")
+    if p.suffix.lower() == ".csv":
+        try:
+            arr = np.loadtxt(p, delimiter=",", comments="#", ndmin=1, dtype=float)
+        except ValueError as exc:
+            raise InputError(f"model_file: {p}: not a table of numbers ({str(exc).splitlines()[0]})",
+                             parameter="model_file") from None
+        if arr.size == 0 or arr.ndim > 2 or not np.all(np.isfinite(arr)):
+            raise InputError(f"model_file: {p}: expected finite impulse-response samples, one column per path",
+                             parameter="model_file")
+        return arr
+    if p.suffix.lower() == ".mat":
+        from scipy.io import loadmat
+
+        try:
+            data = loadmat(p, squeeze_me=False)
+        except (ValueError, OSError) as exc:
+            raise InputError(f"model_file: {p}: not a MATLAB file ({exc})", parameter="model_file") from None
+        for name in ("impulse_response", "frf"):
+            if name in data:
+                arr = np.asarray(data[name])
+                arr = arr.ravel() if min(arr.shape) == 1 and arr.ndim == 2 else arr
+                if arr.size and np.all(np.isfinite(arr)):
+                    return arr if name == "frf" else arr.real.astype(float)
+        raise InputError(f"model_file: {p}: expected a variable impulse_response (M,) or (K, J, M), or frf",
+                         parameter="model_file")
+    raise InputError(f"model_file: {p}: expected a .csv or .mat file", parameter="model_file")

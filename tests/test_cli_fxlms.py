@@ -147,3 +147,39 @@ def test_noise_rows_give_a_confidence_interval_that_holds_the_prediction(baselin
     assert lo == pytest.approx(10 * np.log10(8 * m / chi2.ppf(0.975, 8)), abs=1e-12)
     assert hi == pytest.approx(10 * np.log10(8 * m / chi2.ppf(0.025, 8)), abs=1e-12)
     assert line_power_ci_db([1.0]) is None
+
+
+def test_model_file_a_measured_path_as_the_model(baseline, cli, tmp_path):
+    """--model-file: the secondary path measured elsewhere is the model. The sampled path at the line
+    (what avc paths gives), written as a .mat frf, drives the narrowband loop exactly as the exact
+    model does (the same per-line gain: attenuation and force within 1e-9 relative); its impulse
+    response as a .csv drives the FIR form to the same converged force within 1 %; a file of the
+    wrong layout is one line, exit 2, naming --model-file."""
+    from scipy.io import savemat
+
+    import avc
+    from avc.engine.paths import secondary_path
+
+    p = avc.rotor_plant(baseline, "c4")
+    s300 = secondary_path(p, [300.0], baseline.time.delay_samples)[0]          # (K, J) at the line
+    savemat(tmp_path / "s.mat", {"frf": s300.reshape(1, 1, 1)})
+    args = ("fxlms", "--concept", "c4", "--duration-s", "0.6", "--snr-err-db", "inf", "--json")
+    exact = json.loads(cli(*args).stdout)
+    r = cli(*args, "--model-file", str(tmp_path / "s.mat"))
+    assert r.returncode == 0, r.stderr
+    meas = json.loads(r.stdout)
+    assert meas["model"] == "measured" and exact["model"] == "exact"
+    assert meas["attenuation_db"][0] == pytest.approx(exact["attenuation_db"][0], rel=1e-9)
+    assert meas["force_n"][0] == pytest.approx(exact["force_n"][0], rel=1e-9)
+    h = p.impulse_response(512, p.actuator_inputs[0], p.error_outputs[0], baseline.time.delay_samples)
+    np.savetxt(tmp_path / "s.csv", h[:, None], delimiter=",", header="c4 -> housing, (m/s^2)/N per sample")
+    fir = ("fxlms", "--concept", "c4", "--form", "fir", "--duration-s", "2", "--snr-err-db", "inf", "--json")
+    f_exact = json.loads(cli(*fir).stdout)
+    r = cli(*fir, "--model-file", str(tmp_path / "s.csv"))
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["force_n"][0] == pytest.approx(f_exact["force_n"][0], rel=0.01)
+    np.savetxt(tmp_path / "two.csv", np.c_[h, h], delimiter=",")
+    for bad in (tmp_path / "two.csv", tmp_path / "none.csv", tmp_path / "s.txt"):
+        b = cli("fxlms", "--concept", "c4", "--duration-s", "0.2", "--model-file", str(bad))
+        assert b.returncode == 2 and len(b.stderr.strip().splitlines()) == 1, b.stderr
+        assert b.stderr.startswith("avc fxlms: error: --model-file: "), b.stderr

@@ -74,6 +74,7 @@ WORDS = {
     ("sweep", "--workers"): "all cores",
     ("sweep", "--out"): "a folder named after the spec",
     "--out": "none (no files) or a folder name",
+    ("fxlms", "--model-file"): "none: the model --model names",
     "--json": "a flag: the summary text without it",
     ("concepts", "--concepts"): "all of them (the default lists every concept)",
 }

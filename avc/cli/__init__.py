@@ -63,6 +63,7 @@ FLAG_OF_PARAMETER = {
     "target": "--target-mode",
     "out_dir": "--out",
     "dask_address": "--dask",
+    "model_response": "--model-file",
 }
 
 

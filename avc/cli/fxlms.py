@@ -14,6 +14,7 @@ from avc.cli.common import add_allow_large_arg, add_scenario_args, work_limit_in
 from avc.cli.progress import Progress, add_quiet_arg
 from avc.cli.validate import parse_snrs_db
 from avc.errors import InputError
+from avc.io import load_path_model
 from avc.report.fxlms import write_fxlms_report, write_noise_report
 
 from avc.studies.fxlms import CONCEPTS, DEFAULT_SNR_ERR_DB, MODEL_KINDS, fxlms_case, noise_sweep  # noqa: F401
@@ -69,6 +70,10 @@ def register(sub) -> None:
                         "is a further error signal, e.g. housing,dvn4.uz (K > 1) (default housing)")
     p.add_argument("--model", default="exact",
                    help="secondary-path model: exact, identified or online (default exact)")
+    p.add_argument("--model-file", metavar="FILE", default=None,
+                   help="a secondary path measured elsewhere as the model: a .csv impulse response (one column "
+                        "per sensor-actuator path, one sample a row, '#' comments) or a .mat with impulse_response "
+                        "(M,) or (K, J, M), or frf (per-line gains); with --model exact (default: none)")
     p.add_argument("--model-phase-error-deg", type=_float_arg, default=0.0,
                    help="phase error added to the exact model [deg] (default 0)")
     p.add_argument("--no-stability-check", action="store_true",
@@ -177,7 +182,8 @@ def cmd_fxlms(args) -> int:
                            force_limit_n=args.force_limit_n, voltage_limit_v=args.voltage_limit,
                            mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
                            sensors=tuple(x.strip() for x in str(args.sensors).split(",")),
-                           allow_large=args.allow_large)
+                           allow_large=args.allow_large,
+                           model_response=None if args.model_file is None else load_path_model(args.model_file))
     if args.out:
         write_fxlms_report(args.out, js, r)
     if args.json:

@@ -157,3 +157,32 @@ def notch_output_rows(arrays, n_harm: int, delay_samples: int = 1, k: int = 0, j
     bc = np.zeros(ns)
     bc[2 * n] = 1.0
     return cy, bs, bc
+
+
+def model_override(model, J: int, K: int, nh: int):
+    """The secondary-path model a user gives, as the engine's ``model_override``: None for "exact", else
+    ("plant", Plant), ("gains", (K, J, H) complex: per-line gains) or ("fir", (K, J, M): impulse
+    responses, (M,) for one path). ``J``, ``K``, ``nh``: actuators, error sensors, lines."""
+    if isinstance(model, str):
+        if model != "exact":
+            raise InputError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {model!r}",
+                             parameter="model")
+        return None
+    from plant.loop import Plant
+
+    if isinstance(model, Plant):
+        return ("plant", model)
+    arr = np.asarray(model)
+    if np.iscomplexobj(arr):
+        g = arr.reshape(K, J, nh) if arr.size == K * J * nh else None
+        if g is None:
+            raise InputError(f"model: per-line gains must have K x J x lines = {K} x {J} x {nh} entries, got {arr.shape}",
+                             parameter="model")
+        return ("gains", g)
+    fir = arr.astype(float)
+    if fir.ndim == 1:
+        fir = fir[None, None, :]
+    if fir.ndim != 3 or fir.shape[:2] != (K, J) or fir.shape[2] < 1 or not np.all(np.isfinite(fir)):
+        raise InputError(f"model: an FIR model must be (M,) for one path or (K, J, M) = ({K}, {J}, M), got {arr.shape}",
+                         parameter="model")
+    return ("fir", np.ascontiguousarray(fir))

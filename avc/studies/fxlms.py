@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from avc import checks
+from avc.engine.paths import model_override
 from avc.engine.rotor import STACK, TORQUE, check_scenario, parse_concepts
 from avc.errors import InputError, InputTypeError
 from avc.threads import single_threaded
@@ -81,7 +82,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
                mesh_hz_end: float | None = None, check_stability: bool = True, track_model: bool = True,
                sensors=("housing",), mu_fraction: float | None = None, kernel=None,
-               loop_radius: bool = True, allow_large: bool = False):
+               loop_radius: bool = True, allow_large: bool = False, model_response=None):
     """One closed-loop run on the rotor plant of ``concept`` (a concept, or a combination "c3+c4" of
     actuators driven together by one multichannel FxLMS). Returns the JSON-ready dict (and the
     ``ClosedLoopResult`` too if ``keep_result``). Keys: concept, variant, mesh_hz, fs_hz, harmonics,
@@ -178,6 +179,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
         raise InputError(f"leak: every beta must be finite and >= 0, got {', '.join(f'{b:g}' for b in leaks)}",
                          parameter="leak")
     kind = "perturbed" if model == "exact" and model_phase_error_deg != 0.0 else model
+    override = _measured_model(model_response, model, model_phase_error_deg, J, len(rl.sensors), int(harmonics))
     cfg_kw = {} if mu_fraction is None else {"mu_fraction": float(mu_fraction)}
     cfg = FxLMSConfig(form=form, harmonics=tuple(range(1, int(harmonics) + 1)), taps=taps, mu=mu,
                       normalized=normalized, leak=float(leaks[0]) if leaks.size == 1 else 0.0,
@@ -193,7 +195,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                              seed=seed, f_sat_n=force_limit_n, v_window_v=vw,
                              k_p_n_per_m=scn.piezo.stiffness_n_per_m, d33_m_per_v=scn.piezo.d33_m_per_v,
                              check_stability=check_stability, track_model=track_model,
-                             leaks=None if leaks.size == 1 else leaks, kernel=kernel)
+                             leaks=None if leaks.size == 1 else leaks, kernel=kernel, model_override=override)
     r = pend.result()
     mesh_hz = r.mesh_hz
     scales = [1.0 / scn.rotor.gear_base_radius_m if c in TORQUE else 1.0 for c in concepts]
@@ -204,7 +206,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                model_tracking=r.model_tracking, force_limit_n=force_limit_n, voltage_limit_v=voltage_limit_v,
                saturation=r.saturation, force_clamped_samples=r.force_clamped_samples,
                voltage_clamped_samples=r.voltage_clamped_samples,
-               harmonics=list(cfg.harmonics), form=form, model=kind, delay_samples=r.delay_samples,
+               harmonics=list(cfg.harmonics), form=form, model=kind if override is None else "measured",
+               delay_samples=r.delay_samples,
                mu=r.mu, mu_max=r.mu_max, normalized=normalized, leak=float(leaks[0]) if leaks.size == 1 else None,
                snr_ref_db=snr_ref_db, snr_err_db=snr_err_db, seed=seed,
                attenuation_db=r.attenuation_db, residual_db=r.residual_db, uncontrolled_db=r.uncontrolled_db,
@@ -264,6 +267,26 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
 
 
 @single_threaded
+def _measured_model(response, model, phase_error_deg, J: int, K: int, n_lines: int):
+    """The engine's model_override for a measured secondary path (``model_response``: an impulse
+    response (M,), (M, K J) one column per path, (K, J, M), or complex per-line gains), or None."""
+    if response is None:
+        return None
+    if model != "exact" or phase_error_deg != 0.0:
+        raise InputError("model_response: a measured path is the model itself: give it with model='exact' and "
+                         "no model_phase_error_deg", parameter="model_response")
+    arr = np.asarray(response)
+    if arr.ndim == 2 and not np.iscomplexobj(arr):
+        if arr.shape[1] != K * J:
+            raise InputError(f"model_response: {arr.shape[1]} columns; expected one per (sensor, actuator) path, "
+                             f"K x J = {K * J}", parameter="model_response")
+        arr = arr.T.reshape(K, J, -1)
+    try:
+        return model_override(arr, J, K, n_lines)
+    except InputError as exc:
+        raise InputError(f"model_response: {str(exc).split(': ', 1)[-1]}", parameter="model_response") from None
+
+
 def line_power_ci_db(powers, level: float = 0.95):
     """The ``level`` confidence interval [dB] of the mean line power from the seeds' values, or None
     for fewer than two. The line power of Gaussian noise in one DFT bin is exponentially distributed,
