@@ -59,6 +59,13 @@ def snr_db(x, param: str) -> float:
     return number(x, param, *SNR_DB_RANGE, unit="dB (or inf: no noise)")
 
 
+def callback(x, param: str = "progress"):
+    """None or a callable (a progress callback)."""
+    if x is not None and not callable(x):
+        raise InputTypeError(f"{param}: expected a callable or None, got {type(x).__name__}", parameter=param)
+    return x
+
+
 def optional(check, x, param, *args, **kwargs):
     """``check(x, param, ...)`` unless ``x`` is None (then None)."""
     return None if x is None else check(x, param, *args, **kwargs)

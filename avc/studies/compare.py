@@ -80,9 +80,7 @@ def check_settings(mesh_hz, duration_s, snr_err_db, seed=0, form="narrowband", p
                 raise InputError(f"a pair needs two or more concepts, got {p!r}")
         except InputError as exc:
             raise InputError(f"pairs: {exc}", parameter="pairs") from None
-    if progress is not None and not callable(progress):
-        raise InputTypeError(f"progress: expected a callable or None, got {type(progress).__name__}",
-                             parameter="progress")
+    checks.callback(progress)
     return mesh
 
 

@@ -39,8 +39,8 @@ class FxLMSCase:
         return json.dumps(self.data, allow_nan=False)
 
 
-# Upper bound of the FIR length: 4096 taps on a 2 s run take about 2 s (`avc fxlms --concept c4 --form fir
-# taps 4096`), so a run of the default length stays well under a minute.
+# Upper bound of the FIR length: a run costs taps x samples, and at this length a run of the default
+# duration stays well under a minute.
 MAX_TAPS = 4096
 DEFAULT_TAPS = 32          # the FIR form's length when taps is not given
 
@@ -49,6 +49,15 @@ def fxlms_study(scn, concept, **kw) -> FxLMSCase:
     """:func:`fxlms_case` as a result object (same arguments)."""
     js, r = fxlms_case(scn, concept, keep_result=True, **kw)
     return FxLMSCase(js, r)
+
+
+def fir_taps(form: str, taps) -> int:
+    """The FIR length of a run: ``taps`` (1..MAX_TAPS), or DEFAULT_TAPS when not given; the narrowband
+    form has no taps and refuses them rather than ignore them."""
+    if form == "narrowband" and taps is not None:
+        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
+                         f"taps={taps}; give taps with form='fir' only", parameter="taps")
+    return checks.count(DEFAULT_TAPS if taps is None else taps, "taps", 1, MAX_TAPS)
 
 
 def rotor_run_work(rl, form: str, harmonics: int, taps: int, n_runs: int, allow_large: bool, inputs):
@@ -118,10 +127,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     check_scenario(scn)
     model = checks.choice(model, "model", MODEL_KINDS)
     form = checks.choice(form, "form", FORMS)
-    if form == "narrowband" and taps is not None:
-        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
-                         f"taps={taps}; give taps with form='fir' only", parameter="taps")
-    taps = checks.count(DEFAULT_TAPS if taps is None else taps, "taps", 1, MAX_TAPS)
+    taps = fir_taps(form, taps)
     harmonics = checks.count(harmonics, "harmonics", 1)
     nyquist = scn.time.fs_hz / 2
     top_hz = harmonics * max(checks.number(mesh_hz, "mesh_hz", 0.0, nyquist, lo_open=True, hi_open=True,
@@ -266,7 +272,6 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     return (out, r) if keep_result else out
 
 
-@single_threaded
 def _measured_model(response, model, phase_error_deg, J: int, K: int, n_lines: int):
     """The engine's model_override for a measured secondary path (``model_response``: an impulse
     response (M,), (M, K J) one column per path, (K, J, M), or complex per-line gains), or None."""
@@ -311,6 +316,7 @@ def seed_spread(powers):
     return None if p.size < 2 or np.mean(p) <= 0 else float(np.std(p, ddof=1) / np.mean(p))
 
 
+@single_threaded
 def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 30, 40), duration_s: float = 2.0,
                 form: str = "narrowband", taps: int | None = None, seed: int = 0, variant=None, seeds: int = 8,
                 progress=None, allow_large: bool = False) -> dict:
@@ -352,9 +358,7 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
     check_scenario(scn)
     seeds = checks.count(seeds, "seeds", 1)
     seed = checks.seed(seed)
-    if progress is not None and not callable(progress):
-        raise InputTypeError(f"progress: expected a callable or None, got {type(progress).__name__}",
-                             parameter="progress")
+    checks.callback(progress)
     if isinstance(snrs_db, (str, bytes)) or np.ndim(snrs_db) != 1:
         raise InputTypeError(f"snrs_db: expected a sequence of SNRs [dB], got {snrs_db!r}", parameter="snrs_db")
     snrs_db = tuple(checks.snr_db(v, "snrs_db") for v in snrs_db)
@@ -364,10 +368,7 @@ def noise_sweep(scn, concept: str, mesh_hz: float = 300.0, snrs_db=(0, 10, 20, 3
     checks.number(mesh_hz, "mesh_hz", 0.0, scn.time.fs_hz / 2, lo_open=True, hi_open=True, unit="Hz (below fs/2)")
     checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s")
     checks.choice(form, "form", FORMS)
-    if form == "narrowband" and taps is not None:
-        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
-                         f"taps={taps}; give taps with form='fir' only", parameter="taps")
-    taps = checks.count(DEFAULT_TAPS if taps is None else taps, "taps", 1, MAX_TAPS)
+    taps = fir_taps(form, taps)
     checks.optional(checks.choice, variant, "variant", VARIANTS)
     n_runs = 2 * len(snrs_db) * int(seeds)
     rotor_run_work(rotor_loop(scn, concept, mesh_hz, duration_s, variant), form, 1, int(taps), n_runs, allow_large,
