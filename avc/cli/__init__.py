@@ -9,7 +9,7 @@ import sys
 from avc import __version__
 from avc.cli import absorber, bench, compare, fxlms, paths, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
-from avc.cli.common import describe_os_error, stdout_named
+from avc.cli.common import describe_os_error, silence_stdout, stdout_named
 from avc.cli.validate import check_args, out_locked
 from avc.errors import AvcError
 from controllers.errors import ControllerError
@@ -37,19 +37,6 @@ def build_parser() -> argparse.ArgumentParser:
     for module in COMMAND_MODULES:
         module.register(sub)
     return parser
-
-
-def _silence_broken_stdout() -> None:
-    """Point the stdout file descriptor at /dev/null, so that the interpreter's last flush of what is
-    still buffered does not fail again on the closed pipe (the recipe of Python's signal docs)."""
-    import os
-
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
-    except (AttributeError, OSError, ValueError):   # (stdout replaced by an object without a descriptor)
-        pass
 
 
 # The library names its parameters; a flag is "--" + the parameter with "-" for "_" wherever the
@@ -116,7 +103,7 @@ def main(argv=None) -> int:
         sys.stderr.write(f"avc {args.command}: error: file not found: {exc.filename}\n")
         return 2
     except BrokenPipeError:          # the reader went away (e.g. `avc concepts --json | head`)
-        _silence_broken_stdout()
+        silence_stdout()
         return 0
     except OSError as exc:           # an output that cannot be written: disk full, name too long, no permission
         sys.stderr.write(f"avc {args.command}: error: {describe_os_error(exc)}\n")

@@ -120,17 +120,24 @@ class stdout_named:
         return False
 
 
+def silence_stdout() -> None:
+    """Point the stdout file descriptor at /dev/null (a reader gone away, a full disk), so that the
+    interpreter's last flush of what is still buffered does not fail on it again (the recipe of
+    Python's signal docs)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (AttributeError, OSError, ValueError):   # (stdout replaced by an object without a descriptor)
+        pass
+
+
 def describe_os_error(exc: OSError) -> str:
     """One line for an OSError that ended a command: the path (or standard output) and the system's
     reason. Text standard output could not take is dropped, so that the interpreter's exit does not
     fail on it a second time."""
     reason = exc.strerror or str(exc)
     if exc.filename == STDOUT:
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-            os.close(devnull)
-        except (OSError, ValueError, AttributeError):
-            pass
+        silence_stdout()
         return f"cannot write to {STDOUT}: {reason}"
     return reason if exc.filename is None else f"{exc.filename}: {reason}"
