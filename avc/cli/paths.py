@@ -6,6 +6,7 @@ import json
 import numpy as np
 
 from avc.cli.common import add_scenario_args
+from avc.studies.paths import DEFAULT_TAPS
 
 
 def register(sub) -> None:
@@ -19,7 +20,7 @@ def register(sub) -> None:
     p.add_argument("--f-min-hz", type=float, default=None, help="band start [Hz] (default 100)")
     p.add_argument("--f-max-hz", type=float, default=None, help="band end [Hz] (default 1000)")
     p.add_argument("--points", type=int, default=None, help="number of frequency points (default 901)")
-    p.add_argument("--taps", type=int, default=2048, help="impulse-response length [samples] (default %(default)s)")
+    p.add_argument("--taps", type=int, default=DEFAULT_TAPS, help="impulse-response length [samples] (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the JSON result (magnitudes in dB, phases in deg)")
     p.add_argument("--out", metavar="DIR", default=None, help="write paths.json and paths.png into DIR")
     p.set_defaults(func=cmd_paths)

@@ -8,8 +8,7 @@ import numpy as np
 
 from avc.io import atomic_savefig
 from avc.report.plots import (PNG_KW, STYLE, _band, draw_piezo_limits, envelope, fit_layout, legend_outside,
-                              subplots,
-                              light_log_axis)
+                              light_log_axis, subplots)
 from avc.report.spectrum import welch_psd
 
 

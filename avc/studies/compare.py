@@ -89,21 +89,14 @@ DEFAULT_ABSORBER_TARGET = "torsion"
 AT_FLOOR_DB = 3.0     # "down to the noise floor" only within this of the predicted floor
 
 
-def absorber_point_hz(scn: Scenario, target: str) -> float:
-    """Mesh frequency at which the absorber can work: its tuning, the target mode of the rotor that
-    carries its mass (plant.absorber_rotor.build_rotor_absorber; the torsion mode: 189.8 Hz with the
-    20 g absorber, 192.3 Hz without)."""
-    from avc.studies.absorber_rotor import _builder
-
-    checks.choice(target, "absorber_target", ABSORBER_TARGETS)
-    return float(_builder(scn, target).target_f_hz)
-
-
 def compare_mesh_hz(scn: Scenario, mesh_hz, target: str) -> list:
     """(mesh frequencies, tuning point): the fixed mesh frequencies plus the absorber's tuning point (if not
     already within 0.1 Hz of one), in ascending order."""
     mesh = [float(f) for f in mesh_hz]
-    f_t = absorber_point_hz(scn, target)
+    from avc.studies.absorber_rotor import tuning_point_hz
+
+    checks.choice(target, "absorber_target", ABSORBER_TARGETS)
+    f_t = tuning_point_hz(scn, target)   # where the absorber can work: the target mode of the rotor with its mass
     if f_t >= scn.time.fs_hz / 2:
         raise InputError(f"absorber_target: the {target} mode ({f_t:.0f} Hz) lies above fs/2 = "
                          f"{scn.time.fs_hz / 2:.0f} Hz, no mesh frequency can sit on it", parameter="absorber_target")
