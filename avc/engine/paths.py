@@ -88,6 +88,22 @@ def siso_arrays(arrays, k: int = 0, j: int = 0):
     return (a[0], a[1], a[2], a[3], b0, b1, mask, arrays.ce[k, 0], arrays.ce[k, 1], float(arrays.deu[k, j]))
 
 
+def notch_blocks(arrays, k: int = 0, j: int = 0):
+    """(keep, b0, b1, c0, c1) of the path j -> k: the blocks the error sees and the actuator drives
+    (a bool mask; the notch loop leaves the others out), and the block input and error rows."""
+    b0, b1 = arrays.bu[j, 0], arrays.bu[j, 1]
+    c0, c1 = arrays.ce[k, 0], arrays.ce[k, 1]
+    return ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0)), b0, b1, c0, c1
+
+
+def _delay(delay_samples) -> int:
+    D = int(delay_samples)
+    if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
+        raise InputError(f"delay_samples: must be >= 1 (the computational delay), got {delay_samples}",
+                         parameter="delay_samples")
+    return D
+
+
 def notch_loop_matrix(arrays, omegas_rad, shat_gains, mu: float, delay_samples: int = 1, k: int = 0,
                       j: int = 0) -> np.ndarray:
     """State matrix of "plant + delay + real two-weight narrowband FxLMS" on the path j -> k.
@@ -98,14 +114,9 @@ def notch_loop_matrix(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
     cannot see or the actuator cannot drive are left out. State order: block states (first
     components, then second), the delay line z_1..z_D (f = z_D), two notch states per harmonic."""
     a = arrays.a
-    b0, b1 = arrays.bu[j, 0], arrays.bu[j, 1]
-    c0, c1 = arrays.ce[k, 0], arrays.ce[k, 1]
-    keep = ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0))
+    keep, b0, b1, c0, c1 = notch_blocks(arrays, k, j)
     n = int(keep.sum())
-    D = int(delay_samples)
-    if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
-        raise InputError(f"delay_samples: must be >= 1 (the computational delay), got {delay_samples}",
-                         parameter="delay_samples")
+    D = _delay(delay_samples)
     om = np.atleast_1d(omegas_rad)
     shg = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
     nh = len(om)
@@ -119,35 +130,41 @@ def notch_loop_matrix(arrays, omegas_rad, shat_gains, mu: float, delay_samples: 
     iz = 2 * n
     A[idx, iz + D - 1] = b0[keep]
     A[n + idx, iz + D - 1] = b1[keep]
-    for m in range(1, D):
-        A[iz + m, iz + m - 1] = 1.0
     C = np.concatenate([c0[keep], c1[keep]])
-    dfe = float(arrays.deu[k, j])
     ig = iz + D
+    A[ig + 2 * np.arange(nh), :2 * n] = C
+    A[iz:, iz:] = notch_controller_matrix(om, shg, mu, D, float(arrays.deu[k, j]))
+    return A
+
+
+def notch_controller_matrix(omegas_rad, shat_gains, mu: float, delay_samples: int, feedthrough: float) -> np.ndarray:
+    """The controller's corner of :func:`notch_loop_matrix` (its last D + 2 H rows and columns): the
+    delay line z_1..z_D and two notch states per harmonic, with the plant's feedthrough from the
+    delayed command z_D back into each notch."""
+    om = np.atleast_1d(omegas_rad)
+    shg = np.atleast_1d(np.asarray(shat_gains, dtype=complex))
+    D, nh = int(delay_samples), len(om)
+    Ac = np.zeros((D + 2 * nh, D + 2 * nh))
+    for m in range(1, D):
+        Ac[m, m - 1] = 1.0
     for h in range(nh):
         p = np.exp(1j * om[h])
-        r = ig + 2 * h
-        A[r, r] = 2 * np.cos(om[h])
-        A[r, r + 1] = -1.0
-        A[r + 1, r] = 1.0
-        A[r, :2 * n] += C
-        A[r, iz + D - 1] += dfe
-        A[iz, r] = -mu * np.real(np.conj(shg[h]) * p)
-        A[iz, r + 1] = mu * np.real(shg[h])
-    return A
+        r = D + 2 * h
+        Ac[r, r] = 2 * np.cos(om[h])
+        Ac[r, r + 1] = -1.0
+        Ac[r + 1, r] = 1.0
+        Ac[r, D - 1] += feedthrough
+        Ac[0, r] = -mu * np.real(np.conj(shg[h]) * p)
+        Ac[0, r + 1] = mu * np.real(shg[h])
+    return Ac
 
 
 def notch_output_rows(arrays, n_harm: int, delay_samples: int = 1, k: int = 0, j: int = 0):
     """(c_y, b_sensor, b_command) of :func:`notch_loop_matrix`'s state: the physical error output row,
     and the input columns of sensor noise (into every notch) and of command noise (into the delay line)."""
-    b0, b1 = arrays.bu[j, 0], arrays.bu[j, 1]
-    c0, c1 = arrays.ce[k, 0], arrays.ce[k, 1]
-    keep = ((c0 != 0) | (c1 != 0)) & ((b0 != 0) | (b1 != 0))
+    keep, b0, b1, c0, c1 = notch_blocks(arrays, k, j)
     n = int(keep.sum())
-    D = int(delay_samples)
-    if D < 1:   # the delay line holds the command D samples; D = 0 would write onto a plant state
-        raise InputError(f"delay_samples: must be >= 1 (the computational delay), got {delay_samples}",
-                         parameter="delay_samples")
+    D = _delay(delay_samples)
     ns = 2 * n + D + 2 * n_harm
     cy = np.zeros(ns)
     cy[:n], cy[n:2 * n] = c0[keep], c1[keep]
