@@ -65,6 +65,17 @@ def atomic_savez(path, **arrays) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def atomic_savemat(path, arrays: dict) -> None:
+    """A MATLAB .mat file (``scipy.io.savemat``, version 5, compressed), written whole or not at all."""
+    import io
+
+    from scipy.io import savemat
+
+    buf = io.BytesIO()
+    savemat(buf, arrays, do_compression=True, oned_as="column")
+    atomic_write_bytes(path, buf.getvalue())
+
+
 def to_jsonable(obj):
     """Convert numpy scalars/arrays (recursively) into plain Python; non-finite floats become None."""
     import math

@@ -75,7 +75,7 @@ def test_out_dir_has_every_file_whole_and_no_staging_left(tmp_path):
     p = _run(BASE + ["--voltage-limit", "100", "--out", str(out), "--json"])
     assert p.returncode == 0, p.stderr
     names = sorted(f.name for f in out.iterdir())
-    assert names == ["fxlms.json", "fxlms.npz", "learning_curve.png", "signals.png", "spectra.png"]
+    assert names == ["fxlms.json", "fxlms.mat", "fxlms.npz", "learning_curve.png", "signals.png", "spectra.png"]
     js = json.loads((out / "fxlms.json").read_text())
     assert js == json.loads(p.stdout) and js["saturation"] == ["voltage"] and js["saturated"]
     import numpy as np
@@ -86,6 +86,42 @@ def test_out_dir_has_every_file_whole_and_no_staging_left(tmp_path):
     p2 = _run(BASE + ["--out", str(out)])                        # into an existing folder: files replaced
     assert p2.returncode == 0 and sorted(f.name for f in out.iterdir()) == names
     assert [f.name for f in tmp_path.iterdir()] == ["run"]
+
+
+def test_out_mat_holds_every_sample_of_the_run(tmp_path):
+    """fxlms.mat (scipy.io.loadmat): every array has the run's length N = duration x fs (0.3 s at
+    20 kHz: 6000 rows), and it is the run itself, recorded at every sample: at the decimated record's
+    instants its measured error and drive equal fxlms.npz's (the same loop, to 1e-12), and over the
+    steady tail its physical controlled and uncontrolled error equal the npz's full-rate tail. The
+    sensor noise is the difference of measured and physical error, the same with and without
+    control; its rms is the one the 40 dB SNR sets (within 5 %, 6000 samples)."""
+    from scipy.io import loadmat
+
+    out = tmp_path / "run"
+    p = _run(BASE + ["--snr-err-db", "40", "--out", str(out), "--json"])
+    assert p.returncode == 0, p.stderr
+    js = json.loads(p.stdout)
+    m = loadmat(out / "fxlms.mat")
+    n = int(round(0.3 * js["fs_hz"]))
+    for key in ("t_s", "te_m", "disturbance", "error_uncontrolled", "error_controlled", "error_measured", "drive"):
+        assert m[key].shape == (n, 1), key
+    assert m["t_s"][1, 0] == pytest.approx(1.0 / js["fs_hz"], rel=1e-12)
+    assert [str(x[0]) for x in m["sensors"].ravel()] == ["housing"]
+    assert [str(x[0]) for x in m["drive_units"].ravel()] == ["N"]
+    with np.load(out / "fxlms.npz") as z:
+        idx = np.rint(z["t_dec_s"] * js["fs_hz"]).astype(int)
+        idx_ok = idx < n
+        np.testing.assert_allclose(m["error_measured"][idx[idx_ok], 0], z["e_dec"][idx_ok, 0], rtol=1e-12, atol=0)
+        np.testing.assert_allclose(m["drive"][idx[idx_ok], 0], z["f_dec"][idx_ok, 0], rtol=1e-12, atol=0)
+        t0 = int(np.rint(z["tail_t_s"][0] * js["fs_hz"]))
+        tail = slice(t0, t0 + len(z["tail_t_s"]))
+        np.testing.assert_allclose(m["error_controlled"][tail, 0], z["tail_e"][:, 0], rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(m["disturbance"][tail, 0], z["tail_e_uncontrolled"][:, 0], rtol=1e-12, atol=0)
+    noise_c = m["error_measured"] - m["error_controlled"]
+    noise_u = m["error_uncontrolled"] - m["disturbance"]
+    np.testing.assert_allclose(noise_c, noise_u, rtol=1e-9, atol=1e-12 * np.abs(m["disturbance"]).max())
+    d_rms = float(np.sqrt(np.mean(m["disturbance"] ** 2)))
+    assert float(np.std(noise_c)) == pytest.approx(d_rms * 10 ** (-40 / 20), rel=0.05)
 
 
 def test_noise_json_rows():

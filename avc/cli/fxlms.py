@@ -95,7 +95,7 @@ def register(sub) -> None:
                         "PSt1000 stack's 0-1000 V range is --voltage-limit 500. Default: none (the swing is "
                         "only checked afterwards against +-v_max/2 of the scenario, 500 V)")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="write fxlms.json, fxlms.npz and PNG plots into DIR (atomically; default: none)")
+                   help="write fxlms.json, fxlms.npz (decimated histories), fxlms.mat (every sample: time, TE, disturbance, uncontrolled/controlled/measured error, drive) and PNG plots into DIR (atomically; default: none)")
     p.set_defaults(func=cmd_fxlms)
 
     p = sub.add_parser("noise", help="SNR sweep of the FxLMS loop: simulated residual vs Eq. 21",
@@ -176,16 +176,17 @@ def cmd_fxlms(args) -> int:
     scn = load_scenario(args.scenario, args.overrides)
     _check_taps(args)
     with work_limit_in_flags(FLAGS):
-        js, r = fxlms_case(scn, args.concept, args.mesh_hz, args.harmonics, args.duration_s, args.form, args.taps,
-                           args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,
-                           args.snr_ref_db, args.snr_err_db, args.seed, args.variant, keep_result=True,
-                           force_limit_n=args.force_limit_n, voltage_limit_v=args.voltage_limit,
-                           mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
-                           sensors=tuple(x.strip() for x in str(args.sensors).split(",")),
-                           allow_large=args.allow_large,
-                           model_response=None if args.model_file is None else load_path_model(args.model_file))
+        case = fxlms_case(scn, args.concept, args.mesh_hz, args.harmonics, args.duration_s, args.form, args.taps,
+                          args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,
+                          args.snr_ref_db, args.snr_err_db, args.seed, args.variant, keep_result=True,
+                          force_limit_n=args.force_limit_n, voltage_limit_v=args.voltage_limit,
+                          mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
+                          sensors=tuple(x.strip() for x in str(args.sensors).split(",")),
+                          allow_large=args.allow_large, time_series=bool(args.out),
+                          model_response=None if args.model_file is None else load_path_model(args.model_file))
+    js, r = (case.data, case.run) if args.out else case
     if args.out:
-        write_fxlms_report(args.out, js, r)
+        write_fxlms_report(args.out, js, r, case.time_series)
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
     else:

@@ -86,11 +86,12 @@ class PendingRun:
     :class:`~avc.engine.result.ClosedLoopResult` is assembled at the first :meth:`result` call (with a
     lazy reference, only then is the open-loop reference pass run)."""
 
-    __slots__ = ("records", "mu", "bound", "_finish", "_result", "reference")
+    __slots__ = ("records", "mu", "bound", "_finish", "_result", "reference", "sensor_noise")
 
-    def __init__(self, records, mu, bound, finish, reference):
+    def __init__(self, records, mu, bound, finish, reference, sensor_noise):
         self.records, self.mu, self.bound, self._finish, self._result = records, mu, bound, finish, None
         self.reference = reference           # () -> the open-loop pass's LoopRecords (run at the first call)
+        self.sensor_noise = sensor_noise     # (N, K) the seeded noise added at the error sensors ((0, K): none)
 
     def result(self):
         """The run's ClosedLoopResult (computed once)."""
@@ -300,7 +301,7 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
             n_on=prep.n_on, n_tail=prep.n_tail, tail_n=prep.tail_n, dec=prep.dec, nb=prep.nb, delay=prep.dc,
             f_sat=prep.f_sat, windows=prep.vwins, kp=prep.kp, s_lo=prep.s_lo, s_hi=prep.s_hi, m1_rms=prep.m1_rms,
             m2_rms=prep.m2_rms, m2=prep.m2, g_est=prep.g_est, tracking=prep.tracking, betas=prep.betas)
-    return PendingRun(records, prep.mu, prep.bound, finish, reference_pass)
+    return PendingRun(records, prep.mu, prep.bound, finish, reference_pass, prep.m2)
 
 
 def _signals(drive, harm, m1, m2, v) -> LoopSignals:

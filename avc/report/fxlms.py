@@ -6,17 +6,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from avc.io import atomic_dir, atomic_savefig, atomic_savez, atomic_write_json
+from avc.io import atomic_dir, atomic_savefig, atomic_savemat, atomic_savez, atomic_write_json
 from avc.report.plots import STYLE, legend_outside, subplots
 from avc.report.spectrum import welch_psd
 
 
-def write_fxlms_report(out_dir, js, r) -> list:
-    """fxlms.json, fxlms.npz (the run's histories) and the figures of :func:`fxlms_figures` into
+def write_fxlms_report(out_dir, js, r, time_series=None) -> list:
+    """fxlms.json, fxlms.npz (the run's decimated histories), fxlms.mat (``time_series``, every sample:
+    :class:`avc.studies.fxlms.FxLMSTimeSeries`) and the figures of :func:`fxlms_figures` into
     ``out_dir``: all of them appear whole, or none. Returns the file names."""
     with atomic_dir(out_dir) as d:
         atomic_write_json(d / "fxlms.json", js)
         atomic_savez(d / "fxlms.npz", **r.histories())
+        if time_series is not None:
+            atomic_savemat(d / "fxlms.mat", time_series.to_mat_dict())
         for name, fig in fxlms_figures(js, r).items():
             fig.tight_layout()
             atomic_savefig(fig, d / name, dpi=110)

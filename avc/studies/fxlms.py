@@ -28,12 +28,50 @@ DEFAULT_SNR_ERR_DB = 40.0     # error-sensor SNR of a default `avc fxlms` run, t
 
 
 @dataclass(frozen=True, eq=False)
+class FxLMSTimeSeries:
+    """Every sample of one rotor run, for a user's own plots or a MATLAB script (``avc fxlms --out``
+    writes it as fxlms.mat). Rows are samples (N = duration x fs), columns channels.
+
+    ``t_s`` (N,) [s]; ``te_m`` (N, inputs): the transmission error driving the plant [m];
+    ``disturbance`` (N, K): the error without control and without sensor noise (the primary path's
+    response to the TE); ``error_uncontrolled`` (N, K): what the sensors would read without control
+    (the disturbance plus the run's sensor noise); ``error_controlled`` (N, K): the physical error
+    with control; ``error_measured`` (N, K): what the controller read (plus the sensor noise);
+    ``drive`` (N, J): the actuator force or torque [N, N m] each sample (after any clamps). The sensors
+    read accelerations: m/s^2, rad/s^2 for a rotation (``error_units``)."""
+
+    t_s: np.ndarray
+    te_m: np.ndarray
+    disturbance: np.ndarray
+    error_uncontrolled: np.ndarray
+    error_controlled: np.ndarray
+    error_measured: np.ndarray
+    drive: np.ndarray
+    sensors: tuple
+    error_units: tuple
+    actuators: tuple
+    drive_units: tuple
+    fs_hz: float
+
+    def to_mat_dict(self) -> dict:
+        """The arrays and names as ``scipy.io.savemat`` takes them (names as cell arrays of strings)."""
+        cell = lambda xs: np.array(list(xs), dtype=object)  # noqa: E731  (MATLAB cell arrays)
+        return {"t_s": self.t_s, "te_m": self.te_m, "disturbance": self.disturbance,
+                "error_uncontrolled": self.error_uncontrolled, "error_controlled": self.error_controlled,
+                "error_measured": self.error_measured, "drive": self.drive, "sensors": cell(self.sensors),
+                "error_units": cell(self.error_units), "actuators": cell(self.actuators),
+                "drive_units": cell(self.drive_units), "fs_hz": float(self.fs_hz)}
+
+
+@dataclass(frozen=True, eq=False)
 class FxLMSCase:
-    """One run on the rotor: ``data`` (the JSON-ready dict of :func:`fxlms_case`) and ``run`` (the
-    engine's ClosedLoopResult with the histories)."""
+    """One run on the rotor: ``data`` (the JSON-ready dict of :func:`fxlms_case`), ``run`` (the
+    engine's ClosedLoopResult with the histories) and, when asked for, ``time_series``
+    (:class:`FxLMSTimeSeries`, every sample of the run)."""
 
     data: dict
     run: object
+    time_series: FxLMSTimeSeries | None = None
 
     def to_json(self) -> str:
         return json.dumps(self.data, allow_nan=False)
@@ -45,8 +83,12 @@ MAX_TAPS = 4096
 DEFAULT_TAPS = 32          # the FIR form's length when taps is not given
 
 
-def fxlms_study(scn, concept, **kw) -> FxLMSCase:
-    """:func:`fxlms_case` as a result object (same arguments)."""
+def fxlms_study(scn, concept, *, time_series: bool = False, **kw) -> FxLMSCase:
+    """:func:`fxlms_case` as a result object (same arguments); ``time_series``: also every sample of the
+    run (:class:`FxLMSTimeSeries`, from a second pass of the same loop that records each sample: the
+    run's figures stay those of the default decimated record)."""
+    if time_series:
+        return fxlms_case(scn, concept, time_series=True, **kw)
     js, r = fxlms_case(scn, concept, keep_result=True, **kw)
     return FxLMSCase(js, r)
 
@@ -91,7 +133,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
                mesh_hz_end: float | None = None, check_stability: bool = True, track_model: bool = True,
                sensors=("housing",), mu_fraction: float | None = None, kernel=None,
-               loop_radius: bool = True, allow_large: bool = False, model_response=None):
+               loop_radius: bool = True, allow_large: bool = False, model_response=None, time_series: bool = False):
     """One closed-loop run on the rotor plant of ``concept`` (a concept, or a combination "c3+c4" of
     actuators driven together by one multichannel FxLMS). Returns the JSON-ready dict (and the
     ``ClosedLoopResult`` too if ``keep_result``). Keys: concept, variant, mesh_hz, fs_hz, harmonics,
@@ -119,7 +161,9 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     default mu (mu_fraction of the bound, whatever ``mu`` the run takes): one dense eigenvalue problem, about
     twice as costly as the bound itself; null when False or when no bound could be computed.
     ``allow_large``: run even when the estimated time or memory is above :mod:`avc.worklimits`'
-    limits (refused otherwise with the estimate, before anything large is allocated)."""
+    limits (refused otherwise with the estimate, before anything large is allocated).
+    ``time_series``: return an :class:`FxLMSCase` whose ``time_series`` holds every sample of the run
+    (the same loop once more, recording each sample; the figures come from the first pass)."""
     from avc.engine.loop import start_closed_loop
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
@@ -140,7 +184,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     mu = checks.optional(checks.number, mu, "mu", 0.0, lo_open=True)
     mu_fraction = checks.optional(checks.number, mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
     for name, v in (("normalized", normalized), ("keep_result", keep_result), ("check_stability", check_stability),
-                    ("track_model", track_model), ("loop_radius", loop_radius)):
+                    ("track_model", track_model), ("loop_radius", loop_radius), ("time_series", time_series)):
         checks.flag(v, name)
     model_phase_error_deg = checks.number(model_phase_error_deg, "model_phase_error_deg", -180.0, 180.0, unit="deg")
     snr_ref_db = checks.snr_db(snr_ref_db, "snr_ref_db")
@@ -170,7 +214,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
     concepts = rl.concepts
     J = len(concepts)
-    rotor_run_work(rl, form, int(harmonics), int(taps), 1, allow_large,
+    rotor_run_work(rl, form, int(harmonics), int(taps), 2 if time_series else 1, allow_large,   # (+ the full record)
                    (("harmonics", int(harmonics)),) + ((("taps", int(taps)),) if form == "fir" else ())
                    + (("duration_s", duration_s),))
     name = "+".join(concepts)
@@ -196,12 +240,12 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
         pair = (-float(voltage_limit_v), float(voltage_limit_v))
         vw = [pair if c in STACK else None for c in concepts] if J > 1 else pair
     dp, exc = rl.discrete, rl.exc
-    pend = start_closed_loop(rl.plant, rl.drive, cfg, displacement_outputs=rl.displacement_outputs,
-                             delay_samples=scn.time.delay_samples, snr_ref_db=snr_ref_db, snr_err_db=snr_err_db,
-                             seed=seed, f_sat_n=force_limit_n, v_window_v=vw,
-                             k_p_n_per_m=scn.piezo.stiffness_n_per_m, d33_m_per_v=scn.piezo.d33_m_per_v,
-                             check_stability=check_stability, track_model=track_model,
-                             leaks=None if leaks.size == 1 else leaks, kernel=kernel, model_override=override)
+    run_kw = dict(displacement_outputs=rl.displacement_outputs, delay_samples=scn.time.delay_samples,
+                  snr_ref_db=snr_ref_db, snr_err_db=snr_err_db, seed=seed, f_sat_n=force_limit_n, v_window_v=vw,
+                  k_p_n_per_m=scn.piezo.stiffness_n_per_m, d33_m_per_v=scn.piezo.d33_m_per_v,
+                  check_stability=check_stability, track_model=track_model,
+                  leaks=None if leaks.size == 1 else leaks, kernel=kernel, model_override=override)
+    pend = start_closed_loop(rl.plant, rl.drive, cfg, **run_kw)
     r = pend.result()
     mesh_hz = r.mesh_hz
     scales = [1.0 / scn.rotor.gear_base_radius_m if c in TORQUE else 1.0 for c in concepts]
@@ -269,7 +313,27 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     if len(rl.sensors) > 1:
         out["sensors"] = [dict(sensor=s, **lv) for s, lv in zip(rl.sensors, r.sensors)]
     out = to_jsonable(out)
+    if time_series:
+        full = start_closed_loop(rl.plant, rl.drive, cfg, full_records=True, **run_kw)
+        return FxLMSCase(out, r, _time_series(full, rl, concepts))
     return (out, r) if keep_result else out
+
+
+def _time_series(full, rl, concepts) -> FxLMSTimeSeries:
+    """:class:`FxLMSTimeSeries` of a run recorded at every sample (``full``: its PendingRun); a diverged
+    run's records stop where it stopped."""
+    rec = full.records
+    n = int(rec.n_done)
+    fs = float(rl.drive.fs_hz)
+    d = np.asarray(full.reference().error[:n])
+    m2 = full.sensor_noise[:n] if len(full.sensor_noise) else np.zeros_like(d)
+    measured = np.asarray(rec.error[:n])
+    units = tuple("rad/s^2" if s.endswith((".tx", ".ty")) else "m/s^2" for s in rl.sensors)   # accelerations
+    return FxLMSTimeSeries(t_s=np.arange(n) / fs, te_m=np.asarray(rl.drive.d[:n]), disturbance=d,
+                           error_uncontrolled=d + m2, error_controlled=measured - m2, error_measured=measured,
+                           drive=np.asarray(rec.force[:n]), sensors=tuple(rl.sensors), error_units=units,
+                           actuators=tuple(concepts),
+                           drive_units=tuple("N m" if c in TORQUE else "N" for c in concepts), fs_hz=fs)
 
 
 def _measured_model(response, model, phase_error_deg, J: int, K: int, n_lines: int):
