@@ -107,7 +107,7 @@ def _autocovariance_weights(lam, beta, gam):
 ABERTH_ITERATIONS = 80     # a handful from the first-order starts; the cap only ends a failed search
 ROOT_TOL = 1e-14           # relative size of the last Aberth correction of every root
 RESIDUAL_TOL = 1e-9        # |A v - z v| / (|A| |v|) of every eigenvector the structure gives
-WEAK_SHIFT = 1e-13          # a pole moved less than this (|z| <= 1) is a root to round-off, of negligible weight
+WEAK_SHIFT = 1e-13         # a pole moved less than this (|z| <= 1) is a root to round-off, its weight negligible
 CONDITION_MIN = 1e-10      # |y^T v| / (|y| |v|): an eigenvalue this ill-conditioned goes to the dense solver
 
 
