@@ -19,13 +19,14 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 from avc.errors import InputTypeError, ScenarioError
 from avc.schema import (ABSORBER_SCHEMA, KINDS, ROTOR_SCHEMA, Key, all_keys,  # noqa: F401 - re-exported
                         schema_key)
+from plant.housing import HousingParams
 from plant.piezo import PiezoParams
 from plant.rotor import RotorParams
 
@@ -80,9 +81,14 @@ class Scenario:
     absorber_on_rotor: AbsorberOnRotorParams = field(default_factory=AbsorberOnRotorParams)
     name: str = "baseline"
 
+    @property
+    def housing(self) -> HousingParams:
+        """Section [housing]: carried by the rotor (``rotor.housing``), where every model builder sees it."""
+        return self.rotor.housing
+
 
 SECTIONS = {
-    "rotor": RotorParams, "piezo": PiezoParams, "excitation": ExcitationParams,
+    "rotor": RotorParams, "housing": HousingParams, "piezo": PiezoParams, "excitation": ExcitationParams,
     "study": StudyParams, "time": TimeParams, "absorber_on_rotor": AbsorberOnRotorParams,
 }
 
@@ -239,6 +245,10 @@ def _cross_checks(scn: Scenario) -> None:
         if not r.outboard_bearing_offset_m < getattr(r, name):
             raise ScenarioError(f"rotor.outboard_bearing_offset_m must be smaller than rotor.{name}",
                                 parameter="rotor.outboard_bearing_offset_m")
+    h = scn.housing
+    if len(h.mount_y_m) != len(h.mount_x_m):
+        raise ScenarioError(f"housing.mount_y_m must have one entry per housing.mount_x_m entry (a foot each), "
+                            f"got {len(h.mount_y_m)} and {len(h.mount_x_m)}", parameter="housing.mount_y_m")
     if len(scn.time.te_phases_deg) != len(scn.time.te_harmonics_m):
         raise ScenarioError("time.te_phases_deg must have one entry per time.te_harmonics_m entry",
                             parameter="time.te_phases_deg")
@@ -263,8 +273,9 @@ def load_scenario(path=None, overrides=()) -> Scenario:
     """
     path, overrides = _check_sources(path, overrides)
     values = _load_values(ROTOR_SCHEMA, builtin_path(), path, overrides)
-    scn = Scenario(name=values.get("name", "baseline"),
-                   **{s: cls(**values[s]) for s, cls in SECTIONS.items()})
+    made = {s: cls(**values[s]) for s, cls in SECTIONS.items()}
+    made["rotor"] = RotorParams(**values["rotor"], housing=made.pop("housing"))
+    scn = Scenario(name=values.get("name", "baseline"), **made)
     _cross_checks(scn)
     return scn
 
@@ -275,8 +286,8 @@ def to_toml(scn: Scenario) -> str:
     for section in SECTIONS:
         lines.append(f"[{section}]")
         obj = getattr(scn, section)
-        for f in fields(obj):
-            lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
+        for name in ROTOR_SCHEMA[section]:       # the keys (rotor.housing is its own section)
+            lines.append(f"{name} = {_toml_value(getattr(obj, name))}")
         lines.append("")
     return "\n".join(lines)
 

@@ -1,7 +1,8 @@
 """The single-stage geared rotor FE model of docs/rotor.rst (Guan et al. 2004).
 
 75 DOF (76 for concept 2): 24 three-DOF shaft nodes (u_z, theta_x, theta_y), motor theta_y,
-load theta_y, housing u_z (and, for concept 2, the gear-body theta_y). SI units throughout.
+load theta_y, housing u_z (and, for concept 2, the gear-body theta_y); the rigid housing
+(docs/housing.rst) adds its rotations phi_x, phi_y as the last two DOFs. SI units throughout.
 """
 from __future__ import annotations
 
@@ -10,8 +11,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plant import elements
-from plant.modal import ModalPlant, modal_solution
+from plant.modal import ModalPlant, ModalSolution, modal_solution
 from plant.errors import PlantInputError
+from plant.housing import BEARINGS, HousingParams, check_housing, housing_mass_matrix, layout, mount_stiffness, point_row
 
 CONCEPTS = ("c1_torque", "c1_force", "c2", "c3", "c4")
 VARIANTS = ("single", "reaction")
@@ -59,6 +61,7 @@ class RotorParams:
     conn_lateral: str = "clamped"               # stub far end: "clamped" or "free" laterally  [A]
     concept2_isolator_hz: float = 50.0          # k_t = I_yg (2 pi f)^2  [A]
     element_refinement: int = 1                 # split every shaft element into this many
+    housing: HousingParams = HousingParams()    # scenario section [housing]; default the paper's 1-DOF mass
 
     # derived quantities
     @property
@@ -95,6 +98,9 @@ class RotorModel:
     te_force: np.ndarray        # (N,) generalised force per metre of TE, K_m * mesh_c
     concept2: bool
     node_x_m: dict = field(default_factory=dict)   # per shaft, node positions
+    housing_dofs: tuple = ()    # (u_z,) or, rigid, (u_z, phi_x, phi_y) of the centre of mass
+    points: dict = field(default_factory=dict)     # housing point name -> (N,) row: its z displacement
+    housing_layout: object = None                  # plant.housing.HousingLayout
 
     @property
     def n_dof(self) -> int:
@@ -125,6 +131,7 @@ def _check(params: RotorParams) -> None:
         if not 0 < params.outboard_bearing_offset_m < L:
             raise PlantInputError("outboard_bearing_offset_m must lie inside the shaft length",
                                   parameter="outboard_bearing_offset_m")
+    check_housing(params.housing)
     if not 0 < params.gear_position_fraction < 1:
         raise PlantInputError("gear_position_fraction must lie strictly between 0 and 1",
                               parameter="gear_position_fraction")
@@ -139,7 +146,8 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
     x_dvn = shaft_node_positions(p.driven_shaft_length_m, p.outboard_bearing_offset_m, p.gear_position_fraction, r)
     n_per = len(x_drv)
     n_nodes = 2 * n_per
-    N = 3 * n_nodes + 3 + (1 if concept2 else 0)
+    rigid = p.housing.rigid
+    N = 3 * n_nodes + 3 + (1 if concept2 else 0) + (2 if rigid else 0)
     M = np.zeros((N, N))
     K = np.zeros((N, N))
 
@@ -148,6 +156,7 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
 
     motor, load, housing = 3 * n_nodes, 3 * n_nodes + 1, 3 * n_nodes + 2
     gear_body = 3 * n_nodes + 3 if concept2 else None
+    hdofs = (housing, N - 2, N - 1) if rigid else (housing,)
 
     def add(mat, idx, local):
         idx = np.asarray(idx)
@@ -184,7 +193,7 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
         M[ty, ty] += p.coupling_inertia_kg_m2
     M[motor, motor] += p.motor_inertia_kg_m2
     M[load, load] += p.load_inertia_kg_m2 + p.coupling_inertia_kg_m2 + p.torque_transducer_inertia_kg_m2
-    M[housing, housing] += p.housing_mass_kg
+    add(M, hdofs, housing_mass_matrix(p.housing, p.housing_mass_kg))
 
     # feature nodes
     bout, gear_local, bin_ = 3 * r, 7 * r, 11 * r
@@ -206,11 +215,22 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
     if concept2:
         add(K, [gear_body, gty], elements.spring2(p.concept2_kt_nm_per_rad))
 
-    # bearings: K_b between node u_z and housing; K_btheta on theta_x to ground
-    for node in (bout, bin_, n_per + bout, n_per + bin_):
+    # bearings: K_b between node u_z and the housing under it; K_btheta on theta_x to ground (point
+    # housing) or to the housing's phi_x (rigid: both are the slope dz/dy)
+    bearing_nodes = dict(zip(BEARINGS, (bout, bin_, n_per + bout, n_per + bin_)))
+    bearing_y = {b: (x_drv if b.startswith("drv") else x_dvn)[n % n_per] for b, n in bearing_nodes.items()}
+    lay = layout(p.housing, bearing_y, p.gear_base_radius_m + p.pinion_base_radius_m)
+    for b, node in bearing_nodes.items():
         u, tx, _ = node_dofs(node)
-        add(K, [u, housing], elements.spring2(p.bearing_k_n_per_m))
-        K[tx, tx] += p.bearing_tilt_k_nm_per_rad
+        if rigid:
+            v = np.concatenate([[1.0], -point_row(*lay.bearing_xy_m[b])])
+            add(K, [u, *hdofs], p.bearing_k_n_per_m * np.outer(v, v))
+            add(K, [tx, hdofs[1]], elements.spring2(p.bearing_tilt_k_nm_per_rad))
+        else:
+            add(K, [u, housing], elements.spring2(p.bearing_k_n_per_m))
+            K[tx, tx] += p.bearing_tilt_k_nm_per_rad
+    if p.housing.has_mounts:
+        add(K, hdofs, mount_stiffness(p.housing))
 
     # mesh: c on (u_zg, theta_xg, theta_yg, u_zp, theta_xp, theta_yp)
     mesh_idx = [gu, gtx, gear_theta, pu, ptx, pty]
@@ -234,11 +254,23 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
         k = n % n_per + 1
         names += [f"{shaft}{k}.uz", f"{shaft}{k}.tx", f"{shaft}{k}.ty"]
     names += ["motor.ty", "load.ty", "housing.uz"] + (["gear_body.ty"] if concept2 else [])
+    if rigid:
+        names += ["housing.rx", "housing.ry"]
+        dof.update(housing_rx=hdofs[1], housing_ry=hdofs[2])
+    points = {}
+    # the housing under the concept-3 and -4 actuators takes their reaction (variant "reaction")
+    under = {f"housing.under_{c}": (lay.shaft_x_m[1], x_dvn[n % n_per] - lay.centre_y_m)
+             for c, n in (("c3", c3_node), ("c4", c4_node))}
+    for name, xy in {**lay.points(), **under}.items():       # the point housing: every point is its one DOF
+        row = np.zeros(N)
+        row[list(hdofs)] = point_row(*xy)[:len(hdofs)]
+        points[name] = row
     M = 0.5 * (M + M.T)
     K = 0.5 * (K + K.T)
     return RotorModel(params=p, M=M, K=K, dof=dof, dof_names=tuple(names), mesh_c=mesh_c,
                       te_force=te_force, concept2=concept2,
-                      node_x_m={"driving": x_drv, "driven": x_dvn})
+                      node_x_m={"driving": x_drv, "driven": x_dvn}, housing_dofs=hdofs, points=points,
+                      housing_layout=lay)
 
 
 def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> np.ndarray:
@@ -264,7 +296,7 @@ def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> 
     else:
         f[d[concept]] = 1.0
         if variant == "reaction":
-            f[d["housing"]] = -1.0
+            f -= model.points[f"housing.under_{concept}"]
     return f
 
 
@@ -276,8 +308,9 @@ def modal_plant(params: RotorParams, concept, variant: str = "single", extra_out
     actuator force in N (torque in N m for c1_torque and c2) along the concept's unit vector f.
     Output "housing": housing u_z in m; then, for a single concept, "actuator": f^T x, the displacement
     (or rotation, or relative rotation) conjugate to the actuator input, or for several "actuator:<c>"
-    per concept; then each ``extra_outputs`` DOF by name (``RotorModel.dof_names``, e.g. "dvn4.uz",
-    the driven shaft's outboard bearing), as further sensors.
+    per concept; then each ``extra_outputs`` by name (a DOF of ``RotorModel.dof_names``, e.g. "dvn4.uz",
+    the driven shaft's outboard bearing, or a housing point of ``RotorModel.points``, e.g.
+    "housing.dvn_out" above it), as further sensors.
     """
     concepts = (concept,) if isinstance(concept, str) else tuple(concept)
     if not concepts:
@@ -289,7 +322,7 @@ def modal_plant(params: RotorParams, concept, variant: str = "single", extra_out
                               parameter="concept")
     model = build_rotor(params, concept2=(concepts[0] == "c2"))
     fv = [concept_vector(model, c, variant) for c in concepts]
-    ms = modal_solution(model.M, model.K, params.modal_damping)
+    ms = rotor_modes(model)
     h = np.zeros(model.n_dof)
     h[model.dof["housing"]] = 1.0
     rows, names = [h @ ms.phi], ["housing"]
@@ -297,15 +330,39 @@ def modal_plant(params: RotorParams, concept, variant: str = "single", extra_out
         rows.append(f @ ms.phi)
         names.append("actuator" if len(concepts) == 1 else f"actuator:{c}")
     for nm in extra_outputs:
-        if nm not in model.dof_names:
-            raise PlantInputError(f"extra_outputs: unknown output DOF {nm!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
-                             "(driven-shaft outboard bearing), dvn9.uz (the concept-4 node)", parameter="extra_outputs")
-        rows.append(ms.phi[model.dof_names.index(nm)])
+        rows.append(output_row(model, nm) @ ms.phi)
         names.append(nm)
     b = np.column_stack([ms.phi.T @ model.te_force] + [ms.phi.T @ f for f in fv])
     return ModalPlant(omega_rad_s=ms.omega_rad_s, zeta=ms.zeta, b_modal=b, c_disp=np.vstack(rows),
                       input_names=("te",) + concepts, output_names=tuple(names),
                       labels=tuple(mode_labels(model, ms)))
+
+
+def output_row(model: RotorModel, name: str) -> np.ndarray:
+    """(N,) row giving the displacement of output ``name``: a DOF name or a housing point name."""
+    if name in model.points:
+        return model.points[name]
+    if name not in model.dof_names:
+        pts = ", ".join(p for p in model.points if not p.startswith("housing.under_"))
+        raise PlantInputError(f"extra_outputs: unknown output {name!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
+                              f"(driven-shaft outboard bearing), dvn9.uz (the concept-4 node), or a housing point: "
+                              f"{pts}", parameter="extra_outputs")
+    row = np.zeros(model.n_dof)
+    row[model.dof_names.index(name)] = 1.0
+    return row
+
+
+def rotor_modes(model: RotorModel) -> ModalSolution:
+    """The model's modes with its damping: ``modal_damping`` on every elastic mode, except that with
+    housing mounts the modes whose kinetic energy lies mostly (> 1/2) in the housing, the modes the
+    mounts make, get ``housing.mount_damping`` (docs/housing.rst)."""
+    ms = modal_solution(model.M, model.K, model.params.modal_damping)
+    h = model.params.housing
+    if not h.has_mounts:
+        return ms
+    in_housing = energy_fractions(model, ms.phi)["housing"] > 0.5
+    zeta = np.where(in_housing & (ms.omega_rad_s > 0), h.mount_damping, ms.zeta)
+    return ModalSolution(omega_rad_s=ms.omega_rad_s, phi=ms.phi, zeta=zeta)
 
 
 # ---------------------------------------------------------------- mode labels
@@ -362,8 +419,17 @@ def mode_labels(model: RotorModel, ms) -> list:
             else:
                 lab = "torsion, drive line"
         elif lab == "housing":
-            lab = "housing bounce"
+            lab = _housing_label(model, ms.phi[:, m])
         if kin[order[1]] > 0.25:
             lab += f" + {order[1]}"
         labels.append(lab)
     return labels
+
+
+def _housing_label(model: RotorModel, phi_m: np.ndarray) -> str:
+    """"housing bounce", or for the rigid housing the motion with most of its kinetic energy."""
+    hd = model.housing_dofs
+    if len(hd) == 1:
+        return "housing bounce"
+    ke = phi_m[list(hd)] * (model.M[np.ix_(hd, hd)] @ phi_m[list(hd)])
+    return ("housing bounce", "housing rocking about x", "housing rocking about y")[int(np.argmax(ke))]

@@ -64,6 +64,7 @@ import json  # noqa: E402
 from dataclasses import fields  # noqa: E402
 
 from avc.studies.frequency import PARAMETRIC_CASES  # noqa: E402
+from plant.rotor import RotorParams  # noqa: E402
 from avc.scenario import (ABSORBER_BUILTIN, ABSORBER_SCHEMA, ROTOR_SCHEMA, SECTIONS,  # noqa: E402
                           AbsorberScenario, Key, load_absorber_scenario, read_toml)
 
@@ -90,8 +91,10 @@ def _literal(v):
 def test_rotor_schema_matches_the_dataclasses_field_for_field_and_kind_for_kind():
     assert list(ROTOR_SCHEMA) == list(SECTIONS)
     for s, cls in SECTIONS.items():
-        assert list(ROTOR_SCHEMA[s]) == [f.name for f in fields(cls)], s
-        for f in fields(cls):
+        # the rotor carries section [housing] as its field rotor.housing (every model builder sees it)
+        own = [f for f in fields(cls) if not (cls is RotorParams and f.name == "housing")]
+        assert list(ROTOR_SCHEMA[s]) == [f.name for f in own], s
+        for f in own:
             assert isinstance(f.default, PY_TYPE[ROTOR_SCHEMA[s][f.name].kind]), f"{s}.{f.name}"
 
 

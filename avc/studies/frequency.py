@@ -12,9 +12,9 @@ import numpy as np
 from avc import checks
 from avc.errors import InputError
 from avc.scenario import Scenario
-from plant.modal import ModalSolution, modal_solution
+from plant.modal import ModalSolution
 from plant.piezo import piezo_drive
-from plant.rotor import CONCEPTS, TORQUE_CONCEPTS, VARIANTS, RotorModel, build_rotor, concept_vector
+from plant.rotor import CONCEPTS, TORQUE_CONCEPTS, VARIANTS, RotorModel, build_rotor, concept_vector, rotor_modes
 
 PIEZO_CONCEPTS = ("c3", "c4")
 
@@ -29,7 +29,7 @@ class RotorFRF:
     @classmethod
     def build(cls, scn_rotor, concept2=False) -> "RotorFRF":
         model = build_rotor(scn_rotor, concept2=concept2)
-        return cls(model, modal_solution(model.M, model.K, scn_rotor.modal_damping))
+        return cls(model, rotor_modes(model))
 
     def modal_den(self, omega):
         """1/(s^2 + 2 zeta w s + w^2) on a grid, shape (n_f, n_modes)."""
