@@ -143,3 +143,49 @@ def mount_stiffness(h: HousingParams) -> np.ndarray:
         t = point_row(x, y)[:n]
         K += h.mount_k_n_per_m * np.outer(t, t)
     return K
+
+
+@dataclass(frozen=True)
+class HousingReactions:
+    """What the bearings put on the housing for a displacement vector of the rotor [N, N m].
+
+    ``bearing_force_n``: bearing -> z force on the housing, K_b (u_shaft - w_housing);
+    ``tilt_moment_nm``: bearing -> K_btheta (theta_x - phi_x), on the housing (rigid) or on ground
+    (point); ``net_force_n`` = sum F_b; ``couple_nm`` = sum x_b F_b (the mesh couple, about y through the
+    centre of mass, positive turning +z towards +x); ``moment_x_nm`` = sum (y_b F_b + M_b) (zero-tilt
+    part only for the point housing); ``generalised_n``: the forces on the housing's DOFs, (F,) or
+    (F, moment_x, -couple) on (u_z, phi_x, phi_y)."""
+
+    bearing_force_n: dict
+    tilt_moment_nm: dict
+    net_force_n: float
+    couple_nm: float
+    moment_x_nm: float
+    generalised_n: np.ndarray
+
+    def __repr__(self):
+        return (f"HousingReactions(net_force_n={self.net_force_n:.6g}, couple_nm={self.couple_nm:.6g}, "
+                f"moment_x_nm={self.moment_x_nm:.6g})")
+
+
+def housing_reactions(model, x) -> HousingReactions:
+    """The bearing reactions on the housing of ``model`` (a plant.rotor.RotorModel) at displacements
+    ``x`` (N,) [m, rad], summed bearing by bearing (independent of the assembled K)."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != (model.n_dof,):
+        raise PlantInputError(f"x: expected shape ({model.n_dof},), got {x.shape}", parameter="x")
+    p = model.params
+    hd = list(model.housing_dofs)
+    rigid = len(hd) == 3
+    F, Mt = {}, {}
+    for b, (u, tx) in model.bearings.items():
+        w = model.points[f"housing.{b}"] @ x
+        F[b] = p.bearing_k_n_per_m * (x[u] - w)
+        Mt[b] = p.bearing_tilt_k_nm_per_rad * (x[tx] - (x[hd[1]] if rigid else 0.0))
+    xy = model.housing_layout.bearing_xy_m
+    net = sum(F.values())
+    couple = sum(xy[b][0] * F[b] for b in F)
+    mx = sum(xy[b][1] * F[b] + (Mt[b] if rigid else 0.0) for b in F)
+    gen = np.array([net, mx, -couple]) if rigid else np.array([net])
+    return HousingReactions(bearing_force_n=F, tilt_moment_nm=Mt, net_force_n=float(net), couple_nm=float(couple),
+                            moment_x_nm=float(mx), generalised_n=gen)

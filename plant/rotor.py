@@ -101,6 +101,7 @@ class RotorModel:
     housing_dofs: tuple = ()    # (u_z,) or, rigid, (u_z, phi_x, phi_y) of the centre of mass
     points: dict = field(default_factory=dict)     # housing point name -> (N,) row: its z displacement
     housing_layout: object = None                  # plant.housing.HousingLayout
+    bearings: dict = field(default_factory=dict)   # bearing name -> (u_z DOF, theta_x DOF) of its node
 
     @property
     def n_dof(self) -> int:
@@ -270,7 +271,8 @@ def build_rotor(params: RotorParams = RotorParams(), concept2: bool = False) -> 
     return RotorModel(params=p, M=M, K=K, dof=dof, dof_names=tuple(names), mesh_c=mesh_c,
                       te_force=te_force, concept2=concept2,
                       node_x_m={"driving": x_drv, "driven": x_dvn}, housing_dofs=hdofs, points=points,
-                      housing_layout=lay)
+                      housing_layout=lay,
+                      bearings={b: node_dofs(n)[:2] for b, n in bearing_nodes.items()})
 
 
 def concept_vector(model: RotorModel, concept: str, variant: str = "single") -> np.ndarray:
