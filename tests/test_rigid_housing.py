@@ -245,3 +245,38 @@ def test_modal_plant_reads_housing_points():
     H = mp.receptance(F_HZ)
     np.testing.assert_array_equal(H[:, 2], H[:, 0])
     assert np.all(np.abs(H[:, 3, 0] - H[:, 0, 0]) > 1e-3 * np.abs(H[:, 0, 0]))
+
+
+def test_housing_page_quotes_the_models_numbers():
+    """docs/housing.rst: the mode table, the levels at 500 Hz and the baseline inertia, to the printed digits."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "housing.rst").read_text(encoding="utf-8")
+    rows = dict((k, (r, p)) for k, r, p in re.findall(r"^(housing \w+(?: about \w)?|drive-line torsion|gear-pair torsion|"
+                                                      r"shaft bending 1)\s+(\d+\.\d+)\s+(\S+)$", text, re.M))
+    assert len(rows) == 6
+    for model, col in ((_rigid(), 0), (RotorParams(), 1)):
+        m = build_rotor(model)
+        ms = rotor_modes(m)
+        lab = mode_labels(m, ms)
+        f = {name: ms.f_hz[i] for i, name in enumerate(lab) if name.startswith("housing")}
+        first = {k: next(i for i, x in enumerate(lab) if x.startswith(p))
+                 for k, p in (("drive-line torsion", "torsion, drive line"), ("gear-pair torsion", "torsion, gear"),
+                              ("shaft bending 1", "bending"))}
+        f.update({k: ms.f_hz[i] for k, i in first.items()})
+        for k, printed in rows.items():
+            if printed[col] == "–":
+                assert k not in f
+                continue
+            assert abs(float(printed[col]) - f[k]) <= 0.005, (k, printed[col], f[k])
+    pts = ("housing.centre", "housing.dvn_out", "housing.foot1")
+    levels = {}
+    for model in (_rigid(), RotorParams()):
+        H = modal_plant(model, "c3", extra_outputs=pts).receptance([500.0])[0, 2:, 0]
+        levels[model.housing.model] = 20 * np.log10(np.abs(H) * 10e-6 * (2 * np.pi * 500.0) ** 2)
+    assert abs(levels["point"][0] - levels["rigid"][0]) < 0.05
+    flat = " ".join(text.split())
+    for lv, printed in zip(levels["rigid"], ("−47.9 dB re 1 m/s² in both", "−41.4 dB with the rigid", "corner −27.8 dB")):
+        assert printed in flat and abs(float(printed.split("−")[1].split()[0]) + lv) <= 0.05, (printed, lv)
+    assert f"5 m a²/18 = {box_inertias(100.0, 0.2, 0.2, 0.2)[0]:.3f} kg m²" in flat

@@ -66,8 +66,9 @@ def register(sub) -> None:
                         "combination one value for all actuators or comma-separated, one per actuator in the "
                         "order of --concept (e.g. 0,0.1: an effort weight per actuator) (default 0)")
     p.add_argument("--sensors", default="housing",
-                   help="comma-separated error sensors: housing first, then rotor DOF names whose acceleration "
-                        "is a further error signal, e.g. housing,dvn4.uz (K > 1) (default housing)")
+                   help="comma-separated error sensors: housing first, then rotor DOF names or housing points "
+                        "(docs/housing.rst) whose acceleration is a further error signal, e.g. housing,dvn4.uz "
+                        "or housing,housing.dvn_out (K > 1) (default housing)")
     p.add_argument("--model", default="exact",
                    help="secondary-path model: exact, identified or online (default exact)")
     p.add_argument("--model-file", metavar="FILE", default=None,

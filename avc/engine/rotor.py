@@ -142,7 +142,8 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
     """Validate a rotor case and build its loop plant and drive (see :class:`RotorLoop`).
 
     ``concept``: a concept or a combination ("c3+c4"); ``sensors``: "housing" and further rotor DOF
-    names (e.g. "dvn4.uz"), their accelerations being the error signals; ``mesh_hz`` [Hz] (and
+    names (e.g. "dvn4.uz") or housing points (e.g. "housing.dvn_out", docs/housing.rst), their
+    accelerations being the error signals; ``mesh_hz`` [Hz] (and
     ``mesh_hz_end`` for a linear run-up), ``duration_s`` [s]."""
     from plant.errors import PlantInputError
     from plant.excitation import mesh_excitation
@@ -156,9 +157,10 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
                                     unit="Hz (below fs/2)")
     duration_s = checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s")
     check_duration(duration_s, fs, min(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end))
-    sensors = checks.names(sensors, "sensors", "rotor DOF names")
+    sensors = checks.names(sensors, "sensors", "rotor DOF names or housing points")
     if sensors[0] != "housing" or len(set(sensors)) != len(sensors):
-        raise InputError(f"sensors: the housing first, then distinct rotor DOF names, got {','.join(sensors)}",
+        raise InputError(f"sensors: the housing first, then distinct rotor DOF names or housing points (e.g. "
+                         f"housing.dvn_out), got {','.join(sensors)}",
                          parameter="sensors")
     variant = variant or getattr(scn.study, "variant", "single")
     checks.choice(variant, "variant", VARIANTS)
