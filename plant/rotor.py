@@ -346,7 +346,7 @@ def output_row(model: RotorModel, name: str) -> np.ndarray:
         return model.points[name]
     if name not in model.dof_names:
         pts = ", ".join(p for p in model.points if not p.startswith("housing.under_"))
-        raise PlantInputError(f"extra_outputs: unknown output {name!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
+        raise PlantInputError(f"extra_outputs: unknown output DOF {name!r}; allowed: the rotor's DOF names, e.g. dvn4.uz "
                               f"(driven-shaft outboard bearing), dvn9.uz (the concept-4 node), or a housing point: "
                               f"{pts}", parameter="extra_outputs")
     row = np.zeros(model.n_dof)
