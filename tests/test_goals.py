@@ -135,3 +135,39 @@ def test_goal_inputs_are_checked(rigid):
 
     ge = goal_errors(build_rotor(rigid.rotor), "points", SENSORS, weights=(1.0, 2.0, 0.5))
     assert ge.rows[1] @ ge.rows[1] == pytest.approx(4 * 1.0 ** 2 * (1 + 0.0755 ** 2 + 0.0381 ** 2), rel=1e-3)
+
+
+def test_goal_compare_side_by_side():
+    """Both housing models, every goal and concept: on the 1-DOF housing every sensor reads one DOF, so the
+    points goal is the point goal (forces to 1e-9) and its ranking the concept study's by force; the rigid
+    housing puts the torque concepts first for the points and kinetic-energy goals (they quiet the couple)."""
+    from avc.studies.goals import goal_compare
+
+    scn = avc.load_scenario()
+    cmp = goal_compare(scn, mesh_hz=(MESH_HZ,))
+    assert len(cmp.rows) == 2 * 4 * 5
+    row = {(r["housing"], r["goal"], r["concept"]): r for r in cmp.rows}
+    for c in ("c1_torque", "c1_force", "c2", "c3", "c4"):
+        assert row["point", "points", c]["force_n"] == pytest.approx(row["point", "point", c]["force_n"], rel=1e-9)
+    study = avc.concept_study(scn)
+    i = int(np.argmin(np.abs(study.f_hz - MESH_HZ)))
+    f = float(study.f_hz[i])
+    by_force = sorted(cmp.settings["concepts"], key=lambda c: goal_optimum(scn, c, f, "point").force_n[0])
+    assert cmp.rankings["point"]["point"] == by_force
+    assert cmp.rankings["rigid"]["points"][:2] == ["c1_torque", "c2"]
+    assert row["rigid", "points", "c1_torque"]["reduction_db"] > 40.0 > 10.0 > row["rigid", "points", "c3"][
+        "reduction_db"]
+    assert row["rigid", "points", "c3"]["power_va"] > 0 and row["rigid", "points", "c1_force"]["power_va"] is None
+    assert [v.split(":")[0] for v in cmp.verdicts] == list(GOALS)
+    assert "changes the ranking" in cmp.verdicts[1] and "leaves the ranking" in cmp.verdicts[0]
+
+
+def test_compare_goal_cli(cli):
+    import json
+
+    r = cli("compare", "--goal", "points,kinetic_energy", "--mesh-hz", "300", "--json")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    assert js["settings"]["goals"] == ["points", "kinetic_energy"] and len(js["rows"]) == 2 * 2 * 5
+    r = cli("compare", "--goal", "loudest", "--mesh-hz", "300")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--goal" in r.stderr

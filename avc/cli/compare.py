@@ -33,6 +33,14 @@ def register(sub) -> None:
                    help="report folder (default avc-report/): summary.json, summary.csv, report.md, PNGs, "
                         "scenario.toml")
     p.add_argument("--json", action="store_true", help="print summary.json instead of the table")
+    p.add_argument("--goal", metavar="GOALS",
+                   help="comma-separated control goals (point, points, mesh_force, kinetic_energy, or all): "
+                        "instead of the FxLMS runs, each goal's frequency-domain optimum per concept at each "
+                        "--mesh-hz, with the point and the rigid housing, and whether the rigid housing "
+                        "changes the concepts' ranking (docs/housing.rst); writes no report folder")
+    p.add_argument("--goal-sensors", default="housing,housing.dvn_out,housing.foot1",
+                   help="with --goal: the sensors of the point goal (the first) and the points goal "
+                        "(default %(default)s)")
     add_quiet_arg(p)
     p.set_defaults(func=cmd_compare)
 
@@ -45,6 +53,8 @@ def cmd_compare(args) -> int:
 
     scn = load_scenario(args.scenario, args.overrides)
     mesh = parse_hz_list(args.mesh_hz)
+    if args.goal is not None:
+        return _goal_compare(scn, args, mesh)
     check_settings(mesh, args.duration_s, args.snr_err_db)
     n_pts = len(compare_mesh_hz(scn, mesh, args.absorber_target)[0])
     n_units = 1 + 5 * n_pts + 2 * n_pts + 2 * n_pts   # band, concepts, pairs, absorber
@@ -78,4 +88,36 @@ def cmd_compare(args) -> int:
     print()
     print(f"report: {args.out}/ ({', '.join(files)}), {wall:.1f} s")
     print(f"repeat: {command}")
+    return 0
+
+
+def _goal_compare(scn, args, mesh) -> int:
+    """``avc compare --goal``: the goals' frequency-domain optima side by side (avc.studies.goals)."""
+    from avc.studies.goals import CANCELLED_DB, GOALS, goal_compare
+
+    goals = GOALS if args.goal.strip() == "all" else tuple(g.strip() for g in args.goal.split(","))
+    sensors = tuple(s.strip() for s in args.goal_sensors.split(","))
+    cmp = goal_compare(scn, goals, mesh, sensors)
+    if args.json:
+        print(json.dumps(cmp.to_dict(), allow_nan=False))
+        return 0
+
+    def db(x):
+        return "cancel" if x >= CANCELLED_DB else f"{x:6.1f}"
+
+    print(f"avc compare --goal: scenario {scn.name}, frequency-domain optimum u = -pinv(G) d at each mesh line, "
+          f"TE {scn.time.te_harmonics_m[0]:g} m, variant {scn.study.variant}; sensors {', '.join(sensors)}")
+    print("force in N (torque as T/R_g), stack power VA (c3, c4); reductions in dB of the goal and of each "
+          "goal meanwhile (negative: louder)")
+    head = f"{'housing':7s} {'goal':14s} {'concept':9s} {'mesh Hz':>7s} {'force N':>9s} {'power VA':>9s} " + \
+        " ".join(f"{g[:10]:>10s}" for g in GOALS)
+    print(head)
+    for r in cmp.rows:
+        pw = "" if r["power_va"] is None else f"{r['power_va']:.3g}"
+        print(f"{r['housing']:7s} {r['goal']:14s} {r['concept']:9s} {r['mesh_hz']:7g} {r['force_n']:9.4g} {pw:>9s} "
+              + " ".join(f"{db(r['others_db'][g]):>10s}" for g in GOALS))
+    print()
+    print("verdicts:")
+    for v in cmp.verdicts:
+        print(f"  - {v}")
     return 0

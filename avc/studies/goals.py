@@ -222,3 +222,91 @@ def goal_plant(scn, concept, goal: str = "points", sensors=("housing",), weights
     dp = discretize(mp, scn.time.fs_hz)
     return Plant.from_discrete_modal(dp, outputs=[(nm, ge.kind) for nm in ge.names], disturbance_inputs=("te",),
                                      actuator_inputs=concepts, error_outputs=[f"{nm}_{ge.kind}" for nm in ge.names])
+
+
+# ------------------------------------------------------------------------------------------------
+# the goals side by side: every concept, both housing models (avc compare --goal)
+# ------------------------------------------------------------------------------------------------
+COMPARE_CONCEPTS = ("c1_torque", "c1_force", "c2", "c3", "c4")
+COMPARE_SENSORS = ("housing", "housing.dvn_out", "housing.foot1")
+HOUSINGS = ("point", "rigid")
+
+
+@dataclass(frozen=True)
+class GoalComparison:
+    """``rows``: one dict per housing model, goal, concept and mesh frequency (housing, goal, concept,
+    mesh_hz, method, force_n, power_va (stack concepts; else None), reduction_db, others_db: every goal ->
+    its reduction in dB under this goal's forces, negative = louder); ``rankings``: housing -> goal -> the
+    concepts, best first: the largest mean reduction of the goal over the mesh frequencies (each capped at
+    CANCELLED_DB, exact cancellation, and rounded to 0.1 dB), then the smallest force (geometric mean);
+    ``verdicts``: one line per goal, whether the rigid housing changes that ranking; ``settings``."""
+
+    rows: list
+    rankings: dict
+    verdicts: list
+    settings: dict
+
+    def to_dict(self) -> dict:
+        return {"settings": self.settings, "rows": self.rows, "rankings": self.rankings, "verdicts": self.verdicts}
+
+    def __repr__(self):
+        return f"GoalComparison(rows={len(self.rows)}, goals={self.settings['goals']}, verdicts={len(self.verdicts)})"
+
+
+CANCELLED_DB = 200.0     # a reduction beyond this is exact cancellation to round-off
+
+
+def _db(before: float, after: float) -> float:
+    return float(10 * np.log10(before / max(after, 1e-300))) if before > 0 else 0.0
+
+
+def goal_compare(scn, goals=GOALS, mesh_hz=(150.0, 300.0, 500.0, 800.0), sensors=COMPARE_SENSORS,
+                 concepts=COMPARE_CONCEPTS) -> GoalComparison:
+    """Each goal's frequency-domain optimum for each concept at each mesh frequency, on the scenario's
+    housing geometry with ``housing.model`` "point" and "rigid" (the rest of the scenario as given).
+    ``sensors``: the sensors of "point" (the first) and "points". The FxLMS loop converges to these
+    forces (tests/test_goals.py). Returns a :class:`GoalComparison`."""
+    from dataclasses import replace
+
+    from plant.piezo import piezo_drive
+    from plant.rotor import build_rotor, concept_vector, rotor_modes
+
+    check_scenario(scn)
+    goals = tuple(checks.choice(g, "goal", GOALS) for g in checks.names(goals, "goals", "goal names"))
+    concepts = tuple(parse_concepts(c)[0] for c in concepts)
+    freqs = [checks.number(f, "mesh_hz", 0.0, lo_open=True, unit="Hz") for f in mesh_hz]
+    rows, rankings = [], {}
+    for hm in HOUSINGS:
+        s = replace(scn, rotor=replace(scn.rotor, housing=replace(scn.housing, model=hm)))
+        rankings[hm] = {}
+        for goal in goals:
+            key = {}
+            for c in concepts:
+                model = build_rotor(s.rotor, concept2=c == "c2")
+                ms, fv = rotor_modes(model), concept_vector(model, c, s.study.variant)
+                logs, red = [], []
+                for f in freqs:
+                    opt = goal_optimum(s, c, f, goal, sensors=sensors)
+                    power = None
+                    if c in ("c3", "c4"):
+                        w = 2 * np.pi * f
+                        h_rr = np.sum((fv @ ms.phi) ** 2 / (ms.omega_rad_s ** 2 - w ** 2
+                                                            + 2j * ms.zeta * ms.omega_rad_s * w))
+                        power = float(piezo_drive(w, opt.command[0], h_rr, s.piezo).power_va)
+                    rows.append({"housing": hm, "goal": goal, "concept": c, "mesh_hz": f, "method": opt.method,
+                                 "force_n": float(opt.force_n[0]), "power_va": power,
+                                 "reduction_db": opt.reduction_db,
+                                 "others_db": {g: _db(*opt.others[g]) for g in GOALS}})
+                    logs.append(np.log(max(opt.force_n[0], 1e-300)))
+                    red.append(min(opt.reduction_db, CANCELLED_DB))
+                key[c] = (-round(float(np.mean(red)), 1), float(np.mean(logs)))
+            rankings[hm][goal] = sorted(concepts, key=key.get)
+    verdicts = []
+    for goal in goals:
+        a, b = rankings["point"][goal], rankings["rigid"][goal]
+        verdicts.append(f"{goal}: the rigid housing {'leaves the ranking as it is' if a == b else 'changes the ranking'}"
+                        f" (best first; point housing: {', '.join(a)}; rigid: {', '.join(b)})")
+    settings = {"goals": list(goals), "mesh_hz": freqs, "sensors": list(sensors), "concepts": list(concepts),
+                "variant": scn.study.variant, "te_m": scn.time.te_harmonics_m[0],
+                "force": "frequency-domain optimum u = -pinv(G) d at the mesh line (torque as T/R_g)"}
+    return GoalComparison(rows=rows, rankings=rankings, verdicts=verdicts, settings=settings)
