@@ -171,3 +171,20 @@ def test_compare_goal_cli(cli):
     assert js["settings"]["goals"] == ["points", "kinetic_energy"] and len(js["rows"]) == 2 * 2 * 5
     r = cli("compare", "--goal", "loudest", "--mesh-hz", "300")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--goal" in r.stderr
+
+
+@pytest.mark.parametrize("kind", ["disp", "vel"])
+def test_sensors_read_in_displacement_or_velocity_give_the_same_forces(rigid, kind):
+    """All sensors read in one kind scale together (by 1/(i w) or -1/w^2), so the optimum forces are the
+    acceleration goal's (1e-12) and the costs scale by w^2 or w^4; FxLMS on the goal plant read that way
+    reaches them within 1 % (measured 2e-4 % read in displacement, 6e-3 % in velocity)."""
+    w = 2 * np.pi * MESH_HZ
+    acc = goal_optimum(rigid, "c3", MESH_HZ, "points", sensors=SENSORS[:2])
+    opt = goal_optimum(rigid, "c3", MESH_HZ, "points", sensors=SENSORS[:2], kind=kind)
+    np.testing.assert_allclose(opt.command, acc.command, rtol=1e-12)
+    assert opt.cost_uncontrolled == pytest.approx(acc.cost_uncontrolled / w ** (2 if kind == "vel" else 4), rel=1e-12)
+    run, tail = _run_goal_plant(rigid, "c3", "points", sensors=SENSORS[:2], kind=kind)
+    assert run.result.sensors and goal_plant(rigid, "c3", sensors=SENSORS[:2], kind=kind).output_names == tuple(
+        f"{s}_{kind}" for s in SENSORS[:2])
+    amp = np.sqrt(2 * np.mean(run.command[tail] ** 2, axis=0))
+    np.testing.assert_allclose(amp, np.abs(opt.command), rtol=0.01)

@@ -252,7 +252,10 @@ def housing_level_origin(scn: Scenario, study: ConceptStudy) -> dict:
     drop = db(eq.housing_accel_te["baseline"]) - db(study.housing_accel_te["baseline"])
     out = {
         "set_by": "the shaft-length difference (the housing sees only the net bearing force of the "
-                  "equal and opposite mesh force pair)",
+                  "equal and opposite mesh force pair)" if not r.housing.rigid else
+                  "the shaft-length difference (the rigid housing's centre moves with the net bearing force of the "
+                  "equal and opposite mesh force pair; points off the centre also carry its couple, "
+                  "docs/housing.rst)",
         "driving_shaft_length_m": r.driving_shaft_length_m,
         "driven_shaft_length_m": r.driven_shaft_length_m,
         "equal_lengths_m": r.driven_shaft_length_m,

@@ -43,13 +43,14 @@ class GoalErrors:
     te_direct: np.ndarray
 
 
-def goal_errors(model, goal: str, sensors=("housing",), weights=None) -> GoalErrors:
+def goal_errors(model, goal: str, sensors=("housing",), weights=None, kind: str = "acc") -> GoalErrors:
     """The error rows of ``goal`` on ``model`` (a plant.rotor.RotorModel). ``sensors``: for "point" (the
-    first) and "points": rotor DOF names or housing points, "housing" being the centre of mass;
-    ``weights``: one per sensor for "points" (default 1)."""
+    first) and "points": rotor DOF names or housing points, "housing" being the centre of mass, read as
+    ``kind`` ("acc" m/s^2, "vel" m/s or "disp" m); ``weights``: one per sensor for "points" (default 1)."""
     from plant.rotor import output_row
 
     goal = checks.choice(goal, "goal", GOALS)
+    kind = checks.choice(kind, "kind", KINDS)
     n = model.n_dof
     if goal in ("point", "points"):
         sensors = checks.names(sensors, "sensors", "rotor DOF names or housing points")
@@ -65,7 +66,7 @@ def goal_errors(model, goal: str, sensors=("housing",), weights=None) -> GoalErr
                 rows.append(output_row(model, "housing.centre" if s == "housing" else s))
             except ValueError as exc:
                 raise InputError(str(exc).replace("extra_outputs", "sensors"), parameter="sensors") from None
-        return GoalErrors(goal, tuple(sensors), np.array(rows) * w[:, None], "acc", np.zeros(len(sensors)))
+        return GoalErrors(goal, tuple(sensors), np.array(rows) * w[:, None], kind, np.zeros(len(sensors)))
     if goal == "mesh_force":
         km = model.params.mesh_k_n_per_m
         return GoalErrors(goal, ("mesh_force",), km * model.mesh_c[None, :], "disp", np.array([-km]))
@@ -139,7 +140,7 @@ def _build(scn, concept, variant):
 
 
 def goal_optimum(scn, concept, mesh_hz: float, goal: str = "points", sensors=("housing",), weights=None,
-                 variant=None) -> GoalOptimum:
+                 variant=None, kind: str = "acc") -> GoalOptimum:
     """The optimum forces of ``goal`` for ``concept`` (or a combination "c3+c4") at ``mesh_hz`` [Hz]
     against the scenario's first TE harmonic (``time.te_harmonics_m[0]`` at ``time.te_phases_deg[0]``).
 
@@ -152,6 +153,8 @@ def goal_optimum(scn, concept, mesh_hz: float, goal: str = "points", sensors=("h
     goal : {"point", "points", "mesh_force", "kinetic_energy"}
     sensors, weights
         The sensors of "point" (the first) and "points", with one weight each for "points".
+    kind : {"acc", "vel", "disp"}
+        What the sensors of "point" and "points" read.
     variant : {"single", "reaction"}, optional
         Default ``study.variant``.
 
@@ -174,7 +177,7 @@ def goal_optimum(scn, concept, mesh_hz: float, goal: str = "points", sensors=("h
     concepts, model, ms, F = _build(scn, concept, variant)
     w = 2 * np.pi * mesh_hz
     te = scn.time.te_harmonics_m[0] * np.exp(1j * np.deg2rad(scn.time.te_phases_deg[0]))
-    ges = {g: goal_errors(model, g, sensors, weights if g == "points" else None) for g in GOALS}
+    ges = {g: goal_errors(model, g, sensors, weights if g == "points" else None, kind) for g in GOALS}
     ge = ges[goal if goal in GOALS else checks.choice(goal, "goal", GOALS)]
     d = (_responses(model, ms, ge, model.te_force[:, None], w)[:, 0] + ge.te_direct) * te
     G = _responses(model, ms, ge, F, w)
@@ -194,10 +197,12 @@ def goal_optimum(scn, concept, mesh_hz: float, goal: str = "points", sensors=("h
                        cost_residual=float(np.sum(np.abs(r) ** 2) / 2), others=others)
 
 
-def goal_plant(scn, concept, goal: str = "points", sensors=("housing",), weights=None, variant=None):
+def goal_plant(scn, concept, goal: str = "points", sensors=("housing",), weights=None, variant=None,
+               kind: str = "acc"):
     """The goal as a :class:`plant.loop.Plant` for :func:`avc.fxlms`: inputs ("te", *concepts), the TE the
     disturbance [m]; outputs the goal's errors (all of them error outputs), sampled at ``time.fs_hz``
-    with the exact ZOH modal discretisation. Not for "mesh_force": its error has a direct TE term
+    with the exact ZOH modal discretisation (``kind``: what the sensors of "point" and "points" read,
+    "acc", "vel" or "disp"; the outputs are named "<sensor>_<kind>"). Not for "mesh_force": its error has a direct TE term
     that the modal loop plant does not carry (use :func:`goal_optimum`)."""
     from plant.discrete import discretize
     from plant.loop import Plant
@@ -208,7 +213,7 @@ def goal_plant(scn, concept, goal: str = "points", sensors=("housing",), weights
         raise InputError("goal: mesh_force has a direct TE term (-K_m e) the modal loop plant does not carry; "
                          "its optimum is in goal_optimum", parameter="goal")
     concepts, model, ms, F = _build(scn, concept, variant)
-    ge = goal_errors(model, goal, sensors, weights)
+    ge = goal_errors(model, goal, sensors, weights, kind)
     b = np.column_stack([ms.phi.T @ model.te_force, ms.phi.T @ F])
     c = ge.rows @ ms.phi
     # the drive line's rigid roll moves no housing point and no mesh force (and the TE does not force it)
