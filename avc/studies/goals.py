@@ -199,10 +199,10 @@ def goal_optimum(scn, concept, mesh_hz: float, goal: str = "points", sensors=("h
 
 def goal_plant(scn, concept, goal: str = "points", sensors=("housing",), weights=None, variant=None,
                kind: str = "acc"):
-    """The goal as a :class:`plant.loop.Plant` for :func:`avc.fxlms`: inputs ("te", *concepts), the TE the
+    """The goal as a :class:`plant.loop.Plant` for :func:`avc.fxlms`: inputs ``("te", *concepts)``, the TE the
     disturbance [m]; outputs the goal's errors (all of them error outputs), sampled at ``time.fs_hz``
     with the exact ZOH modal discretisation (``kind``: what the sensors of "point" and "points" read,
-    "acc", "vel" or "disp"; the outputs are named "<sensor>_<kind>"). Not for "mesh_force": its error
+    "acc", "vel" or "disp"; the outputs are named ``<sensor>_<kind>``). Not for "mesh_force": its error
     K_m (c.x - e) takes the TE directly, and a TE held over each sample (the loop plant's input) would
     put the hold's step into it: at 300 Hz the sampled c.x lags e by half a sample, ~K_m e w T/2 = 70 N
     for 10 um, against a dynamic mesh force of 7.9 N (use :func:`goal_optimum`)."""
