@@ -18,8 +18,8 @@ from typing import NamedTuple
 import numpy as np
 
 from plant import _absorber_rotor_kernels as kern
-from plant.modal import ModalSolution, modal_solution
-from plant.rotor import RotorModel, RotorParams, build_rotor, energy_fractions, mode_labels
+from plant.modal import ModalSolution
+from plant.rotor import RotorModel, RotorParams, build_rotor, energy_fractions, mode_labels, rotor_modes
 from plant.errors import PlantInputError
 
 TARGETS = ("mesh", "torsion")
@@ -93,7 +93,7 @@ def build_rotor_absorber(params: RotorParams = RotorParams(), mass_kg: float = 0
     if mass_kg < 0 or radius_m <= 0 or damping_ratio < 0:
         raise PlantInputError("absorber mass >= 0, radius > 0 and damping ratio >= 0 are required")
     model = add_point_mass_on_gear(build_rotor(params), mass_kg, radius_m)
-    ms = modal_solution(model.M, model.K, params.modal_damping)
+    ms = rotor_modes(model)      # with housing mounts, their damping on the housing modes
     ti = find_target_mode(model, ms, target)
     if not ms.f_hz[ti] < cutoff_hz:
         raise PlantInputError(f"cutoff_hz ({cutoff_hz:g}) must lie above the target mode ({ms.f_hz[ti]:.0f} Hz)")

@@ -280,3 +280,28 @@ def test_housing_page_quotes_the_models_numbers():
     for lv, printed in zip(levels["rigid"], ("−47.9 dB re 1 m/s² in both", "−41.4 dB with the rigid", "corner −27.8 dB")):
         assert printed in flat and abs(float(printed.split("−")[1].split()[0]) + lv) <= 0.05, (printed, lv)
     assert f"5 m a²/18 = {box_inertias(100.0, 0.2, 0.2, 0.2)[0]:.3f} kg m²" in flat
+
+
+# ------------------------------------------------------------------------------------------------ scenario
+def test_housing_section_reaches_the_model_and_round_trips(tmp_path):
+    """[housing] is carried by the rotor (scn.rotor.housing is scn.housing); to_toml writes it back so that
+    the scenario reloads equal; a mismatched foot list is one ScenarioError naming the key."""
+    from avc.errors import ScenarioError
+    from avc.scenario import load_scenario, to_toml
+
+    scn = load_scenario(overrides=["housing.model=rigid", "housing.mount_k_n_per_m=1e6",
+                                   "housing.mount_x_m=[-0.1, 0.1, 0.0]", "housing.mount_y_m=[-0.1, -0.1, 0.1]"])
+    assert scn.housing is scn.rotor.housing and scn.housing.rigid and len(scn.housing.mount_x_m) == 3
+    assert build_rotor(scn.rotor).n_dof == 77
+    f = tmp_path / "s.toml"
+    f.write_text(to_toml(scn))
+    assert load_scenario(f) == scn
+    with pytest.raises(ScenarioError, match="housing.mount_y_m"):
+        load_scenario(overrides=["housing.mount_x_m=[0.1]"])
+
+
+def test_bad_housing_values_exit_2_with_one_line(cli):
+    for text, key in (("housing.model=box", "housing.model"), ("housing.length_x_m=0", "housing.length_x_m"),
+                      ("housing.mount_k_n_per_m=10", "housing.mount_k_n_per_m")):
+        r = cli("modes", "--set", text)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and key in r.stderr, (text, r.stderr)
