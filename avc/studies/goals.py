@@ -174,11 +174,12 @@ def goal_optimum(scn, concept, mesh_hz: float, goal: str = "points", sensors=("h
     from plant.rotor import TORQUE_CONCEPTS
 
     mesh_hz = checks.number(mesh_hz, "mesh_hz", 0.0, lo_open=True, unit="Hz")
+    goal = checks.choice(goal, "goal", GOALS)
     concepts, model, ms, F = _build(scn, concept, variant)
     w = 2 * np.pi * mesh_hz
     te = scn.time.te_harmonics_m[0] * np.exp(1j * np.deg2rad(scn.time.te_phases_deg[0]))
     ges = {g: goal_errors(model, g, sensors, weights if g == "points" else None, kind) for g in GOALS}
-    ge = ges[goal if goal in GOALS else checks.choice(goal, "goal", GOALS)]
+    ge = ges[goal]
     d = (_responses(model, ms, ge, model.te_force[:, None], w)[:, 0] + ge.te_direct) * te
     G = _responses(model, ms, ge, F, w)
     K, J = G.shape
