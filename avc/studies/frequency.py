@@ -12,9 +12,9 @@ import numpy as np
 from avc import checks
 from avc.errors import InputError
 from avc.scenario import Scenario
-from plant.modal import ModalSolution, modal_solution
+from plant.modal import ModalSolution
 from plant.piezo import piezo_drive
-from plant.rotor import CONCEPTS, TORQUE_CONCEPTS, VARIANTS, RotorModel, build_rotor, concept_vector
+from plant.rotor import CONCEPTS, TORQUE_CONCEPTS, VARIANTS, RotorModel, build_rotor, concept_vector, rotor_modes
 
 PIEZO_CONCEPTS = ("c3", "c4")
 
@@ -29,7 +29,7 @@ class RotorFRF:
     @classmethod
     def build(cls, scn_rotor, concept2=False) -> "RotorFRF":
         model = build_rotor(scn_rotor, concept2=concept2)
-        return cls(model, modal_solution(model.M, model.K, scn_rotor.modal_damping))
+        return cls(model, rotor_modes(model))
 
     def modal_den(self, omega):
         """1/(s^2 + 2 zeta w s + w^2) on a grid, shape (n_f, n_modes)."""
@@ -252,7 +252,10 @@ def housing_level_origin(scn: Scenario, study: ConceptStudy) -> dict:
     drop = db(eq.housing_accel_te["baseline"]) - db(study.housing_accel_te["baseline"])
     out = {
         "set_by": "the shaft-length difference (the housing sees only the net bearing force of the "
-                  "equal and opposite mesh force pair)",
+                  "equal and opposite mesh force pair)" if not r.housing.rigid else
+                  "the shaft-length difference (the rigid housing's centre moves with the net bearing force of the "
+                  "equal and opposite mesh force pair; points off the centre also carry its couple, "
+                  "docs/housing.rst)",
         "driving_shaft_length_m": r.driving_shaft_length_m,
         "driven_shaft_length_m": r.driven_shaft_length_m,
         "equal_lengths_m": r.driven_shaft_length_m,
