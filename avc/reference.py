@@ -185,7 +185,8 @@ def loop_reference(plant, signals, model, settings) -> LoopRecords:
             xv = _hist(xs, max(L, M))
             for k in range(K):
                 for j in range(J):
-                    rh[k][j].append(float(shat[k, j] @ xv[:M]))
+                    rh[k][j].append(float(signals.rhat[k, j, n]) if signals.rhat.shape[2]
+                                    else float(shat[k, j] @ xv[:M]))
             if n >= settings.n_on:
                 rv = [[_hist(rh[k][j], L) for j in range(J)] for k in range(K)]
                 nrm = sum(float(rv[k][j] @ rv[k][j]) for k in range(K) for j in range(J))

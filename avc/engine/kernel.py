@@ -42,7 +42,7 @@ from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "c98cdf4f70d7a3cf"
+DEPENDENCY_DIGEST = "c47fb50a95739e37"
 
 
 @njit(**JIT)
@@ -62,6 +62,8 @@ def loop_kernel(plant, signals, model, settings):
     n_on, n_tail, dec = settings.n_on, settings.n_tail, settings.dec
     has_d, has_x, has_m1 = signals.d.shape[0] > 0, signals.xref.shape[0] > 0, signals.m1.shape[1] > 0
     has_m2, has_v = signals.m2.shape[0] > 0, signals.v.shape[0] > 0
+    has_rhat = signals.rhat.shape[2] > 0
+    rhat_in = signals.rhat
     g_ps = model.g_re.shape[3] > 1
     nw = model.w0.shape[1]
 
@@ -371,7 +373,8 @@ def loop_kernel(plant, signals, model, settings):
             nrm = 0.0
             r_head_k = r_head
             if siso:               # the same steps on views made once, outside the sample loop
-                r_head = push(r_buf00, r_head, L, dot_buf(shat00, x_buf, x_head, M))
+                r_new = rhat_in[0, 0, n] if has_rhat else dot_buf(shat00, x_buf, x_head, M)
+                r_head = push(r_buf00, r_head, L, r_new)
                 if n >= n_on:
                     if st_normalized:
                         nrm = energy_buf(r_buf00, r_head, L)
@@ -384,7 +387,8 @@ def loop_kernel(plant, signals, model, settings):
                 K_loop = K
             for k in range(K_loop):
                 for j in range(J):
-                    r_head_k = push(r_buf[k, j], r_head, L, dot_buf(shat[k, j], x_buf, x_head, M))
+                    r_new = rhat_in[k, j, n] if has_rhat else dot_buf(shat[k, j], x_buf, x_head, M)
+                    r_head_k = push(r_buf[k, j], r_head, L, r_new)
                     if st_normalized:
                         nrm += energy_buf(r_buf[k, j], r_head_k, L)
             r_head = r_head_k

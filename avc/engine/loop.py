@@ -24,6 +24,7 @@ from avc.engine import metrics
 from avc.engine.arrays import loop_arrays
 from avc.engine.bounds import stability_bound
 from avc.engine.drive import check_finite
+from avc.engine.filtered import filtered_reference
 from avc.engine.guard import disturbance_l1
 from avc.engine.kernel import (FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopRecords, LoopSettings, LoopSignals,
                                loop_kernel)
@@ -225,6 +226,7 @@ class _Prepared(NamedTuple):
     s_den: float
     f_stack: float | None
     noise_e: float
+    rhat_model: tuple | None = None   # (gain, extra delay) of the filtered reference made before the loop, or None
 
 
 def _hashable(v):
@@ -289,7 +291,11 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
             d_peak = _uncontrolled_peak(reference, prep.tail_n)
         settings = prep.settings._replace(e_lim=1e3 * d_peak + prep.noise_e,
                                           u_lim=max(1e6 * d_peak / prep.s_den, u_floor) + 1e-300)
-    records = kernel(prep.arrays, _signals(drive, prep.harm, prep.m1, prep.m2, prep.v), prep.model, settings)
+    signals = _signals(drive, prep.harm, prep.m1, prep.m2, prep.v)
+    if prep.rhat_model is not None:
+        signals = signals._replace(rhat=exact_filtered_reference(prep.arrays, drive, prep.harm, prep.m1, prep.dc,
+                                                                 *prep.rhat_model))
+    records = kernel(prep.arrays, signals, prep.model, settings)
     if records.diverged and settings.g_l1.shape[0] and not np.all(np.isfinite(drive.d[records.n_done:][:1])):
         raise InputError("disturbance: every sample must be finite", parameter="disturbance")
 
@@ -307,6 +313,26 @@ def _signals(drive, harm, m1, m2, v) -> LoopSignals:
     """The loop's signals: the drive's samples, phase and FIR reference, the lines, the noises."""
     xref = np.zeros(0) if drive.xref is None else np.ascontiguousarray(drive.xref)
     return LoopSignals(d=drive.d, phase=np.ascontiguousarray(drive.phase_rad), harm=harm, xref=xref, m1=m1, m2=m2, v=v)
+
+
+def reference_samples(drive, harm, m1) -> np.ndarray:
+    """(N,) the FIR form's reference as the loop reads it: the drive's samples (or the sum of cosines of the
+    controlled orders of its phase), plus the reference noise."""
+    if drive.xref is not None:
+        x = np.array(drive.xref, dtype=float)
+    else:
+        ph = np.asarray(drive.phase_rad)
+        x = np.zeros(len(ph))
+        for h in harm:
+            x += np.cos(h * ph)
+    if m1.shape[1]:
+        x += m1[0]
+    return x
+
+
+def exact_filtered_reference(arrays, drive, harm, m1, delay, gain=1.0, extra_delay=0) -> np.ndarray:
+    """(K, J, N) the exact model's filtered reference of the FIR form (:mod:`avc.engine.filtered`)."""
+    return filtered_reference(arrays, reference_samples(drive, harm, m1), delay, gain, extra_delay)
 
 
 def _reference_pass(kernel, arrays, drive, harm, model, settings) -> LoopRecords:
@@ -401,7 +427,10 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     om = 2 * np.pi * f_lines / fs
     s_true = np.moveaxis(secondary_path(plant, f_lines, dc), 0, -1)       # (K, J, H)
     M = int(model.fir_taps)
-    need_ir = config.form == "fir" or model.kind in ID_KINDS
+    # the FIR form's exact (or gain- and delay-perturbed) model filters the reference before the loop
+    exact_rhat = (config.form == "fir" and model_override is None and (
+        model.kind == "exact" or (model.kind == "perturbed" and model.phase_error_deg == 0.0)))
+    need_ir = (config.form == "fir" and not exact_rhat) or model.kind in ID_KINDS
     ir = impulse_responses(plant, max(M, 4096), dc) if need_ir else None  # (K, J, n), FIR/probe only
     pert = model.perturbation * np.exp(-1j * om * model.extra_delay)      # (H,)
     g = s_true * pert
@@ -440,6 +469,10 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
             v[n_on:] = 0.0
         else:
             v[n_on:] *= 0.1   # auxiliary noise during control: -20 dB of the probe
+    elif exact_rhat:           # the secondary path's own recursion on the reference (avc.engine.filtered)
+        shat_fir = True
+        M = 1
+        shat0 = np.zeros((K, J, 1))
     elif config.form == "fir":
         shat_fir = True
 
@@ -455,7 +488,9 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                                 np.ascontiguousarray(g).tobytes()), match).copy()
         else:
             shat0 = match()
-    if (config.form == "fir" and model.kind not in ID_KINDS) or fir_given:
+    if exact_rhat:
+        g_est = g
+    elif (config.form == "fir" and model.kind not in ID_KINDS) or fir_given:
         g_est = np.stack([np.stack([fir_response(shat0[k, j], om) for j in range(J)]) for k in range(K)])
     else:
         g_est = g   # identified models are judged by the exact model's bound (they approximate it)
@@ -551,4 +586,5 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                      settings=run_settings, open_loop_settings=loop_settings(), model=loop_model,
                      open_loop_model=open_loop_model, reference_records=reference, d_peak=d_peak,
                      g_l1=None if l1 is None or not np.all(np.isfinite(l1)) else np.ascontiguousarray(l1 + abs(arrays.ded)),
-                     s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6))
+                     s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6),
+                     rhat_model=((1.0 + float(model.gain_error), int(model.extra_delay)) if exact_rhat else None))

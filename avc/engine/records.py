@@ -43,6 +43,9 @@ class LoopSignals(NamedTuple):
     m1: np.ndarray         # (R, N) reference noise (R = 1 FIR, 2H narrowband) or (R, 0)
     m2: np.ndarray         # (N, K) sensor noise or (0, K)
     v: np.ndarray          # (N, J) probe / auxiliary noise added to the commands, or (0, J)
+    # (K, J, N) the FIR form's filtered reference r_hat_kj(n), computed before the loop (the exact model:
+    # the secondary path's own recursion on x + m1), or (0, 0, 0): the FIR models Shat filter x in the loop
+    rhat: np.ndarray = np.zeros((0, 0, 0))
 
 
 class LoopModel(NamedTuple):
