@@ -119,8 +119,17 @@ class FxLMSRun:
     def verdict(self) -> str:
         return self.result.verdict
 
+    @property
+    def limits(self):
+        """A broadband run's figures and limits (:class:`avc.engine.broadband.BroadbandResult`: attenuation over
+        the band and in ``band_hz``, the Wiener optimum, the coherence limit); None for a run on lines."""
+        return self.result if not self.frequencies_hz else None
+
     def to_dict(self) -> dict:
         r = self.result
+        if not self.frequencies_hz:
+            return {**r.to_dict(), "frequencies_hz": [], "n_samples": int(len(self.error)),
+                    "weights": self.weights.tolist()}
         return {"form": r.form, "frequencies_hz": list(self.frequencies_hz), "mu": self.mu, "mu_max": self.mu_max,
                 "attenuation_db": self.attenuation_db, "verdict": self.verdict, "diverged": self.diverged,
                 "converged_s": r.converged_s, "n_actuators": r.n_actuators, "n_sensors": r.n_sensors,
@@ -152,7 +161,8 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
           model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
-          weight_every: int | None = None, check_stability: bool = True, allow_large: bool = False) -> FxLMSRun:
+          weight_every: int | None = None, check_stability: bool = True, allow_large: bool = False,
+          model_taps: int = 64, band_hz=None) -> FxLMSRun:
     """Filtered-X LMS on a linear plant, sample by sample (the fused numba loop of avc.engine).
 
     Parameters
@@ -161,20 +171,25 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         The loop plant with its roles (see :meth:`plant.loop.Plant.from_statespace`,
         :meth:`~plant.loop.Plant.from_modal`, :func:`avc.rotor_plant`).
     reference : array_like, shape (N,), optional
-        The FIR form's reference samples (default: the sum of unit cosines at ``frequencies_hz``).
+        The FIR form's reference samples (default: the sum of unit cosines at ``frequencies_hz``). Without
+        ``frequencies_hz`` the FIR form runs on this reference alone (broadband: any signal, no lines),
+        and the result carries the limits of :mod:`avc.engine.limits` beside its attenuation.
     disturbance : array_like, shape (N,) or (N, n_disturbance)
         Samples entering the plant's disturbance inputs (held over each sample).
     form : {"fir", "narrowband"}
     frequencies_hz : sequence of float
         The lines [Hz]: the narrowband references cos/sin(2 pi f n T) (required for that form); for the
-        FIR form where the model is matched and the bound and the line attenuation are taken (required
-        in this version for both forms).
+        FIR form the lines where the bound and the line attenuation are taken (and a truncated model is
+        matched). Leave it out for a broadband FIR run on ``reference``.
     taps : int
         L, the FIR form's taps.
-    model : "exact", ndarray or plant.loop.Plant
-        The controller's model Shat of the secondary path: "exact" (from ``plant``), an FIR array
-        ((M,) for one path, or (K, J, M)), complex per-line gains ((K, J, lines)), or another Plant
-        (a model plant: its secondary path is used).
+    model : "exact", "fir", ndarray or plant.loop.Plant
+        The controller's model Shat of the secondary path: "exact" (from ``plant``: in the FIR form the
+        reference is filtered by the path's own modal recursion, nothing truncated; in the narrowband
+        form its gains at the lines), "fir" (FIR form: the path's impulse response truncated to
+        ``model_taps`` taps, matched at the lines where there are lines), an FIR array ((M,) for one path,
+        or (K, J, M)), complex per-line gains ((K, J, lines)), or another Plant (a model plant: its
+        secondary path is used).
     mu : float, optional
         Step size; default ``mu_fraction`` of the computed stability bound.
     mu_fraction : float
@@ -197,6 +212,11 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         nobody asked for; 1 keeps every sample's.
     check_stability : bool
         Refuse a ``mu`` beyond the bound.
+    model_taps : int
+        M, the length of the truncated model ``model="fir"`` [samples].
+    band_hz : (float, float), optional
+        A broadband run's band (lo, hi) [Hz] for the band figures of its result (``band_attenuation_db``,
+        ``band_wiener_attenuation_db``, ``band_coherence_limit_db``).
     allow_large : bool
         Run even when the estimated time or memory (samples x lines or taps, the weight history) is
         above the limits of :mod:`avc.worklimits`; without it such a call raises
@@ -232,6 +252,14 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     """
     checks.instance(plant, "plant", Plant, "a Plant (avc.Plant.from_statespace / from_modal, avc.rotor_plant)")
     form = checks.choice(form, "form", FORMS)
+    if form == "fir" and frequencies_hz is None:
+        if reference is None:
+            raise InputError("reference: a broadband FIR run (no frequencies_hz) needs the reference samples",
+                             parameter="reference")
+        return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
+                          mu_fraction=mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
+                          delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed, weight_every=weight_every,
+                          check_stability=check_stability, allow_large=allow_large, band_hz=band_hz)
     fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))
     f = np.asarray(fl)
     taps = checks.count(taps, "taps", 1)
@@ -275,7 +303,12 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     _check_work(plant, disturbance, form, taps, len(fl), weight_every, allow_large)
     base = min(fl)
     orders = tuple(x / base for x in fl)   # lines as orders of the lowest: phase 2 pi f_min n T
-    kind = model_override(model, J, K, len(f))
+    model_taps = checks.count(model_taps, "model_taps", 1)
+    truncated = isinstance(model, str) and model == "fir"
+    if truncated and form != "fir":
+        raise InputError("model: 'fir' (a truncated impulse response) is a model of the FIR form; the narrowband "
+                         "form takes 'exact', per-line gains or a Plant", parameter="model")
+    kind = None if truncated else model_override(model, J, K, len(f))
     if form == "fir" and reference is None:
         nn = len(np.asarray(disturbance))
         reference = np.sum(np.cos(2 * np.pi * np.outer(f, np.arange(nn)) / plant.fs_hz), axis=0)
@@ -285,7 +318,8 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
                       normalized=bool(normalized),
                       leak=float(leak_arr) if leaks is None else (float(leaks[0]) if leaks.size == 1 else 0.0),
-                      model=SecondaryPathModel(kind="exact", seed=seed + 1))
+                      model=SecondaryPathModel(kind="fir" if truncated else "exact", fir_taps=int(model_taps),
+                                               seed=seed + 1))
     engine_kw = {}
     if kind is not None:
         engine_kw["model_override"] = kind
@@ -300,3 +334,75 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
                     weight_history=np.asarray(records.weight_history), frequencies_hz=tuple(fl), mu=pending.mu,
                     mu_max=None if pending.bound is None else pending.bound.mu_max, diverged=bool(records.diverged),
                     fs_hz=float(plant.fs_hz), _pending=pending)
+
+
+def _broadband(plant, reference, disturbance, *, taps, model, model_taps, mu, mu_fraction, leak, normalized,
+               initial_weights, delay_samples, snr_err_db, seed, weight_every, check_stability, allow_large,
+               band_hz) -> FxLMSRun:
+    """:func:`fxlms` in the FIR form without lines: the checks, then :func:`avc.engine.broadband.start_broadband`."""
+    from avc.engine.broadband import start_broadband
+
+    taps = checks.count(taps, "taps", 1)
+    model_taps = checks.count(model_taps, "model_taps", 1)
+    if mu is not None:
+        mu = checks.number(mu, "mu", 0.0, lo_open=True)
+    mu_fraction = checks.number(mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
+    normalized = checks.flag(normalized, "normalized")
+    delay_samples = checks.count(delay_samples, "delay_samples", 1, MAX_DELAY_SAMPLES)
+    snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
+    seed = checks.seed(seed)
+    check_stability = checks.flag(check_stability, "check_stability")
+    if disturbance is None:
+        raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)",
+                         parameter="disturbance")
+    disturbance = checks.signal(disturbance, "disturbance", max(len(plant.disturbance_inputs), 1), MIN_SAMPLES)
+    reference = checks.signal(reference, "reference", 1, MIN_SAMPLES)[:, 0]
+    if len(reference) != len(disturbance):
+        raise InputError(f"reference: {len(reference)} samples, the disturbance has {len(disturbance)}",
+                         parameter="reference")
+    if weight_every is None:
+        weight_every = max(1, -(-len(disturbance) // WEIGHT_RECORDS))
+    weight_every = checks.count(weight_every, "weight_every", 0)
+    if band_hz is not None:
+        band = checks.real_array(band_hz, "band_hz", (1,))
+        if band.shape != (2,) or not (0.0 <= band[0] < band[1]):
+            raise InputError(f"band_hz: a pair (lo, hi) [Hz] with 0 <= lo < hi, got {band_hz!r}", parameter="band_hz")
+        band_hz = (float(band[0]), float(band[1]))
+    if isinstance(leak, (bool, np.bool_)):
+        raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
+    leak_arr = checks.real_array(leak, "leak", (0, 1))
+    if np.any(leak_arr < 0):
+        raise InputError(f"leak: every beta must be >= 0, got {leak_arr.tolist()}", parameter="leak")
+    if initial_weights is not None:
+        initial_weights = checks.real_array(initial_weights, "initial_weights", 2)
+    check_controllable(plant)
+    J, K = len(plant.actuator_inputs), len(plant.error_outputs)
+    if leak_arr.ndim and leak_arr.size not in (1, J):
+        raise InputError(f"leak: give one value or one per actuator ({J}), got {leak_arr.size}", parameter="leak")
+    _check_work(plant, disturbance, "fir", taps, 0, weight_every, allow_large)
+    if isinstance(model, str):
+        if model not in ("exact", "fir"):
+            raise InputError(f"model: 'exact', 'fir', an FIR array or a Plant, got {model!r}", parameter="model")
+        spec = ("exact", None) if model == "exact" else ("truncated", int(model_taps))
+    elif isinstance(model, Plant):
+        spec = ("plant", model)
+    else:
+        if np.iscomplexobj(np.asarray(model)):
+            raise InputError("model: per-line gains need frequencies_hz; a broadband run takes 'exact', 'fir', "
+                             "an FIR array or a Plant", parameter="model")
+        spec = model_override(model, J, K, 0)
+    d = np.asarray(disturbance, dtype=float)
+    d = d[:, None] if d.ndim == 1 else d
+    if not np.all(np.isfinite(d)):
+        raise InputError("disturbance: every sample must be finite", parameter="disturbance")
+    pending = start_broadband(plant, reference, d, taps=taps, model=spec, mu=mu, mu_fraction=mu_fraction,
+                              normalized=normalized, leaks=np.broadcast_to(leak_arr, (J,)) if leak_arr.size else None,
+                              delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
+                              weight_every=weight_every, initial_weights=initial_weights,
+                              check_stability=check_stability, band_hz=band_hz)
+    records = pending.records
+    n_done = int(records.n_done)
+    return FxLMSRun(error=records.error[:n_done], command=records.force[:n_done], weights=np.asarray(records.weights),
+                    weight_history=np.asarray(records.weight_history), frequencies_hz=(), mu=pending.mu,
+                    mu_max=pending.bound.mu_max, diverged=bool(records.diverged), fs_hz=float(plant.fs_hz),
+                    _pending=pending)

@@ -499,3 +499,57 @@ def rotor_absorber_rk4_reference(ra, q0, qd0, x0, xd0, h, n_steps, amps, phases,
         y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     n = len(w)
     return y[:n], y[n:2 * n], y[2 * n], y[2 * n + 1]
+
+
+# ------------------------------------------------------------------------------------------------
+# broadband FIR FxLMS (avc.engine.broadband, avc.engine.filtered)
+# ------------------------------------------------------------------------------------------------
+def modal_filter_reference(a, bu, ce, deu, x, delay):
+    """Twin of :func:`avc.engine.filtered.modal_filter`: each 2x2 block stepped as a matrix, sample by sample."""
+    J, K, nb, N = bu.shape[0], ce.shape[0], a.shape[1], len(x)
+    out = np.zeros((K, J, N))
+    for j in range(J):
+        s = np.zeros((nb, 2))
+        for n in range(delay, N):
+            f = float(x[n - delay])
+            for k in range(K):
+                out[k, j, n] = deu[k, j] * f + sum(ce[k, 0, i] * s[i, 0] + ce[k, 1, i] * s[i, 1] for i in range(nb))
+            for i in range(nb):
+                A = np.array([[a[0, i], a[1, i]], [a[2, i], a[3, i]]])
+                s[i] = A @ s[i] + bu[j, :, i] * f
+    return out
+
+
+def textbook_fxlms(ad, bd, bu, c, dd, du, x, d, taps, mu, delay=1, leak=0.0, normalized=False, eps=1.0):
+    """The textbook filtered-x LMS on a dense discrete state space, for the broadband tests.
+
+    Plant x_p(n+1) = ad x_p + bd d(n) + bu f(n), error e(n) = c x_p + dd d(n) + du f(n), the command
+    applied ``delay`` samples after it is computed, f(n) = u(n - delay). The filtered reference
+    r_kj(n) = (S_kj x)(n) by the same model (ad, bu[:, j], c[k], du[k, j]) stepped on x delayed by
+    ``delay``; u_j(n) = sum_l w_jl x(n - l) with the weights before the update; then
+    w_j <- (1 - mu leak) w_j - mu_eff sum_k e_k(n) [r_kj(n), ..., r_kj(n - L + 1)], mu_eff = mu or
+    mu / (eps + sum_kj ||r_kj||^2). Returns (e (N, K), f (N, J), w (J, L))."""
+    N, K, J, L = len(x), c.shape[0], bu.shape[1], int(taps)
+    xp = np.zeros(ad.shape[0])
+    xs = [np.zeros(ad.shape[0]) for _ in range(J)]       # the model's state per actuator
+    w = np.zeros((J, L))
+    r = np.zeros((K, J, N))
+    u_hist = np.zeros((N, J))
+    e_out, f_out = np.zeros((N, K)), np.zeros((N, J))
+    for n in range(N):
+        f = u_hist[n - delay] if n >= delay else np.zeros(J)
+        e = c @ xp + dd @ d[n] + du @ f
+        xp = ad @ xp + bd @ d[n] + bu @ f
+        xd = float(x[n - delay]) if n >= delay else 0.0
+        for j in range(J):
+            r[:, j, n] = c @ xs[j] + du[:, j] * xd
+            xs[j] = ad @ xs[j] + bu[:, j] * xd
+        xv = np.array([x[n - m] if n >= m else 0.0 for m in range(L)])
+        rv = np.array([[[r[k, j, n - m] if n >= m else 0.0 for m in range(L)] for j in range(J)] for k in range(K)])
+        g = mu / (eps + float(np.sum(rv ** 2))) if normalized else mu
+        u = w @ xv
+        for j in range(J):
+            w[j] = (1.0 - mu * leak) * w[j] - g * sum(e[k] * rv[k, j] for k in range(K))
+        u_hist[n] = u
+        e_out[n], f_out[n] = e, f
+    return e_out, f_out, w

@@ -33,7 +33,7 @@ from controllers.errors import (ControllerInputError, ControllerStabilityError, 
 from controllers._kernels import FirRecords, IdentificationRecords, NarrowbandRecords, PhasorRecords  # noqa: F401
 
 FORMS = ("fir", "narrowband")
-MODELS = ("exact", "perturbed", "identified", "online")
+MODELS = ("exact", "perturbed", "identified", "online", "fir")
 
 
 def _num(name, v, lo=None, lo_open=False, allow_inf=False):
@@ -60,7 +60,9 @@ class SecondaryPathModel:
       and ``extra_delay`` samples), "identified" (offline NLMS with seeded white probe noise for
       ``id_duration_s`` [s] before control starts, FIR of ``fir_taps``), "online" (Eriksson-style:
       the auxiliary white noise keeps running during control and the FIR model keeps adapting;
-      the control update uses the full error e, as Eriksson & Allie 1989).
+      the control update uses the full error e, as Eriksson & Allie 1989), "fir" (the FIR form: the
+      exact path's impulse response truncated to ``fir_taps`` taps and matched at the lines; "exact"
+      in the FIR form filters the reference by the path's own recursion, nothing truncated).
     * ``probe_rms``: probe/auxiliary noise RMS [N] (None: chosen so that its response at the error
       sensor has ``probe_snr_db`` relative to the uncontrolled disturbance).
     """

@@ -311,3 +311,84 @@ def exact_mu_max(arrays, omegas_rad, shat_gains, delay_samples: int = 1, k: int 
     """mu_max of the real two-weight narrowband loop on the path j -> k, exact (the unit-circle crossing
     of :func:`controllers.stability.narrowband_mu_max`; 0: no mu > 0 stable, inf: every mu)."""
     return narrowband_mu_max(*siso_arrays(arrays, k, j), int(delay_samples), omegas_rad, shat_gains)
+
+
+@dataclass(frozen=True)
+class BroadbandBound:
+    """The broadband FIR form's step bound (:func:`broadband_fir_bound`): ``mu_max`` and ``mu_default``
+    (``mu_fraction`` of it; mu_bar for the normalised form), the filtered reference's power
+    ``filtered_power`` (sum over the actuator-sensor pairs of the mean square of r_hat_kj), the largest
+    eigenvalue ``lambda_max`` of its J L x J L correlation matrix, and the path delay
+    ``path_delay_samples`` it used."""
+
+    mu_max: float
+    mu_default: float
+    filtered_power: float
+    lambda_max: float
+    path_delay_samples: int
+    rule: str
+
+
+def path_delay_samples(ir) -> int:
+    """The secondary path's delay delta [samples] in the broadband bound: per path the energy centroid of
+    its impulse response, sum_n n s(n)^2 / sum_n s(n)^2 (``ir`` (K, J, n), the computational delay
+    included), rounded, the largest over the paths. A pure delay gives its length; a resonance of
+    damping zeta at omega about 1/(2 zeta omega T), half its group delay at the peak: the slow envelope
+    of a resonant path delays the error's answer to a weight change as a pure delay would."""
+    ir = np.asarray(ir, dtype=float)
+    e = ir ** 2
+    n = np.arange(ir.shape[2])
+    cen = np.sum(e * n, axis=2) / np.maximum(np.sum(e, axis=2), 1e-300)
+    return int(round(float(np.max(cen))))
+
+
+def filtered_correlation(r_hat, taps: int) -> np.ndarray:
+    """(J L, J L) the correlation matrix R of the update's regressor: R[(j, l), (j', l')] =
+    sum_k mean(r_kj(n - l) r_kj'(n - l')), from the biased correlation estimates of ``r_hat`` (K, J, N)
+    (block Toeplitz; positive semi-definite)."""
+    K, J, N = r_hat.shape
+    L = int(taps)
+    nfft = 1 << int(math.ceil(math.log2(2 * N)))
+    spec = np.fft.rfft(r_hat, nfft, axis=2)                                  # (K, J, nf)
+    cross = np.fft.irfft(np.einsum("kaf,kbf->abf", np.conj(spec), spec), nfft, axis=2) / N  # phi_ab(m)
+    R = np.zeros((J * L, J * L))
+    lags = np.arange(L)[None, :] - np.arange(L)[:, None]                     # l' - l
+    for a in range(J):
+        for b in range(J):
+            R[a * L:(a + 1) * L, b * L:(b + 1) * L] = cross[a, b][lags % nfft]
+    return R
+
+
+def broadband_fir_bound(r_hat, taps: int, ir, normalized: bool = False, eps: float = 1.0,
+                        mu_fraction: float = 0.3) -> BroadbandBound:
+    """The FIR form's step bound for any reference, from the filtered reference and the path delay:
+
+        mu_max = min(2 / tr R, a_max(delta) / lambda_max(R)),  a_max(delta) = 2 sin(pi / (2 (2 delta + 1))).
+
+    R is the correlation matrix of the model's filtered reference ``r_hat`` (K, J, N) over the L = ``taps``
+    taps of every actuator (:func:`filtered_correlation`), tr R = L P with P = sum_kj mean(r_hat_kj^2).
+    2/tr R is the LMS mean-square bound (Widrow); a_max/lambda_max is the delayed-LMS bound on the
+    slowest-decaying, most excited weight mode: with the error delta samples behind the weights it obeys
+    w(n+1) = w(n) - mu lambda w(n - delta), stable for mu lambda < a_max(delta) (Long, Ling and Proakis,
+    IEEE Trans. ASSP 37(9), 1989; the phasor rule of :func:`controllers.fxlms.phasor_a_max`). delta is
+    the path delay of :func:`path_delay_samples` from ``ir``. Normalised: the same bound on
+    mu_bar = mu (eps + tr R). An estimate, not a proof: the bisected divergence onsets of
+    tests/test_broadband_bound.py stand beside it."""
+    r_hat = np.asarray(r_hat, dtype=float)
+    power = float(np.sum(np.mean(r_hat ** 2, axis=2)))
+    if not power > 0:
+        raise StabilityError("the filtered reference is zero: the reference does not reach the error sensors "
+                             "through the model; no step size adapts")
+    delta = path_delay_samples(ir)
+    tr = int(taps) * power
+    with blas_threads():
+        lam = float(np.linalg.eigvalsh(filtered_correlation(r_hat, taps))[-1])
+    a_max = phasor_a_max(delta)
+    mu_max = min(2.0 / tr, a_max / max(lam, 1e-300))
+    rule = (f"fir, broadband: mu_max = min(2/trR, a_max(delta)/lambda_max(R)), delta = {delta} samples "
+            "(delayed LMS, Long, Ling and Proakis 1989)")
+    if normalized:
+        mu_max *= eps + tr
+        rule += "; normalised: on mu_bar"
+    return BroadbandBound(mu_max=float(mu_max), mu_default=float(mu_fraction * mu_max), filtered_power=power,
+                          lambda_max=lam, path_delay_samples=delta, rule=rule)

@@ -23,11 +23,13 @@ CHUNK_ROWS = 8192      # rows of the least-squares regression formed at a time (
 
 
 def welch_segment(n: int) -> int:
-    """The Welch segment length for an n-sample record: about n/16 (16 averages, 31 with the half
-    overlap, so the coherence estimate's bias ~ 1/31 stays below a tenth of a dB at gamma^2 = 0.9),
-    a power of two between 256 and 8192 samples, never longer than the record."""
-    seg = 2 ** int(round(math.log2(max(n / 16.0, 1.0))))
-    return int(min(max(seg, 256), 8192, n))
+    """The Welch segment length for an n-sample record: about n/8 (15 averages with the half overlap), a
+    power of two between 256 and 65536 samples, never longer than the record. Long segments on purpose:
+    the coherence estimate is biased low where the paths ring for a fair part of a segment (a path
+    whose response decays over tau samples leaves about tau/segment of 1 - gamma^2 on a fully coherent
+    pair), so the limit it gives is then an underestimate."""
+    seg = 2 ** int(round(math.log2(max(n / 8.0, 1.0))))
+    return int(min(max(seg, 256), 65536, n))
 
 
 def _band(f, band_hz):
