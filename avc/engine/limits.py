@@ -23,12 +23,13 @@ CHUNK_ROWS = 8192      # rows of the least-squares regression formed at a time (
 
 
 def welch_segment(n: int) -> int:
-    """The Welch segment length for an n-sample record: about n/8 (15 averages with the half overlap), a
-    power of two between 256 and 65536 samples, never longer than the record. Long segments on purpose:
-    the coherence estimate is biased low where the paths ring for a fair part of a segment (a path
-    whose response decays over tau samples leaves about tau/segment of 1 - gamma^2 on a fully coherent
-    pair), so the limit it gives is then an underestimate."""
-    seg = 2 ** int(round(math.log2(max(n / 8.0, 1.0))))
+    """The Welch segment length for an n-sample record: about n/16 (about 31 averages with the half
+    overlap), a power of two between 256 and 65536 samples, never longer than the record. Two biases pull
+    on it: few averages bias the coherence high (1 - gamma^2 low by about 1/averages: a limit of 10 dB
+    reads about 0.2 dB high at 31 averages), and paths that ring for a fair part of a segment bias it low
+    (a response decaying over tau samples leaves about tau/segment of 1 - gamma^2 on a fully coherent
+    pair: a high limit then reads low)."""
+    seg = 2 ** int(round(math.log2(max(n / 16.0, 1.0))))
     return int(min(max(seg, 256), 65536, n))
 
 
