@@ -38,7 +38,7 @@ def _plant(J=1, K=1, seed=0, n_modes=5):
 
 
 def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=False, tones=0, grid=False,
-          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None, rotate=False):
+          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None, rotate=False, rhat=False):
     rng = np.random.default_rng(seed)
     pl = _plant(J, K, seed, modes)
     nh, M, L = 2, 6, 5
@@ -54,6 +54,8 @@ def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=Fals
                     m1=0.1 * rng.standard_normal((1 if form == FORM_FIR else 2 * nh, n)),
                     m2=0.5 * rng.standard_normal((n, K)),
                     v=0.3 * rng.standard_normal((n, J)) if id_mode else np.zeros((0, J)))
+    if rhat:         # the filtered reference given before the loop (the FIR form's exact model)
+        S = S._replace(rhat=rng.standard_normal((K, J, n)))
     ng = n if per_sample else 1
     Mo = LoopModel(g_re=rng.standard_normal((K, J, nh, ng)), g_im=rng.standard_normal((K, J, nh, ng)),
                    shat=0.1 * rng.standard_normal((K, J, M)),
@@ -119,6 +121,10 @@ CASES = {
     "nb-causal-guard-ends-the-run": dict(form=FORM_NB, guard=10.0),
     "fir-causal-guard-nan-sample": dict(form=FORM_FIR, shat_fir=True, guard=0.0, J=2, K=2),
     "multichannel-nb-J2-K2": dict(form=FORM_NB, J=2, K=2, tones=1),
+    # the FIR form reading a filtered reference made before the loop (LoopSignals.rhat), SISO and J x K
+    "fir-given-filtered-reference": dict(form=FORM_FIR, shat_fir=True, rhat=True),
+    "multichannel-fir-J2-K3-given-filtered-reference-norm": dict(form=FORM_FIR, J=2, K=3, shat_fir=True, rhat=True,
+                                                                 norm=True),
     "multichannel-fir-J3-K2-online": dict(form=FORM_FIR, J=3, K=2, shat_fir=True, id_mode=2),
     "multichannel-nb-J2-K1-clamps": dict(form=FORM_NB, J=2, K=1, clamps=True),
     "multichannel-nb-J3-K1-per-sample-model-norm": dict(form=FORM_NB, J=3, K=1, per_sample=True, norm=True),
