@@ -34,6 +34,8 @@ FORMS = ("fir", "narrowband")
 WEIGHT_RECORDS = 1000       # weight vectors a run keeps by default (avc.fxlms' weight_every)
 MIN_SAMPLES = 16                 # the shortest disturbance record a run takes
 MAX_DELAY_SAMPLES = 1000         # the scenario's time.delay_samples range
+LINES_MU_FRACTION = 0.3          # the default mu / mu_max on lines
+BROADBAND_MU_FRACTION = 0.1      # ... on a broadband reference: the step also sets the misadjustment there
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,7 +161,7 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
 
 
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
-          model="exact", mu=None, mu_fraction: float = 0.3, leak=0.0, normalized: bool = False,
+          model="exact", mu=None, mu_fraction: float | None = None, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
           weight_every: int | None = None, check_stability: bool = True, allow_large: bool = False,
           model_taps: int = 64, band_hz=None) -> FxLMSRun:
@@ -192,8 +194,9 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         secondary path is used).
     mu : float, optional
         Step size; default ``mu_fraction`` of the computed stability bound.
-    mu_fraction : float
-        In (0, 1): the default mu as a fraction of the bound (0.3).
+    mu_fraction : float, optional
+        In (0, 1): the default mu as a fraction of the bound. Default 0.3 on lines and 0.1 for a broadband
+        run, where the step also sets the misadjustment (about 11 % excess error at 0.1 of 2/tr R).
     leak : float or sequence
         Leakage beta >= 0, or one per actuator, in absolute units: each update multiplies the weights
         by 1 - mu beta, so mu beta must stay below 1 (refused otherwise); far less already costs
@@ -257,10 +260,12 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
             raise InputError("reference: a broadband FIR run (no frequencies_hz) needs the reference samples",
                              parameter="reference")
         return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
-                          mu_fraction=mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
+                          mu_fraction=BROADBAND_MU_FRACTION if mu_fraction is None else mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
                           delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed, weight_every=weight_every,
                           check_stability=check_stability, allow_large=allow_large, band_hz=band_hz)
     fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))
+    if mu_fraction is None:
+        mu_fraction = LINES_MU_FRACTION
     f = np.asarray(fl)
     taps = checks.count(taps, "taps", 1)
     if mu is not None:

@@ -51,11 +51,10 @@ def test_the_default_step_converges(name):
     assert not run.diverged and run.limits.attenuation_db[0] > 0.0, run.limits.verdict
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["rotor c1_force", "two-mode", "zeta 0.01"])
 def test_bound_over_bisected_onset(name):
-    """bound / onset in [0.3, 1] (measured with seed 0 at 1e5 samples: rotor 0.50, two-mode 0.48,
-    zeta 0.01 0.96)."""
+    """bound / onset in [0.3, 1] (measured: rotor 0.62, two-mode 0.55, zeta 0.01 0.92; about 12 s for the
+    three, numba's loop at some 1e7 samples/s)."""
     p, scale = _plants()[name]
     xs = [scale * np.random.default_rng(s).standard_normal(N_RUN) for s in SEEDS]
     bound = avc.fxlms(p, reference=xs[0], disturbance=xs[0], form="fir", taps=TAPS, weight_every=0).mu_max
