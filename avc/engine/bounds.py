@@ -292,7 +292,8 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
         mu_max = min(0.5 * 2.0 / config.taps * mu_nb, 2.0 / tr)
         mu_ph = min(0.5 * 2.0 / config.taps * mu_nb_phasor, 2.0 / tr)
         norm = tr
-        rule = f"fir, {method}: mu_max = min(0.5 (2/L) mu_max_nb, 2/trR_hat) (conservative)"
+        rule = (f"fir, {method}: mu_max = min(0.5 (2/L) mu_max_nb, 2/trR_hat) (conservative: the 0.5 halves the "
+                "two-weight equivalent on purpose)")
     if config.normalized:
         mu_max *= config.eps + norm
         mu_ph *= config.eps + norm

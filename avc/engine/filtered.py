@@ -26,9 +26,24 @@ def modal_filter(a, bu, ce, deu, x, delay):
     out = np.zeros((K, J, N))
     s0 = np.zeros(nb)
     s1 = np.zeros(nb)
+    a11, a12, a21, a22 = a[0].copy(), a[1].copy(), a[2].copy(), a[3].copy()
     for j in range(J):
         s0[:] = 0.0
         s1[:] = 0.0
+        b0, b1 = bu[j, 0].copy(), bu[j, 1].copy()
+        if K == 1:     # one sensor: output and state update in one pass over the blocks (vectorises)
+            c0, c1, dj = ce[0, 0].copy(), ce[0, 1].copy(), deu[0, j]
+            for n in range(delay, N):
+                f = x[n - delay]
+                acc = dj * f
+                for i in range(nb):
+                    q0 = s0[i]
+                    q1 = s1[i]
+                    acc += c0[i] * q0 + c1[i] * q1
+                    s0[i] = a11[i] * q0 + a12[i] * q1 + b0[i] * f
+                    s1[i] = a21[i] * q0 + a22[i] * q1 + b1[i] * f
+                out[0, j, n] = acc
+            continue
         for n in range(delay, N):
             f = x[n - delay]
             for k in range(K):
@@ -39,8 +54,8 @@ def modal_filter(a, bu, ce, deu, x, delay):
             for i in range(nb):
                 q0 = s0[i]
                 q1 = s1[i]
-                s0[i] = a[0, i] * q0 + a[1, i] * q1 + bu[j, 0, i] * f
-                s1[i] = a[2, i] * q0 + a[3, i] * q1 + bu[j, 1, i] * f
+                s0[i] = a11[i] * q0 + a12[i] * q1 + b0[i] * f
+                s1[i] = a21[i] * q0 + a22[i] * q1 + b1[i] * f
     return out
 
 
