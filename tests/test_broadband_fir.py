@@ -45,20 +45,25 @@ def _delayed(x, m):
     return np.concatenate([np.zeros(m), x[:-m]])
 
 
-@pytest.mark.parametrize("shape", [(1, 1), (2, 2)])
-def test_the_run_equals_the_textbook_fxlms(shape):
+@pytest.mark.parametrize("shape, opts", [((1, 1), {}), ((2, 2), {}), ((2, 1), {}), ((1, 2), {}),
+                                         ((1, 1), {"normalized": True}), ((2, 2), {"leak": 3e-6}),
+                                         ((1, 1), {"delay_samples": 3})])
+def test_the_run_equals_the_textbook_fxlms(shape, opts):
     """White reference through the primary path, exact model: the fused loop's error and command equal the
-    plain-Python textbook FxLMS on python-control's ZOH state space (r_hat = S x by that model, one sample of
-    computation delay) within 1e-9 of the peak error (measured 3e-15 SISO)."""
+    plain-Python textbook FxLMS on python-control's ZOH state space (r_hat = S x by that model, the command
+    applied one sample, or delay_samples, after it is computed) within 1e-9 of the peak error (measured
+    3e-15 SISO); normalised, leaky, J x K with J != K alike."""
     J, K = shape
     sys_c = _two_mode_ss(J, K)
     p = _plant(sys_c, J, K)
     n = 1500
     x = np.random.default_rng(1).standard_normal(n)
-    run = avc.fxlms(p, reference=x, disturbance=x, form="fir", taps=8, mu_fraction=0.9)
+    run = avc.fxlms(p, reference=x, disturbance=x, form="fir", taps=8, mu_fraction=0.9, **opts)
     assert not run.diverged
     sd = control.c2d(sys_c, 1 / FS, "zoh")
-    e, f, w = textbook_fxlms(sd.A, sd.B[:, :1], sd.B[:, 1:], sd.C, sd.D[:, :1], sd.D[:, 1:], x, x[:, None], 8, run.mu)
+    e, f, w = textbook_fxlms(sd.A, sd.B[:, :1], sd.B[:, 1:], sd.C, sd.D[:, :1], sd.D[:, 1:], x, x[:, None], 8, run.mu,
+                             delay=opts.get("delay_samples", 1), leak=opts.get("leak", 0.0),
+                             normalized=opts.get("normalized", False), eps=1e-12)
     peak = np.max(np.abs(e))
     assert np.max(np.abs(run.error - e)) <= 1e-9 * peak
     assert np.max(np.abs(run.command - f)) <= 1e-9 * np.max(np.abs(f))

@@ -28,6 +28,7 @@ from avc.engine.guard import disturbance_l1
 from avc.engine.kernel import FORM_FIR, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
 from avc.engine.paths import impulse_responses
 from avc.errors import InputError, StabilityError
+from controllers.fxlms import FxLMSConfig
 from plant.excitation import noise_rms_for_snr
 
 TAIL_FRACTION = 0.2          # the steady tail of the metrics: the last fifth of the run
@@ -130,7 +131,7 @@ def _model_filtered(arrays, plant, x, dc, model, J, K):
 
 
 def start_broadband(plant, x, d, *, taps: int, model=("exact", None), mu=None, mu_fraction: float = 0.3,
-                    normalized: bool = False, eps: float = 1.0, leaks=None, delay_samples: int = 1,
+                    normalized: bool = False, eps: float = FxLMSConfig.eps, leaks=None, delay_samples: int = 1,
                     snr_err_db: float = math.inf, seed: int = 0, weight_every: int = 0, initial_weights=None,
                     check_stability: bool = True, band_hz=None) -> BroadbandPending:
     """Run broadband FIR FxLMS on ``plant``: reference ``x`` (N,), disturbance samples ``d`` (N, nd).
