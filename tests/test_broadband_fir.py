@@ -180,6 +180,10 @@ def test_band_figures_and_refusals():
     assert lim.band_hz == (100.0, 2000.0) and lim.band_attenuation_db is not None
     assert lim.band_coherence_limit_db is not None and lim.band_wiener_attenuation_db is not None
     assert "Wiener" in run.verdict and run.to_json()
+    bad = avc.fxlms(p, reference=x, disturbance=x, form="fir", taps=8, mu=20 * run.mu_max, check_stability=False)
+    assert bad.diverged and bad.attenuation_db == [None] and "diverged" in bad.verdict and bad.to_json()
+    with pytest.raises(avc.StabilityError):
+        avc.fxlms(p, reference=x, disturbance=x, form="fir", taps=8, mu=2 * run.mu_max)
     with pytest.raises(avc.InputError) as e:
         avc.fxlms(p, disturbance=x, form="fir", taps=8)
     assert e.value.parameter == "reference"
@@ -201,3 +205,21 @@ def test_truncated_model_is_its_own_name():
     tr = avc.fxlms(p, reference=x, disturbance=x, form="fir", taps=16, model="fir", model_taps=4, mu=ex.mu)
     assert "4 taps" in tr.limits.model and ex.limits.model == "exact"
     assert not np.allclose(tr.error, ex.error)
+
+
+def test_the_broadband_figure_marks_the_levels():
+    """The figure's spectra panel: the uncontrolled PSD, the controlled one, and the Wiener and coherence
+    levels exactly the uncontrolled one lowered by their figures; the time panel the blocks' attenuation."""
+    from avc.report.broadband import broadband_figure
+
+    p = _plant(_fast_ss(), 1, 1)
+    x = np.random.default_rng(9).standard_normal(20_000)
+    run = avc.fxlms(p, reference=x, disturbance=_delayed(x, 2), form="fir", taps=8, band_hz=(100.0, 2000.0))
+    fig = broadband_figure(run)
+    ax_s, ax_t = fig.axes
+    unc, ctl, wie, coh = (ln.get_ydata() for ln in ax_s.lines)
+    lim = run.limits
+    assert np.allclose(unc - wie, lim.wiener_attenuation_db) and np.allclose(unc - coh, lim.coherence_limit_db)
+    assert np.mean(ctl) < np.mean(unc)
+    att = ax_t.lines[0].get_ydata()
+    assert len(att) == len(lim.lc_t_s) and att[-1] > 3.0

@@ -29,6 +29,7 @@ from avc.engine.kernel import FORM_FIR, FORM_OFF, LoopModel, LoopSettings, LoopS
 from avc.engine.paths import impulse_responses
 from avc.errors import InputError, StabilityError
 from controllers.fxlms import FxLMSConfig
+from avc.threads import blas_threads
 from plant.excitation import noise_rms_for_snr
 
 TAIL_FRACTION = 0.2          # the steady tail of the metrics: the last fifth of the run
@@ -45,10 +46,11 @@ class BroadbandResult:
     ``band_attenuation_db`` the same in ``band_hz`` (None without a band). ``wiener_attenuation_db``
     (``band_wiener_attenuation_db``): what the best fixed ``taps``-tap causal filter leaves on the same
     tail, least squares of the filtered reference (true path) against the uncontrolled error;
-    ``wiener_lookahead_attenuation_db`` the same allowed ``taps // 2`` samples of look-ahead (the cost of
-    causality is the gap). ``coherence_limit_db`` (``band_coherence_limit_db``): the reference's
+    ``wiener_lookahead_attenuation_db`` the same number of taps with ``taps // 2`` of them on future
+    reference samples (a look-ahead of L/2: the cost of causality is the gap). ``coherence_limit_db`` (``band_coherence_limit_db``): the reference's
     coherence limit on the uncontrolled error over the whole run. ``mu_max`` and ``bound_rule``: the
-    step bound and how it was computed."""
+    step bound and how it was computed. ``rms_uncontrolled``, ``rms_residual``: RMS of the physical error over
+    the tail and every sensor, in the plant's error unit (None: diverged)."""
 
     form: str
     fs_hz: float
@@ -69,7 +71,7 @@ class BroadbandResult:
     coherence_limit_db: float
     band_coherence_limit_db: float | None
     rms_uncontrolled: float
-    rms_residual: float
+    rms_residual: float | None
     n_actuators: int
     n_sensors: int
     tail_t_s: np.ndarray = field(repr=False)
@@ -77,6 +79,7 @@ class BroadbandResult:
     tail_e_uncontrolled: np.ndarray = field(repr=False)
     lc_t_s: np.ndarray = field(repr=False)
     lc_db: np.ndarray = field(repr=False)
+    lc_db_uncontrolled: np.ndarray = field(repr=False)   # (the learning curves: blocks of 5 ms, all sensors)
     harmonics: tuple = ()
     converged_s: float | None = None
     sensors: list = field(default_factory=list)
@@ -108,7 +111,8 @@ class BroadbandPending:
 
     def result(self) -> BroadbandResult:
         if self._result is None:
-            self._result = self._finish()
+            with blas_threads():     # the Wiener solve and the spectra: never dependent on the thread count
+                self._result = self._finish()
             self._finish = None
         return self._result
 
@@ -233,9 +237,10 @@ def _assemble(arrays, x, records, reference, fs, L, dc, n_tail, nb, model_name, 
     lc = np.asarray(records.block_error_energy)
     n_lc = max(n_done // nb, 1)
     lc_db = 10 * np.log10(np.maximum(lc[:n_lc] / nb, 1e-300))
+    lc_db_unc = 10 * np.log10(np.maximum(np.asarray(reference.block_error_energy)[:n_lc] / nb, 1e-300))
     if diverged:
         att = band_att = None
-        rms_res = math.nan
+        rms_res = None
         verdict = (f"diverged at t = {n_done / fs:.4f} s (the error left the guard band); no attenuation figure; "
                    f"the {L}-tap Wiener optimum {wiener.attenuation_db:.1f} dB, coherence limit {coh:.1f} dB")
     else:
@@ -253,6 +258,6 @@ def _assemble(arrays, x, records, reference, fs, L, dc, n_tail, nb, model_name, 
         band_coherence_limit_db=None if band is None else limits.coherence_limit_db(x, d_unc, fs, band),
         rms_uncontrolled=float(np.sqrt(np.mean(tail_d ** 2))), rms_residual=rms_res, n_actuators=J, n_sensors=K,
         tail_t_s=(n_tail + np.arange(len(tail_y))) / fs, tail_e=tail_y, tail_e_uncontrolled=tail_d,
-        lc_t_s=(np.arange(n_lc) + 0.5) * nb / fs, lc_db=lc_db,
+        lc_t_s=(np.arange(n_lc) + 0.5) * nb / fs, lc_db=lc_db, lc_db_uncontrolled=lc_db_unc,
         sensors=[{"attenuation_db": None if diverged else limits.band_attenuation_db(tail_d[:, k], tail_y[:, k], fs)}
                  for k in range(K)])
