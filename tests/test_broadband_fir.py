@@ -138,6 +138,19 @@ def test_wiener_optimum_recovers_a_known_filter():
     assert w.attenuation_db > 150
 
 
+def test_wiener_optimum_recovers_known_filters_multichannel():
+    """J = 2 actuators, K = 3 sensors: d_k = -sum_j r_kj * h_j exactly; the 6-tap least squares gives
+    every h_j (to 1e-10); with L/2 look-ahead taps the causal part is the same filter."""
+    rng = np.random.default_rng(10)
+    r = rng.standard_normal((3, 2, 6000))
+    h = rng.standard_normal((2, 6))
+    d = -np.stack([sum(signal.lfilter(h[j], [1.0], r[k, j]) for j in range(2)) for k in range(3)], axis=1)
+    w = wiener_optimum(r, d, 6)
+    assert np.max(np.abs(w.weights - h)) < 1e-10 and w.attenuation_db > 150
+    ahead = wiener_optimum(r, d, 6, lookahead=3)
+    assert np.max(np.abs(ahead.weights[:, 3:] - h)) < 1e-10 and np.max(np.abs(ahead.weights[:, :3])) < 1e-10
+
+
 def test_coherence_limit_of_a_noisy_white_reference():
     """x white, d = x + noise at SNR: 10 log10(1 + SNR) within 0.3 dB (a memoryless path: no window bias;
     measured 0.17 dB high, the bias of about 31 averages)."""
