@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 
+from avc.cli.broadband import add_broadband_args, cmd_broadband
 from avc.cli.common import add_allow_large_arg, add_scenario_args, work_limit_in_flags
 from avc.cli.progress import Progress, add_quiet_arg
 from avc.cli.validate import parse_snrs_db
@@ -55,6 +56,7 @@ def register(sub) -> None:
     p.add_argument("--form", default="narrowband", help="controller form: fir or narrowband (default narrowband)")
     p.add_argument("--taps", type=int, default=None,
                    help="FIR taps L, 1..4096 (default 32; fir form only: refused with --form narrowband)")
+    add_broadband_args(p)
     p.add_argument("--mu", type=_float_arg, default=None,
                    help="step size, > 0 [N^2 s^4/m^2 for the plain form (weights in N, error and filtered "
                         "reference in m/s^2 and m/s^2 per N; N m for torque concepts); dimensionless mu_bar "
@@ -175,6 +177,9 @@ def cmd_fxlms(args) -> int:
 
     scn = load_scenario(args.scenario, args.overrides)
     _check_taps(args)
+    if args.reference is not None:     # broadband, on a random TE (avc/cli/broadband.py)
+        with work_limit_in_flags(FLAGS):
+            return cmd_broadband(scn, args)
     with work_limit_in_flags(FLAGS):
         js, r = fxlms_case(scn, args.concept, args.mesh_hz, args.harmonics, args.duration_s, args.form, args.taps,
                            args.mu, args.normalized, args.leak, args.model, args.model_phase_error_deg,

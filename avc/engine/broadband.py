@@ -46,8 +46,8 @@ class BroadbandResult:
     ``band_attenuation_db`` the same in ``band_hz`` (None without a band). ``wiener_attenuation_db``
     (``band_wiener_attenuation_db``): what the best fixed ``taps``-tap causal filter leaves on the same
     tail, least squares of the filtered reference (true path) against the uncontrolled error;
-    ``wiener_lookahead_attenuation_db`` the same number of taps with ``taps // 2`` of them on future
-    reference samples (a look-ahead of L/2: the cost of causality is the gap). ``coherence_limit_db`` (``band_coherence_limit_db``): the reference's
+    ``wiener_lookahead_attenuation_db`` the same L causal taps and ``taps // 2`` more on future reference
+    samples (a look-ahead of L/2; it contains the causal filter, so the gap, the cost of causality, is >= 0). ``coherence_limit_db`` (``band_coherence_limit_db``): the reference's
     coherence limit on the uncontrolled error over the whole run. ``mu_max`` and ``bound_rule``: the
     step bound and how it was computed. ``rms_uncontrolled``, ``rms_residual``: RMS of the physical error over
     the tail and every sensor, in the plant's error unit (None: diverged)."""
@@ -115,6 +115,23 @@ class BroadbandPending:
                 self._result = self._finish()
             self._finish = None
         return self._result
+
+
+def open_loop_error(plant, d) -> np.ndarray:
+    """(N, K) the error outputs of ``plant`` without control, driven by the held samples ``d`` (N, nd):
+    the loop's own plant step (:func:`avc.engine.kernel.loop_kernel`, controller off)."""
+    J, K = len(plant.actuator_inputs), len(plant.error_outputs)
+    d = np.ascontiguousarray(d, dtype=float)
+    N = d.shape[0]
+    st = LoopSettings(form=FORM_OFF, taps=1, normalized=False, shat_fir=False, id_mode=0, n_on=0, n_tail=N, dec=1,
+                      lc_block=N + 1, w_dec=0, delay=1, mu=0.0, leak=np.ones(J), eps=1.0, mu_id=0.0, mu_online=0.0,
+                      f_sat=np.full(J, math.inf), e_lim=math.inf, u_lim=math.inf, v_lim=False, kp=np.zeros(J),
+                      s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+    sig = LoopSignals(d=d, phase=np.zeros(N), harm=np.zeros(0), xref=np.zeros(0), m1=np.zeros((1, 0)),
+                      m2=np.zeros((0, K)), v=np.zeros((0, J)))
+    model = LoopModel(g_re=np.zeros((K, J, 0, 1)), g_im=np.zeros((K, J, 0, 1)), shat=np.zeros((K, J, 1)),
+                      w0=np.zeros((J, 1)))
+    return np.asarray(loop_kernel(loop_arrays(plant), sig, model, st).error)[:N]
 
 
 def _model_filtered(arrays, plant, x, dc, model, J, K):
@@ -223,6 +240,14 @@ def start_broadband(plant, x, d, *, taps: int, model=("exact", None), mu=None, m
     return BroadbandPending(records, float(mu), bound, finish, reference_pass)
 
 
+def _coherence_note(coh_db: float, wiener_db: float) -> str:
+    """A remark where the Welch coherence limit reads below the Wiener figure: no filter beats the true
+    limit, so the estimate is biased low there (paths ringing over a fair part of a segment)."""
+    if coh_db < wiener_db - 0.5:
+        return " (a Welch estimate, biased low here: the Wiener filter does better, so the true limit is higher)"
+    return ""
+
+
 def _assemble(arrays, x, records, reference, fs, L, dc, n_tail, nb, model_name, mu, bound, band_hz, J, K):
     """The :class:`BroadbandResult` of a run from its records and the open-loop pass's."""
     n_done, diverged = int(records.n_done), bool(records.diverged)
@@ -231,7 +256,7 @@ def _assemble(arrays, x, records, reference, fs, L, dc, n_tail, nb, model_name, 
     tail_y = np.asarray(records.tail_physical_error)
     r_true = filtered_reference(arrays, x, dc)
     wiener = limits.wiener_optimum(r_true, d_unc, L, start=n_tail)
-    ahead = limits.wiener_optimum(r_true, d_unc, L - L // 2, lookahead=L // 2, start=n_tail) if L > 1 else wiener
+    ahead = limits.wiener_optimum(r_true, d_unc, L, lookahead=L // 2, start=n_tail) if L > 1 else wiener
     coh = limits.coherence_limit_db(x, d_unc, fs)
     band = None if band_hz is None else (float(band_hz[0]), float(band_hz[1]))
     lc = np.asarray(records.block_error_energy)
@@ -242,13 +267,15 @@ def _assemble(arrays, x, records, reference, fs, L, dc, n_tail, nb, model_name, 
         att = band_att = None
         rms_res = None
         verdict = (f"diverged at t = {n_done / fs:.4f} s (the error left the guard band); no attenuation figure; "
-                   f"the {L}-tap Wiener optimum {wiener.attenuation_db:.1f} dB, coherence limit {coh:.1f} dB")
+                   f"the {L}-tap Wiener optimum {wiener.attenuation_db:.1f} dB, coherence limit {coh:.1f} dB"
+                   + _coherence_note(coh, wiener.attenuation_db))
     else:
         att = limits.band_attenuation_db(tail_d, tail_y, fs)
         band_att = None if band is None else limits.band_attenuation_db(tail_d, tail_y, fs, band)
         rms_res = float(np.sqrt(np.mean(tail_y ** 2)))
         verdict = (f"FxLMS {att:.1f} dB, the {L}-tap Wiener optimum {wiener.attenuation_db:.1f} dB, "
-                   f"coherence limit {coh:.1f} dB (0..{fs / 2:g} Hz, the last {TAIL_FRACTION:.0%} of the run)")
+                   f"coherence limit {coh:.1f} dB" + _coherence_note(coh, wiener.attenuation_db)
+                   + f" (0..{fs / 2:g} Hz, the last {TAIL_FRACTION:.0%} of the run)")
     return BroadbandResult(
         form="fir", fs_hz=fs, taps=L, model=model_name, mu=mu, mu_max=bound.mu_max, bound_rule=bound.rule,
         diverged=diverged, diverged_at_s=n_done / fs if diverged else None, verdict=verdict, band_hz=band,

@@ -94,17 +94,19 @@ def wiener_optimum(r, d, taps: int, lookahead: int = 0, start: int = 0) -> Wiene
     minimises sum_{n >= start} sum_k |d_k(n) + sum_j (r_kj * w_j)(n)|^2, by least squares.
 
     ``r`` (K, J, N): the reference filtered by the true secondary paths (:mod:`avc.engine.filtered`);
-    ``d`` (N, K): the uncontrolled error. The normal equations are formed CHUNK_ROWS rows at a time
-    and solved by least squares (a rank-deficient set, a reference that does not excite some taps,
-    takes the minimum-norm solution). The residual and the attenuation are over n >= start."""
+    ``d`` (N, K): the uncontrolled error. The regression is formed CHUNK_ROWS rows at a time into a QR
+    factor, then solved by least squares (a rank-deficient set, a reference that does not excite some
+    taps, takes the minimum-norm solution). The residual and the attenuation are over n >= start."""
     r = np.asarray(r, dtype=float)
     d = np.asarray(d, dtype=float)
     d = d[:, None] if d.ndim == 1 else d
     K, J, N = r.shape
     cols = taps + lookahead
     n_w = J * cols
-    rtr = np.zeros((n_w, n_w))
-    rtd = np.zeros(n_w)
+    # the least squares by a QR factor updated chunk by chunk (not the normal equations, whose condition
+    # number is the square of the regression's: a coloured filtered reference made them lose digits)
+    R = np.zeros((0, n_w))
+    z = np.zeros(0)
 
     def rows(k, a, b):
         return np.hstack([_lagged(r[k, j], a, b, taps, lookahead) for j in range(J)])
@@ -112,10 +114,9 @@ def wiener_optimum(r, d, taps: int, lookahead: int = 0, start: int = 0) -> Wiene
     for a in range(start, N, CHUNK_ROWS):
         b = min(a + CHUNK_ROWS, N)
         for k in range(K):
-            X = rows(k, a, b)
-            rtr += X.T @ X
-            rtd += X.T @ d[a:b, k]
-    w = -np.linalg.lstsq(rtr, rtd, rcond=None)[0]
+            q, R = np.linalg.qr(np.vstack([R, rows(k, a, b)]))
+            z = q.T @ np.concatenate([z, d[a:b, k]])
+    w = -np.linalg.lstsq(R, z, rcond=None)[0]
     res = np.array(d[start:], dtype=float)
     for a in range(start, N, CHUNK_ROWS):
         b = min(a + CHUNK_ROWS, N)
