@@ -260,7 +260,8 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
             raise InputError("reference: a broadband FIR run (no frequencies_hz) needs the reference samples",
                              parameter="reference")
         return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
-                          mu_fraction=BROADBAND_MU_FRACTION if mu_fraction is None else mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
+                          mu_fraction=BROADBAND_MU_FRACTION if mu_fraction is None else mu_fraction, leak=leak,
+                          normalized=normalized, initial_weights=initial_weights,
                           delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed, weight_every=weight_every,
                           check_stability=check_stability, allow_large=allow_large, band_hz=band_hz)
     fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))

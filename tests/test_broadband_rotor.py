@@ -51,7 +51,7 @@ def test_references_on_the_rotor(scn):
     assert rnd.coherence_limit_db < 1.0 and rnd.attenuation_db[0] < 1.0, rnd.verdict
 
 
-def test_the_command_line(cli):
+def test_the_command_line(cli, tmp_path):
     """``avc fxlms --form fir --reference te --band 100,400 --json`` gives the figures; a reference without
     --form fir, or an unknown DOF, is one line on stderr and exit status 2."""
     r = cli("fxlms", "--concept", "c1_force", "--form", "fir", "--reference", "te", "--band", "100,400",
@@ -60,8 +60,11 @@ def test_the_command_line(cli):
     js = json.loads(r.stdout)
     assert js["reference"] == "te" and js["band_hz"] == [100.0, 400.0]
     assert {"wiener_attenuation_db", "coherence_limit_db", "wiener_lookahead_attenuation_db"} <= set(js)
-    r = cli("fxlms", "--concept", "c1_force", "--form", "fir", "--reference", "te", "--duration-s", "0.5")
+    r = cli("fxlms", "--concept", "c1_force", "--form", "fir", "--reference", "te", "--duration-s", "0.5",
+            "--out", tmp_path / "bb")
     assert r.returncode == 0 and "Wiener optimum" in r.stdout and "cost of causality" in r.stdout
+    assert sorted(p.name for p in (tmp_path / "bb").iterdir()) == ["broadband.json", "broadband.png"]
+    assert json.loads((tmp_path / "bb" / "broadband.json").read_text())["reference"] == "te"
     for bad in (["--reference", "te"], ["--form", "fir", "--reference", "zz"]):
         r = cli("fxlms", "--concept", "c1_force", "--duration-s", "0.5", *bad)
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -1,5 +1,6 @@
 """``avc fxlms --reference te|noise|DOF``: broadband FIR FxLMS on the rotor with a random TE
-(:func:`avc.studies.broadband.broadband_case`), its figures and limits printed or as JSON."""
+(:func:`avc.studies.broadband.broadband_case`), its figures and limits printed or as JSON, and with
+``--out DIR`` broadband.json and broadband.png written there."""
 from __future__ import annotations
 
 import json
@@ -8,13 +9,13 @@ from avc.errors import InputError
 
 
 def _pair_arg(text):
-    """'100,400' -> (100.0, 400.0)."""
+    """'100,400' -> [100.0, 400.0] (a list: avc.cli.validate checks it entry by entry)."""
     parts = [t.strip() for t in str(text).split(",")]
     try:
         lo, hi = (float(t) for t in parts)
     except ValueError:
         raise InputError(f"expected two comma-separated frequencies LO,HI [Hz], got {text!r}") from None
-    return lo, hi
+    return [lo, hi]
 
 
 def add_broadband_args(p) -> None:
@@ -43,9 +44,14 @@ def cmd_broadband(scn, args) -> int:
                           mesh_hz=args.mesh_hz, duration_s=args.duration_s, taps=args.taps or 32, mu=args.mu,
                           normalized=args.normalized, leak=args.leak, snr_ref_db=args.snr_ref_db,
                           snr_err_db=args.snr_err_db,
-                          band_hz=args.band, seed=args.seed, allow_large=args.allow_large)
+                          band_hz=None if args.band is None else tuple(args.band), seed=args.seed,
+                          allow_large=args.allow_large)
     js = to_jsonable(case.to_dict())
     js.pop("weights", None)
+    if args.out:
+        from avc.report.broadband import write_broadband_report
+
+        write_broadband_report(args.out, js, case.run)
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
         return 0
@@ -55,8 +61,8 @@ def cmd_broadband(scn, args) -> int:
     print(f"  TE random part {case.te_random_rms_m:.3g} m RMS in {case.te_band_hz[0]:g}..{case.te_band_hz[1]:g} Hz; "
           f"reference neutralisation: {case.neutralisation}")
     print(f"  {r.verdict}")
-    print(f"  with {r.taps // 2} more taps of look-ahead the Wiener optimum is {r.wiener_lookahead_attenuation_db:.1f} dB "
-          "(the gap is the cost of causality)")
+    print(f"  with {r.taps // 2} more taps of look-ahead the Wiener optimum is "
+          f"{r.wiener_lookahead_attenuation_db:.1f} dB (the gap is the cost of causality)")
     if r.band_hz is not None and not r.diverged:
         print(f"  {r.band_hz[0]:g}..{r.band_hz[1]:g} Hz: FxLMS {r.band_attenuation_db:.1f} dB, Wiener "
               f"{r.band_wiener_attenuation_db:.1f} dB, coherence limit {r.band_coherence_limit_db:.1f} dB")

@@ -35,6 +35,8 @@ FLAG_RANGES = {
     "sigma_step": Key("float", "-", 1e-6, 10.0),
     "t_end": ABSORBER_SCHEMA["time"]["fig5_t_end_s"],
     "workers": Key("int", "-", 1, 4096),
+    "band": Key("float", "Hz", 0.0, 5e4),                  # avc fxlms --reference: the band LO,HI
+    "te_random_rms_m": Key("float", "m", 0.0, 1e-3),       # ... the random TE's RMS
 }
 
 

@@ -47,7 +47,8 @@ class BroadbandResult:
     (``band_wiener_attenuation_db``): what the best fixed ``taps``-tap causal filter leaves on the same
     tail, least squares of the filtered reference (true path) against the uncontrolled error;
     ``wiener_lookahead_attenuation_db`` the same L causal taps and ``taps // 2`` more on future reference
-    samples (a look-ahead of L/2; it contains the causal filter, so the gap, the cost of causality, is >= 0). ``coherence_limit_db`` (``band_coherence_limit_db``): the reference's
+    samples (a look-ahead of L/2; it contains the causal filter, so the gap, the cost of causality, is
+    >= 0). ``coherence_limit_db`` (``band_coherence_limit_db``): the reference's
     coherence limit on the uncontrolled error over the whole run. ``mu_max`` and ``bound_rule``: the
     step bound and how it was computed. ``rms_uncontrolled``, ``rms_residual``: RMS of the physical error over
     the tail and every sensor, in the plant's error unit (None: diverged)."""
@@ -141,7 +142,8 @@ def _model_filtered(arrays, plant, x, dc, model, J, K):
     if kind == "exact":
         return filtered_reference(arrays, x, dc), np.zeros((K, J, 1)), "exact"
     if kind == "plant":
-        if (len(val.actuator_inputs), len(val.error_outputs)) != (J, K) or abs(val.fs_hz - plant.fs_hz) > 1e-9 * plant.fs_hz:
+        if ((len(val.actuator_inputs), len(val.error_outputs)) != (J, K)
+                or abs(val.fs_hz - plant.fs_hz) > 1e-9 * plant.fs_hz):
             raise InputError("model: the model plant must have the plant's actuators, error outputs and fs_hz",
                              parameter="model")
         return filtered_reference(loop_arrays(val), x, dc), np.zeros((K, J, 1)), "plant"
@@ -280,7 +282,8 @@ def _assemble(arrays, x, records, reference, fs, L, dc, n_tail, nb, model_name, 
         form="fir", fs_hz=fs, taps=L, model=model_name, mu=mu, mu_max=bound.mu_max, bound_rule=bound.rule,
         diverged=diverged, diverged_at_s=n_done / fs if diverged else None, verdict=verdict, band_hz=band,
         attenuation_db=[att], band_attenuation_db=band_att, wiener_attenuation_db=wiener.attenuation_db,
-        band_wiener_attenuation_db=None if band is None else limits.band_attenuation_db(tail_d, wiener.residual, fs, band),
+        band_wiener_attenuation_db=(None if band is None
+                                    else limits.band_attenuation_db(tail_d, wiener.residual, fs, band)),
         wiener_lookahead_attenuation_db=ahead.attenuation_db, coherence_limit_db=coh,
         band_coherence_limit_db=None if band is None else limits.coherence_limit_db(x, d_unc, fs, band),
         rms_uncontrolled=float(np.sqrt(np.mean(tail_d ** 2))), rms_residual=rms_res, n_actuators=J, n_sensors=K,

@@ -45,3 +45,14 @@ def broadband_figure(result, sensor: int = 0):
     ax_t.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def write_broadband_report(out_dir, js, result) -> list:
+    """broadband.json (the scalar figures ``js``) and broadband.png (:func:`broadband_figure` of ``result``)
+    into ``out_dir``: both appear whole, or neither. Returns the file names."""
+    from avc.io import atomic_dir, atomic_savefig, atomic_write_json
+
+    with atomic_dir(out_dir) as d:
+        atomic_write_json(d / "broadband.json", js)
+        atomic_savefig(broadband_figure(result), d / "broadband.png", dpi=110)
+        return sorted(p.name for p in d.iterdir())
