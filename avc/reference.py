@@ -520,7 +520,8 @@ def modal_filter_reference(a, bu, ce, deu, x, delay):
     return out
 
 
-def textbook_fxlms(ad, bd, bu, c, dd, du, x, d, taps, mu, delay=1, leak=0.0, normalized=False, eps=1.0):
+def textbook_fxlms(ad, bd, bu, c, dd, du, x, d, taps, mu, delay=1, leak=0.0, normalized=False, eps=1.0,
+                   model=None):
     """The textbook filtered-x LMS on a dense discrete state space, for the broadband tests.
 
     Plant x_p(n+1) = ad x_p + bd d(n) + bu f(n), error e(n) = c x_p + dd d(n) + du f(n), the command
@@ -528,10 +529,12 @@ def textbook_fxlms(ad, bd, bu, c, dd, du, x, d, taps, mu, delay=1, leak=0.0, nor
     r_kj(n) = (S_kj x)(n) by the same model (ad, bu[:, j], c[k], du[k, j]) stepped on x delayed by
     ``delay``; u_j(n) = sum_l w_jl x(n - l) with the weights before the update; then
     w_j <- (1 - mu leak) w_j - mu_eff sum_k e_k(n) [r_kj(n), ..., r_kj(n - L + 1)], mu_eff = mu or
-    mu / (eps + sum_kj ||r_kj||^2). Returns (e (N, K), f (N, J), w (J, L))."""
+    mu / (eps + sum_kj ||r_kj||^2). ``model`` (ad, bu, c, du) of another state space: the filtered
+    reference by that model instead. Returns (e (N, K), f (N, J), w (J, L))."""
+    am, bm, cm, dm = (ad, bu, c, du) if model is None else model
     N, K, J, L = len(x), c.shape[0], bu.shape[1], int(taps)
     xp = np.zeros(ad.shape[0])
-    xs = [np.zeros(ad.shape[0]) for _ in range(J)]       # the model's state per actuator
+    xs = [np.zeros(am.shape[0]) for _ in range(J)]       # the model's state per actuator
     w = np.zeros((J, L))
     r = np.zeros((K, J, N))
     u_hist = np.zeros((N, J))
@@ -542,8 +545,8 @@ def textbook_fxlms(ad, bd, bu, c, dd, du, x, d, taps, mu, delay=1, leak=0.0, nor
         xp = ad @ xp + bd @ d[n] + bu @ f
         xd = float(x[n - delay]) if n >= delay else 0.0
         for j in range(J):
-            r[:, j, n] = c @ xs[j] + du[:, j] * xd
-            xs[j] = ad @ xs[j] + bu[:, j] * xd
+            r[:, j, n] = cm @ xs[j] + dm[:, j] * xd
+            xs[j] = am @ xs[j] + bm[:, j] * xd
         xv = np.array([x[n - m] if n >= m else 0.0 for m in range(L)])
         rv = np.array([[[r[k, j, n - m] if n >= m else 0.0 for m in range(L)] for j in range(J)] for k in range(K)])
         g = mu / (eps + float(np.sum(rv ** 2))) if normalized else mu

@@ -72,6 +72,27 @@ def test_the_run_equals_the_textbook_fxlms(shape, opts):
     assert np.max(np.abs(run.error - run.uncontrolled_error)) > 1e-2 * peak
 
 
+def test_a_model_plant_filters_the_reference_by_its_own_recursion():
+    """model = another Plant (the actuator's gain 20 % high, one mode 3 % off): the run equals the
+    textbook loop whose filtered reference comes from that model's ZOH state space (1e-9 of the peak)."""
+    sys_c = _two_mode_ss()
+    A = np.array(sys_c.A)
+    A[2, 0] *= 1.03 ** 2                                      # the first mode 3 % higher
+    B = np.array(sys_c.B)
+    B[:, 1] *= 1.2
+    sys_m = control.ss(A, B, sys_c.C, sys_c.D)
+    p, pm = _plant(sys_c, 1, 1), _plant(sys_m, 1, 1)
+    n = 1500
+    x = np.random.default_rng(11).standard_normal(n)
+    run = avc.fxlms(p, reference=x, disturbance=x, form="fir", taps=8, model=pm)
+    assert run.limits.model == "plant" and not run.diverged
+    sd, sm = control.c2d(sys_c, 1 / FS, "zoh"), control.c2d(sys_m, 1 / FS, "zoh")
+    e, f, w = textbook_fxlms(sd.A, sd.B[:, :1], sd.B[:, 1:], sd.C, sd.D[:, :1], sd.D[:, 1:], x, x[:, None], 8, run.mu,
+                             eps=1e-12, model=(sm.A, sm.B[:, 1:], sm.C, sm.D[:, 1:]))
+    assert np.max(np.abs(run.error - e)) <= 1e-9 * np.max(np.abs(e))
+    assert np.max(np.abs(run.weights - w)) <= 1e-9 * np.max(np.abs(w))
+
+
 def test_the_exact_filtered_reference_is_the_path_applied_to_the_reference():
     """r_hat_kj = S_kj x by the modal recursion equals the full-length convolution with the path's impulse
     response (z^{-D_c} H, nothing truncated inside the record) within 1e-12 of its peak, per pair; and the
