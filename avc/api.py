@@ -145,7 +145,7 @@ class FxLMSRun:
         return json.dumps(to_jsonable(self.to_dict()), allow_nan=False)
 
 
-def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_large):
+def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_large, extra_bytes_per_sample=0.0):
     """The run's estimated time and memory against :mod:`avc.worklimits` (before any array of the run)."""
     from avc import worklimits
 
@@ -156,7 +156,8 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
     every = int(weight_every) if int(weight_every) == weight_every and weight_every > 0 else 0
     est = worklimits.closed_loop(n, plant.n_blocks, len(plant.disturbance_inputs) + J + K, nw, J * K,
                                  n_lines=n_lines, weight_history_every=every, n_actuators=J,
-                                 inputs=(("taps", taps),) if form == "fir" else (("frequencies_hz", f"{n_lines} lines"),))
+                                 inputs=(("taps", taps),) if form == "fir" else (("frequencies_hz", f"{n_lines} lines"),),
+                                 extra_bytes_per_sample=extra_bytes_per_sample)
     worklimits.check(est, allow_large)
 
 
@@ -385,7 +386,10 @@ def _broadband(plant, reference, disturbance, *, taps, model, model_taps, mu, mu
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     if leak_arr.ndim and leak_arr.size not in (1, J):
         raise InputError(f"leak: give one value or one per actuator ({J}), got {leak_arr.size}", parameter="leak")
-    _check_work(plant, disturbance, "fir", taps, 0, weight_every, allow_large)
+    # besides the loop's records: the model's and the true path's filtered references (K J each), the
+    # open-loop pass's full records (K + 2 J) and the reference, 8 bytes a value
+    _check_work(plant, disturbance, "fir", taps, 0, weight_every, allow_large,
+                extra_bytes_per_sample=8.0 * (2 * J * K + K + 2 * J + 1))
     if isinstance(model, str):
         if model not in ("exact", "fir"):
             raise InputError(f"model: 'exact', 'fir', an FIR array or a Plant, got {model!r}", parameter="model")

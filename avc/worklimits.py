@@ -111,18 +111,21 @@ def check(estimate: WorkEstimate, allow_large: bool = False) -> WorkEstimate:
 
 # ---------------------------------------------------------------------- estimators
 def closed_loop(n_samples, n_blocks, n_channels, n_weights, n_paths, n_lines=0, n_runs=1,
-                weight_history_every=0, n_actuators=1, inputs=(), detail=None) -> WorkEstimate:
+                weight_history_every=0, n_actuators=1, inputs=(), detail=None,
+                extra_bytes_per_sample: float = 0.0) -> WorkEstimate:
     """``n_runs`` FxLMS runs of ``n_samples`` each on a plant of ``n_blocks`` blocks carrying
     ``n_channels`` inputs and error outputs, with ``n_weights`` weights per actuator (FIR: taps;
     narrowband: 2 x lines) on ``n_paths`` (actuator, error) paths, ``n_lines`` lines in the metrics;
-    ``weight_history_every`` > 0 records all weights that often (the library's weight_history)."""
+    ``weight_history_every`` > 0 records all weights that often (the library's weight_history);
+    ``extra_bytes_per_sample``: what else the run keeps per sample (a broadband run's filtered
+    references and full open-loop records)."""
     n, runs = float(n_samples), float(n_runs)
     per_sample = (LOOP_S_PER_SAMPLE + LOOP_S_PER_BLOCK_CHANNEL * float(n_blocks) * float(n_channels)
                   + LOOP_S_PER_WEIGHT_PATH * float(n_weights) * float(n_paths))
     seconds = runs * (n * per_sample + LOOP_S_PER_RUN)
     hist = n / weight_history_every * float(n_actuators) * float(n_weights) * 8.0 if weight_history_every else 0.0
     mem = (n * LOOP_BYTES_PER_SAMPLE + LOOP_BYTES_PER_WEIGHT_PATH * float(n_weights) * float(n_paths)
-           + LOOP_BYTES_PER_LINE_TAIL * float(n_lines) * 0.2 * n + hist)
+           + LOOP_BYTES_PER_LINE_TAIL * float(n_lines) * 0.2 * n + hist + n * float(extra_bytes_per_sample))
     if detail is None:
         detail = f"{_count(runs)} runs of {_count(n)} samples" if runs != 1 else f"{_count(n)} samples"
     return WorkEstimate(seconds, mem, tuple(inputs), detail)
