@@ -27,6 +27,7 @@ from avc.engine.drive import array_drive
 from avc.engine.loop import start_closed_loop
 from avc.engine.paths import check_controllable, model_override
 from avc.errors import InputError, InputTypeError
+from avc.studies.fxlms import DEFAULT_TAPS
 from controllers.fxlms import FxLMSConfig, SecondaryPathModel
 from plant.loop import Plant
 
@@ -161,7 +162,7 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
     worklimits.check(est, allow_large)
 
 
-def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int = 32,
+def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int | None = None,
           model="exact", mu=None, mu_fraction: float | None = None, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
           weight_every: int | None = None, check_stability: bool = True, allow_large: bool = False,
@@ -184,8 +185,9 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         The lines [Hz]: the narrowband references cos/sin(2 pi f n T) (required for that form); for the
         FIR form the lines where the bound and the line attenuation are taken (and a truncated model is
         matched). Leave it out for a broadband FIR run on ``reference``.
-    taps : int
-        L, the FIR form's taps.
+    taps : int, optional
+        L, the FIR form's taps (default 32). The narrowband form has none (two weights per line and
+        actuator) and refuses them rather than ignore them.
     model : "exact", "fir", ndarray or plant.loop.Plant
         The controller's model Shat of the secondary path: "exact" (from ``plant``: in the FIR form the
         reference is filtered by the path's own modal recursion, nothing truncated; in the narrowband
@@ -256,6 +258,10 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     """
     checks.instance(plant, "plant", Plant, "a Plant (avc.Plant.from_statespace / from_modal, avc.rotor_plant)")
     form = checks.choice(form, "form", FORMS)
+    if form == "narrowband" and taps is not None:
+        raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
+                         f"taps={taps!r}; give taps with form='fir' only", parameter="taps")
+    taps = DEFAULT_TAPS if taps is None else taps
     if form == "fir" and frequencies_hz is None:
         if reference is None:
             raise InputError("reference: a broadband FIR run (no frequencies_hz) needs the reference samples",

@@ -132,6 +132,7 @@ CASES = [
     ("fx-plant", lambda: avc.fxlms("plant", **OK), T, "plant"),
     ("fx-form", fx(form="iir"), V, "form"),
     ("fx-form-int", fx(form=1), T, "form"),
+    ("fx-narrowband-taps", fx(form="narrowband", taps=16), V, "taps"),     # refused, not ignored
     ("fx-lines-none", fx(frequencies_hz=None), V, "frequencies_hz"),
     ("fx-lines-empty", fx(frequencies_hz=[]), V, "frequencies_hz"),
     ("fx-lines-neg", fx(frequencies_hz=[-150.0]), V, "frequencies_hz"),
