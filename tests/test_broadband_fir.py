@@ -257,3 +257,5 @@ def test_the_broadband_figure_marks_the_levels():
     assert np.mean(ctl) < np.mean(unc)
     att = ax_t.lines[0].get_ydata()
     assert len(att) == len(lim.lc_t_s) and att[-1] > 3.0
+    assert "(error unit)²/Hz" in ax_s.get_ylabel() and "measured error" in ax_t.get_ylabel()
+    assert "(m/s^2)²/Hz" in broadband_figure(run, error_unit="m/s^2").axes[0].get_ylabel()

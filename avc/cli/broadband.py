@@ -37,11 +37,12 @@ def cmd_broadband(scn, args) -> int:
     """Run :func:`avc.studies.broadband.broadband_case` with the command's options; print a summary or JSON."""
     from avc.io import to_jsonable
     from avc.studies.broadband import broadband_case
+    from avc.studies.fxlms import DEFAULT_TAPS
 
     if args.form != "fir":
         raise InputError("a broadband reference needs --form fir", parameter="reference")
     case = broadband_case(scn, args.concept, reference=args.reference, te_random_rms_m=args.te_random_rms_m,
-                          mesh_hz=args.mesh_hz, duration_s=args.duration_s, taps=args.taps or 32, mu=args.mu,
+                          mesh_hz=args.mesh_hz, duration_s=args.duration_s, taps=args.taps or DEFAULT_TAPS, mu=args.mu,
                           normalized=args.normalized, leak=args.leak, snr_ref_db=args.snr_ref_db,
                           snr_err_db=args.snr_err_db,
                           band_hz=None if args.band is None else tuple(args.band), seed=args.seed,
@@ -51,7 +52,7 @@ def cmd_broadband(scn, args) -> int:
     if args.out:
         from avc.report.broadband import write_broadband_report
 
-        write_broadband_report(args.out, js, case.run)
+        write_broadband_report(args.out, js, case.run, error_unit="m/s^2")   # the housing's acceleration
     if args.json:
         print(json.dumps(js, indent=2, allow_nan=False))
         return 0
