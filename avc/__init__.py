@@ -24,6 +24,7 @@ from avc.loop_plant import Plant  # noqa: E402
 from avc.scenario import load_scenario  # noqa: E402
 from avc.studies.combine import combine_study  # noqa: E402
 from avc.studies.compare import run_compare as compare  # noqa: E402
+from avc.studies.controllers import controller_benchmark  # noqa: E402
 from avc.studies.frequency import concept_study  # noqa: E402
 from avc.studies.fxlms import fxlms_case, fxlms_study, noise_sweep  # noqa: E402
 from avc.studies.paths import path_study  # noqa: E402
@@ -32,10 +33,12 @@ from avc.sweep import run_sweep as sweep  # noqa: E402
 # The boundary: whatever plant or controllers refuse inside these leaves as an AvcError (avc.Plant
 # does the same for its constructors and methods, avc/loop_plant.py).
 (fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study, fxlms_case, fxlms_study, noise_sweep,
- path_study, sweep) = map(translate_errors, (fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study,
-                                             fxlms_case, fxlms_study, noise_sweep, path_study, sweep))
+ path_study, sweep, controller_benchmark) = map(translate_errors, (
+    fxlms, rotor_plant, load_scenario, combine_study, compare, concept_study, fxlms_case, fxlms_study, noise_sweep,
+    path_study, sweep, controller_benchmark))
 del translate_errors
 
 __all__ = ["Plant", "fxlms", "FxLMSRun", "rotor_plant", "load_scenario", "fxlms_case", "fxlms_study",
-           "noise_sweep", "path_study", "concept_study", "combine_study", "compare", "sweep", "AvcError", "InputError",
+           "noise_sweep", "path_study", "concept_study", "combine_study", "compare", "sweep", "controller_benchmark",
+           "AvcError", "InputError",
            "InputTypeError", "ScenarioError", "StabilityError", "WorkLimitError", "__version__"]

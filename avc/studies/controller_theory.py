@@ -1,0 +1,174 @@
+"""The closed forms the controller benchmarks are judged against (:mod:`avc.studies.controllers`).
+
+The narrowband (two-weight) FxLMS on a tone, averaged over the double-frequency terms (slow
+adaptation), is the phasor recursion of its complex weight W = w_c - j w_s:
+
+    W(n+1) = (1 - mu beta) W(n) - a e^{j phi} (W(n-D) - W_o),   a = mu_eff |S| |Shat| / 2,
+
+with phi = arg S - arg Shat the model's phase error, D the loop's delay in samples, mu_eff = mu (plain) or
+mu_bar / (eps + ||r_hat||^2) with ||r_hat||^2 = sum over the lines of |Shat_h|^2 (the cos and sin
+references have unit amplitude, power 1/2 each: hence the 1/2 in a). Its characteristic equation
+is z^{D+1} - z^D + a e^{j phi} = 0.
+
+* small mu: z = 1 - a e^{j phi} - mu beta, so the envelope's time constant is 1 / (a cos phi + mu beta)
+  samples;
+* exact: with tonal references the two-weight loop is exactly linear and time-invariant (a notch
+  filter around the plant and its delay line, :func:`avc.engine.bounds.multichannel_loop_matrix`); the
+  eigenvalue of largest modulus rho of that recursion gives tau = -1 / ln(rho) samples, which holds
+  where the first-order form fails (near 90 deg, at larger mu, with the plant's own dynamics);
+* the robustness edge: the phase error at which rho reaches 1 (bisection on the exact loop), which
+  tends to 90 deg as mu -> 0;
+* leakage, exact model: W_beta = W_o |S|^2 / (|S|^2 + 2 beta), so the line attenuation is
+  20 log10(1 + |S|^2 / (2 beta)) dB.
+
+Units: samples and seconds as named; angles in degrees at the edges.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+LOG10_E_DB = 20.0 / math.log(10.0)     # dB per neper of amplitude
+
+
+class DecayPrediction(NamedTuple):
+    """The two predictions of one narrowband line's envelope decay (time constants of the amplitude)."""
+
+    a: float                       # mu_eff |S| |Shat| / 2 (per sample)
+    tau_small_mu_s: float | None   # 1 / (a cos phi + mu beta) / fs; None when that rate is <= 0
+    tau_eigen_s: float | None      # -1 / ln(rho) / fs, rho the loop's spectral radius; None when rho >= 1
+    radius: float                  # rho
+
+
+def effective_mu(mu: float, normalized: bool = False, shat_energy: float = 0.0, eps: float = 1e-12) -> float:
+    """mu_eff of the narrowband update: mu, or mu_bar / (eps + ||r_hat||^2) normalised, ``shat_energy``
+    = ||r_hat||^2 = the sum over lines and sensors of |Shat|^2 (constant on tonal references)."""
+    return mu / (eps + shat_energy) if normalized else mu
+
+
+def effective_a(mu_eff: float, s_abs: float, shat_abs: float) -> float:
+    """a = mu_eff |S| |Shat| / 2 (unit cos and sin references, power 1/2 each)."""
+    return 0.5 * mu_eff * s_abs * shat_abs
+
+
+def loop_poles(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> tuple:
+    """(spectral radius, adaptation radius) of the exact narrowband loop (plant blocks, delay line,
+    two-weight notches; :func:`avc.engine.bounds.multichannel_loop_matrix`) at ``mu_eff`` with the model
+    gains ``shat`` (K, J, H). The adaptation poles are those that leave the notches' poles on the unit
+    circle as mu grows from 0 (matched to them one by one, nearest first): a lightly damped plant mode
+    can be slower than the adaptation and set the spectral radius, but not the envelope's decay."""
+    from avc.engine.bounds import multichannel_loop_matrix
+    from avc.threads import blas_threads
+
+    shat = np.asarray(shat, dtype=complex)
+    with blas_threads():
+        ev = np.linalg.eigvals(multichannel_loop_matrix(arrays, omegas_rad, shat, float(mu_eff), int(delay_samples)))
+        ev0 = np.linalg.eigvals(multichannel_loop_matrix(arrays, omegas_rad, shat, 0.0, int(delay_samples)))
+    notch = ev0[np.abs(np.abs(ev0) - 1.0) < 1e-9]
+    free = list(range(len(ev)))
+    adapt = []
+    for z0 in notch:
+        k = min(free, key=lambda i: abs(ev[i] - z0))
+        free.remove(k)
+        adapt.append(abs(ev[k]))
+    return float(np.max(np.abs(ev))), float(max(adapt)) if adapt else float("nan")
+
+
+def loop_radius(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> float:
+    """The spectral radius of :func:`loop_poles` (the loop is stable below 1)."""
+    return loop_poles(arrays, omegas_rad, shat, mu_eff, delay_samples)[0]
+
+
+def decay_prediction(a: float, phase_error_deg: float, fs_hz: float, radius: float | None = None,
+                     mu_beta: float = 0.0) -> DecayPrediction:
+    """The small-mu and (given the loop's spectral ``radius``) the exact time constants [s]."""
+    rate = a * math.cos(math.radians(phase_error_deg)) + mu_beta
+    small = 1.0 / rate / fs_hz if rate > 0 else None
+    eig = -1.0 / math.log(radius) / fs_hz if radius is not None and 0 < radius < 1 else None
+    return DecayPrediction(a=float(a), tau_small_mu_s=small, tau_eigen_s=eig,
+                           radius=float("nan") if radius is None else float(radius))
+
+
+def loop_edge_deg(radius_at, lo_deg: float = 0.0, hi_deg: float = 180.0, tol_deg: float = 0.01) -> float | None:
+    """The phase error [deg] where ``radius_at(phi_deg)`` (the loop's spectral radius with the model
+    rotated by phi) crosses 1, by bisection; None when [lo, hi] does not bracket it."""
+    f_lo, f_hi = radius_at(lo_deg) - 1.0, radius_at(hi_deg) - 1.0
+    if not (f_lo < 0 <= f_hi):
+        return None
+    while hi_deg - lo_deg > tol_deg:
+        mid = 0.5 * (lo_deg + hi_deg)
+        if radius_at(mid) < 1.0:
+            lo_deg = mid
+        else:
+            hi_deg = mid
+    return 0.5 * (lo_deg + hi_deg)
+
+
+def leak_attenuation_db(beta: float, s, shat=None) -> float | None:
+    """The line attenuation [dB] a leak beta leaves: the fixed point W = -conj(Shat) D / (2 beta + conj(Shat) S)
+    leaves the residual D 2 beta / (2 beta + conj(Shat) S), so 20 log10|1 + conj(Shat) S / (2 beta)| (with the
+    exact model 20 log10(1 + |S|^2 / (2 beta))). None for beta = 0: the attenuation is then limited by noise and
+    round-off, not by the leak."""
+    if beta <= 0:
+        return None
+    shat = s if shat is None else shat
+    return 20.0 * math.log10(abs(1.0 + np.conj(shat) * s / (2.0 * beta)))
+
+
+def leak_for_attenuation(attenuation_db: float, s_abs: float) -> float:
+    """The leak beta whose closed-form attenuation is ``attenuation_db``: |S|^2 / (2 (10^{A/20} - 1))."""
+    return s_abs ** 2 / (2.0 * (10.0 ** (attenuation_db / 20.0) - 1.0))
+
+
+class EnvelopeFit(NamedTuple):
+    """A straight line fitted to an envelope in dB: ``tau_s`` = -20 log10(e) / slope (an amplitude
+    decaying as exp(-t/tau)), over ``n_points`` windows between ``t0_s`` and ``t1_s``."""
+
+    tau_s: float | None
+    slope_db_per_s: float | None
+    n_points: int
+    t0_s: float | None
+    t1_s: float | None
+
+
+FIT_TOP_DB = 1.0      # the fit starts once the line is this far below its first window
+FIT_FLOOR_DB = 10.0   # and ends this far above the final level (the floor bends the line)
+
+
+def fit_time_constant(t_s, level_db, final_db: float | None = None, start_db: float | None = None) -> EnvelopeFit:
+    """Least-squares line through the envelope ``level_db`` [dB] against ``t_s`` [s] over the decay:
+    from the first window ``FIT_TOP_DB`` below ``start_db`` (default the highest of the first fifth of
+    the windows: the uncontrolled line, after the plant's own start-up) and after that highest one, to
+    the last window still
+    ``FIT_FLOOR_DB`` above ``final_db`` (default: the mean power of the last 10 % of the windows);
+    the time constant of the amplitude is -20 log10(e) / slope. None where fewer than 3 windows lie in
+    that stretch or the line does not fall."""
+    t = np.asarray(t_s, dtype=float)
+    y = np.asarray(level_db, dtype=float)
+    ok = np.isfinite(y)
+    t, y = t[ok], y[ok]
+    none = EnvelopeFit(None, None, 0, None, None)
+    if len(y) < 4:
+        return none
+    if final_db is None:
+        k = max(len(y) // 10, 1)
+        final_db = 10 * math.log10(float(np.mean(10 ** (y[-k:] / 10))))
+    i_peak = int(np.argmax(y[:max(len(y) // 5, 1)]))
+    top = (y[i_peak] if start_db is None else start_db) - FIT_TOP_DB
+    bottom = final_db + FIT_FLOOR_DB
+    if top <= bottom:
+        return none
+    below = np.nonzero(y[i_peak:] <= top)[0]
+    if not below.size:
+        return none
+    i0 = i_peak + int(below[0])
+    above = np.nonzero(y[i0:] < bottom)[0]
+    i1 = i0 + (int(above[0]) if above.size else len(y) - i0)
+    if i1 - i0 < 3:
+        return none
+    slope = float(np.polyfit(t[i0:i1], y[i0:i1], 1)[0])
+    if slope >= 0:
+        return EnvelopeFit(None, slope, i1 - i0, float(t[i0]), float(t[i1 - 1]))
+    return EnvelopeFit(-LOG10_E_DB / slope, slope, i1 - i0, float(t[i0]), float(t[i1 - 1]))

@@ -1,0 +1,662 @@
+"""Controller benchmarks: each FxLMS variant under each condition that breaks controllers in a gearbox,
+every measure beside the theory that predicts it (:func:`controller_benchmark`).
+
+Variants and conditions are registries: dicts of named frozen records (:class:`Variant`,
+:class:`Condition`) that say how to configure a run, never a chain of ifs. ``variant_registry()`` and
+``condition_registry()`` return fresh copies of the built-in entries; add your own and pass the dict.
+
+Every cell is one closed-loop run on the rotor (:func:`avc.studies.fxlms.fxlms_case`) at the variant's
+step size, fixed once on the exact model (``mu_fraction`` of the bound) and kept under every condition:
+the controller is designed once and the conditions degrade it. Units: SI, Hz, dB, s as named.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields, replace
+from types import MappingProxyType
+
+import numpy as np
+
+from avc import checks
+from avc.errors import InputError, InputTypeError
+from avc.studies import controller_theory as theory
+
+INF = math.inf
+MODEL_KINDS = ("exact", "identified", "online")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """How one controller is configured. ``form`` "narrowband" or "fir" (``taps``); ``normalized``;
+    ``leak_db``: the leak beta chosen so that the closed form leaves this line attenuation with the
+    exact model (None: no leak); ``harmonics`` controlled (1..); ``model``: the secondary-path model
+    ("exact" from the plant, "identified" offline, "online" Eriksson-style); ``concept``: the
+    actuator(s), a combination "c3+c4" for a multichannel loop (None: the benchmark's concept);
+    ``mu_fraction``: the step size as this fraction of the exact model's bound."""
+
+    name: str
+    form: str = "narrowband"
+    normalized: bool = False
+    leak_db: float | None = None
+    harmonics: int = 1
+    model: str = "exact"
+    concept: str | None = None
+    taps: int | None = None
+    mu_fraction: float = 0.1
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Condition:
+    """What a cell does to the loop. ``phase_error_deg``: the model's phase error phi (Shat = S e^{-j phi});
+    ``gain_error``: its relative magnitude error (|Shat| = (1 + g)|S|); ``runup_ratio``: a linear
+    run-up of the mesh frequency to this multiple of the start (exact TE at the instantaneous
+    frequency); ``snr_ref_db`` / ``snr_err_db``: reference and error-sensor SNR (inf: none)."""
+
+    name: str
+    phase_error_deg: float = 0.0
+    gain_error: float = 0.0
+    runup_ratio: float | None = None
+    snr_ref_db: float = INF
+    snr_err_db: float = INF
+    description: str = ""
+
+    @property
+    def perturbs_model(self) -> bool:
+        return self.phase_error_deg != 0.0 or self.gain_error != 0.0
+
+
+_VARIANTS = (
+    Variant("fxlms-nb", description="narrowband FxLMS, two weights per line"),
+    Variant("nfxlms-nb", normalized=True, description="normalised narrowband FxLMS"),
+    Variant("leaky-nb", leak_db=20.0, description="leaky narrowband FxLMS (leak for 20 dB)"),
+    Variant("fxlms-nb-2h", harmonics=2, description="narrowband FxLMS on the first two mesh harmonics"),
+    Variant("fxlms-fir", form="fir", taps=32, description="FIR FxLMS, 32 taps"),
+    Variant("nfxlms-fir", form="fir", taps=32, normalized=True, description="normalised FIR FxLMS, 32 taps"),
+    Variant("fxlms-nb-id", model="identified", description="narrowband, model identified offline"),
+    Variant("fxlms-nb-online", model="online", description="narrowband, model identified online"),
+    Variant("fxlms-nb-mc", concept="c3+c4", description="multichannel narrowband, c3 and c4 together"),
+)
+_CONDITIONS = (
+    Condition("nominal", description="exact model, constant speed, no noise"),
+    *(Condition(f"phase-{p}", phase_error_deg=float(p), description=f"model phase error {p} deg")
+      for p in (20, 40, 60, 80, 100)),
+    Condition("gain-0.5", gain_error=-0.5, description="model magnitude half the true one"),
+    Condition("gain-2", gain_error=1.0, description="model magnitude twice the true one"),
+    Condition("runup", runup_ratio=1.5, description="run-up to 1.5 x the mesh frequency"),
+    Condition("ref-snr-10", snr_ref_db=10.0, description="reference SNR 10 dB"),
+    Condition("err-snr-20", snr_err_db=20.0, description="error-sensor SNR 20 dB"),
+)
+DEFAULT_VARIANTS = MappingProxyType({v.name: v for v in _VARIANTS})
+DEFAULT_CONDITIONS = MappingProxyType({c.name: c for c in _CONDITIONS})
+QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir")
+QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
+NOISE_CONDITION = "err-snr-20"   # the sensor-noise condition the misadjustment is reported under
+# what this benchmark leaves out: these need changes to the loop's kernel
+NOT_COVERED = (
+    "modified FxLMS (the error recomputed with the current weights): not in the loop's kernel",
+    "a secondary path that drifts during the run (bearing or mesh stiffness changing): the plant is fixed per run",
+    "a step change of the mesh frequency: the drive offers constant speed and linear run-ups only",
+    "the FIR form's per-eigenvector decay on a white reference: the rotor's reference is tonal; not measured here",
+)
+
+
+def variant_registry() -> dict:
+    """A fresh dict of the built-in variants by name (add a :class:`Variant` and pass the dict)."""
+    return dict(DEFAULT_VARIANTS)
+
+
+def condition_registry() -> dict:
+    """A fresh dict of the built-in conditions by name (add a :class:`Condition` and pass the dict)."""
+    return dict(DEFAULT_CONDITIONS)
+
+
+@dataclass(frozen=True)
+class BenchmarkCell:
+    """One variant under one condition. ``applies`` False: the condition does not act on this variant
+    (a model error on an identified model); its measures are then None.
+
+    Measures: ``converged_s`` (the engine's rule: within 1 dB of the final level), ``tau_fit_s`` (the
+    time constant of a straight line fitted to the line envelope in dB over its decay,
+    :func:`avc.studies.controller_theory.fit_time_constant`), ``attenuation_db`` (steady, line 1, sensor
+    0), ``misadjustment_db`` (residual minus the predicted sensor-noise floor, conditions with sensor
+    noise only), ``force_peak_n``, ``force_rms_n`` (steady tail, all actuators), ``power_va`` (apparent
+    power of the stacks, summed over lines and actuators; None without one), ``diverged`` and
+    ``diverged_at_s``. Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
+    loop's eigenvalue, ``attenuation_theory_db`` the leak's closed form (narrowband, constant speed,
+    model from the plant)."""
+
+    variant: str
+    condition: str
+    applies: bool = True
+    mu: float | None = None
+    mu_max: float | None = None
+    leak: float | None = None
+    converged_s: float | None = None
+    tau_fit_s: float | None = None
+    tau_small_mu_s: float | None = None
+    tau_eigen_s: float | None = None
+    attenuation_db: float | None = None
+    attenuation_theory_db: float | None = None
+    misadjustment_db: float | None = None
+    force_peak_n: float | None = None
+    force_rms_n: float | None = None
+    power_va: float | None = None
+    diverged: bool = False
+    diverged_at_s: float | None = None
+    grew: bool = False
+    verdict: str = ""
+    curve_t_s: tuple = ()
+    curve_db: tuple = ()
+
+
+MEASURES = ("converged_s", "tau_fit_s", "attenuation_db", "misadjustment_db", "force_peak_n", "force_rms_n",
+            "power_va")
+
+
+@dataclass(frozen=True)
+class EdgeResult:
+    """The robustness edge of one variant: the phase error [deg] between the last that converged
+    (``converged_deg``) and the first that did not (``diverged_deg``) by bisection of runs, beside the
+    exact loop's edge (``theory_deg``, where its spectral radius reaches 1)."""
+
+    variant: str
+    edge_deg: float | None
+    converged_deg: float | None
+    diverged_deg: float | None
+    theory_deg: float | None
+    runs: int
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerBenchmark:
+    """The result of :func:`controller_benchmark`: ``cells`` in matrix order (variants outer), the
+    ``edges``, the ``settings``, the ``variants`` and ``conditions`` used (as dicts) and ``not_covered``.
+    ``timing`` (cost per cell, samples per second) is kept apart from :meth:`to_json`, whose text is
+    the same for the same matrix."""
+
+    settings: dict
+    variants: tuple
+    conditions: tuple
+    cells: tuple
+    edges: tuple
+    not_covered: tuple
+    timing: dict = field(repr=False, default_factory=dict)
+
+    def cell(self, variant: str, condition: str) -> BenchmarkCell:
+        for c in self.cells:
+            if c.variant == variant and c.condition == condition:
+                return c
+        raise InputError(f"no cell ({variant}, {condition})", parameter="variant")
+
+    def grid(self, measure: str) -> np.ndarray:
+        """(variants, conditions) of ``measure`` (NaN where None)."""
+        vn = [v["name"] for v in self.variants]
+        cn = [c["name"] for c in self.conditions]
+        out = np.full((len(vn), len(cn)), np.nan)
+        for c in self.cells:
+            v = getattr(c, measure)
+            if v is not None:
+                out[vn.index(c.variant), cn.index(c.condition)] = float(v)
+        return out
+
+    def to_dict(self) -> dict:
+        from avc.io import to_jsonable
+
+        return to_jsonable(dict(settings=self.settings, variants=list(self.variants), conditions=list(self.conditions),
+                                cells=[asdict(c) for c in self.cells], edges=[asdict(e) for e in self.edges],
+                                not_covered=list(self.not_covered)))
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False, sort_keys=True)
+
+    def __repr__(self) -> str:
+        return (f"ControllerBenchmark(variants={len(self.variants)}, conditions={len(self.conditions)}, "
+                f"cells={len(self.cells)}, diverged={sum(c.diverged for c in self.cells)})")
+
+
+# ------------------------------------------------------------------------------------------- cells
+
+def _round(x, digits=12):
+    """A float rounded to ``digits`` significant digits (the JSON stays the same across BLAS orders)."""
+    if x is None:
+        return None
+    x = float(x)
+    if not math.isfinite(x) or x == 0.0:
+        return x if math.isfinite(x) else None
+    return float(f"{x:.{digits}g}")
+
+
+def _paths(rl, f_lines, dc):
+    """S (K, J, H) at the lines, from the rotor loop's plant."""
+    from avc.engine.paths import secondary_path
+
+    return np.moveaxis(np.asarray(secondary_path(rl.plant, list(f_lines), dc)), 0, -1)
+
+
+def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=None, leak=None) -> dict:
+    """One cell as a dict of :class:`BenchmarkCell`'s fields (``mu`` None: the variant's fraction of the
+    bound; ``leak`` None: from ``variant.leak_db`` and the exact path)."""
+    from avc.engine.rotor import rotor_loop
+    from avc.studies.fxlms import fxlms_case
+
+    concept = variant.concept or settings["concept"]
+    if condition.perturbs_model and variant.model != "exact":
+        return asdict(BenchmarkCell(variant.name, condition.name, applies=False,
+                                    verdict="not applicable: the model is identified, not given"))
+    mesh_hz, duration_s = settings["mesh_hz"], settings["duration_s"]
+    mesh_end = None if condition.runup_ratio is None else mesh_hz * condition.runup_ratio
+    rl = rotor_loop(scn, concept, mesh_hz, duration_s, None, mesh_end)
+    dc = scn.time.delay_samples
+    f_lines = np.arange(1, variant.harmonics + 1) * (mesh_end or mesh_hz)
+    s = _paths(rl, f_lines, dc)
+    if leak is None:
+        leak = 0.0 if variant.leak_db is None else theory.leak_for_attenuation(variant.leak_db, abs(s[0, 0, 0]))
+    pert = (1.0 + condition.gain_error) * np.exp(-1j * math.radians(condition.phase_error_deg))
+    kw = dict(mesh_hz=mesh_hz, harmonics=variant.harmonics, duration_s=duration_s, form=variant.form,
+              taps=variant.taps if variant.form == "fir" else None, normalized=variant.normalized, leak=float(leak),
+              model=variant.model, snr_ref_db=condition.snr_ref_db, snr_err_db=condition.snr_err_db,
+              seed=settings["seed"], mesh_hz_end=mesh_end, keep_result=True, allow_large=True)
+    if mu is None:
+        kw["mu_fraction"] = variant.mu_fraction
+    else:
+        kw.update(mu=float(mu), check_stability=False)
+    if condition.gain_error != 0.0:      # the perturbed model as given gains (the study's model has no gain key)
+        kw["model_response"] = s * pert
+    else:
+        kw["model_phase_error_deg"] = condition.phase_error_deg
+    js, r = fxlms_case(scn, concept, **kw)
+    line_t, line_db = np.asarray(r.line_t_s, dtype=float), np.asarray(r.line_db[0], dtype=float)
+    unc = js["uncontrolled_db"][0]
+    fit = theory.fit_time_constant(line_t, line_db, start_db=unc) if not r.diverged else \
+        theory.EnvelopeFit(None, None, 0, None, None)
+    # grew: the line ends at or above the uncontrolled one (the weights start at 0, so a loop whose
+    # adaptation pole lies outside the unit circle can only climb from there)
+    grew = bool(r.diverged or js["attenuation_db"][0] is None or js["attenuation_db"][0] <= 0.0)
+    tail_f = np.asarray(r.tail_f, dtype=float)
+    f_rms = float(np.sqrt(np.mean(np.sum(tail_f ** 2, axis=1)))) if len(tail_f) and not r.diverged else None
+    if "actuators" in js:
+        f_peak = max(a["force_peak_n"] for a in js["actuators"])
+        pw = js["totals"]["power_va"]
+    else:
+        f_peak, pw = js["force_peak_n"], js["power_va"]
+    power = None if pw is None or r.diverged or not any(p is not None for p in pw) else float(sum(pw))
+    mis = None
+    if math.isfinite(condition.snr_err_db) and not r.diverged and r.residual_db[0] is not None:
+        mis = float(r.residual_db[0] - r.residual_floor_db[0])
+    cell = BenchmarkCell(variant.name, condition.name, mu=js["mu"], mu_max=js["mu_max"], leak=float(leak),
+                         converged_s=js["converged_s"], tau_fit_s=fit.tau_s,
+                         attenuation_db=None if r.diverged else js["attenuation_db"][0], misadjustment_db=mis,
+                         force_peak_n=None if r.diverged else f_peak, force_rms_n=f_rms, power_va=power,
+                         diverged=bool(r.diverged), diverged_at_s=js["diverged_at_s"], grew=grew, verdict=js["verdict"],
+                         curve_t_s=tuple(_round(x, 9) for x in line_t), curve_db=tuple(_round(x, 9) for x in line_db))
+    if variant.form == "narrowband" and variant.model == "exact" and mesh_end is None:
+        cell = replace(cell, **_theory(rl, s, s * pert, js["mu"], variant, condition, float(leak), dc))
+    return {k: (_round(v) if isinstance(v, float) else v) for k, v in asdict(cell).items()}
+
+
+def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
+    """The mean-weight recursion's time constants and the leak's closed form for one cell."""
+    from avc.engine.arrays import loop_arrays
+
+    fs = rl.plant.fs_hz
+    mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
+    arrays = loop_arrays(rl.plant, rl.displacement_outputs)
+    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1]) / fs
+    out = {}
+    siso = s.shape[:2] == (1, 1)
+    radius = theory.loop_poles(arrays, om, shat, mu_eff, dc)[1] if leak == 0.0 else None
+    if siso:
+        a = theory.effective_a(mu_eff, abs(s[0, 0, 0]), abs(shat[0, 0, 0]))
+        phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
+        pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
+        out.update(tau_small_mu_s=pred.tau_small_mu_s, tau_eigen_s=pred.tau_eigen_s)
+        if leak > 0:
+            # beta acts against mu_eff: in the normalised update the leak factor is 1 - mu_bar beta
+            out["attenuation_theory_db"] = theory.leak_attenuation_db(leak * mu / mu_eff, s[0, 0, 0], shat[0, 0, 0])
+    elif radius is not None and radius < 1:
+        out["tau_eigen_s"] = -1.0 / math.log(radius) / fs
+    return out
+
+
+def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float = 60.0, hi_deg: float = 120.0,
+                tol_deg: float = 1.0, run=None, theory: bool = True) -> EdgeResult:
+    """The phase error at which ``variant`` stops converging at step size ``mu``, by bisection of runs
+    (a run "grew" when it diverged or its line ends at or above the uncontrolled one), beside the exact
+    loop's edge (``theory``). ``run(condition) -> cell dict`` (default :func:`run_cell`)."""
+    run = run or (lambda cond: run_cell(scn, variant, cond, settings, mu=mu))
+    n = 0
+
+    def grows(phi):
+        nonlocal n
+        n += 1
+        return run(Condition(f"edge-{phi:g}", phase_error_deg=float(phi)))["grew"]
+
+    lo, hi = float(lo_deg), float(hi_deg)
+    edge_th = _theory_edge(scn, variant, settings, mu) if theory else None
+    if grows(lo) or not grows(hi):
+        return EdgeResult(variant.name, None, None, None, edge_th, n)
+    while hi - lo > tol_deg:
+        mid = 0.5 * (lo + hi)
+        if grows(mid):
+            hi = mid
+        else:
+            lo = mid
+    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n)
+
+
+def _theory_edge(scn, variant, settings, mu):
+    """The exact loop's edge [deg] (narrowband, model from the plant), or None."""
+    if variant.form != "narrowband" or variant.model != "exact" or variant.leak_db is not None:
+        return None
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.rotor import rotor_loop
+
+    rl = rotor_loop(scn, variant.concept or settings["concept"], settings["mesh_hz"], settings["duration_s"])
+    dc = scn.time.delay_samples
+    f_lines = np.arange(1, variant.harmonics + 1) * settings["mesh_hz"]
+    s = _paths(rl, f_lines, dc)
+    arrays = loop_arrays(rl.plant, rl.displacement_outputs)
+    om = 2 * np.pi * f_lines / rl.plant.fs_hz
+    mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(s) ** 2)))
+
+    def radius(phi):
+        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc)
+    return _round(theory.loop_edge_deg(radius, 0.0, 180.0, 0.01), 6)
+
+
+# ------------------------------------------------------------------------------------------ matrix
+
+def _pick(items, registry, name, cls, quick_names):
+    """Variants or conditions by name (from ``registry``), as records, or a mapping / sequence of records."""
+    if items is None:
+        items = quick_names
+    if isinstance(items, dict) or isinstance(items, MappingProxyType):
+        items = list(items.values())
+    if isinstance(items, (str, bytes)) or not hasattr(items, "__iter__"):
+        raise InputTypeError(f"{name}: expected names or {cls.__name__} records, got {items!r}", parameter=name)
+    out = []
+    for it in items:
+        if isinstance(it, str):
+            if it not in registry:
+                raise InputError(f"{name}: unknown {it!r}; known: {', '.join(registry)}", parameter=name)
+            it = registry[it]
+        if not isinstance(it, cls):
+            raise InputTypeError(f"{name}: expected names or {cls.__name__} records, got {type(it).__name__}",
+                                 parameter=name)
+        out.append(it)
+    if not out:
+        raise InputError(f"{name}: give at least one", parameter=name)
+    names = [x.name for x in out]
+    if len(set(names)) != len(names):
+        raise InputError(f"{name}: names must be distinct, got {', '.join(names)}", parameter=name)
+    return out
+
+
+def _check_variant(v: Variant):
+    checks.choice(v.form, "variants", ("narrowband", "fir"))
+    checks.choice(v.model, "variants", MODEL_KINDS)
+    checks.count(v.harmonics, "variants", 1, 8)
+    checks.number(v.mu_fraction, "variants", 0.0, 1.0, lo_open=True, hi_open=True)
+    if v.leak_db is not None:
+        checks.number(v.leak_db, "variants", 0.0, 300.0, lo_open=True, unit="dB")
+
+
+def _check_condition(c: Condition):
+    checks.number(c.phase_error_deg, "conditions", -180.0, 180.0, unit="deg")
+    checks.number(c.gain_error, "conditions", -1.0, 100.0, lo_open=True)
+    if c.runup_ratio is not None:
+        checks.number(c.runup_ratio, "conditions", 0.0, 10.0, lo_open=True)
+    checks.snr_db(c.snr_ref_db, "conditions")
+    checks.snr_db(c.snr_err_db, "conditions")
+
+
+def _cell_job(scn, variant, condition, settings, mu, leak):
+    """One cell in a worker: (cell dict, seconds). Module level, so it pickles by name."""
+    t0 = time.perf_counter()
+    out = run_cell(scn, variant, condition, settings, mu=mu, leak=leak)
+    return out, time.perf_counter() - t0
+
+
+def cell_id(scn, variant: Variant, condition: Condition, settings: dict) -> str:
+    """The cell's stable id: :func:`avc.sweep.case_id` of everything it depends on."""
+    from avc.sweep import case_id
+
+    return case_id({"variant": asdict(variant), "condition": asdict(condition), "settings": settings,
+                    "scenario": _scenario_digest(scn)})
+
+
+def _scenario_digest(scn) -> str:
+    import hashlib
+
+    from avc.io import to_jsonable
+
+    return hashlib.sha256(json.dumps(to_jsonable(asdict(scn)), sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = False, concept: str = "c4",
+                         mesh_hz: float = 300.0, duration_s: float | None = None, seed: int = 0, edges: bool = True,
+                         edge_tol_deg: float | None = None, journal=None, resume: bool = False, workers: int | None = None,
+                         executor=None, progress=None) -> ControllerBenchmark:
+    """Every variant under every condition on the rotor, each measure beside its theory.
+
+    Parameters
+    ----------
+    scn : avc.scenario.Scenario
+    variants, conditions : sequence of names or records, or a dict name -> record, optional
+        From :func:`variant_registry` / :func:`condition_registry` (default: all of them; ``quick``: a
+        small matrix, QUICK_VARIANTS x QUICK_CONDITIONS). "nominal" is always run first: it fixes each
+        variant's step size and leak, kept under the other conditions.
+    quick : bool
+        The small matrix, 0.5 s runs and a 2.5 deg edge tolerance (default 2 s and 1 deg).
+    concept : str
+        The actuator of the variants that do not name their own.
+    mesh_hz : float
+        Mesh frequency [Hz] (the start of a run-up).
+    duration_s : float, optional
+        Simulated time per cell [s].
+    seed : int
+        Seeds every random signal (noise, probes).
+    edges : bool
+        Find each single-channel narrowband variant's robustness edge (phase error) by bisection.
+    edge_tol_deg : float, optional
+        The bisection's final bracket [deg].
+    journal : path, optional
+        A JSON-lines file (:class:`avc.sweep.Journal`) that gets one line per finished cell; with
+        ``resume`` the cells already in it are taken from it, not run again.
+    resume : bool
+    workers : int, optional
+        Run the cells on this many local processes (:func:`avc.sweep.local_pool`; default: in this process).
+    executor : concurrent.futures.Executor, optional
+        Run the cells on it instead (a Dask ``client.get_executor()``, a pool of your own).
+    progress : callable, optional
+        ``progress(1, label=...)`` after each cell and each edge run.
+
+    Returns
+    -------
+    ControllerBenchmark
+
+    Examples
+    --------
+    >>> import avc
+    >>> b = avc.controller_benchmark(avc.load_scenario(), ["fxlms-nb"], ["nominal", "phase-60"], quick=True,
+    ...                              edges=False)
+    >>> b.cell("fxlms-nb", "phase-60").diverged
+    False
+    """
+    from avc.engine.rotor import check_scenario, parse_concepts
+
+    check_scenario(scn)
+    quick = checks.flag(quick, "quick")
+    vs = _pick(variants, DEFAULT_VARIANTS, "variants", Variant, QUICK_VARIANTS if quick else tuple(DEFAULT_VARIANTS))
+    cs = _pick(conditions, DEFAULT_CONDITIONS, "conditions", Condition,
+               QUICK_CONDITIONS if quick else tuple(DEFAULT_CONDITIONS))
+    for v in vs:
+        _check_variant(v)
+        parse_concepts(v.concept or concept)
+    for c in cs:
+        _check_condition(c)
+    if "nominal" not in [c.name for c in cs]:
+        cs.insert(0, DEFAULT_CONDITIONS["nominal"])
+    elif cs[0].name != "nominal":
+        cs.insert(0, cs.pop([c.name for c in cs].index("nominal")))
+    if cs[0].perturbs_model or cs[0].runup_ratio is not None:
+        raise InputError("conditions: 'nominal' must leave the loop as it is", parameter="conditions")
+    parse_concepts(concept)
+    mesh_hz = checks.number(mesh_hz, "mesh_hz", 0.0, scn.time.fs_hz / 2, lo_open=True, hi_open=True, unit="Hz")
+    duration_s = checks.number((0.5 if quick else 2.0) if duration_s is None else duration_s, "duration_s", 0.0,
+                               60.0, lo_open=True, unit="s")
+    seed = checks.seed(seed)
+    edges = checks.flag(edges, "edges")
+    edge_tol_deg = checks.number((2.5 if quick else 1.0) if edge_tol_deg is None else edge_tol_deg, "edge_tol_deg",
+                                 0.0, 60.0, lo_open=True, unit="deg")
+    resume = checks.flag(resume, "resume")
+    workers = checks.optional(checks.count, workers, "workers", 1)
+    checks.callback(progress)
+    if executor is not None and workers is not None:
+        raise InputError("workers: give workers or an executor, not both", parameter="workers")
+    settings = dict(concept=concept, mesh_hz=float(mesh_hz), duration_s=float(duration_s), seed=int(seed),
+                    quick=quick)
+    run_settings = {k: v for k, v in settings.items() if k != "quick"}
+    ids = {(v.name, c.name): cell_id(scn, v, c, run_settings) for v in vs for c in cs}
+    done = _open_journal(journal, resume, set(ids.values()))
+    timing = {}
+    t_wall = time.perf_counter()
+    with _Runner(journal, workers, executor) as runner:
+        first = [(v, cs[0], None, None) for v in vs]
+        nominal = runner.run(scn, first, run_settings, ids, done, timing, progress)
+        rest = []
+        for v in vs:
+            nom = nominal[(v.name, "nominal")]
+            rest += [(v, c, nom["mu"], nom["leak"]) for c in cs[1:]]
+        cells = {**nominal, **runner.run(scn, rest, run_settings, ids, done, timing, progress)}
+    out_edges = []
+    if edges:
+        for v in vs:
+            if v.form == "narrowband" and v.model == "exact" and not (v.concept and "+" in v.concept):
+                nom = cells[(v.name, "nominal")]
+                out_edges.append(edge_search(
+                    scn, v, run_settings, nom["mu"], tol_deg=edge_tol_deg,
+                    run=lambda cond, v=v, nom=nom: _edge_run(scn, v, cond, run_settings, nom, progress)))
+    timing["wall_s"] = time.perf_counter() - t_wall
+    n_samples = int(round(duration_s * scn.time.fs_hz))
+    ran = [t for k, t in timing.items() if isinstance(k, tuple)]
+    timing_out = dict(wall_s=timing["wall_s"], cells_run=len(ran), cells_resumed=len(ids) - len(ran),
+                      samples_per_cell=n_samples,
+                      samples_per_s=(n_samples * len(ran) / sum(ran)) if ran and sum(ran) > 0 else None,
+                      cells_per_min=(60.0 * len(ran) / timing["wall_s"]) if ran else None,
+                      per_cell_s={f"{k[0]}|{k[1]}": _round(t, 4) for k, t in timing.items() if isinstance(k, tuple)})
+    return ControllerBenchmark(settings=settings, variants=tuple(asdict(v) for v in vs),
+                               conditions=tuple(asdict(c) for c in cs),
+                               cells=tuple(BenchmarkCell(**cells[(v.name, c.name)]) for v in vs for c in cs),
+                               edges=tuple(out_edges), not_covered=NOT_COVERED, timing=timing_out)
+
+
+def _edge_run(scn, variant, cond, settings, nom, progress):
+    out = run_cell(scn, variant, cond, settings, mu=nom["mu"], leak=nom["leak"])
+    if progress is not None:
+        progress(1, label=f"edge {variant.name} {cond.phase_error_deg:g} deg")
+    return out
+
+
+def _open_journal(journal, resume, valid_ids) -> dict:
+    """The cells already in ``journal`` by id (resume), after the checks of the file."""
+    from pathlib import Path
+
+    from avc.sweep import read_journal
+
+    if journal is None:
+        if resume:
+            raise InputError("resume: give the journal to resume from", parameter="resume")
+        return {}
+    p = Path(journal)
+    if p.exists() and p.stat().st_size and not resume:
+        raise InputError(f"journal: {p} exists and is not empty; resume it or give another file", parameter="journal")
+    if not resume or not p.exists():
+        return {}
+    records, _ = read_journal(p, valid_ids)
+    return {cid: rec["cell"] for cid, rec in records.items()}
+
+
+class _Runner:
+    """Runs cells in this process, on a local pool or on a given executor, appending each finished one
+    to the journal."""
+
+    def __init__(self, journal, workers, executor):
+        self.journal_path, self.workers, self.executor = journal, workers, executor
+        self.journal, self.pool = None, None
+
+    def __enter__(self):
+        from avc.sweep import Journal, read_journal
+
+        if self.journal_path is not None:
+            _, valid = read_journal(self.journal_path) if _exists(self.journal_path) else ({}, 0)
+            self.journal = Journal(self.journal_path, valid)
+        if self.executor is None and self.workers and self.workers > 1:
+            from avc.sweep import local_pool, start_pool
+
+            self.pool = local_pool(self.workers)
+            start_pool(self.pool, self.workers)
+        return self
+
+    def __exit__(self, *exc):
+        if self.journal is not None:
+            self.journal.close()
+        if self.pool is not None:
+            from avc.sweep import terminate_pool
+
+            if exc[0] is None:
+                self.pool.shutdown(wait=True)
+            else:                    # interrupted: stop the workers now (the journal holds what finished)
+                terminate_pool(self.pool)
+        return False
+
+    def _record(self, key, cid, case, cell, seconds, out, timing, progress):
+        if self.journal is not None:
+            self.journal.append({"id": cid, "case": case, "cell": cell})
+        out[key] = cell
+        timing[key] = seconds
+        if progress is not None:
+            progress(1, label=f"{key[0]} / {key[1]}")
+
+    def run(self, scn, jobs, settings, ids, done, timing, progress) -> dict:
+        from avc.io import to_jsonable
+
+        out, todo = {}, []
+        for v, c, mu, leak in jobs:
+            key = (v.name, c.name)
+            cid = ids[key]
+            if cid in done:
+                out[key] = done[cid]
+                if progress is not None:
+                    progress(1, label=f"{key[0]} / {key[1]} (journal)")
+            else:
+                todo.append((key, cid, v, c, mu, leak))
+        pool = self.executor or self.pool
+        case = lambda v, c: to_jsonable({"variant": asdict(v), "condition": asdict(c)})  # noqa: E731
+        if pool is None:
+            for key, cid, v, c, mu, leak in todo:
+                cell, sec = _cell_job(scn, v, c, settings, mu, leak)
+                self._record(key, cid, case(v, c), cell, sec, out, timing, progress)
+            return out
+        from concurrent.futures import as_completed
+
+        futs = {pool.submit(_cell_job, scn, v, c, settings, mu, leak): (key, cid, v, c) for key, cid, v, c, mu, leak
+                in todo}
+        try:
+            for fut in as_completed(futs):
+                key, cid, v, c = futs[fut]
+                cell, sec = fut.result()
+                self._record(key, cid, case(v, c), cell, sec, out, timing, progress)
+        finally:
+            for fut in futs:
+                fut.cancel()
+        return out
+
+
+def _exists(path) -> bool:
+    from pathlib import Path
+
+    return Path(path).exists()
