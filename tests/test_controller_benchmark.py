@@ -133,3 +133,154 @@ def test_edge_search_bisects_what_it_is_given():
     # no bracket: a loop that grows everywhere has no edge in [60, 120]
     none = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, run=lambda c: {"grew": True}, theory=False)
     assert none.edge_deg is None and none.runs == 1
+
+
+# ------------------------------------------------------------------- determinism, journal, resume
+
+SMALL = dict(variants=["fxlms-nb", "leaky-nb"], conditions=["nominal", "phase-60", "err-snr-20"], quick=True,
+             edges=False)
+
+
+@pytest.fixture(scope="module")
+def scn():
+    return avc.load_scenario()
+
+
+@pytest.fixture(scope="module")
+def small(scn):
+    return avc.controller_benchmark(scn, **SMALL)
+
+
+def test_the_same_matrix_twice_gives_the_same_json(scn, small):
+    again = avc.controller_benchmark(scn, **SMALL)
+    assert again.to_json() == small.to_json()
+    doc = json.loads(small.to_json())
+    assert len(doc["cells"]) == 6 and "timing" not in doc and "samples_per_s" not in small.to_json()
+    assert small.timing["cells_run"] == 6 and small.timing["samples_per_s"] > 0
+
+
+def test_killed_and_resumed_loses_no_cell_and_redoes_none(scn, small, tmp_path, monkeypatch):
+    """A progress callback interrupts the matrix after 4 cells; resuming from the journal runs exactly
+    the 2 others, and the result is the uninterrupted one."""
+    journal = tmp_path / "cells.jsonl"
+    seen = []
+
+    def stop_after_four(n=1, label=None):
+        seen.append(label)
+        if len(seen) == 4:
+            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        avc.controller_benchmark(scn, journal=journal, progress=stop_after_four, **SMALL)
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 4
+    ran = []
+    real = cb._cell_job
+
+    def counting(scn_, v, c, *a):
+        ran.append((v.name, c.name))
+        return real(scn_, v, c, *a)
+    monkeypatch.setattr(cb, "_cell_job", counting)
+    res = avc.controller_benchmark(scn, journal=journal, resume=True, **SMALL)
+    done = {(json.loads(x)["case"]["variant"]["name"], json.loads(x)["case"]["condition"]["name"]) for x in lines}
+    assert len(ran) == 2 and not set(ran) & done
+    assert res.to_json() == small.to_json()
+    assert res.timing["cells_resumed"] == 4 and res.timing["cells_run"] == 2
+    assert len(journal.read_text().splitlines()) == 6
+    # once more: nothing left to run
+    ran.clear()
+    assert avc.controller_benchmark(scn, journal=journal, resume=True, **SMALL).to_json() == small.to_json()
+    assert ran == []
+
+
+def test_a_torn_final_journal_line_is_run_again(scn, small, tmp_path):
+    journal = tmp_path / "cells.jsonl"
+    avc.controller_benchmark(scn, journal=journal, **SMALL)
+    data = journal.read_bytes()
+    journal.write_bytes(data[:-40])                     # a kill in the middle of the last write
+    res = avc.controller_benchmark(scn, journal=journal, resume=True, **SMALL)
+    assert res.timing["cells_run"] == 1 and res.to_json() == small.to_json()
+
+
+def test_a_journal_is_not_overwritten_without_resume(scn, tmp_path):
+    journal = tmp_path / "cells.jsonl"
+    journal.write_text('{"id": "x", "case": {}}\n')
+    with pytest.raises(avc.InputError) as e:
+        avc.controller_benchmark(scn, journal=journal, **SMALL)
+    assert e.value.parameter == "journal"
+    with pytest.raises(avc.InputError) as e:          # a journal of another matrix
+        avc.controller_benchmark(scn, journal=journal, resume=True, **SMALL)
+    assert e.value.parameter == "resume"
+
+
+def test_pool_and_executor_give_the_serial_json(scn, small):
+    """Two spawned workers (avc.sweep.local_pool) and a thread executor: the same JSON as in-process."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    assert avc.controller_benchmark(scn, workers=2, **SMALL).to_json() == small.to_json()
+    with ThreadPoolExecutor(2) as ex:
+        assert avc.controller_benchmark(scn, executor=ex, **SMALL).to_json() == small.to_json()
+
+
+# ---------------------------------------------------------------------------- registries, cells
+
+def test_a_user_variant_and_condition_join_the_matrix(scn):
+    variants = cb.variant_registry()
+    variants["slow-nb"] = cb.Variant("slow-nb", mu_fraction=0.05)
+    conditions = {"nominal": cb.DEFAULT_CONDITIONS["nominal"], "phase-45": cb.Condition("phase-45", phase_error_deg=45.0)}
+    b = avc.controller_benchmark(scn, [variants["fxlms-nb"], variants["slow-nb"]], conditions, quick=True,
+                                 edges=False)
+    assert [c["name"] for c in b.conditions] == ["nominal", "phase-45"]
+    fast, slow = b.cell("fxlms-nb", "phase-45"), b.cell("slow-nb", "phase-45")
+    assert slow.mu == pytest.approx(fast.mu / 2, rel=1e-9)
+    # half the step size: twice the time constant, in the theory and in the fit
+    assert slow.tau_small_mu_s == pytest.approx(2 * fast.tau_small_mu_s, rel=1e-9)
+    assert slow.tau_fit_s == pytest.approx(2 * fast.tau_fit_s, rel=0.1)
+    assert "slow-nb" not in cb.DEFAULT_VARIANTS         # the built-in registry is left as it was
+
+
+def test_model_errors_do_not_apply_to_an_identified_model(scn):
+    b = avc.controller_benchmark(scn, ["fxlms-nb-id"], ["nominal", "phase-60"], quick=True, edges=False)
+    c = b.cell("fxlms-nb-id", "phase-60")
+    assert not c.applies and c.attenuation_db is None and "not applicable" in c.verdict
+    nom = b.cell("fxlms-nb-id", "nominal")      # 0.25 s of identification, then 0.25 s of control
+    assert nom.applies and not nom.diverged and nom.attenuation_db > 10
+
+
+def test_misadjustment_only_under_sensor_noise(small):
+    assert small.cell("fxlms-nb", "err-snr-20").misadjustment_db is not None
+    assert small.cell("fxlms-nb", "nominal").misadjustment_db is None
+
+
+def test_normalised_loop_slows_with_a_too_large_model(scn):
+    b = avc.controller_benchmark(scn, ["fxlms-nb", "nfxlms-nb"], ["nominal", "gain-2"], quick=True, edges=False)
+    plain, norm = b.cell("fxlms-nb", "gain-2"), b.cell("nfxlms-nb", "gain-2")
+    nom = b.cell("fxlms-nb", "nominal")
+    assert plain.tau_small_mu_s == pytest.approx(nom.tau_small_mu_s / 2, rel=1e-6)   # a doubles
+    assert norm.tau_small_mu_s == pytest.approx(nom.tau_small_mu_s * 2, rel=1e-6)    # a halves
+    for c in (plain, norm):
+        assert c.tau_fit_s == pytest.approx(c.tau_eigen_s, rel=0.1)
+
+
+def test_grid_and_record_fields(small):
+    g = small.grid("attenuation_db")
+    assert g.shape == (2, 3) and g[0, 0] == small.cell("fxlms-nb", "nominal").attenuation_db
+    assert np.isnan(small.grid("misadjustment_db")[0, 0])
+    assert repr(small).startswith("ControllerBenchmark(") and "\n" not in repr(small)
+
+
+@pytest.mark.parametrize("kw, param", [
+    (dict(variants=["nope"]), "variants"),
+    (dict(variants="fxlms-nb"), "variants"),
+    (dict(conditions=["nominal", "nominal"]), "conditions"),
+    (dict(conditions=[cb.Condition("nominal", phase_error_deg=10.0)]), "conditions"),
+    (dict(variants=[cb.Variant("x", form="iir")]), "variants"),
+    (dict(duration_s=0.0), "duration_s"),
+    (dict(mesh_hz=20_000.0), "mesh_hz"),
+    (dict(workers=0), "workers"),
+    (dict(resume=True), "resume"),
+    (dict(progress=3), "progress"),
+])
+def test_bad_input_names_the_parameter(scn, kw, param):
+    with pytest.raises(avc.AvcError) as e:
+        avc.controller_benchmark(scn, **{"quick": True, "edges": False, **kw})
+    assert e.value.parameter == param
