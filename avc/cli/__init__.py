@@ -7,7 +7,7 @@ import argparse
 import sys
 
 from avc import __version__
-from avc.cli import absorber, bench, compare, fxlms, paths, plant, sweep
+from avc.cli import absorber, bench, compare, controllers, fxlms, paths, plant, sweep
 from avc.cli.common import OneLineParser, add_scenario_args  # noqa: F401 - re-exported
 from avc.cli.common import describe_os_error, silence_stdout, stdout_named
 from avc.cli.validate import check_args, out_locked
@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     paths,      # paths
     absorber,   # absorber params|slowflow|simulate|rotor
     compare,    # compare
+    controllers,  # controllers
     bench,      # bench
     sweep,      # sweep
 )

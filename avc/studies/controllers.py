@@ -660,3 +660,19 @@ def _exists(path) -> bool:
     from pathlib import Path
 
     return Path(path).exists()
+
+
+def matrix_size(variants=None, conditions=None, quick: bool = False, edges: bool = True,
+                edge_tol_deg: float | None = None) -> int:
+    """The number of runs :func:`controller_benchmark` makes with these arguments (the cells, with
+    "nominal" added if missing, and the edge bisections' runs when no bracket end fails): for a
+    progress bar's total."""
+    vs = _pick(variants, DEFAULT_VARIANTS, "variants", Variant, QUICK_VARIANTS if quick else tuple(DEFAULT_VARIANTS))
+    cs = _pick(conditions, DEFAULT_CONDITIONS, "conditions", Condition,
+               QUICK_CONDITIONS if quick else tuple(DEFAULT_CONDITIONS))
+    n_cond = len(cs) + (0 if "nominal" in [c.name for c in cs] else 1)
+    tol = (2.5 if quick else 1.0) if edge_tol_deg is None else float(edge_tol_deg)
+    per_edge = 2 + max(math.ceil(math.log2(60.0 / tol)), 0)
+    n_edges = sum(1 for v in vs if v.form == "narrowband" and v.model == "exact"
+                  and not (v.concept and "+" in v.concept)) if edges else 0
+    return len(vs) * n_cond + n_edges * per_edge
