@@ -247,8 +247,34 @@ def test_model_errors_do_not_apply_to_an_identified_model(scn):
 
 
 def test_misadjustment_only_under_sensor_noise(small):
-    assert small.cell("fxlms-nb", "err-snr-20").misadjustment_db is not None
-    assert small.cell("fxlms-nb", "nominal").misadjustment_db is None
+    """On the rotor (err-snr-20, mu = 0.1 mu_max, 0.5 s): measured beside a / cos phi; no leak, no theory."""
+    c = small.cell("fxlms-nb", "err-snr-20")
+    assert c.misadjustment == pytest.approx(c.misadjustment_theory, rel=0.5)
+    assert small.cell("fxlms-nb", "nominal").misadjustment is None
+    leaky = small.cell("leaky-nb", "err-snr-20")
+    assert leaky.misadjustment is not None and leaky.misadjustment_theory is None
+
+
+def test_misadjustment_is_the_first_order_form(one_mode):
+    """White sensor noise at 20 dB SNR on the one-mode plant, mu = 0.05 mu_max, 5 s (the steady tail the
+    last 1 s), mean of 4 seeds: the physical error's power over the noise's is a / cos phi within 25 %
+    (measured +11 % at 0 and 60 deg: the double-frequency terms the first-order form leaves out), and
+    the ratio between 60 and 0 deg is 1/cos 60 = 2 within 10 %."""
+    plant, _, s, mu_max = one_mode
+    d = np.cos(2 * np.pi * F_LINE * np.arange(100_000) / FS)
+    got = {}
+    for phi in (0.0, 60.0):
+        shat = s * np.exp(-1j * math.radians(phi))
+        ms = []
+        for seed in range(4):
+            r = avc.fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[F_LINE],
+                          model=np.array([[[shat]]]), mu=0.05 * mu_max, snr_err_db=20.0, seed=seed).result
+            e = np.asarray(r.tail_e)[:, 0]
+            ms.append(np.mean(e ** 2) / np.mean((np.asarray(r.tail_e_measured)[:, 0] - e) ** 2))
+        got[phi] = float(np.mean(ms))
+        pred = th.misadjustment(th.effective_a(0.05 * mu_max, abs(s), abs(shat)), phi)
+        assert got[phi] == pytest.approx(pred, rel=0.25)
+    assert got[60.0] / got[0.0] == pytest.approx(2.0, rel=0.1)
 
 
 def test_normalised_loop_slows_with_a_too_large_model(scn):
@@ -264,7 +290,7 @@ def test_normalised_loop_slows_with_a_too_large_model(scn):
 def test_grid_and_record_fields(small):
     g = small.grid("attenuation_db")
     assert g.shape == (2, 3) and g[0, 0] == small.cell("fxlms-nb", "nominal").attenuation_db
-    assert np.isnan(small.grid("misadjustment_db")[0, 0])
+    assert np.isnan(small.grid("misadjustment")[0, 0])
     assert repr(small).startswith("ControllerBenchmark(") and "\n" not in repr(small)
 
 

@@ -111,7 +111,7 @@ def test_report_folder(bench, tmp_path):
     for v in rep.verdicts(bench):
         assert v in md
     assert "modified FxLMS" in md and "![attenuation_db](heatmap_attenuation_db.png)" in md
-    assert "heatmap_misadjustment_db.png" not in files      # no cell under sensor noise: no empty map
+    assert "heatmap_misadjustment.png" not in files      # no cell under sensor noise: no empty map
 
 
 def test_cli_quick_json_and_out_then_resume(tmp_path):

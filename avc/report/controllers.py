@@ -15,7 +15,7 @@ MEASURES = {
     "converged_s": ("convergence time (within 1 dB of the final level)", "s"),
     "tau_fit_s": ("time constant fitted to the line envelope", "s"),
     "attenuation_db": ("steady attenuation at the line", "dB"),
-    "misadjustment_db": ("misadjustment: line residual above the predicted sensor-noise floor", "dB"),
+    "misadjustment": ("misadjustment: physical error power / sensor-noise power", "1"),
     "force_peak_n": ("peak actuator force", "N"),
     "force_rms_n": ("RMS actuator force over the steady tail", "N"),
     "power_va": ("stack apparent power", "VA"),
@@ -103,6 +103,12 @@ def theory_verdicts(bench) -> list:
         dev = worst[1] / getattr(worst[0], field) - 1.0
         out.append(f"the fitted time constant lies within {THEORY_REL:.0%} of {what} in {len(ok)} of {len(judged)} "
                    f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
+    mis = [c for c in bench.cells if c.misadjustment is not None and c.misadjustment_theory is not None]
+    if mis:
+        ratios = [c.misadjustment / c.misadjustment_theory for c in mis]
+        out.append(f"misadjustment under sensor noise: measured / first-order a/cos(phi) = "
+                   f"{min(ratios):.2f}-{max(ratios):.2f} in {len(mis)} cells (the first-order form neglects the "
+                   f"update's double-frequency terms).")
     for c in bench.cells:
         if c.attenuation_theory_db is None or c.attenuation_db is None:
             continue
@@ -202,12 +208,13 @@ def curves_figure(bench, cells=None):
 
 def theory_lines(bench) -> list:
     lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | attenuation [dB] | "
-             "leak closed form [dB] |", "|---|---|---|---|---|---|---|"]
+             "leak closed form [dB] | misadjustment | a/cos(phi) |", "|---" * 9 + "|"]
     for c in bench.cells:
         if c.tau_small_mu_s is None and c.tau_eigen_s is None and c.attenuation_theory_db is None:
             continue
         lines.append(f"| {c.variant} | {c.condition} | {_fmt(c.tau_fit_s)} | {_fmt(c.tau_small_mu_s)} | "
-                     f"{_fmt(c.tau_eigen_s)} | {_fmt(c.attenuation_db)} | {_fmt(c.attenuation_theory_db)} |")
+                     f"{_fmt(c.tau_eigen_s)} | {_fmt(c.attenuation_db)} | {_fmt(c.attenuation_theory_db)} | "
+                     f"{_fmt(c.misadjustment)} | {_fmt(c.misadjustment_theory)} |")
     return lines
 
 
@@ -232,7 +239,8 @@ def report_md(bench, figures: dict) -> str:
     out += ["", "## Theory beside the measured numbers", "",
             "Narrowband cells with the model given (exact or perturbed), constant speed: the small-mu time constant "
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
-            "pole (no leak); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|.", ""] + theory_lines(bench)
+            "pole (no leak); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
+            "misadjustment a/cos(phi) under sensor noise.", ""] + theory_lines(bench)
     if "curves" in figures:
         out += ["", "## Convergence curves", "", f"![curves]({figures['curves']})"]
     out += ["", "## Robustness edge (model phase error)", "", "| variant | edge [deg] | converged at [deg] | "

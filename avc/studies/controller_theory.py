@@ -18,6 +18,7 @@ is z^{D+1} - z^D + a e^{j phi} = 0.
   where the first-order form fails (near 90 deg, at larger mu, with the plant's own dynamics);
 * the robustness edge: the phase error at which rho reaches 1 (bisection on the exact loop), which
   tends to 90 deg as mu -> 0;
+* misadjustment under white sensor noise: a / cos phi (:func:`misadjustment`);
 * leakage, exact model: W_beta = W_o |S|^2 / (|S|^2 + 2 beta), so the line attenuation is
   20 log10(1 + |S|^2 / (2 beta)) dB.
 
@@ -104,6 +105,17 @@ def loop_edge_deg(radius_at, lo_deg: float = 0.0, hi_deg: float = 180.0, tol_deg
         else:
             hi_deg = mid
     return 0.5 * (lo_deg + hi_deg)
+
+
+def misadjustment(a: float, phase_error_deg: float) -> float | None:
+    """First-order misadjustment of the narrowband loop under white sensor noise: the physical error's
+    power over the noise's, a / cos phi (None at |phi| >= 90 deg). The weight error is driven by
+    mu m2 r_hat (variance mu^2 sigma^2 |Shat|^2 / 2 per weight) and decays at a cos phi per sample, so its
+    variance is that over 2 a cos phi; through u = w.r and S it reaches the error as sigma^2 a / cos phi.
+    It neglects the double-frequency terms of the update: measured 10 % above it at mu = 0.05 mu_max,
+    25 % at 0.1 mu_max (tests/test_controller_benchmark.py)."""
+    c = math.cos(math.radians(phase_error_deg))
+    return a / c if c > 0 else None
 
 
 def leak_attenuation_db(beta: float, s, shat=None) -> float | None:

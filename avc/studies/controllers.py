@@ -121,8 +121,8 @@ class BenchmarkCell:
     Measures: ``converged_s`` (the engine's rule: within 1 dB of the final level), ``tau_fit_s`` (the
     time constant of a straight line fitted to the line envelope in dB over its decay,
     :func:`avc.studies.controller_theory.fit_time_constant`), ``attenuation_db`` (steady, line 1, sensor
-    0), ``misadjustment_db`` (residual minus the predicted sensor-noise floor, conditions with sensor
-    noise only), ``force_peak_n``, ``force_rms_n`` (steady tail, all actuators), ``power_va`` (apparent
+    0), ``misadjustment`` (the physical error's power over the steady tail divided by the sensor noise's:
+    the excess mean square error over the minimum one, conditions with sensor noise only), ``force_peak_n``, ``force_rms_n`` (steady tail, all actuators), ``power_va`` (apparent
     power of the stacks, summed over lines and actuators; None without one), ``diverged`` and
     ``diverged_at_s``. Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
     loop's eigenvalue, ``attenuation_theory_db`` the leak's closed form (narrowband, constant speed,
@@ -140,7 +140,8 @@ class BenchmarkCell:
     tau_eigen_s: float | None = None
     attenuation_db: float | None = None
     attenuation_theory_db: float | None = None
-    misadjustment_db: float | None = None
+    misadjustment: float | None = None
+    misadjustment_theory: float | None = None
     force_peak_n: float | None = None
     force_rms_n: float | None = None
     power_va: float | None = None
@@ -152,7 +153,7 @@ class BenchmarkCell:
     curve_db: tuple = ()
 
 
-MEASURES = ("converged_s", "tau_fit_s", "attenuation_db", "misadjustment_db", "force_peak_n", "force_rms_n",
+MEASURES = ("converged_s", "tau_fit_s", "attenuation_db", "misadjustment", "force_peak_n", "force_rms_n",
             "power_va")
 
 
@@ -284,11 +285,13 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
         f_peak, pw = js["force_peak_n"], js["power_va"]
     power = None if pw is None or r.diverged or not any(p is not None for p in pw) else float(sum(pw))
     mis = None
-    if math.isfinite(condition.snr_err_db) and not r.diverged and r.residual_db[0] is not None:
-        mis = float(r.residual_db[0] - r.residual_floor_db[0])
+    if math.isfinite(condition.snr_err_db) and not r.diverged:
+        e_phys = np.asarray(r.tail_e, dtype=float)[:, 0]
+        m2 = np.asarray(r.tail_e_measured, dtype=float)[:, 0] - e_phys
+        mis = float(np.mean(e_phys ** 2) / max(float(np.mean(m2 ** 2)), 1e-300))
     cell = BenchmarkCell(variant.name, condition.name, mu=js["mu"], mu_max=js["mu_max"], leak=float(leak),
                          converged_s=js["converged_s"], tau_fit_s=fit.tau_s,
-                         attenuation_db=None if r.diverged else js["attenuation_db"][0], misadjustment_db=mis,
+                         attenuation_db=None if r.diverged else js["attenuation_db"][0], misadjustment=mis,
                          force_peak_n=None if r.diverged else f_peak, force_rms_n=f_rms, power_va=power,
                          diverged=bool(r.diverged), diverged_at_s=js["diverged_at_s"], grew=grew, verdict=js["verdict"],
                          curve_t_s=tuple(_round(x, 9) for x in line_t), curve_db=tuple(_round(x, 9) for x in line_db))
@@ -313,6 +316,8 @@ def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
         phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
         pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
         out.update(tau_small_mu_s=pred.tau_small_mu_s, tau_eigen_s=pred.tau_eigen_s)
+        if math.isfinite(condition.snr_err_db) and leak == 0.0:
+            out["misadjustment_theory"] = theory.misadjustment(a, phi)
         if leak > 0:
             # beta acts against mu_eff: in the normalised update the leak factor is 1 - mu_bar beta
             out["attenuation_theory_db"] = theory.leak_attenuation_db(leak * mu / mu_eff, s[0, 0, 0], shat[0, 0, 0])
