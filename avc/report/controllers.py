@@ -15,6 +15,7 @@ MEASURES = {
     "converged_s": ("convergence time (within 1 dB of the final level)", "s"),
     "tau_fit_s": ("time constant fitted to the line envelope", "s"),
     "attenuation_db": ("steady attenuation at the line", "dB"),
+    "rms_attenuation_db": ("steady RMS attenuation (all frequencies)", "dB"),
     "misadjustment": ("misadjustment: physical error power / sensor-noise power", "1"),
     "force_peak_n": ("peak actuator force", "N"),
     "force_rms_n": ("RMS actuator force over the steady tail", "N"),
@@ -74,7 +75,8 @@ def speed_verdicts(bench) -> list:
 
 
 def robustness_verdicts(bench) -> list:
-    """Per condition other than nominal: which variants grew (ended above the uncontrolled line) or diverged."""
+    """Per condition other than nominal: which variants grew (the envelope ends above the uncontrolled
+    line, still rising) or diverged."""
     out = []
     for cond in [c["name"] for c in bench.conditions][1:]:
         cells = [c for c in bench.cells if c.condition == cond and c.applies]
@@ -223,7 +225,7 @@ def report_md(bench, figures: dict) -> str:
     out = ["# avc controllers: FxLMS variants under the conditions that break them", "",
            f"Concept {s['concept']}, mesh frequency {s['mesh_hz']:g} Hz, {s['duration_s']:g} s per cell, seed "
            f"{s['seed']}. Each variant's step size is fixed on the exact model (its mu_fraction of the bound) and "
-           "kept under every condition. 'grew': the line ended at or above the uncontrolled one.", "",
+           "kept under every condition. 'grew': the line's envelope ends at or above the uncontrolled line and still rises.", "",
            "## Verdicts", ""] + [f"* {v}" for v in verdicts(bench)] + ["", "## Variants", "",
                                                                        "| name | form | normalised | leak for [dB] | "
                                                                        "lines | model | concept | mu_fraction | "

@@ -124,7 +124,9 @@ class BenchmarkCell:
     0), ``misadjustment`` (the physical error's power over the steady tail divided by the sensor noise's:
     the excess mean square error over the minimum one, conditions with sensor noise only), ``force_peak_n``, ``force_rms_n`` (steady tail, all actuators), ``power_va`` (apparent
     power of the stacks, summed over lines and actuators; None without one), ``diverged`` and
-    ``diverged_at_s``. Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
+    ``diverged_at_s``; ``grew`` (the envelope ends at or above the uncontrolled line and still rises:
+    ``late_slope_db_per_s``, the slope of its second half, > 0); ``rms_attenuation_db`` (the RMS of the uncontrolled over the controlled
+    physical error, steady tail: it does not miss a residual that drifts off the line). Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
     loop's eigenvalue, ``attenuation_theory_db`` the leak's closed form (narrowband, constant speed,
     model from the plant)."""
 
@@ -148,6 +150,8 @@ class BenchmarkCell:
     diverged: bool = False
     diverged_at_s: float | None = None
     grew: bool = False
+    late_slope_db_per_s: float | None = None
+    rms_attenuation_db: float | None = None
     verdict: str = ""
     curve_t_s: tuple = ()
     curve_db: tuple = ()
@@ -220,6 +224,29 @@ class ControllerBenchmark:
 
 # ------------------------------------------------------------------------------------------- cells
 
+def _end_level_db(level_db):
+    """The envelope's mean power over its last 10 % of windows [dB] (None: too short)."""
+    y = level_db[np.isfinite(level_db)]
+    k = max(len(y) // 10, 1)
+    return None if len(y) < 4 else 10 * math.log10(float(np.mean(10 ** (y[-k:] / 10))))
+
+
+def _late_slope(t_s, level_db):
+    """The slope [dB/s] of a straight line fitted to the second half of the envelope (None: too short)."""
+    ok = np.isfinite(level_db)
+    t, y = t_s[ok], level_db[ok]
+    h = len(t) // 2
+    if len(t) - h < 3:
+        return None
+    return float(np.polyfit(t[h:], y[h:], 1)[0])
+
+
+def _rms_db(r):
+    if r.diverged or not r.rms_residual_m_s2 or not r.rms_uncontrolled_m_s2:
+        return None
+    return 20.0 * math.log10(r.rms_uncontrolled_m_s2 / r.rms_residual_m_s2)
+
+
 def _round(x, digits=12):
     """A float rounded to ``digits`` significant digits (the JSON stays the same across BLAS orders)."""
     if x is None:
@@ -247,6 +274,11 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
     if condition.perturbs_model and variant.model != "exact":
         return asdict(BenchmarkCell(variant.name, condition.name, applies=False,
                                     verdict="not applicable: the model is identified, not given"))
+    te = scn.time.te_harmonics_m
+    if variant.harmonics > len(te) or any(a == 0 for a in te[:variant.harmonics]):
+        return asdict(BenchmarkCell(variant.name, condition.name, applies=False,
+                                    verdict=f"not applicable: the scenario's TE excites {len(te)} harmonic(s) "
+                                            f"(time.te_harmonics_m), the variant controls {variant.harmonics}"))
     mesh_hz, duration_s = settings["mesh_hz"], settings["duration_s"]
     mesh_end = None if condition.runup_ratio is None else mesh_hz * condition.runup_ratio
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, None, mesh_end)
@@ -273,9 +305,12 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
     unc = js["uncontrolled_db"][0]
     fit = theory.fit_time_constant(line_t, line_db, start_db=unc) if not r.diverged else \
         theory.EnvelopeFit(None, None, 0, None, None)
-    # grew: the line ends at or above the uncontrolled one (the weights start at 0, so a loop whose
-    # adaptation pole lies outside the unit circle can only climb from there)
-    grew = bool(r.diverged or js["attenuation_db"][0] is None or js["attenuation_db"][0] <= 0.0)
+    late = _late_slope(line_t, line_db)
+    end = _end_level_db(line_db)
+    # grew: the envelope ends above the uncontrolled line and still rises, judged on its short windows:
+    # the single-bin attenuation over the whole tail understates a residual that has drifted off the
+    # line, as one near the edge does (a leaky loop that dips below its level and climbs back does not grow)
+    grew = bool(r.diverged or late is None or end is None or (late > 0.0 and end >= unc))
     tail_f = np.asarray(r.tail_f, dtype=float)
     f_rms = float(np.sqrt(np.mean(np.sum(tail_f ** 2, axis=1)))) if len(tail_f) and not r.diverged else None
     if "actuators" in js:
@@ -293,7 +328,8 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
                          converged_s=js["converged_s"], tau_fit_s=fit.tau_s,
                          attenuation_db=None if r.diverged else js["attenuation_db"][0], misadjustment=mis,
                          force_peak_n=None if r.diverged else f_peak, force_rms_n=f_rms, power_va=power,
-                         diverged=bool(r.diverged), diverged_at_s=js["diverged_at_s"], grew=grew, verdict=js["verdict"],
+                         diverged=bool(r.diverged), diverged_at_s=js["diverged_at_s"], grew=grew,
+                         late_slope_db_per_s=late, rms_attenuation_db=_rms_db(r), verdict=js["verdict"],
                          curve_t_s=tuple(_round(x, 9) for x in line_t), curve_db=tuple(_round(x, 9) for x in line_db))
     if variant.form == "narrowband" and variant.model == "exact" and mesh_end is None:
         cell = replace(cell, **_theory(rl, s, s * pert, js["mu"], variant, condition, float(leak), dc))
@@ -329,7 +365,8 @@ def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
 def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float = 60.0, hi_deg: float = 120.0,
                 tol_deg: float = 1.0, run=None, theory: bool = True) -> EdgeResult:
     """The phase error at which ``variant`` stops converging at step size ``mu``, by bisection of runs
-    (a run "grew" when it diverged or its line ends at or above the uncontrolled one), beside the exact
+    (a run fails when it diverged or its envelope still rises over the run's second half: the edge runs
+    have no noise, so the sign of that slope is the sign of the slowest pole's growth), beside the exact
     loop's edge (``theory``). ``run(condition) -> cell dict`` (default :func:`run_cell`)."""
     run = run or (lambda cond: run_cell(scn, variant, cond, settings, mu=mu))
     n = 0
@@ -337,7 +374,9 @@ def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float 
     def grows(phi):
         nonlocal n
         n += 1
-        return run(Condition(f"edge-{phi:g}", phase_error_deg=float(phi)))["grew"]
+        cell = run(Condition(f"edge-{phi:g}", phase_error_deg=float(phi)))
+        slope = cell["late_slope_db_per_s"]
+        return bool(cell["diverged"] or slope is None or slope > 0.0)
 
     lo, hi = float(lo_deg), float(hi_deg)
     edge_th = _theory_edge(scn, variant, settings, mu) if theory else None
@@ -465,7 +504,8 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
     seed : int
         Seeds every random signal (noise, probes).
     edges : bool
-        Find each single-channel narrowband variant's robustness edge (phase error) by bisection.
+        Find the robustness edge (phase error) of each single-channel narrowband variant without leak,
+        the model given, by bisection.
     edge_tol_deg : float, optional
         The bisection's final bracket [deg].
     journal : path, optional
@@ -540,8 +580,10 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
     out_edges = []
     if edges:
         for v in vs:
-            if v.form == "narrowband" and v.model == "exact" and not (v.concept and "+" in v.concept):
+            if _has_edge(v):
                 nom = cells[(v.name, "nominal")]
+                if not nom["applies"]:
+                    continue
                 out_edges.append(edge_search(
                     scn, v, run_settings, nom["mu"], tol_deg=edge_tol_deg,
                     run=lambda cond, v=v, nom=nom: _edge_run(scn, v, cond, run_settings, nom, progress)))
@@ -557,6 +599,12 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
                                conditions=tuple(asdict(c) for c in cs),
                                cells=tuple(BenchmarkCell(**cells[(v.name, c.name)]) for v in vs for c in cs),
                                edges=tuple(out_edges), not_covered=NOT_COVERED, timing=timing_out)
+
+
+def _has_edge(v: Variant) -> bool:
+    """The variants whose edge is searched: narrowband, one actuator, the model given, no leak (a leaky loop
+    nears its own fixed point from below at large phase errors, and the climb back reads as growth)."""
+    return v.form == "narrowband" and v.model == "exact" and v.leak_db is None and not (v.concept and "+" in v.concept)
 
 
 def _edge_run(scn, variant, cond, settings, nom, progress):
@@ -678,6 +726,5 @@ def matrix_size(variants=None, conditions=None, quick: bool = False, edges: bool
     n_cond = len(cs) + (0 if "nominal" in [c.name for c in cs] else 1)
     tol = (2.5 if quick else 1.0) if edge_tol_deg is None else float(edge_tol_deg)
     per_edge = 2 + max(math.ceil(math.log2(60.0 / tol)), 0)
-    n_edges = sum(1 for v in vs if v.form == "narrowband" and v.model == "exact"
-                  and not (v.concept and "+" in v.concept)) if edges else 0
+    n_edges = sum(1 for v in vs if _has_edge(v)) if edges else 0
     return len(vs) * n_cond + n_edges * per_edge
