@@ -51,7 +51,7 @@ class Variant:
 @dataclass(frozen=True)
 class Condition:
     """What a cell does to the loop. ``phase_error_deg``: the model's phase error phi (Shat = S e^{-j phi});
-    ``gain_error``: its relative magnitude error (|Shat| = (1 + g)|S|); ``runup_ratio``: a linear
+    ``gain_error``: its relative magnitude error (``|Shat| = (1 + g) |S|``); ``runup_ratio``: a linear
     run-up of the mesh frequency to this multiple of the start (exact TE at the instantaneous
     frequency); ``snr_ref_db`` / ``snr_err_db``: reference and error-sensor SNR (inf: none)."""
 
