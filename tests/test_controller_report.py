@@ -139,3 +139,13 @@ def test_cli_bad_input_is_one_line(args, flag):
     r = run_cli("controllers", "--quick", "--no-edges", *args)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and f"error: {flag}:" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_bench_controllers_checks_its_cells_against_avc_fxlms():
+    """benchmarks/bench_controllers.py: the matrix's cells repeated through ``avc fxlms --json`` give the
+    same attenuation (relative 1e-9) and divergence; the row reports both rates."""
+    from benchmarks import bench_controllers
+
+    (row,) = bench_controllers.run(quick=True)
+    assert row["ok"] and row["max_rel_attenuation_difference"] < 1e-9
+    assert row["samples_per_s"] > 0 and row["baseline_samples_per_s"] > 0 and row["cells_per_min"] > 0

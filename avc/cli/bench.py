@@ -21,7 +21,7 @@ import time
 from avc.errors import InputError
 
 BENCHMARKS = ("bench_compare", "bench_closedloop", "bench_absorber", "bench_frequency", "bench_sweep", "bench_stability",
-              "bench_plant_build")
+              "bench_plant_build", "bench_controllers")
 
 
 def register(sub) -> None:

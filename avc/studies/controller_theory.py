@@ -66,15 +66,16 @@ def loop_poles(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> t
     shat = np.asarray(shat, dtype=complex)
     with blas_threads():
         ev = np.linalg.eigvals(multichannel_loop_matrix(arrays, omegas_rad, shat, float(mu_eff), int(delay_samples)))
-        ev0 = np.linalg.eigvals(multichannel_loop_matrix(arrays, omegas_rad, shat, 0.0, int(delay_samples)))
-    notch = ev0[np.abs(np.abs(ev0) - 1.0) < 1e-9]
+    # at mu = 0 the notches' poles are e^{+-j omega_h}, one pair per (sensor or actuator channel, line)
+    K, J = shat.shape[:2]
+    notch = [np.exp(sgn * 1j * w) for w in np.atleast_1d(omegas_rad) for sgn in (1, -1) for _ in range(min(K, J))]
     free = list(range(len(ev)))
     adapt = []
     for z0 in notch:
         k = min(free, key=lambda i: abs(ev[i] - z0))
         free.remove(k)
         adapt.append(abs(ev[k]))
-    return float(np.max(np.abs(ev))), float(max(adapt)) if adapt else float("nan")
+    return float(np.max(np.abs(ev))), float(max(adapt))
 
 
 def loop_radius(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> float:

@@ -408,7 +408,7 @@ def _theory_edge(scn, variant, settings, mu):
 
     def radius(phi):
         return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc)
-    return _round(theory.loop_edge_deg(radius, 0.0, 180.0, 0.01), 6)
+    return _round(theory.loop_edge_deg(radius, 0.0, 180.0, 0.05), 6)
 
 
 # ------------------------------------------------------------------------------------------ matrix
