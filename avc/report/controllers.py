@@ -16,7 +16,7 @@ MEASURES = {
     "tau_fit_s": ("time constant fitted to the line envelope", "s"),
     "attenuation_db": ("steady attenuation at the line", "dB"),
     "rms_attenuation_db": ("steady RMS attenuation (all frequencies)", "dB"),
-    "misadjustment": ("misadjustment: physical error power / sensor-noise power", "1"),
+    "misadjustment": ("misadjustment under sensor noise: physical error power / sensor-noise power", "1"),
     "force_peak_n": ("peak actuator force", "N"),
     "force_rms_n": ("RMS actuator force over the steady tail", "N"),
     "power_va": ("stack apparent power", "VA"),

@@ -93,7 +93,6 @@ DEFAULT_VARIANTS = MappingProxyType({v.name: v for v in _VARIANTS})
 DEFAULT_CONDITIONS = MappingProxyType({c.name: c for c in _CONDITIONS})
 QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir")
 QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
-NOISE_CONDITION = "err-snr-20"   # the sensor-noise condition the misadjustment is reported under
 # what this benchmark leaves out: these need changes to the loop's kernel
 NOT_COVERED = (
     "modified FxLMS (the error recomputed with the current weights): not in the loop's kernel",
