@@ -312,3 +312,41 @@ def test_bad_input_names_the_parameter(scn, kw, param):
     with pytest.raises(avc.AvcError) as e:
         avc.controller_benchmark(scn, **{"quick": True, "edges": False, **kw})
     assert e.value.parameter == param
+
+
+def test_fir_weight_error_decays_along_each_eigenvector_at_one_over_mu_lambda():
+    """The FIR form on a white reference: the mean weight error projected on each eigenvector q_i of the
+    filtered reference's autocorrelation R (R_ij = sum_k h_k h_{k+|i-j|}, h the path's impulse response,
+    unit-variance reference) decays with the time constant 1/(mu lambda_i) samples within 20 % (measured:
+    within 15 %, the two fast, nearly equal eigenvalues the farthest). A python-control plant, one mode
+    at 3 kHz, zeta 0.4 (h dies out in 40 samples); the disturbance input has the actuator's input
+    vector and takes -w_t * r one sample late, so the optimum is exactly w_t (6 taps); mu = 0.01 x 2/trR,
+    so the slowest mode (tau 24 000 samples) decays within the 145 000; the mean over 8 seeds."""
+    from avc.engine.paths import impulse_responses
+
+    L = 6
+    wn, z = 2 * np.pi * 3000.0, 0.4
+    sys = control.ss([[0, 1], [-wn ** 2, -2 * z * wn]], [[0, 0], [wn ** 2, wn ** 2]], [[1, 0]], [[0, 0]])
+    plant = avc.Plant.from_statespace(sys, fs_hz=FS, disturbance_inputs=[0], actuator_inputs=[1], error_outputs=[0])
+    h = impulse_responses(plant, 64, 1)[0, 0]
+    R = np.array([[np.sum(h[:64 - abs(i - j)] * h[abs(i - j):]) for j in range(L)] for i in range(L)])
+    lam, Q = np.linalg.eigh(R)
+    mu = 0.01 * 2 / np.trace(R)
+    n_samples = int(6 / (mu * lam[0]))
+    w_t = np.array([0.5, -0.3, 0.2, 0.1, -0.05, 0.02])
+    every = 4
+    projections = []
+    for seed in range(8):
+        x = np.random.default_rng(100 + seed).standard_normal(n_samples)
+        d_in = -np.convolve(x, np.concatenate([[0.0], w_t]))[:n_samples]
+        run = avc.fxlms(plant, reference=x, disturbance=d_in, form="fir", taps=L, frequencies_hz=[1000.0], model=h,
+                        mu=mu, weight_every=every, check_stability=False)
+        assert np.allclose(run.weights[0], w_t, atol=1e-3)
+        projections.append((run.weight_history[:, 0, :] - w_t) @ Q)
+    v = np.mean(projections, axis=0) / ((0.0 - w_t) @ Q)          # 1 at the start, each mode
+    n = np.arange(v.shape[0]) * every
+    for i in range(L):
+        stop = int(np.argmax(v[:, i] < 0.05))
+        keep = np.nonzero((v[:stop, i] < 0.8) & (v[:stop, i] > 0.05))[0]
+        tau = -1.0 / np.polyfit(n[keep], np.log(v[keep, i]), 1)[0]
+        assert tau == pytest.approx(1.0 / (mu * lam[i]), rel=0.2), i

@@ -98,7 +98,8 @@ NOT_COVERED = (
     "modified FxLMS (the error recomputed with the current weights): not in the loop's kernel",
     "a secondary path that drifts during the run (bearing or mesh stiffness changing): the plant is fixed per run",
     "a step change of the mesh frequency: the drive offers constant speed and linear run-ups only",
-    "the FIR form's per-eigenvector decay on a white reference: the rotor's reference is tonal; not measured here",
+    "the FIR form's per-eigenvector decay 1/(mu lambda_i) needs a white reference: checked on a small plant in the "
+    "tests, not in this matrix (the rotor's reference is tonal)",
 )
 
 
