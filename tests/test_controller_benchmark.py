@@ -221,6 +221,14 @@ def test_pool_and_executor_give_the_serial_json(scn, small):
         assert avc.controller_benchmark(scn, executor=ex, **SMALL).to_json() == small.to_json()
 
 
+def test_dask_executor_gives_the_serial_json(scn, small):
+    """A Dask LocalCluster of two single-threaded worker processes, through ``client.get_executor()``."""
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        assert avc.controller_benchmark(scn, executor=client.get_executor(), **SMALL).to_json() == small.to_json()
+
+
 # ---------------------------------------------------------------------------- registries, cells
 
 def test_a_user_variant_and_condition_join_the_matrix(scn):

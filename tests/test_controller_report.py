@@ -42,6 +42,18 @@ def test_speed_verdict_without_a_time_constant_and_on_nominal_only():
     assert "at nominal: not compared: nfxlms-nb has no time constant" in v
 
 
+@pytest.mark.parametrize("f_n, words", [(0.45, "needs 0.82x the RMS force of fxlms-nb at nominal, less"),
+                                        (0.70, "needs 1.27x the RMS force of fxlms-nb at nominal (for"),
+                                        (0.56, "need the same RMS force within 10% at nominal")])
+def test_effort_verdict_branches(f_n, words):
+    b = _bench([_cell("fxlms-nb", "nominal", force_rms_n=0.55, attenuation_db=80.0),
+                _cell("nfxlms-nb", "nominal", force_rms_n=f_n, attenuation_db=20.0)], conditions=("nominal",))
+    (v,) = rep.effort_verdicts(b)
+    assert v.startswith("nfxlms-nb") and words in v and "20.0 dB against 80.0 dB" in v
+    assert rep.effort_verdicts(_bench([_cell("fxlms-nb", "nominal"), _cell("nfxlms-nb", "nominal")],
+                                      conditions=("nominal",))) == []
+
+
 def test_robustness_verdict_branches():
     b = _bench([_cell("fxlms-nb", "nominal"), _cell("nfxlms-nb", "nominal"),
                 _cell("fxlms-nb", "phase-60", grew=True, diverged=True), _cell("nfxlms-nb", "phase-60")])

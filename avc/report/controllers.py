@@ -22,6 +22,7 @@ MEASURES = {
     "power_va": ("stack apparent power", "VA"),
 }
 SAME_SPEED = 1.2        # time constants within this ratio: "the same rate"
+SAME_EFFORT = 1.1       # RMS forces within this ratio: "the same effort"
 THEORY_REL = 0.2        # a measured time constant "agrees" with a prediction within this fraction
 LEAK_DB = 0.5           # a leak's attenuation "agrees" with its closed form within this [dB]
 RULE_DEG = (80.0, 100.0)   # the 90 deg rule's band for the edge at small mu
@@ -71,6 +72,30 @@ def speed_verdicts(bench) -> list:
         else:
             out.append(f"{name} and {ref} converge at the same rate within {SAME_SPEED - 1:.0%} at {cond} "
                        f"({a:.3g} s and {b:.3g} s).")
+    return out
+
+
+def effort_verdicts(bench) -> list:
+    """Each variant's steady RMS force at nominal against the first variant's (and the attenuation it buys)."""
+    names = [v["name"] for v in bench.variants]
+    cells = _cells(bench)
+    ref = cells.get((names[0], "nominal"))
+    out = []
+    if ref is None or ref.force_rms_n is None:
+        return out
+    for name in names[1:]:
+        c = cells.get((name, "nominal"))
+        if c is None or c.force_rms_n is None or c.attenuation_db is None or ref.attenuation_db is None:
+            continue
+        r = c.force_rms_n / ref.force_rms_n
+        att = f"for {c.attenuation_db:.1f} dB against {ref.attenuation_db:.1f} dB"
+        if r >= SAME_EFFORT:
+            out.append(f"{name} needs {r:.2f}x the RMS force of {names[0]} at nominal ({att}).")
+        elif r <= 1.0 / SAME_EFFORT:
+            out.append(f"{name} needs {r:.2f}x the RMS force of {names[0]} at nominal, less ({att}).")
+        else:
+            out.append(f"{name} and {names[0]} need the same RMS force within {SAME_EFFORT - 1:.0%} at nominal "
+                       f"({att}).")
     return out
 
 
@@ -142,7 +167,8 @@ def edge_verdicts(bench) -> list:
 
 def verdicts(bench) -> list:
     """Every verdict, in words, each computed from the numbers with the thresholds above."""
-    return speed_verdicts(bench) + robustness_verdicts(bench) + theory_verdicts(bench) + edge_verdicts(bench)
+    return (speed_verdicts(bench) + effort_verdicts(bench) + robustness_verdicts(bench) + theory_verdicts(bench)
+            + edge_verdicts(bench))
 
 
 def measure_table(bench, measure: str) -> list:
