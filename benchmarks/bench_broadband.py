@@ -8,7 +8,14 @@ samples (1e-9 of the peak error).
     python benchmarks/bench_broadband.py [--json] [--quick]
 
 Targets (one core): FIR L = 32 with a truncated model >= 6e6 samples/s on one actuator (the tonal
-form's target, issue 23). adafilt and padasip are not installed here: their rows are skipped.
+form's target, issue 23).
+
+Outside libraries: adafilt (``pip install -e '.[bench]'``) runs filtered-x LMS with FIR secondary
+paths (its ``LMSFilter(x, d, sec_path_coeff, sec_path_est)``, e = d - S y), so its row runs the
+one-actuator L = 32 loop with the rotor's path as its impulse response, long enough to be exact over
+the samples timed, and checks adafilt's error against the fused loop's (1e-9 of the peak). padasip's
+filters adapt on their own output error (no secondary path between the filter and the error), so it
+cannot run this loop; its row says so.
 """
 from __future__ import annotations
 
@@ -120,15 +127,53 @@ def run(quick: bool = False) -> list:
                     ratio=rate / (n_np / t_np), compile_s=compile_s, ok=bool(err < 1e-9 and not rec.diverged),
                     loop_samples_per_s=n / t_loop, filtered_reference_s=t_filt, max_rel_vs_numpy=err,
                     meets_target=None if (taps, J, model) != (32, 1, "truncated") else bool(rate >= 6e6)))
-    for lib in ("adafilt", "padasip"):
-        rows.append(dict(name=f"broadband FIR with {lib}", skipped=f"{lib} is not installed", ok=True,
-                         samples_per_s=None, baseline=None, baseline_samples_per_s=None, ratio=None, compile_s=0.0))
+    rows.append(_adafilt_row(n_np))
+    rows.append(dict(name="broadband FIR with padasip", ok=True, samples_per_s=None, baseline=None,
+                     baseline_samples_per_s=None, ratio=None, compile_s=0.0,
+                     skipped="padasip's filters adapt on their own output error: no filtered-x form"))
     return rows
+
+
+def _adafilt_row(n_np: int) -> dict:
+    """adafilt's sample-wise LMSFilter as filtered-x LMS on the c1_force rotor path (an impulse response of
+    n_np taps: exact over n_np samples), beside the fused loop on the same samples and the same d."""
+    try:
+        import adafilt
+    except ImportError:
+        return dict(name="broadband FIR with adafilt", skipped="adafilt is not installed (pip install -e '.[bench]')",
+                    ok=True, samples_per_s=None, baseline=None, baseline_samples_per_s=None, ratio=None,
+                    compile_s=0.0)
+    import avc
+    from avc.engine.kernel import loop_kernel
+    from avc.engine.paths import impulse_responses
+
+    taps = 32
+    arr, S, Mo, St, x, d = _inputs("c1_force", n_np, taps, "exact")
+    St = St._replace(dec=1, n_tail=n_np)
+    d_sensor = np.asarray(loop_kernel(arr, S, Mo, St._replace(mu=0.0)).error[:n_np, 0])   # the uncontrolled error
+    t_ours, rec = _time(lambda: loop_kernel(arr, S, Mo, St))
+    s_fir = np.asarray(impulse_responses(avc.rotor_plant(avc.load_scenario(), "c1_force"), n_np, 1))[0, 0]
+
+    def run_adafilt():   # its convention e = d - S y: y = -u and w = -(the fused loop's weights)
+        filt = adafilt.LMSFilter(taps, stepsize=St.mu, leakage=1, normalized=False)
+        return filt(x, d_sensor, sec_path_coeff=s_fir, sec_path_est=s_fir)[2]
+    t_ada, e_ada = _time(run_adafilt, repeat=1)
+    e_ours = np.asarray(rec.error[:n_np, 0])
+    err = float(np.max(np.abs(e_ada - e_ours)) / max(float(np.max(np.abs(e_ours))), 1e-300))
+    return dict(name=f"broadband FIR L={taps}, J=1 (c1_force), exact model, beside adafilt's LMSFilter (the path "
+                     f"as {n_np} FIR taps)",
+                samples_per_s=n_np / t_ours, baseline="adafilt LMSFilter", baseline_samples_per_s=n_np / t_ada,
+                ratio=t_ada / t_ours, compile_s=0.0, ok=bool(err < 1e-9), loop_samples_per_s=n_np / t_ours,
+                filtered_reference_s=0.0, max_rel_vs_numpy=err, meets_target=None)
 
 
 def _describe(r) -> str:
     if r.get("skipped"):
         return f"{r['name']}: skipped ({r['skipped']})"
+    if r["baseline"] == "adafilt LMSFilter":
+        return (f"{r['name']}\n    {r['samples_per_s']:.3g} samples/s (the fused loop on the same short run); "
+                f"adafilt {r['baseline_samples_per_s']:.3g}; ratio {r['ratio']:.0f}x; vs adafilt "
+                f"{r['max_rel_vs_numpy']:.1e}; ok={r['ok']}")
     return (f"{r['name']}\n    {r['samples_per_s']:.3g} samples/s (loop {r['loop_samples_per_s']:.3g}, filtered "
             f"reference {r['filtered_reference_s']:.3f} s); numpy {r['baseline_samples_per_s']:.3g}; ratio "
             f"{r['ratio']:.0f}x; compile {r['compile_s']:.1f} s; vs numpy {r['max_rel_vs_numpy']:.1e}; ok={r['ok']}"
