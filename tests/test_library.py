@@ -66,7 +66,7 @@ def test_converged_command_is_minus_p_over_s(plants, kind, form):
     8 s for 1e-6)."""
     pl = plants[kind]
     n = 40_000 if form == "narrowband" else 60_000
-    run = avc.fxlms(pl, disturbance=_tone(n), form=form, frequencies_hz=[F0], taps=16,
+    run = avc.fxlms(pl, disturbance=_tone(n), form=form, frequencies_hz=[F0], taps=16 if form == "fir" else None,
                     mu_fraction=0.3 if form == "narrowband" else 0.9)
     assert run.command.shape == (n, 1) and run.error.shape == (n, 1)
     u = _line(run.command[:, 0])
