@@ -248,3 +248,20 @@ def test_verdict_names_lines_by_frequency_and_reports_every_sensor():
     tail = js["verdict"].split("per error sensor (each line against no control): ")[1]
     assert tail == f"housing_acc: louder by {-att[0]:.1f} dB; dvn4.uz_acc: quieter by {att[1]:.1f} dB"
     assert js["not_converged_why"][0].startswith("housing_acc: amplified: the line is louder by")
+
+
+def test_a_normalised_run_has_the_floor_of_the_plain_run_at_its_effective_step(baseline):
+    """On tones the normalised narrowband step is mu_bar / (eps + |Shat|^2), a constant: a normalised run
+    with mu_bar = mu (eps + |Shat|^2) is the plain run at mu, sample for sample, and its predicted noise
+    floor is the same figure (within 1e-9 dB; it was 15 dB lower when the theory took mu_bar for the step)."""
+    from avc.engine.paths import secondary_path
+    from avc.engine.rotor import rotor_loop
+    from avc.studies.fxlms import fxlms_case
+    from controllers.fxlms import FxLMSConfig
+
+    plain = fxlms_case(baseline, "c4", 300.0, duration_s=1.0, snr_err_db=20.0)
+    s = secondary_path(rotor_loop(baseline, "c4", 300.0, 1.0).plant, [300.0], baseline.time.delay_samples)[0, 0, 0]
+    norm = fxlms_case(baseline, "c4", 300.0, duration_s=1.0, snr_err_db=20.0, normalized=True,
+                      mu=plain["mu"] * (FxLMSConfig().eps + abs(s) ** 2))
+    assert norm["residual_db"][0] == pytest.approx(plain["residual_db"][0], abs=1e-9)
+    assert norm["residual_floor_db"][0] == pytest.approx(plain["residual_floor_db"][0], abs=1e-9)

@@ -196,6 +196,11 @@ def _floors(arrays, drive, config, harm, base, mu, delay, g_est, weights, m1_rms
         return floor_p, tail_p, exact_w
     exact = (config.form == "narrowband" and drive.constant_speed and config.model.kind in ("exact", "perturbed")
              and arrays.bu.shape[0] == 1 and arrays.ce.shape[0] == 1)
+    if exact and config.normalized:
+        # on tones the normaliser eps + sum_h |Shat_h|^2 is a constant: the loop is the plain one at
+        # mu / that; reference noise makes it vary, and then the LTI theory does not hold
+        exact = not m1_rms > 0
+        mu = mu / (config.eps + float(np.sum(np.abs(np.asarray(g_est)[0, 0]) ** 2)))
     om = 2 * np.pi * harm * base / drive.fs_hz
     n_w = int(round(n_w_dec * dec))
     modes = {}
