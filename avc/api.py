@@ -162,6 +162,18 @@ def _check_work(plant, disturbance, form, taps, n_lines, weight_every, allow_lar
     worklimits.check(est, allow_large)
 
 
+def _leak_and_start(leak, initial_weights):
+    """(leak as an array of betas >= 0, the start weights as a 2-D array or None), checked."""
+    if isinstance(leak, (bool, np.bool_)):
+        raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
+    leak_arr = checks.real_array(leak, "leak", (0, 1))
+    if np.any(leak_arr < 0):
+        raise InputError(f"leak: every beta must be >= 0, got {leak_arr.tolist()}", parameter="leak")
+    if initial_weights is not None:
+        initial_weights = checks.real_array(initial_weights, "initial_weights", 2)
+    return leak_arr, initial_weights
+
+
 def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequencies_hz=None, taps: int | None = None,
           model="exact", mu=None, mu_fraction: float | None = None, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
@@ -304,13 +316,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         if len(reference) != len(disturbance):
             raise InputError(f"reference: {len(reference)} samples, the disturbance has {len(disturbance)}",
                              parameter="reference")
-    if isinstance(leak, (bool, np.bool_)):
-        raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
-    leak_arr = checks.real_array(leak, "leak", (0, 1))
-    if np.any(leak_arr < 0):
-        raise InputError(f"leak: every beta must be >= 0, got {leak_arr.tolist()}", parameter="leak")
-    if initial_weights is not None:
-        initial_weights = checks.real_array(initial_weights, "initial_weights", 2)
+    leak_arr, initial_weights = _leak_and_start(leak, initial_weights)
     check_controllable(plant)
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     _check_work(plant, disturbance, form, taps, len(fl), weight_every, allow_large)
@@ -381,13 +387,7 @@ def _broadband(plant, reference, disturbance, *, taps, model, model_taps, mu, mu
         if band.shape != (2,) or not (0.0 <= band[0] < band[1]):
             raise InputError(f"band_hz: a pair (lo, hi) [Hz] with 0 <= lo < hi, got {band_hz!r}", parameter="band_hz")
         band_hz = (float(band[0]), float(band[1]))
-    if isinstance(leak, (bool, np.bool_)):
-        raise InputTypeError(f"leak: expected a number >= 0 or one per actuator, got {leak!r}", parameter="leak")
-    leak_arr = checks.real_array(leak, "leak", (0, 1))
-    if np.any(leak_arr < 0):
-        raise InputError(f"leak: every beta must be >= 0, got {leak_arr.tolist()}", parameter="leak")
-    if initial_weights is not None:
-        initial_weights = checks.real_array(initial_weights, "initial_weights", 2)
+    leak_arr, initial_weights = _leak_and_start(leak, initial_weights)
     check_controllable(plant)
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     if leak_arr.ndim and leak_arr.size not in (1, J):

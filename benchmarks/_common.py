@@ -7,6 +7,19 @@ import os
 import sys
 
 
+def best_time(fn, repeat=3):
+    """(the shortest wall time of ``repeat`` calls of ``fn`` [s], its last result)."""
+    import math
+    import time
+
+    best, out = math.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
 def bench_main(run, describe, doc: str, argv=None, quick_help: str = "shorter runs (a smoke test)") -> int:
     """Parse --json/--quick, call ``run(quick)``, print the rows as JSON or ``describe(row)`` each;
     exit status 1 when any benchmark's answer check failed (a row with ``skipped``, e.g. one whose

@@ -24,17 +24,12 @@ import time
 
 import numpy as np
 
+from benchmarks._common import best_time as _time
+
 FS = 20_000.0
 M_TRUNC = 64
 
 
-def _time(fn, repeat=3):
-    best, out = math.inf, None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def _inputs(concept, n, taps, model, seed=0):

@@ -18,17 +18,12 @@ import time
 
 import numpy as np
 
+from benchmarks._common import best_time as _time
+
 FS = 20_000.0
 MESH_HZ = 300.0
 
 
-def _time(fn, repeat=3):
-    best, out = math.inf, None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def macs_per_sample(n_blocks: int, form: str, J=1, K=1, taps: int = 32, m: int = 64, n_h: int = 1,
