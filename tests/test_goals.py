@@ -144,8 +144,8 @@ def test_goal_compare_side_by_side():
     from avc.studies.goals import goal_compare
 
     scn = avc.load_scenario()
-    cmp = goal_compare(scn, mesh_hz=(MESH_HZ,))
-    assert len(cmp.rows) == 2 * 4 * 5
+    cmp = goal_compare(scn, mesh_hz=(MESH_HZ,), fxlms_duration_s=None)
+    assert len(cmp.rows) == 2 * 4 * 5 and all(r["fxlms_force_n"] is None for r in cmp.rows)
     row = {(r["housing"], r["goal"], r["concept"]): r for r in cmp.rows}
     for c in ("c1_torque", "c1_force", "c2", "c3", "c4"):
         assert row["point", "points", c]["force_n"] == pytest.approx(row["point", "point", c]["force_n"], rel=1e-9)
@@ -160,6 +160,26 @@ def test_goal_compare_side_by_side():
     assert row["rigid", "points", "c3"]["power_va"] > 0 and row["rigid", "points", "c1_force"]["power_va"] is None
     assert [v.split(":")[0] for v in cmp.verdicts] == list(GOALS)
     assert "changes the ranking" in cmp.verdicts[1] and "leaves the ranking" in cmp.verdicts[0]
+
+
+def test_goal_compare_runs_fxlms_beside_each_optimum():
+    """The FxLMS columns of goal_compare: the narrowband loop on each goal's loop plant, 2 s at 300 Hz, ends
+    at the frequency-domain optimum's force within 1 % wherever it converged (measured: 0.25 % at most, the
+    point goals' cancellation by the sampled loop) and never beats the optimum's reduction by more than
+    the sampling leaves (0.1 dB; exact cancellations aside, both past 200 dB); mesh_force has no loop plant."""
+    from avc.studies.goals import CANCELLED_DB, goal_compare
+
+    cmp = goal_compare(avc.load_scenario(), goals=("point", "points", "mesh_force", "kinetic_energy"),
+                       mesh_hz=(MESH_HZ,), concepts=("c1_torque", "c3"))
+    ran = [r for r in cmp.rows if r["goal"] != "mesh_force"]
+    assert all(r["fxlms_force_n"] is None for r in cmp.rows if r["goal"] == "mesh_force")
+    assert len(ran) == 2 * 3 * 2 and sum(r["fxlms_converged"] for r in ran) >= 8
+    for r in ran:
+        if r["fxlms_converged"]:
+            assert r["fxlms_force_n"] == pytest.approx(r["force_n"], rel=0.01), r
+        if r["reduction_db"] < CANCELLED_DB:
+            assert r["fxlms_reduction_db"] <= r["reduction_db"] + 0.1, r
+    assert "FxLMS" in cmp.settings["fxlms"]
 
 
 def test_compare_goal_cli(cli):

@@ -52,6 +52,7 @@ FLAG_OF_PARAMETER = {
     "out_dir": "--out",
     "dask_address": "--dask",
     "model_response": "--model-file",
+    "fxlms_duration_s": "--duration-s",
 }
 
 

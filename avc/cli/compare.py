@@ -35,7 +35,8 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json instead of the table")
     p.add_argument("--goal", metavar="GOALS",
                    help="comma-separated control goals (point, points, mesh_force, kinetic_energy, or all): "
-                        "instead of the FxLMS runs, each goal's frequency-domain optimum per concept at each "
+                        "instead of the concept runs, each goal's frequency-domain optimum and its FxLMS run "
+                        "(--duration-s) per concept at each "
                         "--mesh-hz, with the point and the rigid housing, and whether the rigid housing "
                         "changes the concepts' ranking (docs/housing.rst); writes no report folder")
     p.add_argument("--goal-sensors", default="housing,housing.dvn_out,housing.foot1",
@@ -97,7 +98,7 @@ def _goal_compare(scn, args, mesh) -> int:
 
     goals = GOALS if args.goal.strip() == "all" else tuple(g.strip() for g in args.goal.split(","))
     sensors = tuple(s.strip() for s in args.goal_sensors.split(","))
-    cmp = goal_compare(scn, goals, mesh, sensors)
+    cmp = goal_compare(scn, goals, mesh, sensors, fxlms_duration_s=args.duration_s)
     if args.json:
         print(json.dumps(cmp.to_dict(), allow_nan=False))
         return 0
@@ -108,14 +109,18 @@ def _goal_compare(scn, args, mesh) -> int:
     print(f"avc compare --goal: scenario {scn.name}, frequency-domain optimum u = -pinv(G) d at each mesh line, "
           f"TE {scn.time.te_harmonics_m[0]:g} m, variant {scn.study.variant}; sensors {', '.join(sensors)}")
     print("force in N (torque as T/R_g), stack power VA (c3, c4); reductions in dB of the goal and of each "
-          "goal meanwhile (negative: louder)")
+          "goal meanwhile (negative: louder); beside them the narrowband FxLMS run on the goal's loop plant "
+          f"({args.duration_s:g} s, its last 20 %): its force and the goal's reduction (* not converged; "
+          "mesh_force has no loop plant)")
     head = f"{'housing':7s} {'goal':14s} {'concept':9s} {'mesh Hz':>7s} {'force N':>9s} {'power VA':>9s} " + \
-        " ".join(f"{g[:10]:>10s}" for g in GOALS)
+        " ".join(f"{g[:10]:>10s}" for g in GOALS) + f" {'FxLMS N':>9s} {'FxLMS dB':>9s}"
     print(head)
     for r in cmp.rows:
         pw = "" if r["power_va"] is None else f"{r['power_va']:.3g}"
+        fx = ("" if r["fxlms_force_n"] is None else f"{r['fxlms_force_n']:.4g}" + ("" if r["fxlms_converged"] else "*"))
+        fx_db = "" if r["fxlms_reduction_db"] is None else db(r["fxlms_reduction_db"]).strip()
         print(f"{r['housing']:7s} {r['goal']:14s} {r['concept']:9s} {r['mesh_hz']:7g} {r['force_n']:9.4g} {pw:>9s} "
-              + " ".join(f"{db(r['others_db'][g]):>10s}" for g in GOALS))
+              + " ".join(f"{db(r['others_db'][g]):>10s}" for g in GOALS) + f" {fx:>9s} {fx_db:>9s}")
     print()
     print("verdicts:")
     for v in cmp.verdicts:

@@ -264,16 +264,40 @@ class GoalComparison:
 CANCELLED_DB = 200.0     # a reduction beyond this is exact cancellation to round-off
 
 
+def _fxlms_beside(plant, scn, mesh_hz: float, duration_s, scale: float) -> dict:
+    """The narrowband FxLMS run on a goal's loop plant (None: not run) at ``mesh_hz``: its tail force
+    (times ``scale``: 1/R_g for a torque) and the goal's reduction, the sum of the errors' squared line
+    amplitudes before over after [dB]."""
+    if plant is None:
+        return {"fxlms_force_n": None, "fxlms_reduction_db": None, "fxlms_converged": None}
+    from avc.api import fxlms
+
+    fs = scn.time.fs_hz
+    n = np.arange(int(round(duration_s * fs)))
+    d = scn.time.te_harmonics_m[0] * np.cos(2 * np.pi * mesh_hz * n / fs)
+    r = fxlms(plant, disturbance=d, form="narrowband", frequencies_hz=[mesh_hz]).result
+    if r.diverged:
+        return {"fxlms_force_n": None, "fxlms_reduction_db": None, "fxlms_converged": False}
+    levels = r.sensors if r.sensors else [{"uncontrolled_db": r.uncontrolled_db, "residual_db": r.residual_db}]
+    before = sum(10 ** (lv["uncontrolled_db"][0] / 10) for lv in levels)
+    after = sum(10 ** (lv["residual_db"][0] / 10) for lv in levels)
+    return {"fxlms_force_n": float(r.force_amp_n[0] * scale), "fxlms_reduction_db": _db(before, after),
+            "fxlms_converged": r.converged_s is not None}
+
+
 def _db(before: float, after: float) -> float:
     return float(10 * np.log10(before / max(after, 1e-300))) if before > 0 else 0.0
 
 
 def goal_compare(scn, goals=GOALS, mesh_hz=(150.0, 300.0, 500.0, 800.0), sensors=COMPARE_SENSORS,
-                 concepts=COMPARE_CONCEPTS) -> GoalComparison:
+                 concepts=COMPARE_CONCEPTS, fxlms_duration_s: float | None = 2.0) -> GoalComparison:
     """Each goal's frequency-domain optimum for each concept at each mesh frequency, on the scenario's
-    housing geometry with ``housing.model`` "point" and "rigid" (the rest of the scenario as given).
-    ``sensors``: the sensors of "point" (the first) and "points". The FxLMS loop converges to these
-    forces (tests/test_goals.py). Returns a :class:`GoalComparison`."""
+    housing geometry with ``housing.model`` "point" and "rigid" (the rest of the scenario as given), and
+    beside it the narrowband FxLMS run on the goal's loop plant (:func:`goal_plant`, the TE's first
+    harmonic, exact model, the default step) over ``fxlms_duration_s`` [s]: its force and goal
+    reduction over the last 20 % of the run (``fxlms_force_n``, ``fxlms_reduction_db``; None for
+    "mesh_force", whose error the sampled loop plant cannot carry, and with ``fxlms_duration_s=None``).
+    ``sensors``: the sensors of "point" (the first) and "points". Returns a :class:`GoalComparison`."""
     from dataclasses import replace
 
     from plant.piezo import piezo_drive
@@ -283,6 +307,8 @@ def goal_compare(scn, goals=GOALS, mesh_hz=(150.0, 300.0, 500.0, 800.0), sensors
     goals = tuple(checks.choice(g, "goal", GOALS) for g in checks.names(goals, "goals", "goal names"))
     concepts = tuple(parse_concepts(c)[0] for c in concepts)
     freqs = [checks.number(f, "mesh_hz", 0.0, lo_open=True, unit="Hz") for f in mesh_hz]
+    fxlms_duration_s = checks.optional(checks.number, fxlms_duration_s, "fxlms_duration_s", 0.0, 60.0,
+                                       lo_open=True, unit="s")
     rows, rankings = [], {}
     for hm in HOUSINGS:
         s = replace(scn, rotor=replace(scn.rotor, housing=replace(scn.housing, model=hm)))
@@ -293,6 +319,8 @@ def goal_compare(scn, goals=GOALS, mesh_hz=(150.0, 300.0, 500.0, 800.0), sensors
                 model = build_rotor(s.rotor, concept2=c == "c2")
                 ms, fv = rotor_modes(model), concept_vector(model, c, s.study.variant)
                 logs, red = [], []
+                plant = (goal_plant(s, c, goal, sensors=sensors)
+                         if fxlms_duration_s is not None and goal != "mesh_force" else None)
                 for f in freqs:
                     opt = goal_optimum(s, c, f, goal, sensors=sensors)
                     power = None
@@ -304,7 +332,9 @@ def goal_compare(scn, goals=GOALS, mesh_hz=(150.0, 300.0, 500.0, 800.0), sensors
                     rows.append({"housing": hm, "goal": goal, "concept": c, "mesh_hz": f, "method": opt.method,
                                  "force_n": float(opt.force_n[0]), "power_va": power,
                                  "reduction_db": opt.reduction_db,
-                                 "others_db": {g: _db(*opt.others[g]) for g in GOALS}})
+                                 "others_db": {g: _db(*opt.others[g]) for g in GOALS},
+                                 **_fxlms_beside(plant, s, f, fxlms_duration_s, opt.force_n[0] / abs(opt.command[0])
+                                                 if abs(opt.command[0]) > 0 else 1.0)})
                     logs.append(np.log(max(opt.force_n[0], 1e-300)))
                     red.append(min(opt.reduction_db, CANCELLED_DB))
                 key[c] = (-round(float(np.mean(red)), 1), float(np.mean(logs)))
@@ -316,5 +346,8 @@ def goal_compare(scn, goals=GOALS, mesh_hz=(150.0, 300.0, 500.0, 800.0), sensors
                         f" (best first; point housing: {', '.join(a)}; rigid: {', '.join(b)})")
     settings = {"goals": list(goals), "mesh_hz": freqs, "sensors": list(sensors), "concepts": list(concepts),
                 "variant": scn.study.variant, "te_m": scn.time.te_harmonics_m[0],
-                "force": "frequency-domain optimum u = -pinv(G) d at the mesh line (torque as T/R_g)"}
+                "force": "frequency-domain optimum u = -pinv(G) d at the mesh line (torque as T/R_g)",
+                "fxlms": None if fxlms_duration_s is None else
+                f"narrowband FxLMS on the goal's loop plant, exact model, default step, {fxlms_duration_s:g} s; "
+                "force and reduction over the last 20 % of the run"}
     return GoalComparison(rows=rows, rankings=rankings, verdicts=verdicts, settings=settings)
