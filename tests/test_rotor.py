@@ -193,3 +193,25 @@ def test_concept2_modes():
     assert np.min(np.abs(f - 14.507)) < 0.002 and np.min(np.abs(f - 142.179)) < 0.002
     kt = m.params.concept2_kt_nm_per_rad
     assert kt == pytest.approx(31.9, rel=2e-3)
+
+
+
+def test_a_displacement_error_on_the_rotor_names_the_rigid_mode():
+    """FxLMS on the actuator displacement as the error: the drive line's rigid roll is a double pole at
+    z = 1 that the loop cannot stabilise, coupled physically for c1_torque (its torque turns the roll,
+    its coordinate is the roll's rotation) and, for c4, by the eigen-solver's round-off (1e-17 of the
+    elastic participations). Both are refused with that reason, not a phase error; the acceleration,
+    which does not see the roll's double integrator, runs."""
+    import dataclasses
+
+    import avc
+
+    scn = avc.load_scenario()
+    d = 1e-6 * np.cos(2 * np.pi * 300.0 * np.arange(20_000) / scn.time.fs_hz)
+    for concept in ("c4", "c1_torque"):
+        p = avc.rotor_plant(scn, concept)
+        with pytest.raises(avc.StabilityError, match="rigid-body mode"):
+            avc.fxlms(dataclasses.replace(p, error_outputs=(1,)), disturbance=d, form="narrowband",
+                      frequencies_hz=[300.0])
+        run = avc.fxlms(p, disturbance=d, form="narrowband", frequencies_hz=[300.0])
+        assert not run.diverged and run.attenuation_db[0] > 60.0

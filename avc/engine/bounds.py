@@ -277,8 +277,7 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
             mu_nb = multichannel_mu_max(arrays, om, sh, delay_samples, mu_guess=mu_nb_phasor, verify=verify)
             radius = partial(_radius_at, arrays, om, sh, config.mu_fraction * mu_nb, delay_samples)
         if mu_nb <= 0:
-            raise StabilityError("no mu > 0 keeps the loop stable (the model's phase error, or the path's "
-                                 "phase at the line, puts a notch branch outside the unit circle)")
+            raise StabilityError("no mu > 0 keeps the loop stable (" + _why_unstable(arrays) + ")")
     else:
         mu_nb = mu_nb_phasor
     norm_sh = float(np.sum(np.abs(sh) ** 2))
@@ -305,6 +304,20 @@ def compute_stability_bound(plant, arrays, config, f_hz: float, delay_samples: i
                           phase_error_deg=tuple(np.rad2deg(phi).ravel().tolist()), rule=rule,
                           model_eigs=tuple(eigs), radius_of=radius)
 
+
+
+def _why_unstable(arrays) -> str:
+    """Why no step is stable, in words: a plant pole on the unit circle that the loop couples (a rigid-body
+    mode the actuators drive and the errors see), or else the phase at the line."""
+    a = arrays.a
+    tr, det = a[0] + a[3], a[0] * a[3] - a[1] * a[2]
+    on_circle = (np.abs(det - 1.0) < 1e-12) & (tr >= 2.0 - 1e-12)   # both poles at z = 1 (a ZOH rigid mode)
+    seen = np.any(arrays.ce[:, 0] != 0, axis=0) | np.any(arrays.ce[:, 1] != 0, axis=0)
+    driven = np.any(arrays.bu[:, 0] != 0, axis=0) | np.any(arrays.bu[:, 1] != 0, axis=0)
+    if np.any(on_circle & seen & driven):
+        return ("the plant has a double pole at z = 1, a rigid-body mode that the actuators drive and the errors "
+                "see, if only by round-off: read the error as an acceleration, or leave that mode out of the plant")
+    return "the model's phase error, or the path's phase at the line, puts a notch branch outside the unit circle"
 
 
 @translate_errors
