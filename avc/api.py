@@ -273,33 +273,33 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     if form == "narrowband" and taps is not None:
         raise InputError(f"taps: the narrowband form has no taps (two weights per line and actuator), got "
                          f"taps={taps!r}; give taps with form='fir' only", parameter="taps")
-    taps = DEFAULT_TAPS if taps is None else taps
-    if form == "fir" and frequencies_hz is None:
-        if reference is None:
-            raise InputError("reference: a broadband FIR run (no frequencies_hz) needs the reference samples",
-                             parameter="reference")
-        return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
-                          mu_fraction=BROADBAND_MU_FRACTION if mu_fraction is None else mu_fraction, leak=leak,
-                          normalized=normalized, initial_weights=initial_weights,
-                          delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed, weight_every=weight_every,
-                          check_stability=check_stability, allow_large=allow_large, band_hz=band_hz)
-    fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))
-    if mu_fraction is None:
-        mu_fraction = LINES_MU_FRACTION
-    f = np.asarray(fl)
-    taps = checks.count(taps, "taps", 1)
+    broadband = form == "fir" and frequencies_hz is None
+    if broadband and reference is None:
+        raise InputError("reference: a broadband FIR run (no frequencies_hz) needs the reference samples",
+                         parameter="reference")
+    # the numbers both paths take, checked once
+    taps = checks.count(DEFAULT_TAPS if taps is None else taps, "taps", 1)
     if mu is not None:
         mu = checks.number(mu, "mu", 0.0, lo_open=True)
+    if mu_fraction is None:
+        mu_fraction = BROADBAND_MU_FRACTION if broadband else LINES_MU_FRACTION
     mu_fraction = checks.number(mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
     normalized = checks.flag(normalized, "normalized")
     delay_samples = checks.count(delay_samples, "delay_samples", 1, MAX_DELAY_SAMPLES)
     snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
     seed = checks.seed(seed)
+    check_stability = checks.flag(check_stability, "check_stability")
+    if broadband:
+        return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
+                          mu_fraction=mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
+                          delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed, weight_every=weight_every,
+                          check_stability=check_stability, allow_large=allow_large, band_hz=band_hz)
+    fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))
+    f = np.asarray(fl)
     if weight_every is None:
         n_samples = np.shape(disturbance)[0] if np.ndim(disturbance) else 0
         weight_every = max(1, -(-n_samples // WEIGHT_RECORDS))
     weight_every = checks.count(weight_every, "weight_every", 0)
-    check_stability = checks.flag(check_stability, "check_stability")
     if not isinstance(model, (str, Plant, np.ndarray, list, tuple)):
         raise InputTypeError(f"model: 'exact', an FIR array, a Plant or per-line gains, got {type(model).__name__}",
                              parameter="model")
@@ -358,19 +358,11 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
 def _broadband(plant, reference, disturbance, *, taps, model, model_taps, mu, mu_fraction, leak, normalized,
                initial_weights, delay_samples, snr_err_db, seed, weight_every, check_stability, allow_large,
                band_hz) -> FxLMSRun:
-    """:func:`fxlms` in the FIR form without lines: the checks, then :func:`avc.engine.broadband.start_broadband`."""
+    """:func:`fxlms` in the FIR form without lines (the numbers both forms take already checked by it): its
+    own checks, then :func:`avc.engine.broadband.start_broadband`."""
     from avc.engine.broadband import start_broadband
 
-    taps = checks.count(taps, "taps", 1)
     model_taps = checks.count(model_taps, "model_taps", 1)
-    if mu is not None:
-        mu = checks.number(mu, "mu", 0.0, lo_open=True)
-    mu_fraction = checks.number(mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
-    normalized = checks.flag(normalized, "normalized")
-    delay_samples = checks.count(delay_samples, "delay_samples", 1, MAX_DELAY_SAMPLES)
-    snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
-    seed = checks.seed(seed)
-    check_stability = checks.flag(check_stability, "check_stability")
     if disturbance is None:
         raise InputError("disturbance: give the disturbance samples, (N,) or (N, n_disturbance)",
                          parameter="disturbance")
