@@ -120,19 +120,82 @@ def test_edge_by_bisection_is_the_90_deg_rule(one_mode):
     assert e.runs >= 5
 
 
+def test_leaky_loop_nears_its_fixed_point_at_the_leaky_loop_eigenvalue(scn):
+    """The leaky variant (leak for 20 dB) on the rotor at 40, 60 and 80 deg phase error, 1 s runs: the rate
+    at which its line's complex amplitude nears its fixed point (``approach_slope_db_per_s``) is the slowest
+    adaptation pole of the exact loop with the leak (notch poles at (1 - mu beta) e^{+-j w},
+    multichannel_loop_matrix's leak_factor) within 2 % (measured: 0.3 %); its envelope, which ends on the leak's
+    level and not at the floor, is no measure of it (the fit there misses by 15 % at 60 deg)."""
+    b = avc.controller_benchmark(scn, ["leaky-nb"], ["nominal", "phase-40", "phase-60", "phase-80"], quick=True,
+                                 edges=False, duration_s=1.0)
+    for cond in ("phase-40", "phase-60", "phase-80"):
+        c = b.cell("leaky-nb", cond)
+        tau_approach = -th.LOG10_E_DB / c.approach_slope_db_per_s
+        assert tau_approach == pytest.approx(c.tau_eigen_s, rel=0.02), cond
+        assert not c.settled and not c.grew
+    # without the leak factor the same loop's eigenvalue is that of fxlms-nb: a leak of beta shortens tau
+    c60 = b.cell("leaky-nb", "phase-60")
+    rl_tau_no_leak = avc.controller_benchmark(scn, ["fxlms-nb"], ["nominal", "phase-60"], quick=True, edges=False,
+                                              duration_s=0.1).cell("fxlms-nb", "phase-60").tau_eigen_s
+    assert c60.tau_eigen_s < rl_tau_no_leak
+
+
+def test_leaky_edge_lies_past_90_deg_where_the_leaky_loop_says(scn):
+    """A leak moves the robustness edge past 90 deg (first order: cos phi = -mu beta / a, 96.4 deg for the
+    20 dB leak); the bisection of runs brackets the exact leaky loop's edge within half a degree
+    (measured: 94.1 in 93.8-95.6), and it lies between 90 deg and the first-order edge."""
+    b = avc.controller_benchmark(scn, ["leaky-nb"], ["nominal"], quick=True)
+    (e,) = b.edges
+    nom = b.cell("leaky-nb", "nominal")
+    a = 1.0 / (nom.tau_small_mu_s * scn.time.fs_hz) - nom.mu * nom.leak   # tau_small = 1 / (a + mu beta), phi = 0
+    first_order = math.degrees(math.acos(-nom.mu * nom.leak / a))
+    assert first_order == pytest.approx(96.38, abs=0.05)      # cos phi = -1/9 for the 20 dB leak
+    assert e.converged_deg - 0.5 <= e.theory_deg <= e.diverged_deg + 0.5
+    assert 90.0 < e.theory_deg < first_order
+
+
+def test_edge_runs_are_journalled_and_resumed(scn, tmp_path, monkeypatch):
+    """The edge bisection's runs go to the journal (one line each, naming the nominal cell they belong to);
+    resumed, none is run again and the edges are the same."""
+    journal = tmp_path / "cells.jsonl"
+    kw = dict(variants=["fxlms-nb"], conditions=["nominal"], quick=True)
+    first = avc.controller_benchmark(scn, journal=journal, **kw)
+    lines = [json.loads(x) for x in journal.read_text().splitlines()]
+    (e,) = first.edges
+    assert len(lines) == 1 + e.runs and sum("edge_of" in x for x in lines) == e.runs
+    nominal_id = lines[0]["id"]
+    assert all(x["edge_of"] == nominal_id for x in lines[1:])
+    # killed after three edge runs: drop the rest, resume
+    journal.write_text("".join(json.dumps(x) + "\n" for x in lines[:4]))
+    ran = []
+    real = cb.run_cell
+    monkeypatch.setattr(cb, "run_cell", lambda *a, **k: ran.append(a[2].name) or real(*a, **k))
+    res = avc.controller_benchmark(scn, journal=journal, resume=True, **kw)
+    assert len(ran) == e.runs - 3 and all(n.startswith("edge-") for n in ran)
+    assert res.to_json() == first.to_json()
+    ran.clear()
+    assert avc.controller_benchmark(scn, journal=journal, resume=True, **kw).to_json() == first.to_json()
+    assert ran == []
+
+
 def test_edge_search_bisects_what_it_is_given():
     """edge_search on a fake run whose loop grows beyond 87.3 deg: the bracket closes on it."""
     calls = []
 
     def run(cond):
         calls.append(cond.phase_error_deg)
-        return {"diverged": False, "late_slope_db_per_s": cond.phase_error_deg - 87.3}
+        return {"diverged": False, "approach_slope_db_per_s": cond.phase_error_deg - 87.3}
     res = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, tol_deg=0.5, run=run, theory=False)
     assert res.converged_deg <= 87.3 < res.diverged_deg and res.diverged_deg - res.converged_deg <= 0.5
     assert calls[:2] == [60.0, 120.0] and res.runs == len(calls)
     # no bracket: a loop that grows everywhere has no edge in [60, 120]
-    none = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, run=lambda c: {"diverged": True, "late_slope_db_per_s": None}, theory=False)
+    none = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, run=lambda c: {"diverged": True, "approach_slope_db_per_s": None}, theory=False)
     assert none.edge_deg is None and none.runs == 1
+    # a run whose line settled to round-off converges, whatever its slope
+    settled = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, tol_deg=0.5, theory=False,
+                             run=lambda c: {"diverged": c.phase_error_deg > 99.0, "settled": c.phase_error_deg < 80.0,
+                                            "approach_slope_db_per_s": 1.0})
+    assert settled.converged_deg <= 80.0 < settled.diverged_deg <= 80.5
 
 
 # ------------------------------------------------------------------- determinism, journal, resume

@@ -80,11 +80,15 @@ def test_theory_verdict_branches():
 
 def test_edge_verdict_branches():
     e = [cb.EdgeResult("fxlms-nb", 89.1, 88.1, 90.0, 87.1, 7), cb.EdgeResult("nfxlms-nb", 70.0, 69.0, 71.0, None, 7),
-         cb.EdgeResult("leaky-nb", None, None, None, None, 1)]
+         cb.EdgeResult("leaky-nb", None, None, None, None, 1),
+         cb.EdgeResult("leaky-nb", 94.7, 93.8, 95.6, 94.1, 7, leak=1e-3),
+         cb.EdgeResult("leaky-nb", 88.0, 87.0, 89.0, 88.2, 7, leak=1e-3)]
     v = rep.edge_verdicts(_bench([], edges=e))
     assert v[0].endswith("88.1-90.0 deg, beside 87.1 deg for the exact loop): the 90 deg rule holds.")
     assert v[1].endswith("outside 80-100 deg: not the 90 deg rule.")
     assert v[2].startswith("leaky-nb: no edge between 60 and 120 deg")
+    assert v[3].endswith("93.8-95.6 deg, beside 94.1 deg for the exact loop): past 90 deg, where the leak moves it.")
+    assert v[4].endswith("): not past 90 deg, though a leak moves the edge beyond it.")
 
 
 @pytest.fixture(scope="module")

@@ -59,7 +59,8 @@ def _group_delay_samples(plant, f_hz) -> np.ndarray:
     return np.moveaxis(-dphi / (2 * np.pi * 2 * df[:, None, None]) * plant.fs_hz, 0, -1)
 
 
-def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples: int = 1) -> np.ndarray:
+def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples: int = 1,
+                             leak_factor: float = 1.0) -> np.ndarray:
     """State matrix of the J x K narrowband loop (plant blocks, one delay line per actuator, controller).
 
     With tonal references the two-weight controllers are exactly the LTI transfer matrix
@@ -68,7 +69,13 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
     (controllable canonical form), feeding every actuator; with K > J two states per (actuator, harmonic)
     fed by every sensor (observable canonical form). The other realisation would carry modes exactly on
     the unit circle (weight directions the error cannot move: uncontrollable, not dynamics of the loop).
-    For J = K = 1 it equals :func:`avc.engine.paths.notch_loop_matrix`."""
+    For J = K = 1 it equals :func:`avc.engine.paths.notch_loop_matrix`.
+
+    ``leak_factor`` lam = 1 - mu beta (the kernel's ``LoopSettings.leak``): a weight update that keeps lam of
+    the weights weighs the error k samples back by lam^(k-1), so the controller becomes G(z / lam) / lam:
+    the notch poles move in to lam e^{+-j w} (denominator z^2 - 2 lam cos(w) z + lam^2, constant term of the
+    numerator times lam)."""
+    lam = float(leak_factor)
     a, bu, ce, deu = arrays.a, arrays.bu, arrays.ce, arrays.deu
     J, K = bu.shape[0], ce.shape[0]
     seen = np.any(ce != 0, axis=(0, 1))
@@ -105,13 +112,13 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
         rows_e.append(r)
     for h in range(nh):
         p = np.exp(1j * om[h])
-        cw = 2 * np.cos(om[h])
+        cw = 2 * lam * np.cos(om[h])
         n1 = -mu * np.real(np.conj(shat[:, :, h]) * p)    # (K, J): numerator z-coefficient
-        n0 = mu * np.real(shat[:, :, h])                   # (K, J): constant (with the sign of -mu (.. - Re))
+        n0 = lam * mu * np.real(shat[:, :, h])             # (K, J): constant (with the sign of -mu (.. - Re))
         if per_sensor:
             for k in range(K):
                 r = ig + 2 * (k * nh + h)
-                A[r, r], A[r, r + 1], A[r + 1, r] = cw, -1.0, 1.0
+                A[r, r], A[r, r + 1], A[r + 1, r] = cw, -lam * lam, 1.0
                 A[r] += rows_e[k]
                 for j in range(J):
                     A[iz + j * D, r] += n1[k, j]
@@ -119,8 +126,8 @@ def multichannel_loop_matrix(arrays, omegas_rad, shat, mu: float, delay_samples:
         else:
             for j in range(J):
                 r = ig + 2 * (j * nh + h)
-                # observable form: eta(n+1) = [[cw, 1], [-1, 0]] eta + [n1; n0] e, u_j += eta_1
-                A[r, r], A[r, r + 1], A[r + 1, r] = cw, 1.0, -1.0
+                # observable form: eta(n+1) = [[cw, 1], [-lam^2, 0]] eta + [n1; n0] e, u_j += eta_1
+                A[r, r], A[r, r + 1], A[r + 1, r] = cw, 1.0, -lam * lam
                 for k in range(K):
                     A[r] += n1[k, j] * rows_e[k]
                     A[r + 1] += n0[k, j] * rows_e[k]

@@ -158,8 +158,13 @@ def edge_verdicts(bench) -> list:
                        f"at 120 deg).")
             continue
         th = "" if e.theory_deg is None else f", beside {e.theory_deg:.1f} deg for the exact loop"
-        holds = RULE_DEG[0] < e.edge_deg < RULE_DEG[1]
-        rule = "the 90 deg rule holds" if holds else f"outside {RULE_DEG[0]:g}-{RULE_DEG[1]:g} deg: not the 90 deg rule"
+        if e.leak:     # a leak adds mu beta to the decay rate: the edge moves past 90 deg by design
+            rule = ("past 90 deg, where the leak moves it" if e.edge_deg > 90.0
+                    else "not past 90 deg, though a leak moves the edge beyond it")
+        elif RULE_DEG[0] < e.edge_deg < RULE_DEG[1]:
+            rule = "the 90 deg rule holds"
+        else:
+            rule = f"outside {RULE_DEG[0]:g}-{RULE_DEG[1]:g} deg: not the 90 deg rule"
         out.append(f"{e.variant} stops converging at {e.edge_deg:.1f} deg of model phase error (bisection, "
                    f"{e.converged_deg:.1f}-{e.diverged_deg:.1f} deg{th}): {rule}.")
     return out
@@ -267,7 +272,7 @@ def report_md(bench, figures: dict) -> str:
     out += ["", "## Theory beside the measured numbers", "",
             "Narrowband cells with the model given (exact or perturbed), constant speed: the small-mu time constant "
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
-            "pole (no leak); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
+            "pole (with the leak: notch poles at (1 - mu beta) e^{+-jw}); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
             "misadjustment a/cos(phi) under sensor noise.", ""] + theory_lines(bench)
     if "curves" in figures:
         out += ["", "## Convergence curves", "", f"![curves]({figures['curves']})"]

@@ -54,21 +54,23 @@ def effective_a(mu_eff: float, s_abs: float, shat_abs: float) -> float:
     return 0.5 * mu_eff * s_abs * shat_abs
 
 
-def loop_poles(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> tuple:
+def loop_poles(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int, leak_factor: float = 1.0) -> tuple:
     """(spectral radius, adaptation radius) of the exact narrowband loop (plant blocks, delay line,
     two-weight notches; :func:`avc.engine.bounds.multichannel_loop_matrix`) at ``mu_eff`` with the model
     gains ``shat`` (K, J, H). The adaptation poles are those that leave the notches' poles on the unit
     circle as mu grows from 0 (matched to them one by one, nearest first): a lightly damped plant mode
-    can be slower than the adaptation and set the spectral radius, but not the envelope's decay."""
+    can be slower than the adaptation and set the spectral radius, but not the envelope's decay.
+    ``leak_factor``: 1 - mu beta of a leaky update (the notches' poles then start from lam e^{+-j omega_h})."""
     from avc.engine.bounds import multichannel_loop_matrix
     from avc.threads import blas_threads
 
     shat = np.asarray(shat, dtype=complex)
     with blas_threads():
-        ev = np.linalg.eigvals(multichannel_loop_matrix(arrays, omegas_rad, shat, float(mu_eff), int(delay_samples)))
-    # at mu = 0 the notches' poles are e^{+-j omega_h}, one pair per (sensor or actuator channel, line)
+        ev = np.linalg.eigvals(multichannel_loop_matrix(arrays, omegas_rad, shat, float(mu_eff), int(delay_samples),
+                                                        float(leak_factor)))
+    # at mu = 0 the notches' poles are lam e^{+-j omega_h}, one pair per (sensor or actuator channel, line)
     K, J = shat.shape[:2]
-    notch = [np.exp(sgn * 1j * w) for w in np.atleast_1d(omegas_rad) for sgn in (1, -1) for _ in range(min(K, J))]
+    notch = [leak_factor * np.exp(sgn * 1j * w) for w in np.atleast_1d(omegas_rad) for sgn in (1, -1) for _ in range(min(K, J))]
     free = list(range(len(ev)))
     adapt = []
     for z0 in notch:
@@ -78,9 +80,9 @@ def loop_poles(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> t
     return float(np.max(np.abs(ev))), float(max(adapt))
 
 
-def loop_radius(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int) -> float:
+def loop_radius(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int, leak_factor: float = 1.0) -> float:
     """The spectral radius of :func:`loop_poles` (the loop is stable below 1)."""
-    return loop_poles(arrays, omegas_rad, shat, mu_eff, delay_samples)[0]
+    return loop_poles(arrays, omegas_rad, shat, mu_eff, delay_samples, leak_factor)[0]
 
 
 def decay_prediction(a: float, phase_error_deg: float, fs_hz: float, radius: float | None = None,

@@ -125,7 +125,11 @@ class BenchmarkCell:
     the excess mean square error over the minimum one, conditions with sensor noise only), ``force_peak_n``, ``force_rms_n`` (steady tail, all actuators), ``power_va`` (apparent
     power of the stacks, summed over lines and actuators; None without one), ``diverged`` and
     ``diverged_at_s``; ``grew`` (the envelope ends at or above the uncontrolled line and still rises:
-    ``late_slope_db_per_s``, the slope of its second half, > 0); ``rms_attenuation_db`` (the RMS of the uncontrolled over the controlled
+    ``late_slope_db_per_s``, the slope of its second half, > 0); ``approach_slope_db_per_s``: the slope over
+    the second half of the window-to-window change of the line's complex amplitude, |X_(m+1) - X_m| in dB
+    (negative: the line settles on a fixed point, whatever its level; positive: it moves ever faster, the loop
+    is unstable), None with ``settled`` True when that change is down at round-off (constant speed only);
+    ``rms_attenuation_db`` (the RMS of the uncontrolled over the controlled
     physical error, steady tail: it does not miss a residual that drifts off the line). Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
     loop's eigenvalue, ``attenuation_theory_db`` the leak's closed form (narrowband, constant speed,
     model from the plant)."""
@@ -151,6 +155,8 @@ class BenchmarkCell:
     diverged_at_s: float | None = None
     grew: bool = False
     late_slope_db_per_s: float | None = None
+    approach_slope_db_per_s: float | None = None
+    settled: bool = False
     rms_attenuation_db: float | None = None
     verdict: str = ""
     curve_t_s: tuple = ()
@@ -165,7 +171,8 @@ MEASURES = ("converged_s", "tau_fit_s", "attenuation_db", "misadjustment", "forc
 class EdgeResult:
     """The robustness edge of one variant: the phase error [deg] between the last that converged
     (``converged_deg``) and the first that did not (``diverged_deg``) by bisection of runs, beside the
-    exact loop's edge (``theory_deg``, where its spectral radius reaches 1)."""
+    exact loop's edge (``theory_deg``, where its spectral radius reaches 1), at the variant's leak ``leak``
+    (beta; 0: none)."""
 
     variant: str
     edge_deg: float | None
@@ -173,6 +180,7 @@ class EdgeResult:
     diverged_deg: float | None
     theory_deg: float | None
     runs: int
+    leak: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,6 +249,49 @@ def _late_slope(t_s, level_db):
     return float(np.polyfit(t[h:], y[h:], 1)[0])
 
 
+SETTLED_REL = 1e-9    # a window-to-window change of the line below this fraction of the first window's line: settled
+
+
+def _approach(r, base_hz: float, line_t_s) -> tuple:
+    """(approach slope [dB/s] or None, settled) of line 1 at sensor 0 (constant speed, no sensor noise): the
+    complex amplitude X_m of each envelope window (whole periods of the decimated error record), and the
+    straight line through 20 log10 |X_(m+1) - X_m| over their second half. A stable loop's X_m nears its fixed
+    point at the rate of its slowest pole, a leaky loop's too though that point is not the optimum. X_m is the
+    least-squares fit of a cos + b sin on the window, exact for a steady tone whatever the window's few samples
+    cover of its last period (a single-bin DFT there jitters by about 1/n of the line: a floor that hides the
+    approach of a loop whose line stays, as a leaky one's does)."""
+    t = np.asarray(r.t_dec_s, dtype=float)
+    if r.diverged or len(t) < 8 or len(line_t_s) < 8:
+        return None, False
+    periods = max(int(round((line_t_s[1] - line_t_s[0]) * base_hz)), 1)
+    X = _window_phasors(np.asarray(r.e_dec, dtype=float)[:, 0], 2 * np.pi * base_hz * t, periods)
+    step = np.abs(np.diff(X))
+    h = len(step) // 2
+    if len(step) - h < 3:
+        return None, False
+    if float(np.max(step[h:])) <= SETTLED_REL * max(abs(X[0]), 1e-300):
+        return None, True
+    tc = np.arange(len(step)) * periods / base_hz
+    y = 20.0 * np.log10(np.maximum(step[h:], 1e-300))
+    return float(np.polyfit(tc[h:], y, 1)[0]), False
+
+
+def _window_phasors(y, phase, periods: int) -> np.ndarray:
+    """X_m = a - j b of the least-squares a cos(phase) + b sin(phase) on each window of ``periods`` whole
+    periods (the windows of :func:`avc.engine.metrics.line_envelope`)."""
+    cyc = (phase - phase[0]) / (2 * np.pi * periods)
+    n_win = int(np.floor(cyc[-1] + 1e-12))
+    b = np.searchsorted(cyc, np.arange(n_win + 1) - 1e-9)
+    start = b[:-1][b[1:] > b[:-1] + 2]
+    c, s_ = np.cos(phase), np.sin(phase)
+    sums = [np.add.reduceat(v, start)[:-1] for v in (c * c, s_ * s_, c * s_, y * c, y * s_)]
+    cc, ss, cs, yc, ys = sums
+    det = cc * ss - cs * cs
+    a = (yc * ss - ys * cs) / det
+    bb = (ys * cc - yc * cs) / det
+    return a - 1j * bb
+
+
 def _rms_db(r):
     if r.diverged or not r.rms_residual_m_s2 or not r.rms_uncontrolled_m_s2:
         return None
@@ -306,6 +357,7 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
     fit = theory.fit_time_constant(line_t, line_db, start_db=unc) if not r.diverged else \
         theory.EnvelopeFit(None, None, 0, None, None)
     late = _late_slope(line_t, line_db)
+    approach, settled = _approach(r, mesh_hz, line_t) if mesh_end is None else (None, False)
     end = _end_level_db(line_db)
     # grew: the envelope ends above the uncontrolled line and still rises, judged on its short windows:
     # the single-bin attenuation over the whole tail understates a residual that has drifted off the
@@ -329,7 +381,8 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
                          attenuation_db=None if r.diverged else js["attenuation_db"][0], misadjustment=mis,
                          force_peak_n=None if r.diverged else f_peak, force_rms_n=f_rms, power_va=power,
                          diverged=bool(r.diverged), diverged_at_s=js["diverged_at_s"], grew=grew,
-                         late_slope_db_per_s=late, rms_attenuation_db=_rms_db(r), verdict=js["verdict"],
+                         late_slope_db_per_s=late, approach_slope_db_per_s=approach, settled=settled,
+                         rms_attenuation_db=_rms_db(r), verdict=js["verdict"],
                          curve_t_s=tuple(_round(x, 9) for x in line_t), curve_db=tuple(_round(x, 9) for x in line_db))
     if variant.form == "narrowband" and variant.model == "exact" and mesh_end is None:
         cell = replace(cell, **_theory(rl, s, s * pert, js["mu"], variant, condition, float(leak), dc))
@@ -346,7 +399,7 @@ def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
     om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1]) / fs
     out = {}
     siso = s.shape[:2] == (1, 1)
-    radius = theory.loop_poles(arrays, om, shat, mu_eff, dc)[1] if leak == 0.0 else None
+    radius = theory.loop_poles(arrays, om, shat, mu_eff, dc, 1.0 - mu * leak)[1]
     if siso:
         a = theory.effective_a(mu_eff, abs(s[0, 0, 0]), abs(shat[0, 0, 0]))
         phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
@@ -363,37 +416,43 @@ def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
 
 
 def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float = 60.0, hi_deg: float = 120.0,
-                tol_deg: float = 1.0, run=None, theory: bool = True) -> EdgeResult:
-    """The phase error at which ``variant`` stops converging at step size ``mu``, by bisection of runs
-    (a run fails when it diverged or its envelope still rises over the run's second half: the edge runs
-    have no noise, so the sign of that slope is the sign of the slowest pole's growth), beside the exact
-    loop's edge (``theory``). ``run(condition) -> cell dict`` (default :func:`run_cell`)."""
-    run = run or (lambda cond: run_cell(scn, variant, cond, settings, mu=mu))
+                tol_deg: float = 1.0, run=None, theory: bool = True, leak: float = 0.0) -> EdgeResult:
+    """The phase error at which ``variant`` stops converging at step size ``mu`` (and leak beta ``leak``), by
+    bisection of runs, beside the exact loop's edge (``theory``). A run fails when it diverged, or when its
+    line neither settled to round-off nor nears a fixed point (``approach_slope_db_per_s`` >= 0): the edge
+    runs have no noise, so that slope's sign is the sign of the slowest pole's growth, also for a leaky loop,
+    whose fixed point is not the optimum and whose envelope may rise onto it. ``run(condition) -> cell dict``
+    (default :func:`run_cell`)."""
+    run = run or (lambda cond: run_cell(scn, variant, cond, settings, mu=mu, leak=leak))
     n = 0
 
     def grows(phi):
         nonlocal n
         n += 1
         cell = run(Condition(f"edge-{phi:g}", phase_error_deg=float(phi)))
-        slope = cell["late_slope_db_per_s"]
-        return bool(cell["diverged"] or slope is None or slope > 0.0)
+        if cell["diverged"]:
+            return True
+        if cell.get("settled"):
+            return False
+        slope = cell["approach_slope_db_per_s"]
+        return bool(slope is None or slope >= 0.0)
 
     lo, hi = float(lo_deg), float(hi_deg)
-    edge_th = _theory_edge(scn, variant, settings, mu) if theory else None
+    edge_th = _theory_edge(scn, variant, settings, mu, leak) if theory else None
     if grows(lo) or not grows(hi):
-        return EdgeResult(variant.name, None, None, None, edge_th, n)
+        return EdgeResult(variant.name, None, None, None, edge_th, n, _round(leak))
     while hi - lo > tol_deg:
         mid = 0.5 * (lo + hi)
         if grows(mid):
             hi = mid
         else:
             lo = mid
-    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n)
+    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n, _round(leak))
 
 
-def _theory_edge(scn, variant, settings, mu):
-    """The exact loop's edge [deg] (narrowband, model from the plant), or None."""
-    if variant.form != "narrowband" or variant.model != "exact" or variant.leak_db is not None:
+def _theory_edge(scn, variant, settings, mu, leak=0.0):
+    """The exact loop's edge [deg] (narrowband, model from the plant, the leak ``leak`` = beta), or None."""
+    if variant.form != "narrowband" or variant.model != "exact":
         return None
     from avc.engine.arrays import loop_arrays
     from avc.engine.rotor import rotor_loop
@@ -407,7 +466,7 @@ def _theory_edge(scn, variant, settings, mu):
     mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(s) ** 2)))
 
     def radius(phi):
-        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc)
+        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc, 1.0 - mu * leak)
     return _round(theory.loop_edge_deg(radius, 0.0, 180.0, 0.05), 6)
 
 
@@ -504,13 +563,13 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
     seed : int
         Seeds every random signal (noise, probes).
     edges : bool
-        Find the robustness edge (phase error) of each single-channel narrowband variant without leak,
-        the model given, by bisection.
+        Find the robustness edge (phase error) of each single-channel narrowband variant with the model
+        given (leaky or not), by bisection.
     edge_tol_deg : float, optional
         The bisection's final bracket [deg].
     journal : path, optional
-        A JSON-lines file (:class:`avc.sweep.Journal`) that gets one line per finished cell; with
-        ``resume`` the cells already in it are taken from it, not run again.
+        A JSON-lines file (:class:`avc.sweep.Journal`) that gets one line per finished cell and per
+        edge run; with ``resume`` the cells and edge runs already in it are taken from it, not run again.
     resume : bool
     workers : int, optional
         Run the cells on this many local processes (:func:`avc.sweep.local_pool`; default: in this process).
@@ -566,9 +625,11 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
                     quick=quick)
     run_settings = {k: v for k, v in settings.items() if k != "quick"}
     ids = {(v.name, c.name): cell_id(scn, v, c, run_settings) for v in vs for c in cs}
-    done = _open_journal(journal, resume, set(ids.values()))
+    nominal_ids = {ids[(v.name, cs[0].name)] for v in vs}
+    done, done_edges = _open_journal(journal, resume, set(ids.values()), nominal_ids)
     timing = {}
     t_wall = time.perf_counter()
+    out_edges = []
     with _Runner(journal, workers, executor) as runner:
         first = [(v, cs[0], None, None) for v in vs]
         nominal = runner.run(scn, first, run_settings, ids, done, timing, progress)
@@ -577,16 +638,15 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
             nom = nominal[(v.name, "nominal")]
             rest += [(v, c, nom["mu"], nom["leak"]) for c in cs[1:]]
         cells = {**nominal, **runner.run(scn, rest, run_settings, ids, done, timing, progress)}
-    out_edges = []
-    if edges:
-        for v in vs:
-            if _has_edge(v):
-                nom = cells[(v.name, "nominal")]
-                if not nom["applies"]:
-                    continue
-                out_edges.append(edge_search(
-                    scn, v, run_settings, nom["mu"], tol_deg=edge_tol_deg,
-                    run=lambda cond, v=v, nom=nom: _edge_run(scn, v, cond, run_settings, nom, progress)))
+        for v in (vs if edges else ()):
+            nom = cells[(v.name, "nominal")]
+            if not _has_edge(v) or not nom["applies"]:
+                continue
+            nid = ids[(v.name, "nominal")]
+            out_edges.append(edge_search(
+                scn, v, run_settings, nom["mu"], tol_deg=edge_tol_deg, leak=nom["leak"],
+                run=lambda cond, v=v, nom=nom, nid=nid: runner.edge_run(scn, v, cond, run_settings, nom, nid,
+                                                                         done_edges, progress)))
     timing["wall_s"] = time.perf_counter() - t_wall
     n_samples = int(round(duration_s * scn.time.fs_hz))
     ran = [t for k, t in timing.items() if isinstance(k, tuple)]
@@ -602,20 +662,21 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
 
 
 def _has_edge(v: Variant) -> bool:
-    """The variants whose edge is searched: narrowband, one actuator, the model given, no leak (a leaky loop
-    nears its own fixed point from below at large phase errors, and the climb back reads as growth)."""
-    return v.form == "narrowband" and v.model == "exact" and v.leak_db is None and not (v.concept and "+" in v.concept)
+    """The variants whose edge is searched: narrowband, one actuator, the model given (a leaky loop's too:
+    the edge test reads the approach to its fixed point, not its level)."""
+    return v.form == "narrowband" and v.model == "exact" and not (v.concept and "+" in v.concept)
 
 
-def _edge_run(scn, variant, cond, settings, nom, progress):
-    out = run_cell(scn, variant, cond, settings, mu=nom["mu"], leak=nom["leak"])
-    if progress is not None:
-        progress(1, label=f"edge {variant.name} {cond.phase_error_deg:g} deg")
-    return out
+def edge_run_id(nominal_id: str, phase_error_deg: float) -> str:
+    """The journal id of one edge run: its variant's nominal cell (which fixes mu and the leak) and its phase error."""
+    from avc.sweep import case_id
+
+    return case_id({"edge_of": nominal_id, "phase_error_deg": float(phase_error_deg)})
 
 
-def _open_journal(journal, resume, valid_ids) -> dict:
-    """The cells already in ``journal`` by id (resume), after the checks of the file."""
+def _open_journal(journal, resume, valid_ids, nominal_ids) -> tuple:
+    """The cells and the edge runs already in ``journal`` by id (resume), after the checks of the file. A
+    line that is neither a cell of this matrix nor an edge run of one of its nominal cells refuses it."""
     from pathlib import Path
 
     from avc.sweep import read_journal
@@ -623,14 +684,23 @@ def _open_journal(journal, resume, valid_ids) -> dict:
     if journal is None:
         if resume:
             raise InputError("resume: give the journal to resume from", parameter="resume")
-        return {}
+        return {}, {}
     p = Path(journal)
     if p.exists() and p.stat().st_size and not resume:
         raise InputError(f"journal: {p} exists and is not empty; resume it or give another file", parameter="journal")
     if not resume or not p.exists():
-        return {}
-    records, _ = read_journal(p, valid_ids)
-    return {cid: rec["cell"] for cid, rec in records.items()}
+        return {}, {}
+    records, _ = read_journal(p)
+    cells, edges = {}, {}
+    for cid, rec in records.items():
+        if rec.get("edge_of") in nominal_ids:
+            edges[cid] = rec["cell"]
+        elif cid in valid_ids and "edge_of" not in rec:
+            cells[cid] = rec["cell"]
+        else:
+            raise InputError(f"resume: {p} has case {cid} that is not in this matrix; give another journal",
+                             parameter="resume")
+    return cells, edges
 
 
 class _Runner:
@@ -673,6 +743,24 @@ class _Runner:
         timing[key] = seconds
         if progress is not None:
             progress(1, label=f"{key[0]} / {key[1]}")
+
+    def edge_run(self, scn, variant, cond, settings, nom, nominal_id, done_edges, progress) -> dict:
+        """One run of an edge bisection, from the journal if it holds it, else run and journalled."""
+        eid = edge_run_id(nominal_id, cond.phase_error_deg)
+        label = f"edge {variant.name} {cond.phase_error_deg:g} deg"
+        if eid in done_edges:
+            cell = done_edges[eid]
+            label += " (journal)"
+        else:
+            cell = run_cell(scn, variant, cond, settings, mu=nom["mu"], leak=nom["leak"])
+            if self.journal is not None:
+                from avc.io import to_jsonable
+
+                self.journal.append({"id": eid, "edge_of": nominal_id, "cell": cell,
+                                     "case": to_jsonable({"variant": asdict(variant), "condition": asdict(cond)})})
+        if progress is not None:
+            progress(1, label=label)
+        return cell
 
     def run(self, scn, jobs, settings, ids, done, timing, progress) -> dict:
         from avc.io import to_jsonable
