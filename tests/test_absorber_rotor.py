@@ -54,6 +54,29 @@ def test_locked_absorber_equals_the_plain_rotor_with_its_mass(ra_torsion):
     assert kept == pytest.approx(expected_all, rel=1e-3)
 
 
+def test_the_steady_step_keeps_the_lines(ra_torsion):
+    """The steady runs' RK4 step (w_max h <= 0.8: 5 us here, against 1.67 us at simulate's 0.25 / w_max):
+    locked, the housing line is still the closed form of the kept modes within 1e-6 (measured 3.5e-10), and
+    the free absorber's line at its tuning point moves by less than 1e-5 dB when the step is halved
+    (measured 1.5e-7 dB)."""
+    from avc.studies.absorber_rotor import OUTPUT_FS_HZ, steady_step_s
+    from plant.absorber_rotor import locked_line_amplitude
+
+    w_max = float(ra_torsion.modes.omega_rad_s[ra_torsion.keep].max())
+    h = steady_step_s(w_max, 300.0, 1)
+    assert h == pytest.approx(5e-6, rel=1e-12) and w_max * h <= 0.8
+    assert round(1.0 / (OUTPUT_FS_HZ * h)) == 1.0 / (OUTPUT_FS_HZ * h)    # whole steps per saved sample
+    run = simulate(ra_torsion, 0.02, 300.0, 27, (10e-6,), (0.0,), locked=True, h_s=h)
+    closed = locked_line_amplitude(ra_torsion, 2 * np.pi * 300.0, (10e-6,), (0.0,))
+    assert tone_amplitude(run.t_s, run.housing_accel_m_s2, 300.0) == pytest.approx(closed, rel=1e-6)
+    f = ra_torsion.target_f_hz
+    lines = []
+    for step in (h, h / 2):
+        run = simulate(ra_torsion, 0.1, f, 27, (10e-6,), (0.0,), h_s=step)
+        lines.append(20 * np.log10(tone_amplitude(run.t_s[-400:], run.housing_accel_m_s2[-400:], f)))
+    assert abs(lines[0] - lines[1]) < 1e-5
+
+
 def test_zero_mass_absorber_is_the_baseline_rotor(baseline):
     ra = build_rotor_absorber(RotorParams(), 0.0, 0.03, 0.007, "mesh")
     f = 500.0

@@ -13,6 +13,19 @@ from avc.studies.result import StudyResult
 from plant.absorber_rotor import TARGETS, build_rotor_absorber, locked_line_amplitude, simulate
 
 DEFAULT_MESH_HZ = (150.0, 300.0, 500.0, 800.0)     # the fixed points; the tuning point joins them
+# The steady runs' RK4 step: w_max h <= 0.8 on the stiffest kept mode (RK4 is stable to 2.8). Those
+# modes answer the mesh harmonics quasi-statically, and the runs start from the linear steady state, so
+# their free vibration is all the coarser step damps (0.2 % a step); simulate's own 0.25 / w_max is for
+# transients. benchmarks/NOTES.md has the refinement behind it.
+STEADY_OMEGA_H = 0.8
+OUTPUT_FS_HZ = 20e3    # the saved samples (simulate's default)
+
+
+def steady_step_s(w_max_rad_s: float, mesh_hz: float, n_harmonics: int) -> float:
+    """RK4 step [s] of a steady run: w_max h <= STEADY_OMEGA_H, at most 1/40 of the top harmonic's
+    period, and a whole fraction of the output sample interval."""
+    h = min(STEADY_OMEGA_H / w_max_rad_s, 1.0 / (40.0 * mesh_hz * n_harmonics))
+    return 1.0 / (OUTPUT_FS_HZ * int(np.ceil(1.0 / (OUTPUT_FS_HZ * h))))
 
 
 def tone_amplitude(t_s, y, f_hz, periods=None) -> float:
@@ -92,7 +105,8 @@ def absorber_rotor_study(scn: Scenario, target: str | None = None, mesh_hz=None,
         # forms (a locked RK4 run from that steady state keeps it to 1e-6: tests/test_absorber_rotor.py)
         no_mass = locked_line_amplitude(bare, 2 * np.pi * f, amps, ph)
         locked = locked_line_amplitude(ra, 2 * np.pi * f, amps, ph)
-        run = simulate(ra, dur, f, z, amps, ph, kind="harmonic", locked=False)
+        h = steady_step_s(float(ra.modes.omega_rad_s[ra.keep].max()), f, len(amps))
+        run = simulate(ra, dur, f, z, amps, ph, kind="harmonic", locked=False, h_s=h, output_fs_hz=OUTPUT_FS_HZ)
         tail = run.t_s >= run.t_s[-1] - max(10.0 / f, 0.02)
         free = tone_amplitude(run.t_s[tail], run.housing_accel_m_s2[tail], f)
         if progress:
