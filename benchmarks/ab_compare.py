@@ -7,7 +7,8 @@ checkout against another one, in turns, on the same machine under the same load.
 Each round runs both checkouts once, in alternating order (A B, then B A, ...), so a machine that
 speeds up or slows down during the run weighs on both alike. One warm-up run of each comes first (it
 compiles or loads the numba cache, and is not counted). Both use this interpreter, with PYTHONPATH
-naming the checkout, so the same packages serve both. Reported: every round's wall time, the medians,
+naming the checkout, so the same packages serve both, and with bytecode caching on whatever the
+environment says (a user's install writes .pyc; without them each run compiles its sources anew). Reported: every round's wall time, the medians,
 and their ratio (this / baseline). The answer is checked: the active concepts' rows of both runs'
 summary.json hold the same numbers (within 1e-9 relative; their words and the absorber's rows may
 change between versions), or the row says ok=False.
@@ -30,6 +31,7 @@ HERE = Path(__file__).resolve().parent.parent
 
 def _run(checkout: Path, out: Path) -> float:
     env = dict(os.environ, PYTHONPATH=str(checkout))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)   # as a user runs it: the warm-up writes both trees' .pyc
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "avc", "compare", "--out", str(out)], cwd=out.parent, env=env,
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
