@@ -48,7 +48,7 @@ def _hist(seq, length):
     return np.array([seq[-1 - k] if k < len(seq) else 0.0 for k in range(length)])
 
 
-def loop_reference(plant, signals, model, settings) -> LoopRecords:
+def loop_reference(plant, signals, model, settings, switches=None) -> LoopRecords:
     """Twin of :func:`avc.engine.kernel.loop_kernel`: the same arguments and records, no numba, explicit
     histories. Matrix forms: the plant state steps as s(n+1) = A s(n) + B_u f + B_d d + tone increments,
     the controller from explicit reference histories instead of double buffers. Slow (the tests use a
@@ -109,7 +109,17 @@ def loop_reference(plant, signals, model, settings) -> LoopRecords:
 
     if guard:
         e_lim, u_lim = limits()
+    sw = switches
     for n in range(N):
+        k_sw = np.nonzero(np.asarray(sw.at) == n)[0] if sw is not None else ()
+        if len(k_sw):    # another plant from this instant on (records.PlantSwitches): the state mapped onto it
+            k = int(k_sw[0])
+            plant = plant._replace(a=sw.a[k], bu=sw.bu[k], bd=sw.bd[k], ce=sw.ce[k], deu=sw.deu[k], ded=sw.ded[k],
+                                   cx=sw.cx[k], dxu=sw.dxu[k], dxd=sw.dxd[k], tone=sw.tone[k])
+            if sw.transfer.shape[1]:
+                s = (np.asarray(sw.transfer[k]) @ s.reshape(-1)).reshape(2, -1)
+            a = np.asarray(plant.a)
+            b1 = np.array([float(np.sum(plant.cx[j] * plant.bu[j])) for j in range(J)])
         dn = np.asarray(signals.d[n]) if has_d else np.zeros(nd)
         if guard:
             if not np.all(np.isfinite(dn)):

@@ -132,3 +132,28 @@ def noise_rms_for_snr(signal_power: float, snr_db: float) -> float:
 def noise_at_snr(signal_power: float, snr_db: float, n: int, seed, channels: int | None = None) -> np.ndarray:
     """Seeded white noise at ``snr_db`` [dB] below ``signal_power`` (inf = all zeros)."""
     return white_noise(n, noise_rms_for_snr(signal_power, snr_db), seed, channels)
+
+
+def stepped_excitation(exc: MeshExcitation, t_step_s: float, mesh_hz_after: float) -> MeshExcitation:
+    """``exc`` (a constant speed) with the mesh frequency stepping to ``mesh_hz_after`` [Hz] at the sample
+    nearest ``t_step_s`` [s], the phase continuous there: phi(t) = phi(t_s) + 2 pi f_1 (t - t_s) after it.
+    The TE is recomputed from the new phase."""
+    if not exc.constant_speed:
+        raise PlantInputError("a mesh-frequency step starts from a constant speed", parameter="speed")
+    f1 = _finite_pos("mesh_hz_after", mesh_hz_after)
+    n_s = int(round(float(t_step_s) * exc.fs_hz))
+    if not 0 < n_s < exc.n_samples:
+        raise PlantInputError(f"t_step_s must lie inside the run (0, {exc.n_samples / exc.fs_hz:g}) s, got {t_step_s}",
+                              parameter="t_step_s")
+    t = exc.t_s
+    shaft = exc.shaft_phase_rad.copy()
+    shaft[n_s:] = shaft[n_s] + 2.0 * np.pi * f1 / exc.teeth * (t[n_s:] - t[n_s])
+    mesh_hz = np.asarray(exc.mesh_hz, dtype=float).copy()
+    mesh_hz[n_s:] = f1
+    mesh_phase = exc.teeth * shaft
+    te = np.zeros(exc.n_samples)
+    for hk, ak, pk in zip(exc.harmonics, exc.te_amp_m, exc.te_phase_rad):
+        te += ak * np.cos(hk * mesh_phase + pk)
+    return MeshExcitation(fs_hz=exc.fs_hz, t_s=t, shaft_phase_rad=shaft, mesh_phase_rad=mesh_phase, mesh_hz=mesh_hz,
+                          te_m=te, harmonics=exc.harmonics, te_amp_m=exc.te_amp_m, te_phase_rad=exc.te_phase_rad,
+                          teeth=exc.teeth)

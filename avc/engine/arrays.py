@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from avc.engine.kernel import LoopPlantArrays
+from avc.engine.records import PlantSwitches
 from avc.errors import InputError
 
 #: interpolation error bound of the run-up tone gains, relative to T^2/2 (row 0) and T (row 1)
@@ -83,6 +85,8 @@ def loop_arrays(plant, displacement_outputs=None, tones=(), base_hz=None) -> Loo
         compiled for one array type only (numba types a read-only array apart).
     """
     runup = base_hz is not None and np.ndim(base_hz) > 0
+    if runup and speed_steps(base_hz) is not None:    # a stepped speed: the first stretch's (plant_switches)
+        base_hz, runup = float(np.asarray(base_hz)[0]), False
     if runup:
         return _loop_arrays(plant, displacement_outputs, tones, base_hz)
     key = ("loop_arrays", None if displacement_outputs is None else tuple(displacement_outputs), tuple(tones),
@@ -143,3 +147,67 @@ def _tone_arrays(plant, tones, base_hz):
     ng = n_int + 3
     grid = np.stack([np.stack([_rows(plant, t, f_lo + (k - 1) * step) for k in range(ng)]) for t in tones])
     return np.zeros((nt, 4, nb)), orders, grid, 1.0 + (f_a - f_lo) / step, slope / step
+
+
+def speed_steps(base_hz):
+    """(samples, speeds) of a piecewise-constant base frequency ``base_hz`` (N,) [Hz] that changes at least
+    once: the samples at which it takes a new value and those values; None for a constant or a ramp."""
+    fm = np.asarray(base_hz, dtype=float)
+    if fm.ndim == 0 or fm.size < 3:
+        return None
+    at = np.nonzero(np.diff(fm) != 0.0)[0] + 1
+    # a ramp changes at (nearly) every sample; a step holds each speed over more than one sample
+    if at.size == 0 or at.size > fm.size // 4 or np.any(np.diff(np.concatenate([[0], at, [fm.size]])) < 2):
+        return None
+    return at.astype(np.int64), fm[at]
+
+
+class PlantChange(NamedTuple):
+    """Another plant from sample ``at`` on: ``plant`` (plant.loop.Plant, the same roles, inputs and outputs
+    as the run's) and ``transfer`` (2 nb, 2 nb): the state map from the plant before it (the physical
+    displacement and velocity kept; None: the same state coordinates)."""
+
+    at: int
+    plant: object
+    transfer: np.ndarray | None = None
+
+
+def plant_switches(plant, displacement_outputs, tones, base_hz, changes=()) -> PlantSwitches | None:
+    """The kernel's :class:`~avc.engine.records.PlantSwitches` of a run on ``plant`` whose speed ``base_hz``
+    (N,) steps (:func:`speed_steps`: the tone gains of the new speed from the step on, exact) and whose plant
+    changes (``changes``: :class:`PlantChange` records, increasing ``at``); None when neither happens. Every
+    stretch runs at a constant speed (no run-up)."""
+    fm = np.broadcast_to(np.asarray(base_hz, dtype=float), (np.size(base_hz),)) if np.ndim(base_hz) else None
+    steps = speed_steps(fm) if fm is not None else None
+    events = {}
+    if steps is not None:
+        for n, f in zip(*steps):
+            events.setdefault(int(n), {})["speed"] = float(f)
+    for c in changes:
+        events.setdefault(int(c.at), {})["change"] = c
+    events = {n: ev for n, ev in events.items() if 0 < n < (fm.size if fm is not None else n + 1)}
+    if not events:
+        return None
+    speed = float(fm[0]) if fm is not None else float(base_hz)
+    current, nb = plant, plant.n_blocks
+    stacks, transfers, any_map = [], [], False
+    for n in sorted(events):
+        ev = events[n]
+        speed = ev.get("speed", speed)
+        T = None
+        if "change" in ev:
+            current, T = ev["change"].plant, ev["change"].transfer
+            if current.n_blocks != nb:
+                raise InputError(f"a plant that takes over at sample {n} has {current.n_blocks} blocks, the run's "
+                                 f"{nb}", parameter="drift")
+        any_map = any_map or T is not None
+        transfers.append(T)
+        stacks.append(_loop_arrays(current, displacement_outputs, tones, speed))
+    transfer = (np.stack([np.eye(2 * nb) if T is None else np.asarray(T, dtype=float) for T in transfers])
+                if any_map else np.zeros((len(stacks), 0, 0)))
+
+    def st(name):
+        return np.ascontiguousarray(np.stack([getattr(a, name) for a in stacks]))
+    return PlantSwitches(at=np.array(sorted(events), dtype=np.int64), transfer=np.ascontiguousarray(transfer),
+                         a=st("a"), bu=st("bu"), bd=st("bd"), ce=st("ce"), deu=st("deu"), ded=st("ded"), cx=st("cx"),
+                         dxu=st("dxu"), dxd=st("dxd"), tone=st("tone"))

@@ -6,6 +6,8 @@ saturation and the records. Its plain-Python twin is :func:`avc.reference.loop_r
 
 Per sample n (the order defines the delays):
 
+0. where another plant takes over at sample n (a drifting stiffness, a mesh-frequency step: records.PlantSwitches),
+   the state is mapped onto it (the physical displacement and velocity kept) and its arrays replace the plant's;
 1. each actuator's force f_j(n) comes out of its computational-delay line (D_c >= 1 samples: the
    command computed at sample n acts from sample n + D_c), clamped to +-f_sat_j and, for a stack,
    to the voltage window K_p (d33 V_lo - x_r) <= f <= K_p (d33 V_hi - x_r) (at both ends of the hold);
@@ -34,27 +36,31 @@ from jit_cache import njit
 from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
                                step_size)
 
-from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, padded_rows,
-                               tones_grid, track_peaks, window_gains)
+from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, load_plant,
+                               map_state, padded_rows, switched_plant, tones_grid, track_peaks, window_gains)
 from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE, ID_ONLINE,  # noqa: F401
                                 PHASOR_RESYNC, LoopModel, LoopPlantArrays, LoopRecords, LoopSettings, LoopSignals)
 
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "c47fb50a95739e37"
+DEPENDENCY_DIGEST = "2feadc61324616eb"
 
 
 @njit(**JIT)
-def loop_kernel(plant, signals, model, settings):
+def loop_kernel(plant, signals, model, settings, switches=None):
     """Run the loop on ``plant`` driven by ``signals``, with the controller's ``model`` and ``settings``
-    (:mod:`avc.engine.records`); returns its :class:`~avc.engine.records.LoopRecords`.
+    (:mod:`avc.engine.records`); returns its :class:`~avc.engine.records.LoopRecords`. ``switches``
+    (records.PlantSwitches, optional): the plants that take over during the run (None: numba prunes
+    that code, the run on one plant compiles as if it were not there).
 
     Short names of the hot locals: J, K, nd, nt, nh, N as in the module docstring; nbk the plant's 2x2
     blocks; s0, s1 the two state components of every block; f, u, x_act, y, e the forces, commands,
     actuator displacements, physical and measured errors of this sample; dc the delay D_c; L, M the
     taps of the controller and of the path models; *_buf and *_head the double buffers and their heads."""
-    a11, a12, a21, a22 = plant.a[0], plant.a[1], plant.a[2], plant.a[3]
+    # with switches the plant's arrays are the loop's own copies, into which the next plant is copied in place
+    a_now = plant.a if switches is None else plant.a.copy()
+    a11, a12, a21, a22 = a_now[0], a_now[1], a_now[2], a_now[3]
     nbk = a11.shape[0]
     J, K, nd, nt = plant.bu.shape[0], plant.ce.shape[0], plant.bd.shape[0], plant.tone.shape[0]
     N, nh = signals.phase.shape[0], signals.harm.shape[0]
@@ -82,6 +88,8 @@ def loop_kernel(plant, signals, model, settings):
     # the first tone's gains (Re, Im) onto s0 and s1
     tone_s0_re, tone_s0_im, tone_s1_re, tone_s1_im = rows[14], rows[15], rows[16], rows[17]
     tone_rows = np.ascontiguousarray(plant.tone.reshape(nt * 4, nbk))
+    if switches is not None:
+        tone_rows = tone_rows.copy()
     siso = J == 1 and K == 1 and nd == 1
     any_held = np.any(held)
     ded00 = plant.ded[0, 0] if siso else 0.0
@@ -136,6 +144,12 @@ def loop_kernel(plant, signals, model, settings):
                                           settings.u_scale)
     plant_dxd, plant_dxu, plant_ded, plant_deu = plant.dxd, plant.dxu, plant.ded, plant.deu
     plant_cx, plant_ce, plant_bu, plant_bd = plant.cx, plant.ce, plant.bu, plant.bd
+    k_sw, n_switch = 0, -1    # the next switch and its sample (records.PlantSwitches)
+    if switches is not None:
+        plant_dxd, plant_dxu, plant_ded, plant_deu = plant_dxd.copy(), plant_dxu.copy(), plant_ded.copy(), plant_deu.copy()
+        plant_cx, plant_ce, plant_bu, plant_bd = plant_cx.copy(), plant_ce.copy(), plant_bu.copy(), plant_bd.copy()
+        if switches.at.shape[0] > 0:
+            n_switch = switches.at[0]
     tone_order, grid_u0, grid_du = plant.tone_order, plant.grid_u0, plant.grid_du
     d, phase, harm, xref = signals.d, signals.phase, signals.harm, signals.xref
     m1, m2, v_probe = signals.m1, signals.m2, signals.v
@@ -145,6 +159,19 @@ def loop_kernel(plant, signals, model, settings):
     k_rot, rotating = 0, settings.phase_step != 0.0   # samples since the tones' cos/sin came from the phase
     rot_c, rot_s = np.cos(tone_order * settings.phase_step), np.sin(tone_order * settings.phase_step)
     for n in range(N):
+        if switches is not None and n == n_switch:   # another plant from this instant on: the state mapped onto it
+            pk = switched_plant(plant, switches, k_sw)
+            if switches.transfer.shape[1] > 0:
+                map_state(s0, s1, switches.transfer[k_sw], nbk)
+            any_held = load_plant(pk, nbp, settings.kp, rows, a_now, tone_rows, plant_ce, plant_cx, plant_bu,
+                                  plant_bd, plant_deu, plant_ded, plant_dxu, plant_dxd, b1, kx, kb, held)
+            ded00 = pk.ded[0, 0] if siso else 0.0
+            deu00 = pk.deu[0, 0]
+            dxd00 = pk.dxd[0, 0] if siso else 0.0
+            dxu00 = pk.dxu[0, 0]
+            in_pass = nt == 1 and ng == 0 and not any_held and (siso or (J == 2 and K == 1))
+            k_sw += 1
+            n_switch = switches.at[k_sw] if k_sw < switches.at.shape[0] else -1
         slot += 1
         if slot == dc:
             slot = 0

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from avc.engine import metrics
-from avc.engine.arrays import loop_arrays
+from avc.engine.arrays import loop_arrays, plant_switches, speed_steps
 from avc.engine.bounds import stability_bound
 from avc.engine.drive import check_finite
 from avc.engine.filtered import filtered_reference
@@ -115,7 +115,7 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
                     track_model: bool = True, tail_s: float | None = None, max_history: int = 20000,
                     weight_history: int = 0, initial_weights=None, check_stability: bool = True,
                     bound_method: str = "exact", kernel=None, full_records: bool = False, model_override=None,
-                    lazy_reference: bool = False) -> PendingRun:
+                    lazy_reference: bool = False, plant_changes=()) -> PendingRun:
     """Run the FxLMS loop on ``plant`` driven by ``drive``; returns a :class:`PendingRun` (its
     ``result()`` the :class:`avc.engine.result.ClosedLoopResult`).
 
@@ -169,6 +169,11 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
         drive carries exact tones; otherwise the divergence limits follow the disturbance's running
         peak times the l1 bound of its path (:func:`disturbance_l1`; the kernel's causal guard) instead of
         the uncontrolled peak (a looser guard: a diverging run is stopped a little later).
+    plant_changes : sequence of :class:`avc.engine.arrays.PlantChange`, optional
+        Other plants that take over during the run (a drifting stiffness), the state mapped across each
+        change; the controller's models, the bound and mu stay those of ``plant`` (it does not know). A
+        drive whose speed steps (:func:`avc.engine.arrays.speed_steps`) runs the same way: each stretch at
+        its constant speed, the tones exact.
     """
     def opts():
         return dict(displacement_outputs=displacement_outputs, delay_samples=delay_samples, snr_ref_db=snr_ref_db,
@@ -176,9 +181,10 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
                     k_p_n_per_m=k_p_n_per_m, d33_m_per_v=d33_m_per_v, leaks=leaks, track_model=track_model,
                     tail_s=tail_s, max_history=max_history, weight_history=weight_history,
                     initial_weights=initial_weights, check_stability=check_stability, bound_method=bound_method,
-                    full_records=full_records, model_override=model_override, lazy_reference=lazy_reference)
+                    full_records=full_records, model_override=model_override, lazy_reference=lazy_reference,
+                    plant_changes=tuple(plant_changes))
     key = None
-    if (lazy_reference and snr_err_db == math.inf and snr_ref_db == math.inf and model_override is None
+    if (not plant_changes and lazy_reference and snr_err_db == math.inf and snr_ref_db == math.inf and model_override is None
             and config.model.kind not in ID_KINDS and not drive.tones and drive.constant_hz is not None):
         key = _prepared_key(drive, config, initial_weights, (
             displacement_outputs, delay_samples, seed, f_sat_n, v_window_v, k_p_n_per_m, d33_m_per_v, leaks,
@@ -228,6 +234,7 @@ class _Prepared(NamedTuple):
     f_stack: float | None
     noise_e: float
     rhat_model: tuple | None = None   # (gain, extra delay) of the filtered reference made before the loop, or None
+    switches: object = None   # avc.engine.records.PlantSwitches: the plants that take over during the run, or None
 
 
 def _hashable(v):
@@ -277,7 +284,7 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     def reference_pass():
         if kept[0] is None:
             kept[0] = _reference_pass(kernel, prep.arrays, drive, prep.harm, prep.open_loop_model,
-                                      prep.open_loop_settings)
+                                      prep.open_loop_settings, prep.switches)
         return kept[0]
 
     reference, d_peak = prep.reference_records, prep.d_peak
@@ -296,7 +303,8 @@ def _launch(plant, drive, config, prep, kernel) -> PendingRun:
     if prep.rhat_model is not None:
         signals = signals._replace(rhat=exact_filtered_reference(prep.arrays, drive, prep.harm, prep.m1, prep.dc,
                                                                  *prep.rhat_model))
-    records = kernel(prep.arrays, signals, prep.model, settings)
+    records = (kernel(prep.arrays, signals, prep.model, settings) if prep.switches is None
+               else kernel(prep.arrays, signals, prep.model, settings, prep.switches))
     if records.diverged and settings.g_l1.shape[0] and not np.all(np.isfinite(drive.d[records.n_done:][:1])):
         raise InputError("disturbance: every sample must be finite", parameter="disturbance")
 
@@ -336,10 +344,12 @@ def exact_filtered_reference(arrays, drive, harm, m1, delay, gain=1.0, extra_del
     return filtered_reference(arrays, reference_samples(drive, harm, m1), delay, gain, extra_delay)
 
 
-def _reference_pass(kernel, arrays, drive, harm, model, settings) -> LoopRecords:
-    """The open-loop pass of ``drive`` (controller off, no noise, ``model`` and ``settings`` of the open loop)."""
+def _reference_pass(kernel, arrays, drive, harm, model, settings, switches=None) -> LoopRecords:
+    """The open-loop pass of ``drive`` (controller off, no noise, ``model`` and ``settings`` of the open loop;
+    ``switches``: the plants that take over during the run, or None)."""
     K, J = arrays.ce.shape[0], arrays.bu.shape[0]
-    return kernel(arrays, _signals(drive, harm, np.zeros((1, 0)), np.zeros((0, K)), np.zeros((0, J))), model, settings)
+    sig = _signals(drive, harm, np.zeros((1, 0)), np.zeros((0, K)), np.zeros((0, J)))
+    return kernel(arrays, sig, model, settings) if switches is None else kernel(arrays, sig, model, settings, switches)
 
 
 def _uncontrolled_peak(reference: LoopRecords, tail_n) -> float:
@@ -351,7 +361,7 @@ def _uncontrolled_peak(reference: LoopRecords, tail_n) -> float:
 def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_samples, snr_ref_db, snr_err_db, seed,
              f_sat_n, v_window_v, k_p_n_per_m, d33_m_per_v, leaks, track_model, tail_s, max_history,
              weight_history, initial_weights, check_stability, bound_method, full_records, model_override,
-             lazy_reference) -> _Prepared:
+             lazy_reference, plant_changes=()) -> _Prepared:
     """Everything of :func:`start_closed_loop` before the loop runs, with the checks of its arguments."""
     translate_errors(config.validate)()
     if int(delay_samples) != delay_samples or delay_samples < 1:
@@ -384,7 +394,14 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     model = config.model
     dc = int(delay_samples)
     constant = drive.constant_speed
-    arrays = loop_arrays(plant, displacement_outputs, drive.tones, float(base[0]) if constant else base)
+    steps = None if constant else speed_steps(base)      # a stepped speed: constant in each stretch
+    arrays = loop_arrays(plant, displacement_outputs, drive.tones, float(base[0]) if constant or steps else base)
+    switches = None
+    if steps is not None or plant_changes:
+        if arrays.tone_grid.shape[1]:
+            raise InputError("a plant that changes during a run needs a constant speed or speed steps, not a "
+                             "run-up", parameter="drift")
+        switches = plant_switches(plant, displacement_outputs, drive.tones, base, plant_changes)
     if not np.all(1.0 + kp_ * np.diag(arrays.dxu) > 0):
         raise InputError("the stack stiffness and the plant's displacement feedthrough give 1 + K_p x_f <= 0")
     tail_n = min(max(int(round((tail_s if tail_s is not None else max(0.2 * (N - 1) / fs, 0.05)) * fs)), 1), N)
@@ -416,7 +433,7 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         d_peak = None              # from the drive's samples and l1, in _launch
     if d_peak is not None:
         check_finite(drive)
-        reference = _reference_pass(kernel, arrays, drive, harm, open_loop_model, loop_settings())
+        reference = _reference_pass(kernel, arrays, drive, harm, open_loop_model, loop_settings(), switches)
         tail_d = reference.tail_physical_error                     # (tail_n, K)
         d_power = np.mean(tail_d ** 2, axis=0) if tail_n else np.zeros(K)
         d_peak = _uncontrolled_peak(reference, tail_n)
@@ -500,7 +517,8 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     bound_f = [f_end]
     tracking = "constant speed"
     if runup:
-        bound_f = list(np.linspace(float(base.min()), float(base.max()), 5))
+        bound_f = list(np.linspace(float(base.min()), float(base.max()), 5)) if steps is None else \
+            sorted({float(base[0]), *map(float, steps[1])})
         tracking = "final"
         if track_model and config.form == "narrowband" and model.kind in ("exact", "perturbed"):
             grid = np.linspace(float(base.min()), float(base.max()), 2001)
@@ -588,4 +606,5 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
                      open_loop_model=open_loop_model, reference_records=reference, d_peak=d_peak,
                      g_l1=None if l1 is None or not np.all(np.isfinite(l1)) else np.ascontiguousarray(l1 + abs(arrays.ded)),
                      s_den=s_den, f_stack=f_stack, noise_e=10 * (float(np.max(m2_rms)) * 6),
-                     rhat_model=((1.0 + float(model.gain_error), int(model.extra_delay)) if exact_rhat else None))
+                     rhat_model=((1.0 + float(model.gain_error), int(model.extra_delay)) if exact_rhat else None),
+                     switches=switches)

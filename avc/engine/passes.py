@@ -6,6 +6,8 @@
 * :func:`track_peaks`, :func:`guard_limits`: the causal divergence limits (records.LoopSettings.g_l1);
 * :func:`padded_rows`: the rows the one-pass loops read, zero beyond the plant's blocks (the kernel pads
   to a multiple of :data:`PAD` blocks from 2 PAD blocks on);
+* :func:`switched_plant`, :func:`map_state`, :func:`load_plant`: another plant taking over during the run
+  (records.PlantSwitches), its arrays copied into the loop's own in place (no local changes type or identity);
 * :func:`tones_grid`: the exact increments of continuous tones during a run-up (cubic Lagrange on the
   gain grid; the constant-speed pass stays in the kernel, where its rows are hoisted).
 
@@ -23,6 +25,8 @@ import numpy as np
 from jit_cache import njit
 
 from controllers.steps import INLINE
+
+from avc.engine.records import LoopPlantArrays
 
 PAD = 8   # blocks per vector-loop iteration (4 doubles a register x 2 interleaved) on AVX2
 
@@ -190,3 +194,51 @@ def guard_limits(g_l1, pk, e0, e_scale, u0, u_scale):
         if acc > D:
             D = acc
     return e0 + e_scale * D, max(u0, u_scale * D + 1e-300)
+
+
+@njit(**INLINE)
+def switched_plant(plant, sw, k):
+    """Plant k of the switches ``sw`` (records.PlantSwitches) as LoopPlantArrays (the same numba type as ``plant``)."""
+    return LoopPlantArrays(a=sw.a[k], bu=sw.bu[k], bd=sw.bd[k], ce=sw.ce[k], deu=sw.deu[k], ded=sw.ded[k],
+                           cx=sw.cx[k], dxu=sw.dxu[k], dxd=sw.dxd[k], tone=sw.tone[k], tone_order=plant.tone_order,
+                           tone_grid=plant.tone_grid, grid_u0=plant.grid_u0, grid_du=plant.grid_du)
+
+
+@njit(**INLINE)
+def map_state(s0, s1, transfer, nbk):
+    """[s0; s1] <- transfer [s0; s1] over the first nbk blocks (transfer (2 nbk, 2 nbk))."""
+    old = np.empty(2 * nbk)
+    for i in range(nbk):
+        old[i] = s0[i]
+        old[nbk + i] = s1[i]
+    for r in range(nbk):
+        acc0 = 0.0
+        acc1 = 0.0
+        for c in range(2 * nbk):
+            acc0 += transfer[r, c] * old[c]
+            acc1 += transfer[nbk + r, c] * old[c]
+        s0[r] = acc0
+        s1[r] = acc1
+
+
+@njit(**INLINE)
+def load_plant(pk, nbp, kp, rows, a_now, tone_rows, ce, cx, bu, bd, deu, ded, dxu, dxd, b1, kx, kb, held):
+    """Copy plant ``pk``'s arrays into the loop's own (in place); returns whether a disturbance input is held."""
+    rows[:, :] = padded_rows(pk, nbp)
+    a_now[:, :] = pk.a
+    nt = pk.tone.shape[0]
+    tone_rows[:, :] = pk.tone.reshape(nt * 4, pk.a.shape[1])
+    ce[:, :, :] = pk.ce
+    cx[:, :, :] = pk.cx
+    bu[:, :, :] = pk.bu
+    bd[:, :, :] = pk.bd
+    deu[:, :] = pk.deu
+    ded[:, :] = pk.ded
+    dxu[:, :] = pk.dxu
+    dxd[:, :] = pk.dxd
+    nb1, nkx, nkb = window_gains(pk, kp)
+    b1[:] = nb1
+    kx[:] = nkx
+    kb[:] = nkb
+    held[:] = held_inputs(pk)
+    return np.any(held)

@@ -16,6 +16,27 @@ ID_NONE, ID_OFFLINE, ID_ONLINE = 0, 1, 2
 PHASOR_RESYNC = 256
 
 
+class PlantSwitches(NamedTuple):
+    """Plants that take over from the loop's plant during a run (a drifting stiffness; a mesh-frequency step,
+    where only the tone gains change), S of them, each with the arrays of :class:`LoopPlantArrays` stacked on
+    a leading axis; the kernel's optional last argument. At sample ``at[s]``, before its outputs, the state
+    is mapped by ``transfer[s]`` and plant s steps the run from there on (until ``at[s + 1]``). Constant-speed
+    tones only (no run-up grid)."""
+
+    at: np.ndarray         # (S,) int64: the samples at which plant s takes over, increasing
+    transfer: np.ndarray   # (S, 2 nb, 2 nb): [s0; s1] <- T [s0; s1] (the physical state kept), or (S, 0, 0): kept
+    a: np.ndarray          # (S, 4, nb)
+    bu: np.ndarray         # (S, J, 2, nb)
+    bd: np.ndarray         # (S, nd, 2, nb)
+    ce: np.ndarray         # (S, K, 2, nb)
+    deu: np.ndarray        # (S, K, J)
+    ded: np.ndarray        # (S, K, nd)
+    cx: np.ndarray         # (S, J, 2, nb)
+    dxu: np.ndarray        # (S, J, J)
+    dxd: np.ndarray        # (S, J, nd)
+    tone: np.ndarray       # (S, nt, 4, nb): the exact tones' gains (a constant speed in each stretch)
+
+
 class LoopPlantArrays(NamedTuple):
     """The plant as the loop steps it: nb real 2x2 blocks, s_i(n+1) = A_i s_i(n) + increments."""
 

@@ -138,15 +138,17 @@ def _rotor_parts(rotor, concepts, variant, sensors, fs_hz, cutoff_hz):
 
 
 def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, mesh_hz_end=None,
-               sensors=("housing",)) -> RotorLoop:
+               sensors=("housing",), mesh_step=None) -> RotorLoop:
     """Validate a rotor case and build its loop plant and drive (see :class:`RotorLoop`).
 
     ``concept``: a concept or a combination ("c3+c4"); ``sensors``: "housing" and further rotor DOF
     names (e.g. "dvn4.uz") or housing points (e.g. "housing.dvn_out", docs/housing.rst), their
     accelerations being the error signals; ``mesh_hz`` [Hz] (and
-    ``mesh_hz_end`` for a linear run-up), ``duration_s`` [s]."""
+    ``mesh_hz_end`` for a linear run-up), ``duration_s`` [s]; ``mesh_step`` (t_step_s, mesh_hz_after): the
+    mesh frequency steps from ``mesh_hz`` to ``mesh_hz_after`` at t_step_s, the phase continuous (the
+    tones exact on both sides; :func:`plant.excitation.stepped_excitation`)."""
     from plant.errors import PlantInputError
-    from plant.excitation import mesh_excitation
+    from plant.excitation import mesh_excitation, stepped_excitation
 
     check_scenario(scn)
     concepts = parse_concepts(concept)
@@ -157,6 +159,16 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
                                     unit="Hz (below fs/2)")
     duration_s = checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s")
     check_duration(duration_s, fs, min(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end))
+    if mesh_step is not None:
+        if mesh_hz_end is not None:
+            raise InputError("mesh_step: a step starts from a constant speed; give mesh_hz_end or mesh_step",
+                             parameter="mesh_step")
+        if not (isinstance(mesh_step, (tuple, list)) and len(mesh_step) == 2):
+            raise InputError(f"mesh_step: expected (t_step_s, mesh_hz_after), got {mesh_step!r}", parameter="mesh_step")
+        t_step = checks.number(mesh_step[0], "mesh_step", 0.0, duration_s, lo_open=True, hi_open=True, unit="s")
+        f_after = checks.number(mesh_step[1], "mesh_step", 0.0, fs / 2, lo_open=True, hi_open=True,
+                                unit="Hz (below fs/2)")
+        mesh_step = (t_step, f_after)
     sensors = checks.names(sensors, "sensors", "rotor DOF names or housing points")
     if sensors[0] != "housing" or len(set(sensors)) != len(sensors):
         raise InputError(f"sensors: the housing first, then distinct rotor DOF names or housing points (e.g. "
@@ -164,7 +176,7 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
                          parameter="sensors")
     variant = variant or getattr(scn.study, "variant", "single")
     checks.choice(variant, "variant", VARIANTS)
-    top = max(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end)
+    top = max(mesh_hz, mesh_hz if mesh_hz_end is None else mesh_hz_end, 0.0 if mesh_step is None else mesh_step[1])
     check_truncation(scn, top, "the mesh frequency" if mesh_hz_end is None else "the run-up's highest mesh frequency")
     cut = scn.time.truncate_above_hz
     modal, dp, plant = _rotor_parts(scn.rotor, concepts, variant, sensors, float(fs), cut if cut > 0 else None)
@@ -174,6 +186,8 @@ def rotor_loop(scn, concept, mesh_hz: float, duration_s: float, variant=None, me
         speed = mesh_hz if mesh_hz_end is None or mesh_hz_end == mesh_hz else (mesh_hz, mesh_hz_end)
         exc = mesh_excitation(fs, duration_s, mesh_hz=speed, teeth=scn.time.gear_teeth, te_amp_m=te,
                               te_phase_rad=ph)
+        if mesh_step is not None:
+            exc = stepped_excitation(exc, *mesh_step)
     except PlantInputError as exc_:           # the scenario's TE harmonics and teeth
         raise ScenarioError(str(exc_), parameter="time") from exc_
     act_out = _actuator_outputs(concepts)

@@ -133,7 +133,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
                mesh_hz_end: float | None = None, check_stability: bool = True, track_model: bool = True,
                sensors=("housing",), mu_fraction: float | None = None, kernel=None,
-               loop_radius: bool = True, allow_large: bool = False, model_response=None, time_series: bool = False):
+               loop_radius: bool = True, allow_large: bool = False, model_response=None, time_series: bool = False,
+               mesh_step=None, drift=None):
     """One closed-loop run on the rotor plant of ``concept`` (a concept, or a combination "c3+c4" of
     actuators driven together by one multichannel FxLMS). Returns the JSON-ready dict (and the
     ``ClosedLoopResult`` too if ``keep_result``). Keys: concept, variant, mesh_hz, fs_hz, harmonics,
@@ -163,7 +164,10 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``allow_large``: run even when the estimated time or memory is above :mod:`avc.worklimits`'
     limits (refused otherwise with the estimate, before anything large is allocated).
     ``time_series``: return an :class:`FxLMSCase` whose ``time_series`` holds every sample of the run
-    (the same loop once more, recording each sample; the figures come from the first pass)."""
+    (the same loop once more, recording each sample; the figures come from the first pass).
+    ``mesh_step`` (t_step_s, mesh_hz_after): the mesh frequency steps at t_step_s (the model scheduled on the
+    tachometer; metrics after the step). ``drift`` (:class:`avc.engine.drift.StiffnessDrift`): the physical
+    plant's stiffness changes during the run, the controller's model and mu stay the nominal plant's."""
     from avc.engine.loop import start_closed_loop
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
@@ -211,7 +215,15 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                 raise InputError(str(exc), parameter=name) from None
     if harmonics > 1:
         check_truncation(scn, top_hz, f"the highest controlled line (harmonic {harmonics})")
-    rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors)
+    rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors, mesh_step=mesh_step)
+    changes = ()
+    if drift is not None:
+        from avc.engine.drift import check_drift, rotor_changes
+
+        if mesh_hz_end is not None:
+            raise InputError("drift: a drifting plant runs at a constant speed or with a mesh step, not a run-up",
+                             parameter="drift")
+        changes = rotor_changes(scn, rl, check_drift(drift, duration_s))
     concepts = rl.concepts
     J = len(concepts)
     rotor_run_work(rl, form, int(harmonics), int(taps), 2 if time_series else 1, allow_large,   # (+ the full record)
@@ -244,7 +256,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                   snr_ref_db=snr_ref_db, snr_err_db=snr_err_db, seed=seed, f_sat_n=force_limit_n, v_window_v=vw,
                   k_p_n_per_m=scn.piezo.stiffness_n_per_m, d33_m_per_v=scn.piezo.d33_m_per_v,
                   check_stability=check_stability, track_model=track_model,
-                  leaks=None if leaks.size == 1 else leaks, kernel=kernel, model_override=override)
+                  leaks=None if leaks.size == 1 else leaks, kernel=kernel, model_override=override,
+                  plant_changes=changes)
     pend = start_closed_loop(rl.plant, rl.drive, cfg, **run_kw)
     r = pend.result()
     mesh_hz = r.mesh_hz
@@ -252,7 +265,12 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     scale = scales[0]
     out = dict(concept=name, variant=rl.variant, mesh_hz=float(mesh_hz), fs_hz=dp.fs_hz,
                modes_kept=dp.n_modes, modes_dropped=dp.n_dropped,
-               mesh_hz_start=r.mesh_hz_start, mesh_hz_end=None if exc.constant_speed else float(mesh_hz_end),
+               mesh_hz_start=r.mesh_hz_start,
+               mesh_hz_end=None if exc.constant_speed or mesh_step is not None else float(mesh_hz_end),
+               mesh_step=None if mesh_step is None else [float(mesh_step[0]), float(mesh_step[1])],
+               drift=None if drift is None else dict(parameter=drift.parameter, fraction=float(drift.fraction),
+                                                     t_start_s=float(drift.t_start_s), t_end_s=drift.t_end_s,
+                                                     segments=int(drift.segments)),
                model_tracking=r.model_tracking, force_limit_n=force_limit_n, voltage_limit_v=voltage_limit_v,
                saturation=r.saturation, force_clamped_samples=r.force_clamped_samples,
                voltage_clamped_samples=r.voltage_clamped_samples,
