@@ -53,7 +53,12 @@ class Condition:
     """What a cell does to the loop. ``phase_error_deg``: the model's phase error phi (Shat = S e^{-j phi});
     ``gain_error``: its relative magnitude error (``|Shat| = (1 + g) |S|``); ``runup_ratio``: a linear
     run-up of the mesh frequency to this multiple of the start (exact TE at the instantaneous
-    frequency); ``snr_ref_db`` / ``snr_err_db``: reference and error-sensor SNR (inf: none)."""
+    frequency); ``snr_ref_db`` / ``snr_err_db``: reference and error-sensor SNR (inf: none);
+    ``mesh_step_ratio``: the mesh frequency steps to this multiple of the start at ``change_at`` (a fraction
+    of the run), the phase continuous, the model scheduled on the tachometer; ``drift_parameter`` (a rotor
+    stiffness, avc.engine.drift.DRIFT_PARAMETERS) times (1 + ``drift_fraction``) from ``change_at`` on (a
+    step), or linearly over ``drift_span`` (a fraction of the run) in ``drift_segments`` steps: the physical
+    plant changes, the controller's model does not."""
 
     name: str
     phase_error_deg: float = 0.0
@@ -61,11 +66,33 @@ class Condition:
     runup_ratio: float | None = None
     snr_ref_db: float = INF
     snr_err_db: float = INF
+    mesh_step_ratio: float | None = None
+    drift_parameter: str | None = None
+    drift_fraction: float = 0.0
+    drift_span: float = 0.0
+    drift_segments: int = 1
+    change_at: float = 0.5
     description: str = ""
 
     @property
     def perturbs_model(self) -> bool:
         return self.phase_error_deg != 0.0 or self.gain_error != 0.0
+
+    @property
+    def changes_during_run(self) -> bool:
+        """The speed steps or the plant drifts during the run (the cell measures the re-convergence)."""
+        return self.mesh_step_ratio is not None or self.drift_parameter is not None
+
+    def drift(self, duration_s: float):
+        """The :class:`avc.engine.drift.StiffnessDrift` of a run of ``duration_s`` [s], or None."""
+        if self.drift_parameter is None:
+            return None
+        from avc.engine.drift import StiffnessDrift
+
+        t0 = self.change_at * duration_s
+        return StiffnessDrift(self.drift_parameter, self.drift_fraction, t0,
+                              None if self.drift_span == 0.0 else t0 + self.drift_span * duration_s,
+                              self.drift_segments)
 
 
 _VARIANTS = (
@@ -88,6 +115,12 @@ _CONDITIONS = (
     Condition("runup", runup_ratio=1.5, description="run-up to 1.5 x the mesh frequency"),
     Condition("ref-snr-10", snr_ref_db=10.0, description="reference SNR 10 dB"),
     Condition("err-snr-20", snr_err_db=20.0, description="error-sensor SNR 20 dB"),
+    Condition("mesh-step", mesh_step_ratio=1.1, description="mesh frequency steps to 1.1 x at half the run"),
+    Condition("drift-bearing-+50%", drift_parameter="bearing_k_n_per_m", drift_fraction=0.5,
+              description="bearing stiffness steps to 1.5 x at half the run (the model stays nominal)"),
+    Condition("drift-bearing--50%", drift_parameter="bearing_k_n_per_m", drift_fraction=-0.5, change_at=0.4,
+              drift_span=0.2, drift_segments=8,
+              description="bearing stiffness drifts linearly to 0.5 x from 40 to 60 % of the run (8 steps)"),
 )
 DEFAULT_VARIANTS = MappingProxyType({v.name: v for v in _VARIANTS})
 DEFAULT_CONDITIONS = MappingProxyType({c.name: c for c in _CONDITIONS})
@@ -96,8 +129,6 @@ QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
 # what this benchmark leaves out: these need changes to the loop's kernel
 NOT_COVERED = (
     "modified FxLMS (the error recomputed with the current weights): not in the loop's kernel",
-    "a secondary path that drifts during the run (bearing or mesh stiffness changing): the plant is fixed per run",
-    "a step change of the mesh frequency: the drive offers constant speed and linear run-ups only",
     "the FIR form's per-eigenvector decay 1/(mu lambda_i) needs a white reference: checked on a small plant in the "
     "tests, not in this matrix (the rotor's reference is tonal)",
 )
@@ -152,6 +183,13 @@ class BenchmarkCell:
     grew: bool = False
     late_slope_db_per_s: float | None = None
     rms_attenuation_db: float | None = None
+    change_s: float | None = None
+    recovered_after_s: float | None = None
+    recovered_theory_s: float | None = None
+    tau_after_fit_s: float | None = None
+    tau_after_theory_s: float | None = None
+    model_error_rho: float | None = None
+    model_error_psi_deg: float | None = None
     verdict: str = ""
     curve_t_s: tuple = ()
     curve_db: tuple = ()
@@ -281,9 +319,11 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
                                             f"(time.te_harmonics_m), the variant controls {variant.harmonics}"))
     mesh_hz, duration_s = settings["mesh_hz"], settings["duration_s"]
     mesh_end = None if condition.runup_ratio is None else mesh_hz * condition.runup_ratio
-    rl = rotor_loop(scn, concept, mesh_hz, duration_s, None, mesh_end)
+    t_change = condition.change_at * duration_s if condition.changes_during_run else None
+    step = None if condition.mesh_step_ratio is None else (t_change, mesh_hz * condition.mesh_step_ratio)
+    rl = rotor_loop(scn, concept, mesh_hz, duration_s, None, mesh_end, mesh_step=step)
     dc = scn.time.delay_samples
-    f_lines = np.arange(1, variant.harmonics + 1) * (mesh_end or mesh_hz)
+    f_lines = np.arange(1, variant.harmonics + 1) * (mesh_end or (step[1] if step else mesh_hz))
     s = _paths(rl, f_lines, dc)
     if leak is None:
         leak = 0.0 if variant.leak_db is None else theory.leak_for_attenuation(variant.leak_db, abs(s[0, 0, 0]))
@@ -291,7 +331,8 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
     kw = dict(mesh_hz=mesh_hz, harmonics=variant.harmonics, duration_s=duration_s, form=variant.form,
               taps=variant.taps if variant.form == "fir" else None, normalized=variant.normalized, leak=float(leak),
               model=variant.model, snr_ref_db=condition.snr_ref_db, snr_err_db=condition.snr_err_db,
-              seed=settings["seed"], mesh_hz_end=mesh_end, keep_result=True, allow_large=True)
+              seed=settings["seed"], mesh_hz_end=mesh_end, keep_result=True, allow_large=True, mesh_step=step,
+              drift=condition.drift(duration_s))
     if mu is None:
         kw["mu_fraction"] = variant.mu_fraction
     else:
@@ -303,7 +344,8 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
     js, r = fxlms_case(scn, concept, **kw)
     line_t, line_db = np.asarray(r.line_t_s, dtype=float), np.asarray(r.line_db[0], dtype=float)
     unc = js["uncontrolled_db"][0]
-    fit = theory.fit_time_constant(line_t, line_db, start_db=unc) if not r.diverged else \
+    before = line_t < t_change if t_change is not None else slice(None)   # the first convergence only
+    fit = theory.fit_time_constant(line_t[before], line_db[before], start_db=unc) if not r.diverged else \
         theory.EnvelopeFit(None, None, 0, None, None)
     late = _late_slope(line_t, line_db)
     end = _end_level_db(line_db)
@@ -333,7 +375,51 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
                          curve_t_s=tuple(_round(x, 9) for x in line_t), curve_db=tuple(_round(x, 9) for x in line_db))
     if variant.form == "narrowband" and variant.model == "exact" and mesh_end is None:
         cell = replace(cell, **_theory(rl, s, s * pert, js["mu"], variant, condition, float(leak), dc))
+    if t_change is not None:
+        cell = replace(cell, **_after_change(scn, rl, condition, variant, s * pert, js["mu"], float(leak), dc,
+                                             t_change, line_t, line_db, r.diverged))
     return {k: (_round(v) if isinstance(v, float) else v) for k, v in asdict(cell).items()}
+
+
+RECOVERY_DB = 20.0   # re-convergence after a change: the line this far below its peak after the change
+
+
+def _after_change(scn, rl, condition, variant, shat, mu, leak, dc, t_change, line_t, line_db, diverged) -> dict:
+    """The re-convergence after a mesh step or a drift, beside the narrowband theory with the loop's model
+    error after the change: S_after / Shat = rho e^{j psi} at line 1 (the step: the model scheduled on the
+    tachometer, psi = 0 at the new line; the drift: S_after / S_before, the model staying nominal), and the
+    small-mu time constant 1 / (a rho cos psi + mu beta), a = mu_eff |Shat|^2 / 2."""
+    from avc.engine.drift import effective_model_error, rotor_changes
+
+    out = dict(change_s=float(t_change))
+    if condition.drift_parameter is not None:
+        changes = rotor_changes(scn, rl, condition.drift(float(rl.drive.n_samples / rl.drive.fs_hz)))
+        ratio = complex(effective_model_error(rl, changes, [float(rl.drive.base_hz[-1])], dc)[0])
+    else:
+        ratio = 1.0 + 0.0j
+    out.update(model_error_rho=abs(ratio), model_error_psi_deg=math.degrees(math.atan2(ratio.imag, ratio.real)))
+    t_end_change = t_change + condition.drift_span * float(rl.drive.n_samples / rl.drive.fs_hz)
+    if variant.form == "narrowband" and variant.model == "exact" and shat.shape[:2] == (1, 1):
+        mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
+        a = theory.effective_a(mu_eff, abs(shat[0, 0, 0]) * abs(ratio), abs(shat[0, 0, 0]))
+        pred = theory.decay_prediction(a, out["model_error_psi_deg"], rl.plant.fs_hz, mu_beta=mu * leak)
+        out["tau_after_theory_s"] = pred.tau_small_mu_s
+        if pred.tau_small_mu_s is not None:
+            out["recovered_theory_s"] = pred.tau_small_mu_s * RECOVERY_DB / theory.LOG10_E_DB
+    if diverged:
+        return out
+    after = line_t > t_end_change
+    t, y = line_t[after], line_db[after]
+    if len(t) < 4:
+        return out
+    final = _end_level_db(y)
+    fit = theory.fit_time_constant(t, y, final_db=final)
+    out["tau_after_fit_s"] = fit.tau_s
+    i_peak = int(np.argmax(y[:max(len(y) // 5, 1)]))
+    down = np.nonzero(y[i_peak:] <= y[i_peak] - RECOVERY_DB)[0]
+    if down.size:
+        out["recovered_after_s"] = float(t[i_peak + down[0]] - t[i_peak])
+    return out
 
 
 def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
@@ -453,6 +539,21 @@ def _check_condition(c: Condition):
     checks.number(c.gain_error, "conditions", -1.0, 100.0, lo_open=True)
     if c.runup_ratio is not None:
         checks.number(c.runup_ratio, "conditions", 0.0, 10.0, lo_open=True)
+    if c.mesh_step_ratio is not None:
+        checks.number(c.mesh_step_ratio, "conditions", 0.0, 10.0, lo_open=True)
+        if c.runup_ratio is not None:
+            raise InputError(f"conditions: {c.name} gives a run-up and a mesh step; give one", parameter="conditions")
+    if c.drift_parameter is not None:
+        from avc.engine.drift import DRIFT_PARAMETERS
+
+        checks.choice(c.drift_parameter, "conditions", DRIFT_PARAMETERS)
+        checks.number(c.drift_fraction, "conditions", -0.9, 10.0)
+        checks.count(c.drift_segments, "conditions", 1, 10000)
+        if c.runup_ratio is not None:
+            raise InputError(f"conditions: {c.name} drifts during a run-up; a drift runs at a constant speed or "
+                             "with a mesh step", parameter="conditions")
+    checks.number(c.change_at, "conditions", 0.0, 1.0, lo_open=True, hi_open=True)
+    checks.number(c.drift_span, "conditions", 0.0, 1.0 - c.change_at, hi_open=True)
     checks.snr_db(c.snr_ref_db, "conditions")
     checks.snr_db(c.snr_err_db, "conditions")
 
@@ -547,7 +648,7 @@ def controller_benchmark(scn, variants=None, conditions=None, *, quick: bool = F
         cs.insert(0, DEFAULT_CONDITIONS["nominal"])
     elif cs[0].name != "nominal":
         cs.insert(0, cs.pop([c.name for c in cs].index("nominal")))
-    if cs[0].perturbs_model or cs[0].runup_ratio is not None:
+    if cs[0].perturbs_model or cs[0].runup_ratio is not None or cs[0].changes_during_run:
         raise InputError("conditions: 'nominal' must leave the loop as it is", parameter="conditions")
     parse_concepts(concept)
     mesh_hz = checks.number(mesh_hz, "mesh_hz", 0.0, scn.time.fs_hz / 2, lo_open=True, hi_open=True, unit="Hz")
