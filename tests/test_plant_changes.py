@@ -172,8 +172,8 @@ def test_open_loop_response_through_a_step_is_the_continuous_one():
     """The 3-mass chain driven by a continuous TE tone cos(phi(t)) on mass 3 whose frequency steps from
     180 to 260 Hz at 0.03 s (phase continuous): the sampled displacements of the loop's open-loop pass
     against scipy.signal.lsim of the continuous modal model on a 16x finer grid with the analytic
-    cos(phi(t)): within 1e-4 of the peak (lsim's first-order hold of the input errs by ~(w dt)^2 / 12 at the
-    fine step; measured ~3e-6)."""
+    cos(phi(t)): within 1e-5 of the peak (measured 1.8e-6 at 16x and 1.1e-7 at 64x: lsim's own second-order
+    error of the linear hold between its points; the loop's increments are exact on both sides of the step)."""
     pl, M, K, phi = _chain_plant(1e6)
     N, n_s = 1200, 600
     exc = stepped_excitation(mesh_excitation(FS, N / FS, mesh_hz=180.0, teeth=1, te_amp_m=(1.0,)), n_s / FS, 260.0)
@@ -195,7 +195,7 @@ def test_open_loop_response_through_a_step_is_the_continuous_one():
     _, yc, _ = lsim((A, B, C, np.zeros((3, 1))), np.cos(ph), t)
     yc = yc[::up]
     ny = y.shape[0]
-    assert _rel(y, yc[N - ny:]) <= 1e-4
+    assert _rel(y, yc[N - ny:]) <= 1e-5
 
 
 # ------------------------------------------------------------------ the drift's staircase refines
@@ -222,10 +222,12 @@ def test_drift_segments_converge_as_they_refine(scn):
 @pytest.mark.parametrize("condition", ["mesh-step", "drift-bearing-+50%", "drift-bearing--50%"])
 def test_reconvergence_after_a_change_is_the_narrowband_theory(scn, condition):
     """fxlms-nb (mu 0.1 mu_max on the nominal plant) on the rotor, 1 s: after the change the line's envelope
-    decays with the time constant 1 / (a rho cos psi) of the narrowband theory within 20 % (the step: psi = 0,
-    the model scheduled at the new line; the drift: S_after / S_before = rho e^{j psi} at the line, the model
-    nominal; measured within 11 % (step) and 5 % (drifts)), and the 20 dB recovery time within 20 % of
-    2.30 tau."""
+    decays with the time constant of the narrowband theory for the model error the change leaves (the step:
+    psi = 0, the model scheduled at the new line; the drift: S_after / S_before = rho e^{j psi}, the model
+    nominal): within 5 % of the exact loop's adaptation pole on the plant after the change (measured within
+    1 %), within 20 % of the small-mu 1 / (a rho cos psi) (measured 1-11 %: the step raises |S|, so mu is a
+    larger fraction of the bound at the new line), and the 20 dB recovery within 20 % of 2.30 tau (measured
+    2-12 %)."""
     from avc.studies import controllers as cb
 
     settings = dict(concept="c4", mesh_hz=300.0, duration_s=1.0, seed=0)
@@ -235,9 +237,12 @@ def test_reconvergence_after_a_change_is_the_narrowband_theory(scn, condition):
     assert not cell["diverged"]
     assert cell["change_s"] == pytest.approx(0.4 if condition.endswith("--50%") else 0.5, rel=1e-12)
     if condition == "mesh-step":
-        assert cell["model_error_rho"] == 1.0 and cell["model_error_psi_deg"] == 0.0
+        assert cell["model_error_rho"] == pytest.approx(1.0, abs=1e-12) and abs(cell["model_error_psi_deg"]) < 1e-9
     else:
         assert abs(cell["model_error_psi_deg"]) > 1.0     # the drift does move the path's phase
+    # the first convergence (before the change) is the nominal cell's
+    assert cell["tau_fit_s"] == pytest.approx(nom["tau_fit_s"], rel=0.01)
+    assert cell["tau_after_fit_s"] == pytest.approx(cell["tau_after_eigen_s"], rel=0.05)
     assert cell["tau_after_fit_s"] == pytest.approx(cell["tau_after_theory_s"], rel=0.2)
     assert cell["recovered_after_s"] == pytest.approx(cell["recovered_theory_s"], rel=0.2)
 

@@ -15,7 +15,8 @@ def register(sub) -> None:
     p = sub.add_parser("controllers", help="benchmark the FxLMS variants under each condition, beside their theory",
                        description="Runs each FxLMS variant (narrowband, normalised, leaky, several lines, FIR, "
                                    "identified models, multichannel) under each condition (model phase and "
-                                   "magnitude error, run-up, reference and sensor SNR) on the rotor; reports "
+                                   "magnitude error, run-up, reference and sensor SNR, a mesh-frequency step, a "
+                                   "drifting bearing stiffness) on the rotor; reports "
                                    "convergence time, the fitted time constant beside the mean-weight recursion's "
                                    "prediction, attenuation, misadjustment, force and stack power, whether it "
                                    "diverged, and the phase error at which each narrowband loop stops converging "
@@ -57,7 +58,7 @@ def _names(text):
 def cmd_controllers(args) -> int:
     from avc.cli.progress import Progress
     from avc.errors import InputError
-    from avc.report.controllers import measure_table, verdicts, write_report
+    from avc.report.controllers import change_lines, measure_table, verdicts, write_report
     from avc.scenario import load_scenario
     from avc.studies.controllers import controller_benchmark, matrix_size
 
@@ -93,6 +94,13 @@ def cmd_controllers(args) -> int:
         print()
         print(title)
         for line in measure_table(bench, m):
+            if not line.startswith("|---"):
+                print("  " + line.strip("|").replace(" | ", "  ").strip())
+    changes = change_lines(bench)
+    if changes:
+        print()
+        print("after a change during the run: the re-convergence beside the narrowband theory")
+        for line in changes:
             if not line.startswith("|---"):
                 print("  " + line.strip("|").replace(" | ", "  ").strip())
     print()

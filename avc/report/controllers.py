@@ -246,6 +246,20 @@ def theory_lines(bench) -> list:
     return lines
 
 
+def change_lines(bench) -> list:
+    """The cells whose loop changes during the run (a mesh step, a drift): the re-convergence after the change
+    beside the narrowband theory with the model error the change leaves."""
+    lines = ["| variant | condition | change at [s] | rho | psi [deg] | tau after, fitted [s] | tau after, theory [s] | "
+             "20 dB recovery [s] | theory [s] |", "|---" * 9 + "|"]
+    for c in bench.cells:
+        if c.change_s is None:
+            continue
+        lines.append(f"| {c.variant} | {c.condition} | {_fmt(c.change_s)} | {_fmt(c.model_error_rho)} | "
+                     f"{_fmt(c.model_error_psi_deg)} | {_fmt(c.tau_after_fit_s)} | {_fmt(c.tau_after_theory_s)} | "
+                     f"{_fmt(c.recovered_after_s)} | {_fmt(c.recovered_theory_s)} |")
+    return lines if len(lines) > 2 else []
+
+
 def report_md(bench, figures: dict) -> str:
     s = bench.settings
     out = ["# avc controllers: FxLMS variants under the conditions that break them", "",
@@ -269,6 +283,14 @@ def report_md(bench, figures: dict) -> str:
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
             "pole (no leak); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
             "misadjustment a/cos(phi) under sensor noise.", ""] + theory_lines(bench)
+    changes = change_lines(bench)
+    if changes:
+        out += ["", "## After a change during the run (mesh step, drift)", "",
+                "The loop's model error after the change is S_after/Shat = rho e^{j psi} at line 1 (a mesh step: the "
+                "model is scheduled on the tachometer, rho = 1, psi = 0 at the new line; a drift: S_after/S_before, "
+                "the model staying nominal). Theory: the small-mu time constant 1/(a rho cos psi + mu beta), "
+                "a = mu_eff |Shat|^2/2, and the 20 dB recovery 20/8.69 of it; measured: the line envelope after "
+                "the change (fitted, and from its peak to 20 dB below).", ""] + changes
     if "curves" in figures:
         out += ["", "## Convergence curves", "", f"![curves]({figures['curves']})"]
     out += ["", "## Robustness edge (model phase error)", "", "| variant | edge [deg] | converged at [deg] | "

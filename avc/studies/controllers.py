@@ -188,6 +188,7 @@ class BenchmarkCell:
     recovered_theory_s: float | None = None
     tau_after_fit_s: float | None = None
     tau_after_theory_s: float | None = None
+    tau_after_eigen_s: float | None = None
     model_error_rho: float | None = None
     model_error_psi_deg: float | None = None
     verdict: str = ""
@@ -323,7 +324,7 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
     step = None if condition.mesh_step_ratio is None else (t_change, mesh_hz * condition.mesh_step_ratio)
     rl = rotor_loop(scn, concept, mesh_hz, duration_s, None, mesh_end, mesh_step=step)
     dc = scn.time.delay_samples
-    f_lines = np.arange(1, variant.harmonics + 1) * (mesh_end or (step[1] if step else mesh_hz))
+    f_lines = np.arange(1, variant.harmonics + 1) * (mesh_end or mesh_hz)    # (a step: the lines before it)
     s = _paths(rl, f_lines, dc)
     if leak is None:
         leak = 0.0 if variant.leak_db is None else theory.leak_for_attenuation(variant.leak_db, abs(s[0, 0, 0]))
@@ -374,9 +375,9 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
                          late_slope_db_per_s=late, rms_attenuation_db=_rms_db(r), verdict=js["verdict"],
                          curve_t_s=tuple(_round(x, 9) for x in line_t), curve_db=tuple(_round(x, 9) for x in line_db))
     if variant.form == "narrowband" and variant.model == "exact" and mesh_end is None:
-        cell = replace(cell, **_theory(rl, s, s * pert, js["mu"], variant, condition, float(leak), dc))
+        cell = replace(cell, **_theory(rl, s, s * pert, js["mu"], variant, condition, float(leak), dc, mesh_hz))
     if t_change is not None:
-        cell = replace(cell, **_after_change(scn, rl, condition, variant, s * pert, js["mu"], float(leak), dc,
+        cell = replace(cell, **_after_change(scn, rl, condition, variant, pert, js["mu"], float(leak), dc,
                                              t_change, line_t, line_db, r.diverged))
     return {k: (_round(v) if isinstance(v, float) else v) for k, v in asdict(cell).items()}
 
@@ -384,36 +385,50 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
 RECOVERY_DB = 20.0   # re-convergence after a change: the line this far below its peak after the change
 
 
-def _after_change(scn, rl, condition, variant, shat, mu, leak, dc, t_change, line_t, line_db, diverged) -> dict:
+def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, line_t, line_db, diverged) -> dict:
     """The re-convergence after a mesh step or a drift, beside the narrowband theory with the loop's model
-    error after the change: S_after / Shat = rho e^{j psi} at line 1 (the step: the model scheduled on the
-    tachometer, psi = 0 at the new line; the drift: S_after / S_before, the model staying nominal), and the
-    small-mu time constant 1 / (a rho cos psi + mu beta), a = mu_eff |Shat|^2 / 2."""
-    from avc.engine.drift import effective_model_error, rotor_changes
+    error after the change: S_after / Shat = rho e^{j psi} at the lines (the step: the model scheduled on the
+    tachometer, psi = 0 at the new lines; the drift: S_after / S_before, the model staying nominal); the
+    small-mu time constant 1 / (a rho cos psi + mu beta), a = mu_eff |Shat|^2 / 2 (line 1, one channel), and
+    -1 / ln(rho_a) of the exact loop's adaptation pole on the plant and lines after the change (no leak)."""
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.drift import rotor_changes
+    from avc.engine.paths import secondary_path
 
-    out = dict(change_s=float(t_change))
+    duration_s = float(rl.drive.n_samples / rl.drive.fs_hz)
+    f_after = np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1])
+    plant_after = rl.plant
     if condition.drift_parameter is not None:
-        changes = rotor_changes(scn, rl, condition.drift(float(rl.drive.n_samples / rl.drive.fs_hz)))
-        ratio = complex(effective_model_error(rl, changes, [float(rl.drive.base_hz[-1])], dc)[0])
-    else:
-        ratio = 1.0 + 0.0j
-    out.update(model_error_rho=abs(ratio), model_error_psi_deg=math.degrees(math.atan2(ratio.imag, ratio.real)))
-    t_end_change = t_change + condition.drift_span * float(rl.drive.n_samples / rl.drive.fs_hz)
-    if variant.form == "narrowband" and variant.model == "exact" and shat.shape[:2] == (1, 1):
+        plant_after = rotor_changes(scn, rl, condition.drift(duration_s))[-1].plant
+    s_after = np.moveaxis(np.asarray(secondary_path(plant_after, list(f_after), dc)), 0, -1)    # (K, J, H)
+    shat = _paths(rl, f_after, dc) * pert            # the controller's model at the lines after the change
+    ratio = complex(s_after[0, 0, 0] / shat[0, 0, 0]) * complex(pert)
+    out = dict(change_s=float(t_change), model_error_rho=abs(ratio),
+               model_error_psi_deg=math.degrees(math.atan2(ratio.imag, ratio.real)))
+    if variant.form == "narrowband" and variant.model == "exact":
+        fs = rl.plant.fs_hz
         mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
-        a = theory.effective_a(mu_eff, abs(shat[0, 0, 0]) * abs(ratio), abs(shat[0, 0, 0]))
-        pred = theory.decay_prediction(a, out["model_error_psi_deg"], rl.plant.fs_hz, mu_beta=mu * leak)
-        out["tau_after_theory_s"] = pred.tau_small_mu_s
-        if pred.tau_small_mu_s is not None:
-            out["recovered_theory_s"] = pred.tau_small_mu_s * RECOVERY_DB / theory.LOG10_E_DB
+        radius = None
+        if leak == 0.0:
+            arrays = loop_arrays(plant_after, rl.displacement_outputs)
+            radius = theory.loop_poles(arrays, 2 * np.pi * f_after / fs, shat, mu_eff, dc)[1]
+        if shat.shape[:2] == (1, 1):
+            a = theory.effective_a(mu_eff, abs(s_after[0, 0, 0]), abs(shat[0, 0, 0]))
+            phi = math.degrees(float(np.angle(s_after[0, 0, 0] / shat[0, 0, 0])))
+            pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
+            out.update(tau_after_theory_s=pred.tau_small_mu_s, tau_after_eigen_s=pred.tau_eigen_s)
+        elif radius is not None and radius < 1:
+            out["tau_after_eigen_s"] = -1.0 / math.log(radius) / fs
+        tau = out.get("tau_after_eigen_s") or out.get("tau_after_theory_s")
+        if tau is not None:
+            out["recovered_theory_s"] = tau * RECOVERY_DB / theory.LOG10_E_DB
     if diverged:
         return out
-    after = line_t > t_end_change
+    after = line_t > t_change + condition.drift_span * duration_s
     t, y = line_t[after], line_db[after]
     if len(t) < 4:
         return out
-    final = _end_level_db(y)
-    fit = theory.fit_time_constant(t, y, final_db=final)
+    fit = theory.fit_time_constant(t, y, final_db=_end_level_db(y))
     out["tau_after_fit_s"] = fit.tau_s
     i_peak = int(np.argmax(y[:max(len(y) // 5, 1)]))
     down = np.nonzero(y[i_peak:] <= y[i_peak] - RECOVERY_DB)[0]
@@ -422,14 +437,15 @@ def _after_change(scn, rl, condition, variant, shat, mu, leak, dc, t_change, lin
     return out
 
 
-def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
-    """The mean-weight recursion's time constants and the leak's closed form for one cell."""
+def _theory(rl, s, shat, mu, variant, condition, leak, dc, f_hz) -> dict:
+    """The mean-weight recursion's time constants and the leak's closed form for one cell (mesh frequency
+    ``f_hz``; a cell whose loop changes during the run: before the change)."""
     from avc.engine.arrays import loop_arrays
 
     fs = rl.plant.fs_hz
     mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
     arrays = loop_arrays(rl.plant, rl.displacement_outputs)
-    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1]) / fs
+    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(f_hz) / fs
     out = {}
     siso = s.shape[:2] == (1, 1)
     radius = theory.loop_poles(arrays, om, shat, mu_eff, dc)[1] if leak == 0.0 else None
