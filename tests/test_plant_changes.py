@@ -279,3 +279,34 @@ def test_a_drift_beyond_90_deg_diverges_as_the_theory_says():
     a = th.effective_a(pend.mu, abs(s1), abs(s0))
     growth = -th.LOG10_E_DB * a * math.cos(math.radians(psi)) * FS      # dB/s
     assert growth > 0 and slope == pytest.approx(growth, rel=0.2)
+
+
+@pytest.mark.parametrize("kw, param", [
+    (dict(mesh_step=(0.5, 330.0)), "mesh_step"),                       # after the run's end
+    (dict(mesh_step=(0.1, 330.0), mesh_hz_end=400.0), "mesh_step"),    # a step and a run-up
+    (dict(mesh_step=330.0), "mesh_step"),
+    (dict(drift=StiffnessDrift("housing_mass_kg", 0.5, 0.1)), "drift"),
+    (dict(drift=StiffnessDrift("bearing_k_n_per_m", -1.5, 0.1)), "drift"),
+    (dict(drift=StiffnessDrift("bearing_k_n_per_m", 0.5, 0.1, 0.05)), "drift"),   # ends before it starts
+    (dict(drift=StiffnessDrift("bearing_k_n_per_m", 0.5, 0.1), mesh_hz_end=400.0), "drift"),
+    (dict(drift="bearing"), "drift"),
+])
+def test_bad_step_or_drift_names_the_parameter(scn, kw, param):
+    from avc.studies.fxlms import fxlms_case
+
+    with pytest.raises(avc.InputError) as ei:
+        fxlms_case(scn, "c4", mesh_hz=300.0, duration_s=0.2, **kw)
+    assert ei.value.parameter == param
+
+
+@pytest.mark.parametrize("cond", [
+    dict(drift_parameter="nope", drift_fraction=0.5),
+    dict(mesh_step_ratio=1.1, runup_ratio=1.5),
+    dict(drift_parameter="bearing_k_n_per_m", drift_fraction=0.5, change_at=0.8, drift_span=0.3),
+])
+def test_a_bad_change_condition_names_the_conditions(scn, cond):
+    from avc.studies import controllers as cb
+
+    with pytest.raises(avc.InputError) as ei:
+        avc.controller_benchmark(scn, ["fxlms-nb"], [cb.Condition("bad", **cond)], quick=True, edges=False)
+    assert ei.value.parameter == "conditions"

@@ -183,9 +183,12 @@ def plant_switches(plant, displacement_outputs, tones, base_hz, changes=()) -> P
     if steps is not None:
         for n, f in zip(*steps):
             events.setdefault(int(n), {})["speed"] = float(f)
+    n_samples = fm.size if fm is not None else None
     for c in changes:
+        if not (0 < int(c.at) and (n_samples is None or int(c.at) < n_samples)):
+            raise InputError(f"plant_changes: a plant takes over inside the run (samples 1 .. N - 1), got sample "
+                             f"{c.at}", parameter="plant_changes")
         events.setdefault(int(c.at), {})["change"] = c
-    events = {n: ev for n, ev in events.items() if 0 < n < (fm.size if fm is not None else n + 1)}
     if not events:
         return None
     speed = float(fm[0]) if fm is not None else float(base_hz)

@@ -108,15 +108,3 @@ def rotor_changes(scn, rl, drift: StiffnessDrift) -> tuple:
         out.append(PlantChange(at=int(n), plant=plant, transfer=modal_transfer(M, phi_prev, phi_k)))
         phi_prev = phi_k
     return tuple(out)
-
-
-def effective_model_error(rl, changes, f_lines_hz, delay_samples: int) -> np.ndarray:
-    """(H,) complex S_after / S_before at the lines: the model error the drift leaves the nominal model,
-    rho e^{j psi} (psi = arg S_after - arg S_before: the phase error the loop then sees)."""
-    from avc.engine.paths import secondary_path
-
-    s0 = np.asarray(secondary_path(rl.plant, list(f_lines_hz), delay_samples))[:, 0, 0]
-    s1 = np.asarray(secondary_path(changes[-1].plant, list(f_lines_hz), delay_samples))[:, 0, 0]
-    return s1 / s0
-
-

@@ -159,7 +159,15 @@ class BenchmarkCell:
     ``late_slope_db_per_s``, the slope of its second half, > 0); ``rms_attenuation_db`` (the RMS of the uncontrolled over the controlled
     physical error, steady tail: it does not miss a residual that drifts off the line). Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
     loop's eigenvalue, ``attenuation_theory_db`` the leak's closed form (narrowband, constant speed,
-    model from the plant)."""
+    model from the plant; a cell whose loop changes during the run: before the change, at the first line).
+
+    After a change during the run (a mesh step, a drift; None otherwise): ``change_s`` its start;
+    ``model_error_rho`` and ``model_error_psi_deg`` the model error it leaves, S_after / Shat = rho e^{j psi}
+    at line 1, sensor 0, actuator 0; measured ``tau_after_fit_s`` (the envelope's fit after the change) and
+    ``recovered_after_s`` (from its peak after the change to RECOVERY_DB below it); theory
+    ``tau_after_theory_s`` 1 / (a rho cos psi + mu beta) (one channel), ``tau_after_eigen_s`` from the exact
+    loop's adaptation pole on the plant and lines after the change (no leak) and ``recovered_theory_s``
+    (RECOVERY_DB / 8.69 of the exact, else the small-mu, time constant)."""
 
     variant: str
     condition: str

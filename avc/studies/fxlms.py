@@ -215,15 +215,19 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                 raise InputError(str(exc), parameter=name) from None
     if harmonics > 1:
         check_truncation(scn, top_hz, f"the highest controlled line (harmonic {harmonics})")
-    rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors, mesh_step=mesh_step)
-    changes = ()
     if drift is not None:
-        from avc.engine.drift import check_drift, rotor_changes
+        from avc.engine.drift import check_drift
 
         if mesh_hz_end is not None:
             raise InputError("drift: a drifting plant runs at a constant speed or with a mesh step, not a run-up",
                              parameter="drift")
-        changes = rotor_changes(scn, rl, check_drift(drift, duration_s))
+        check_drift(drift, checks.number(duration_s, "duration_s", 0.0, lo_open=True, unit="s"))
+    rl = rotor_loop(scn, concept, mesh_hz, duration_s, variant, mesh_hz_end, sensors, mesh_step=mesh_step)
+    changes = ()
+    if drift is not None:
+        from avc.engine.drift import rotor_changes
+
+        changes = rotor_changes(scn, rl, drift)
     concepts = rl.concepts
     J = len(concepts)
     rotor_run_work(rl, form, int(harmonics), int(taps), 2 if time_series else 1, allow_large,   # (+ the full record)
