@@ -130,6 +130,18 @@ def theory_verdicts(bench) -> list:
         dev = worst[1] / getattr(worst[0], field) - 1.0
         out.append(f"the fitted time constant lies within {THEORY_REL:.0%} of {what} in {len(ok)} of {len(judged)} "
                    f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
+    after = [(c, c.tau_after_fit_s) for c in bench.cells if c.tau_after_fit_s is not None]
+    for field, what in (("tau_after_eigen_s", "the exact loop's adaptation pole"),
+                        ("tau_after_theory_s", "the small-mu formula")):
+        judged = [(c, t) for c, t in after if getattr(c, field) is not None]
+        if not judged:
+            continue
+        ok = [c for c, t in judged if abs(t / getattr(c, field) - 1.0) <= THEORY_REL]
+        worst = max(judged, key=lambda ct: abs(ct[1] / getattr(ct[0], field) - 1.0))
+        dev = worst[1] / getattr(worst[0], field) - 1.0
+        out.append(f"after a change during the run (mesh step, drift) the re-convergence's time constant lies within "
+                   f"{THEORY_REL:.0%} of {what} with the model error the change leaves in {len(ok)} of {len(judged)} "
+                   f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
     mis = [c for c in bench.cells if c.misadjustment is not None and c.misadjustment_theory is not None]
     if mis:
         ratios = [c.misadjustment / c.misadjustment_theory for c in mis]

@@ -162,12 +162,13 @@ class BenchmarkCell:
     model from the plant; a cell whose loop changes during the run: before the change, at the first line).
 
     After a change during the run (a mesh step, a drift; None otherwise): ``change_s`` its start;
-    ``model_error_rho`` and ``model_error_psi_deg`` the model error it leaves, S_after / Shat = rho e^{j psi}
-    at line 1, sensor 0, actuator 0; measured ``tau_after_fit_s`` (the envelope's fit after the change) and
+    ``model_error_rho`` and ``model_error_psi_deg`` the model error it leaves the given model, S_after / Shat =
+    rho e^{j psi} at line 1, sensor 0, actuator 0 (an identified model has its own error); measured ``tau_after_fit_s`` (the envelope's fit after the change) and
     ``recovered_after_s`` (from its peak after the change to RECOVERY_DB below it); theory
     ``tau_after_theory_s`` 1 / (a rho cos psi + mu beta) (one channel), ``tau_after_eigen_s`` from the exact
     loop's adaptation pole on the plant and lines after the change (no leak) and ``recovered_theory_s``
-    (RECOVERY_DB / 8.69 of the exact, else the small-mu, time constant)."""
+    (RECOVERY_DB / 8.69 of the exact, else the small-mu, time constant); a leak's ``attenuation_theory_db``
+    is then that of the paths after the change (the steady tail lies after it)."""
 
     variant: str
     condition: str
@@ -425,6 +426,9 @@ def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, lin
             phi = math.degrees(float(np.angle(s_after[0, 0, 0] / shat[0, 0, 0])))
             pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
             out.update(tau_after_theory_s=pred.tau_small_mu_s, tau_after_eigen_s=pred.tau_eigen_s)
+            if leak > 0:      # the steady tail lies after the change: the leak's fixed point on those paths
+                out["attenuation_theory_db"] = theory.leak_attenuation_db(leak * mu / mu_eff, s_after[0, 0, 0],
+                                                                          shat[0, 0, 0])
         elif radius is not None and radius < 1:
             out["tau_after_eigen_s"] = -1.0 / math.log(radius) / fs
         tau = out.get("tau_after_eigen_s") or out.get("tau_after_theory_s")
