@@ -310,3 +310,23 @@ def test_a_bad_change_condition_names_the_conditions(scn, cond):
     with pytest.raises(avc.InputError) as ei:
         avc.controller_benchmark(scn, ["fxlms-nb"], [cb.Condition("bad", **cond)], quick=True, edges=False)
     assert ei.value.parameter == "conditions"
+
+
+def test_the_report_puts_the_reconvergence_beside_its_theory(scn, tmp_path):
+    """The report's after-change table holds each change cell's measured and predicted numbers, and the
+    JSON of the same matrix is the same twice (the drift's plants and maps are made afresh each time)."""
+    from avc.report.controllers import change_lines, write_report
+
+    kw = dict(duration_s=0.5, edges=False)
+    conds = ["nominal", "mesh-step", "drift-bearing-+50%"]
+    b = avc.controller_benchmark(scn, ["fxlms-nb"], conds, **kw)
+    assert avc.controller_benchmark(scn, ["fxlms-nb"], conds, **kw).to_json() == b.to_json()
+    rows = change_lines(b)[2:]
+    assert len(rows) == 2
+    for row, cond in zip(rows, conds[1:]):
+        c = b.cell("fxlms-nb", cond)
+        assert f"| {cond} |" in row and f"{c.tau_after_fit_s:.3g}" in row
+        assert f"{c.tau_after_theory_s:.3g}" in row and f"{c.model_error_psi_deg:.3g}" in row
+    write_report(b, tmp_path / "rep")
+    assert "## After a change during the run" in (tmp_path / "rep" / "report.md").read_text()
+    assert b.cell("fxlms-nb", "nominal").change_s is None
