@@ -219,7 +219,7 @@ def test_drift_segments_converge_as_they_refine(scn):
 
 # ------------------------------------------------------------------ the benchmark's cells beside theory
 
-@pytest.mark.parametrize("condition", ["mesh-step", "drift-bearing-+50%", "drift-bearing--50%"])
+@pytest.mark.parametrize("condition", ["mesh-step", "drift-bearing-x1.5", "drift-bearing-x0.5-ramp"])
 def test_reconvergence_after_a_change_is_the_narrowband_theory(scn, condition):
     """fxlms-nb (mu 0.1 mu_max on the nominal plant) on the rotor, 1 s: after the change the line's envelope
     decays with the time constant of the narrowband theory for the model error the change leaves (the step:
@@ -235,7 +235,7 @@ def test_reconvergence_after_a_change_is_the_narrowband_theory(scn, condition):
     nom = cb.run_cell(scn, v, cb.DEFAULT_CONDITIONS["nominal"], settings)
     cell = cb.run_cell(scn, v, cb.DEFAULT_CONDITIONS[condition], settings, mu=nom["mu"], leak=nom["leak"])
     assert not cell["diverged"]
-    assert cell["change_s"] == pytest.approx(0.4 if condition.endswith("--50%") else 0.5, rel=1e-12)
+    assert cell["change_s"] == pytest.approx(0.4 if condition.endswith("-ramp") else 0.5, rel=1e-12)
     if condition == "mesh-step":
         assert cell["model_error_rho"] == pytest.approx(1.0, abs=1e-12) and abs(cell["model_error_psi_deg"]) < 1e-9
     else:
@@ -318,7 +318,7 @@ def test_the_report_puts_the_reconvergence_beside_its_theory(scn, tmp_path):
     from avc.report.controllers import change_lines, write_report
 
     kw = dict(duration_s=0.5, edges=False)
-    conds = ["nominal", "mesh-step", "drift-bearing-+50%"]
+    conds = ["nominal", "mesh-step", "drift-bearing-x1.5"]
     b = avc.controller_benchmark(scn, ["fxlms-nb"], conds, **kw)
     assert avc.controller_benchmark(scn, ["fxlms-nb"], conds, **kw).to_json() == b.to_json()
     rows = change_lines(b)[2:]

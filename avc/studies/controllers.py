@@ -116,9 +116,9 @@ _CONDITIONS = (
     Condition("ref-snr-10", snr_ref_db=10.0, description="reference SNR 10 dB"),
     Condition("err-snr-20", snr_err_db=20.0, description="error-sensor SNR 20 dB"),
     Condition("mesh-step", mesh_step_ratio=1.1, description="mesh frequency steps to 1.1 x at half the run"),
-    Condition("drift-bearing-+50%", drift_parameter="bearing_k_n_per_m", drift_fraction=0.5,
+    Condition("drift-bearing-x1.5", drift_parameter="bearing_k_n_per_m", drift_fraction=0.5,
               description="bearing stiffness steps to 1.5 x at half the run (the model stays nominal)"),
-    Condition("drift-bearing--50%", drift_parameter="bearing_k_n_per_m", drift_fraction=-0.5, change_at=0.4,
+    Condition("drift-bearing-x0.5-ramp", drift_parameter="bearing_k_n_per_m", drift_fraction=-0.5, change_at=0.4,
               drift_span=0.2, drift_segments=8,
               description="bearing stiffness drifts linearly to 0.5 x from 40 to 60 % of the run (8 steps)"),
 )
