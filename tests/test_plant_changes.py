@@ -14,7 +14,7 @@ import pytest
 from scipy.signal import lsim
 
 import avc
-from avc.engine.arrays import PlantChange, loop_arrays, plant_switches
+from avc.engine.arrays import PlantChange
 from avc.engine.drift import StiffnessDrift, modal_transfer, rotor_changes
 from avc.engine.drive import mesh_drive
 from avc.engine.kernel import loop_kernel

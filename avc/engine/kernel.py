@@ -146,7 +146,8 @@ def loop_kernel(plant, signals, model, settings, switches=None):
     plant_cx, plant_ce, plant_bu, plant_bd = plant.cx, plant.ce, plant.bu, plant.bd
     k_sw, n_switch = 0, -1    # the next switch and its sample (records.PlantSwitches)
     if switches is not None:
-        plant_dxd, plant_dxu, plant_ded, plant_deu = plant_dxd.copy(), plant_dxu.copy(), plant_ded.copy(), plant_deu.copy()
+        plant_dxd, plant_dxu = plant_dxd.copy(), plant_dxu.copy()
+        plant_ded, plant_deu = plant_ded.copy(), plant_deu.copy()
         plant_cx, plant_ce, plant_bu, plant_bd = plant_cx.copy(), plant_ce.copy(), plant_bu.copy(), plant_bd.copy()
         if switches.at.shape[0] > 0:
             n_switch = switches.at[0]

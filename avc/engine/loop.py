@@ -184,8 +184,9 @@ def start_closed_loop(plant, drive, config: FxLMSConfig, *, displacement_outputs
                     full_records=full_records, model_override=model_override, lazy_reference=lazy_reference,
                     plant_changes=tuple(plant_changes))
     key = None
-    if (not plant_changes and lazy_reference and snr_err_db == math.inf and snr_ref_db == math.inf and model_override is None
-            and config.model.kind not in ID_KINDS and not drive.tones and drive.constant_hz is not None):
+    if (lazy_reference and snr_err_db == math.inf and snr_ref_db == math.inf and model_override is None
+            and config.model.kind not in ID_KINDS and not drive.tones and drive.constant_hz is not None
+            and not plant_changes):
         key = _prepared_key(drive, config, initial_weights, (
             displacement_outputs, delay_samples, seed, f_sat_n, v_window_v, k_p_n_per_m, d33_m_per_v, leaks,
             track_model, tail_s, max_history, weight_history, check_stability, bound_method, full_records))

@@ -261,8 +261,8 @@ def theory_lines(bench) -> list:
 def change_lines(bench) -> list:
     """The cells whose loop changes during the run (a mesh step, a drift): the re-convergence after the change
     beside the narrowband theory with the model error the change leaves."""
-    lines = ["| variant | condition | change at [s] | rho | psi [deg] | tau after, fitted [s] | tau after, theory [s] | "
-             "20 dB recovery [s] | theory [s] |", "|---" * 9 + "|"]
+    lines = ["| variant | condition | change at [s] | rho | psi [deg] | tau after, fitted [s] | "
+             "tau after, theory [s] | 20 dB recovery [s] | theory [s] |", "|---" * 9 + "|"]
     for c in bench.cells:
         if c.change_s is None:
             continue

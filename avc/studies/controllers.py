@@ -162,8 +162,8 @@ class BenchmarkCell:
     model from the plant; a cell whose loop changes during the run: before the change, at the first line).
 
     After a change during the run (a mesh step, a drift; None otherwise): ``change_s`` its start;
-    ``model_error_rho`` and ``model_error_psi_deg`` the model error it leaves the given model, S_after / Shat =
-    rho e^{j psi} at line 1, sensor 0, actuator 0 (an identified model has its own error); measured ``tau_after_fit_s`` (the envelope's fit after the change) and
+    ``model_error_rho`` and ``model_error_psi_deg`` the model error it leaves the given model,
+    S_after / Shat = rho e^{j psi} at line 1, sensor 0, actuator 0 (an identified model has its own error); measured ``tau_after_fit_s`` (the envelope's fit after the change) and
     ``recovered_after_s`` (from its peak after the change to RECOVERY_DB below it); theory
     ``tau_after_theory_s`` 1 / (a rho cos psi + mu beta) (one channel), ``tau_after_eigen_s`` from the exact
     loop's adaptation pole on the plant and lines after the change (no leak) and ``recovered_theory_s``
