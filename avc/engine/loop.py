@@ -522,13 +522,17 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
             sorted({float(base[0]), *map(float, steps[1])})
         tracking = "final"
         if track_model and config.form == "narrowband" and model.kind in ("exact", "perturbed"):
-            grid = np.linspace(float(base.min()), float(base.max()), 2001)
+            # a ramp: the gains on a fine grid, interpolated; speed steps: each speed's own gains, exact
+            grid = np.linspace(float(base.min()), float(base.max()), 2001) if steps is None else np.unique(base)
             g_run = np.empty((K, J, nh, N), complex)
             for hi_, hk in enumerate(harm):
                 sg = np.moveaxis(secondary_path(plant, hk * grid, dc), 0, -1)   # (K, J, n_grid)
                 sg = sg * model.perturbation * np.exp(-2j * np.pi * hk * grid / fs * model.extra_delay)
                 for k in range(K):
                     for j in range(J):
+                        if steps is not None:
+                            g_run[k, j, hi_] = sg[k, j][np.searchsorted(grid, base)]
+                            continue
                         g_run[k, j, hi_] = (np.interp(base, grid, sg[k, j].real)
                                             + 1j * np.interp(base, grid, sg[k, j].imag))
             tracking = "instantaneous"
