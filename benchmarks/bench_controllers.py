@@ -1,8 +1,8 @@
 """Benchmark: the controller benchmarks' quick matrix (avc.controller_benchmark, in one process), its cost
 in samples per second and cells per minute, beside the same cells run one by one through ``avc fxlms
 --json``, each its own process as a user would run them (``--quick``: the first 4 of them). The answer
-check: each of those runs gives the cell's attenuation and divergence (the gain-error and run-up cells
-need other flags and are left out of the comparison). A matrix cell costs more than the bare run: it
+check: each of those runs gives the cell's attenuation and divergence (the gain-error, run-up, mesh-step
+and drift cells need other flags and are left out of the comparison). A matrix cell costs more than the bare run: it
 also computes the exact loop's eigenvalues and the envelope fit.
 
     python benchmarks/bench_controllers.py [--json] [--quick]
@@ -19,7 +19,8 @@ import time
 
 def _fxlms_args(cell, variant, condition, settings):
     """``avc fxlms`` flags that repeat one cell (None: a condition the command cannot express)."""
-    if condition["gain_error"] != 0.0 or condition["runup_ratio"] is not None or not cell["applies"]:
+    if (condition["gain_error"] != 0.0 or condition["runup_ratio"] is not None or not cell["applies"]
+            or condition.get("mesh_step_ratio") is not None or condition.get("drift_parameter") is not None):
         return None
     args = ["fxlms", "--concept", variant["concept"] or settings["concept"], "--mesh-hz", f"{settings['mesh_hz']!r}",
             "--duration-s", f"{settings['duration_s']!r}", "--seed", str(settings["seed"]), "--form", variant["form"],
