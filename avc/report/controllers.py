@@ -130,6 +130,18 @@ def theory_verdicts(bench) -> list:
         dev = worst[1] / getattr(worst[0], field) - 1.0
         out.append(f"the fitted time constant lies within {THEORY_REL:.0%} of {what} in {len(ok)} of {len(judged)} "
                    f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
+    after = [(c, c.tau_after_fit_s) for c in bench.cells if c.tau_after_fit_s is not None]
+    for field, what in (("tau_after_eigen_s", "the exact loop's adaptation pole"),
+                        ("tau_after_theory_s", "the small-mu formula")):
+        judged = [(c, t) for c, t in after if getattr(c, field) is not None]
+        if not judged:
+            continue
+        ok = [c for c, t in judged if abs(t / getattr(c, field) - 1.0) <= THEORY_REL]
+        worst = max(judged, key=lambda ct: abs(ct[1] / getattr(ct[0], field) - 1.0))
+        dev = worst[1] / getattr(worst[0], field) - 1.0
+        out.append(f"after a change during the run (mesh step, drift) the re-convergence's time constant lies within "
+                   f"{THEORY_REL:.0%} of {what} with the model error the change leaves in {len(ok)} of {len(judged)} "
+                   f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
     mis = [c for c in bench.cells if c.misadjustment is not None and c.misadjustment_theory is not None]
     if mis:
         ratios = [c.misadjustment / c.misadjustment_theory for c in mis]
@@ -251,6 +263,20 @@ def theory_lines(bench) -> list:
     return lines
 
 
+def change_lines(bench) -> list:
+    """The cells whose loop changes during the run (a mesh step, a drift): the re-convergence after the change
+    beside the narrowband theory with the model error the change leaves."""
+    lines = ["| variant | condition | change at [s] | rho | psi [deg] | tau after, fitted [s] | "
+             "tau after, theory [s] | 20 dB recovery [s] | theory [s] |", "|---" * 9 + "|"]
+    for c in bench.cells:
+        if c.change_s is None:
+            continue
+        lines.append(f"| {c.variant} | {c.condition} | {_fmt(c.change_s)} | {_fmt(c.model_error_rho)} | "
+                     f"{_fmt(c.model_error_psi_deg)} | {_fmt(c.tau_after_fit_s)} | {_fmt(c.tau_after_theory_s)} | "
+                     f"{_fmt(c.recovered_after_s)} | {_fmt(c.recovered_theory_s)} |")
+    return lines if len(lines) > 2 else []
+
+
 def report_md(bench, figures: dict) -> str:
     s = bench.settings
     out = ["# avc controllers: FxLMS variants under the conditions that break them", "",
@@ -274,6 +300,14 @@ def report_md(bench, figures: dict) -> str:
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
             "pole (with the leak: notch poles at (1 - mu beta) e^{+-jw}); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
             "misadjustment a/cos(phi) under sensor noise.", ""] + theory_lines(bench)
+    changes = change_lines(bench)
+    if changes:
+        out += ["", "## After a change during the run (mesh step, drift)", "",
+                "The loop's model error after the change is S_after/Shat = rho e^{j psi} at line 1 (a mesh step: the "
+                "model is scheduled on the tachometer, rho = 1, psi = 0 at the new line; a drift: S_after/S_before, "
+                "the model staying nominal). Theory: the small-mu time constant 1/(a rho cos psi + mu beta), "
+                "a = mu_eff |Shat|^2/2, and the 20 dB recovery 20/8.69 of it; measured: the line envelope after "
+                "the change (fitted, and from its peak to 20 dB below).", ""] + changes
     if "curves" in figures:
         out += ["", "## Convergence curves", "", f"![curves]({figures['curves']})"]
     out += ["", "## Robustness edge (model phase error)", "", "| variant | edge [deg] | converged at [deg] | "
