@@ -170,7 +170,7 @@ class BenchmarkCell:
     S_after / Shat = rho e^{j psi} at line 1, sensor 0, actuator 0 (an identified model has its own error); measured ``tau_after_fit_s`` (the envelope's fit after the change) and
     ``recovered_after_s`` (from its peak after the change to RECOVERY_DB below it); theory
     ``tau_after_theory_s`` 1 / (a rho cos psi + mu beta) (one channel), ``tau_after_eigen_s`` from the exact
-    loop's adaptation pole on the plant and lines after the change (no leak) and ``recovered_theory_s``
+    loop's adaptation pole on the plant and lines after the change (with the leak) and ``recovered_theory_s``
     (RECOVERY_DB / 8.69 of the exact, else the small-mu, time constant); a leak's ``attenuation_theory_db``
     is then that of the paths after the change (the steady tail lies after it)."""
 
@@ -452,7 +452,7 @@ def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, lin
     error after the change: S_after / Shat = rho e^{j psi} at the lines (the step: the model scheduled on the
     tachometer, psi = 0 at the new lines; the drift: S_after / S_before, the model staying nominal); the
     small-mu time constant 1 / (a rho cos psi + mu beta), a = mu_eff |Shat|^2 / 2 (line 1, one channel), and
-    -1 / ln(rho_a) of the exact loop's adaptation pole on the plant and lines after the change (no leak)."""
+    -1 / ln(rho_a) of the exact loop's adaptation pole on the plant and lines after the change (its leak too)."""
     from avc.engine.arrays import loop_arrays
     from avc.engine.drift import rotor_changes
     from avc.engine.paths import secondary_path
@@ -470,10 +470,8 @@ def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, lin
     if variant.form == "narrowband" and variant.model == "exact":
         fs = rl.plant.fs_hz
         mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
-        radius = None
-        if leak == 0.0:
-            arrays = loop_arrays(plant_after, rl.displacement_outputs)
-            radius = theory.loop_poles(arrays, 2 * np.pi * f_after / fs, shat, mu_eff, dc)[1]
+        arrays = loop_arrays(plant_after, rl.displacement_outputs)
+        radius = theory.loop_poles(arrays, 2 * np.pi * f_after / fs, shat, mu_eff, dc, 1.0 - mu * leak)[1]
         if shat.shape[:2] == (1, 1):
             a = theory.effective_a(mu_eff, abs(s_after[0, 0, 0]), abs(shat[0, 0, 0]))
             phi = math.degrees(float(np.angle(s_after[0, 0, 0] / shat[0, 0, 0])))
