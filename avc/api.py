@@ -178,7 +178,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
           model="exact", mu=None, mu_fraction: float | None = None, leak=0.0, normalized: bool = False,
           initial_weights=None, delay_samples: int = 1, snr_err_db: float = math.inf, seed: int = 0,
           weight_every: int | None = None, check_stability: bool = True, allow_large: bool = False,
-          model_taps: int = 64, band_hz=None) -> FxLMSRun:
+          model_taps: int = 64, band_hz=None, modified: bool = False) -> FxLMSRun:
     """Filtered-X LMS on a linear plant, sample by sample (the fused numba loop of avc.engine).
 
     Parameters
@@ -235,6 +235,12 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     band_hz : (float, float), optional
         A broadband run's band (lo, hi) [Hz] for the band figures of its result (``band_attenuation_db``,
         ``band_wiener_attenuation_db``, ``band_coherence_limit_db``).
+    modified : bool
+        The modified FxLMS (narrowband form; docs/fxlms.rst): the update's error is the disturbance
+        estimated with the model plus the error the current weights would give, so the path delay leaves
+        the adaptation loop. The model is then an FIR (the plant's impulse response, cut where its l1 tail
+        is below 1e-6 of its norm, times a short factor that puts a given per-line model error exactly at
+        the lines; or the FIR array given) and the bound is 2 / sum |Shat|^2.
     allow_large : bool
         Run even when the estimated time or memory (samples x lines or taps, the weight history) is
         above the limits of :mod:`avc.worklimits`; without it such a call raises
@@ -289,6 +295,10 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     snr_err_db = checks.snr_db(snr_err_db, "snr_err_db")
     seed = checks.seed(seed)
     check_stability = checks.flag(check_stability, "check_stability")
+    modified = checks.flag(modified, "modified")
+    if modified and form != "narrowband":
+        raise InputError("modified: the modified FxLMS is built for the narrowband form (form='narrowband')",
+                         parameter="modified")
     if broadband:
         return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
                           mu_fraction=mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
@@ -335,7 +345,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
                         n_disturbance=len(plant.disturbance_inputs), base_hz=base, check_samples=False)
     leaks = np.atleast_1d(leak_arr) if leak_arr.ndim else None
     cfg = FxLMSConfig(form=form, harmonics=orders, taps=int(taps), mu=mu, mu_fraction=float(mu_fraction),
-                      normalized=bool(normalized),
+                      normalized=bool(normalized), modified=modified,
                       leak=float(leak_arr) if leaks is None else (float(leaks[0]) if leaks.size == 1 else 0.0),
                       model=SecondaryPathModel(kind="fir" if truncated else "exact", fir_taps=int(model_taps),
                                                seed=seed + 1))

@@ -217,9 +217,14 @@ def loop_reference(plant, signals, model, settings) -> LoopRecords:
             if n >= settings.n_on:
                 nrm = float(np.sum(rc ** 2 + rs ** 2))
                 g = settings.mu / (settings.eps + nrm) if settings.normalized else settings.mu
+                eu = e
+                if settings.modified:   # e_mod = e - Shat * (u + v) + w . r_hat (the weights before the update)
+                    went = [_hist(cmd[j] + [u[j] + vn[j]], M) for j in range(J)]
+                    eu = np.array([e[k] + sum(float(weights[j, :nh] @ rc[k, j] + weights[j, nh:] @ rs[k, j])
+                                              - float(shat[k, j] @ went[j]) for j in range(J)) for k in range(K)])
                 for j in range(J):
-                    weights[j, :nh] = settings.leak[j] * weights[j, :nh] - sum(g * e[k] * rc[k, j] for k in range(K))
-                    weights[j, nh:] = settings.leak[j] * weights[j, nh:] - sum(g * e[k] * rs[k, j] for k in range(K))
+                    weights[j, :nh] = settings.leak[j] * weights[j, :nh] - sum(g * eu[k] * rc[k, j] for k in range(K))
+                    weights[j, nh:] = settings.leak[j] * weights[j, nh:] - sum(g * eu[k] * rs[k, j] for k in range(K))
             else:
                 u = np.zeros(J)
         if not np.all(np.abs(u) <= u_lim):

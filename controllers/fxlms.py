@@ -116,6 +116,9 @@ class FxLMSConfig:
     * ``leak``: beta >= 0, w <- (1 - mu beta) w - ...
     * ``eps``: > 0, the normaliser's regulariser [(r_hat unit)^2].
     * ``model``: :class:`SecondaryPathModel`.
+    * ``modified``: the modified FxLMS (narrowband form; docs/fxlms.rst): the update's error is the
+      disturbance estimated with the model plus the error the current weights would give, which takes
+      the path delay out of the adaptation loop.
     """
 
     form: str = "narrowband"
@@ -127,6 +130,7 @@ class FxLMSConfig:
     leak: float = 0.0
     eps: float = 1e-12
     model: SecondaryPathModel = field(default_factory=SecondaryPathModel)
+    modified: bool = False
 
     def validate(self) -> "FxLMSConfig":
         if self.form not in FORMS:
@@ -149,6 +153,14 @@ class FxLMSConfig:
         if not isinstance(self.model, SecondaryPathModel):
             raise ControllerInputError("model: must be a SecondaryPathModel", parameter="model")
         self.model.validate()
+        if not isinstance(self.modified, (bool, np.bool_)):
+            raise ControllerTypeError(f"modified: must be True or False, got {self.modified!r}", parameter="modified")
+        if self.modified and self.form != "narrowband":
+            raise ControllerInputError("modified: the modified FxLMS is built for the narrowband form only",
+                                       parameter="modified")
+        if self.modified and self.model.kind in ("identified", "online", "fir"):
+            raise ControllerInputError(f"modified: needs a model given from the plant (exact or perturbed), not "
+                                       f"{self.model.kind!r}", parameter="modified")
         return self
 
 

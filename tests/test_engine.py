@@ -38,7 +38,8 @@ def _plant(J=1, K=1, seed=0, n_modes=5):
 
 
 def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=False, tones=0, grid=False,
-          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None, rotate=False, rhat=False):
+          clamps=False, seed=0, n=260, modes=5, held=True, x_both=False, guard=None, rotate=False, rhat=False,
+          modified=False):
     rng = np.random.default_rng(seed)
     pl = _plant(J, K, seed, modes)
     nh, M, L = 2, 6, 5
@@ -66,6 +67,8 @@ def _case(form, J=1, K=1, shat_fir=False, id_mode=0, norm=False, per_sample=Fals
                       leak=1.0 - mu * np.linspace(0.01, 0.03, J), eps=1e-3, mu_id=0.05, mu_online=0.02,
                       f_sat=np.full(J, math.inf), e_lim=1e12, u_lim=1e12, v_lim=False, kp=np.zeros(J),
                       s_lo=np.full(J, -math.inf), s_hi=np.full(J, math.inf))
+    if modified:   # the modified FxLMS's error (narrowband on the FIR models)
+        St = St._replace(modified=True)
     if rotate:   # the tones' phasors rotated between resyncs (records.PHASOR_RESYNC = 256 < n)
         St = St._replace(phase_step=2 * np.pi * 300.0 / FS)
     if guard is not None:   # the causal limits, tight enough to end the run (or a NaN sample that does)
@@ -128,6 +131,14 @@ CASES = {
     "multichannel-fir-J3-K2-online": dict(form=FORM_FIR, J=3, K=2, shat_fir=True, id_mode=2),
     "multichannel-nb-J2-K1-clamps": dict(form=FORM_NB, J=2, K=1, clamps=True),
     "multichannel-nb-J3-K1-per-sample-model-norm": dict(form=FORM_NB, J=3, K=1, per_sample=True, norm=True),
+    # the modified FxLMS (LoopSettings.modified): SISO, normalised with the clamps, with a probe on the commands
+    # (identified offline), and J x K with an exact tone
+    "nb-modified": dict(form=FORM_NB, shat_fir=True, modified=True),
+    "nb-modified-norm-clamps": dict(form=FORM_NB, shat_fir=True, modified=True, norm=True, clamps=True),
+    "nb-modified-probe-offline": dict(form=FORM_NB, shat_fir=True, modified=True, id_mode=1),
+    "multichannel-nb-J2-K2-modified": dict(form=FORM_NB, J=2, K=2, tones=1, shat_fir=True, modified=True),
+    "multichannel-nb-J2-K3-modified-online-norm": dict(form=FORM_NB, J=2, K=3, shat_fir=True, modified=True,
+                                                       id_mode=2, norm=True),
 }
 
 

@@ -17,7 +17,9 @@ Per sample n (the order defines the delays):
 4. identification (offline before n_on, or online throughout): the FIR path models Shat_kj adapt
    on the probe noise v_j by NLMS;
 5. the controller reads the reference and gives u_j(n); the weights update with e(n) (from n_on on):
-   w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj;
+   w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj; the modified FxLMS (``LoopSettings.modified``,
+   narrowband on the FIR models) updates with e_mod_k = e_k - sum_j Shat_kj * (u_j + v_j) + sum_j w_j . r_hat_kj
+   instead (the disturbance estimated with the model, plus the error the current weights would give);
 6. u_j(n) + v_j(n) enters the delay line.
 Before step 1, with the causal guard on (``LoopSettings.g_l1``), the running peak of each disturbance
 channel takes in d(n) and the divergence limits follow it; a non-finite d(n) ends the run at n. The run
@@ -31,8 +33,8 @@ import math
 import numpy as np
 from jit_cache import njit
 
-from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_update, nlms_update, push,
-                               step_size)
+from controllers.steps import (JIT, dot_buf, energy_buf, lms_update, nb_filter, nb_output, nb_update, nlms_update,
+                               push, step_size)
 
 from avc.engine.passes import (PAD, general_pass, guard_limits, harmonic, harmonic_tones, held_inputs, padded_rows,
                                tones_grid, track_peaks, window_gains)
@@ -42,7 +44,7 @@ from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "c47fb50a95739e37"
+DEPENDENCY_DIGEST = "bcc4a911f0332c8d"
 
 
 @njit(**JIT)
@@ -104,6 +106,9 @@ def loop_kernel(plant, signals, model, settings):
     r_buf = np.zeros((K, J, 2 * L))
     v_buf = np.zeros((J, 2 * M))
     cs_buf = np.zeros((nh, 2, 2 * M))
+    st_modified = settings.modified
+    u_buf = np.zeros((J, 2 * M if st_modified else 0))   # the modified update's command history
+    u_head = 0
     ref_cos, ref_sin = np.zeros(nh), np.zeros(nh)
     r_cos, r_sin = np.zeros((K, J, nh)), np.zeros((K, J, nh))
     r_buf00 = r_buf[0, 0]              # single-channel views, made once
@@ -467,10 +472,20 @@ def loop_kernel(plant, signals, model, settings):
                         r_cos[k, j, h] = rck
                         r_sin[k, j, h] = rsk
                         nrm += rck * rck + rsk * rsk
+            if st_modified:   # the commands as they went out (probe included), for Shat * u
+                u_head_j = u_head
+                for j in range(J):
+                    u_head_j = push(u_buf[j], u_head, M, (u[j] if n >= n_on else 0.0) + v_now[j])
+                u_head = u_head_j
             if n >= n_on:
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
-                    g_e[k] = g * e[k]
+                    ek = e[k]
+                    if st_modified:   # d_hat_k + the error the current weights would give
+                        for j in range(J):
+                            ek += (nb_output(weights[j], nh, r_cos[k, j], r_sin[k, j])
+                                   - dot_buf(shat[k, j], u_buf[j], u_head, M))
+                    g_e[k] = g * ek
                 for j in range(J):
                     lk = st_leak[j]
                     for h in range(nh):

@@ -26,6 +26,7 @@ from avc.engine.bounds import stability_bound
 from avc.engine.drive import check_finite
 from avc.engine.filtered import filtered_reference
 from avc.engine.guard import disturbance_l1
+from avc.engine.modified import modified_bound, modified_models
 from avc.engine.kernel import (FORM_FIR, FORM_NB, FORM_OFF, LoopModel, LoopRecords, LoopSettings, LoopSignals,
                                loop_kernel)
 from avc.engine.paths import impulse_responses, secondary_path
@@ -495,6 +496,15 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         g_est = np.stack([np.stack([fir_response(shat0[k, j], om) for j in range(J)]) for k in range(K)])
     else:
         g_est = g   # identified models are judged by the exact model's bound (they approximate it)
+    if config.modified and not fir_given:   # one FIR model for both sides of the modified error
+        mp = model_override[1] if model_override is not None and model_override[0] == "plant" else None
+        exact = mp is None and model_override is None and model.perturbation == 1.0 and model.extra_delay == 0
+        ratios = None if exact or mp is not None else g / s_true        # Shat / S at the lines
+        shat0 = (mp or plant).memo(("modified model", dc, om.tobytes(), None if ratios is None else ratios.tobytes()),
+                                   lambda: modified_models(mp or plant, dc, ratios, om)).copy()
+        M, shat_fir = shat0.shape[2], True
+    if config.modified:
+        g_est = np.stack([np.stack([fir_response(shat0[k, j], om) for j in range(J)]) for k in range(K)])
     g_run = g_est[..., None]                                               # (K, J, H, 1)
     runup = not constant
     bound_f = [f_end]
@@ -527,6 +537,9 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
     # ---- step size (a run-up: the smallest bound over 5 frequencies of the ramp)
     bound = None
     try:
+        if config.modified:      # its own bound, from the model's gains (avc.engine.modified)
+            bound = modified_bound(config, shat0, [2 * np.pi * harm * fb / fs for fb in bound_f], s_true, dc)
+            bound_f = []
         for fb in bound_f:
             gb = g_est
             if g_run.shape[3] > 1:
@@ -576,7 +589,8 @@ def _prepare(plant, drive, config, kernel, *, displacement_outputs, delay_sample
         form=form, taps=L, normalized=bool(config.normalized), shat_fir=shat_fir, id_mode=id_mode, n_on=n_on,
         w_dec=int(weight_history), mu=float(mu), leak=1.0 - float(mu) * betas, eps=float(config.eps),
         mu_id=float(model.id_mu), mu_online=float(model.online_mu if model.kind == "online" else model.id_mu),
-        f_sat=f_sat, e_lim=math.inf, u_lim=math.inf, v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo, s_hi=s_hi)
+        f_sat=f_sat, e_lim=math.inf, u_lim=math.inf, v_lim=bool(np.any(kp_ > 0)), kp=kp_, s_lo=s_lo, s_hi=s_hi,
+        modified=bool(config.modified))
     # (copies: a view of a read-only path, even one of size 1 that counts as contiguous, would make numba
     # compile the loop again for read-only arrays)
     loop_model = LoopModel(g_re=np.array(g_run.real, order="C"), g_im=np.array(g_run.imag, order="C"),

@@ -27,6 +27,7 @@ THEORY_REL = 0.2        # a measured time constant "agrees" with a prediction wi
 LEAK_DB = 0.5           # a leak's attenuation "agrees" with its closed form within this [dB]
 RULE_DEG = (80.0, 100.0)   # the 90 deg rule's band for the edge at small mu
 SPEED_CONDITION = "phase-60"   # the condition the speeds are compared at (else the nominal one)
+UPDATE_REFERENCE = "fxlms-nb"   # the variant another update (Variant.update) is compared with
 
 
 def _fmt(v, digits=3):
@@ -72,6 +73,44 @@ def speed_verdicts(bench) -> list:
         else:
             out.append(f"{name} and {ref} converge at the same rate within {SAME_SPEED - 1:.0%} at {cond} "
                        f"({a:.3g} s and {b:.3g} s).")
+    return out
+
+
+def update_verdicts(bench, reference: str = UPDATE_REFERENCE) -> list:
+    """Each variant with another update than FxLMS (``Variant.update``) against ``reference`` under every
+    condition where both converged: "mfxlms-nb converges 3.1x faster than fxlms-nb at phase-60 (...)", the ratio
+    of their time constants (:func:`_speed`: fitted to the line envelope, else the convergence time) beside the
+    ratio their exact loops' adaptation poles predict (tau_eigen_s)."""
+    names = [v["name"] for v in bench.variants]
+    if reference not in names:
+        return []
+    cells = _cells(bench)
+    desc = {c["name"]: c.get("description", "") for c in bench.conditions}
+    out = []
+    for v in bench.variants:
+        if v.get("update", "fxlms") == "fxlms":
+            continue
+        name = v["name"]
+        for cond in [c["name"] for c in bench.conditions]:
+            mine, ref = cells.get((name, cond)), cells.get((reference, cond))
+            if mine is None or ref is None or not (mine.applies and ref.applies):
+                continue
+            where = f"{cond} ({desc[cond]})" if desc[cond] else cond
+            a, b = _speed(mine), _speed(ref)
+            if a is None or b is None:
+                who = " and ".join(n for n, x in ((name, a), (reference, b)) if x is None)
+                out.append(f"{name} and {reference} at {where}: not compared: {who} has no time constant there (it "
+                           f"grew).")
+                continue
+            r = b / a
+            words = f"{r:.1f}x faster" if r >= 1.0 else f"{1.0 / r:.1f}x slower"
+            th = ""
+            if mine.tau_eigen_s is not None and ref.tau_eigen_s is not None:
+                rt = ref.tau_eigen_s / mine.tau_eigen_s
+                th = (f"; the exact loops' adaptation poles predict {rt:.1f}x (tau {mine.tau_eigen_s:.3g} s against "
+                      f"{ref.tau_eigen_s:.3g} s)")
+            out.append(f"{name} converges {words} than {reference} at {where} (time constant {a:.3g} s against "
+                       f"{b:.3g} s{th}).")
     return out
 
 
@@ -154,8 +193,9 @@ def edge_verdicts(bench) -> list:
     out = []
     for e in bench.edges:
         if e.edge_deg is None:
-            out.append(f"{e.variant}: no edge between 60 and 120 deg of phase error (it either fails at 60 or holds "
-                       f"at 120 deg).")
+            lo, hi = e.bracket_deg
+            out.append(f"{e.variant}: no edge between {lo:.3g} and {hi:.3g} deg of phase error (it either fails at "
+                       f"{lo:.3g} or holds at {hi:.3g} deg).")
             continue
         th = "" if e.theory_deg is None else f", beside {e.theory_deg:.1f} deg for the exact loop"
         holds = RULE_DEG[0] < e.edge_deg < RULE_DEG[1]
@@ -167,8 +207,8 @@ def edge_verdicts(bench) -> list:
 
 def verdicts(bench) -> list:
     """Every verdict, in words, each computed from the numbers with the thresholds above."""
-    return (speed_verdicts(bench) + effort_verdicts(bench) + robustness_verdicts(bench) + theory_verdicts(bench)
-            + edge_verdicts(bench))
+    return (speed_verdicts(bench) + update_verdicts(bench) + effort_verdicts(bench) + robustness_verdicts(bench)
+            + theory_verdicts(bench) + edge_verdicts(bench))
 
 
 def measure_table(bench, measure: str) -> list:
@@ -253,12 +293,13 @@ def report_md(bench, figures: dict) -> str:
            f"{s['seed']}. Each variant's step size is fixed on the exact model (its mu_fraction of the bound) and "
            "kept under every condition. 'grew': the line's envelope ends at or above the uncontrolled line and still rises.", "",
            "## Verdicts", ""] + [f"* {v}" for v in verdicts(bench)] + ["", "## Variants", "",
-                                                                       "| name | form | normalised | leak for [dB] | "
-                                                                       "lines | model | concept | mu_fraction | "
-                                                                       "description |", "|---" * 9 + "|"]
+                                                                       "| name | form | update | normalised | "
+                                                                       "leak for [dB] | lines | model | concept | "
+                                                                       "mu_fraction | description |", "|---" * 10 + "|"]
     for v in bench.variants:
-        out.append(f"| {v['name']} | {v['form']} | {_fmt(v['normalized'])} | {_fmt(v['leak_db'])} | {v['harmonics']} "
-                   f"| {v['model']} | {v['concept'] or s['concept']} | {v['mu_fraction']:g} | {v['description']} |")
+        out.append(f"| {v['name']} | {v['form']} | {v.get('update', 'fxlms')} | {_fmt(v['normalized'])} | "
+                   f"{_fmt(v['leak_db'])} | {v['harmonics']} | {v['model']} | {v['concept'] or s['concept']} | "
+                   f"{v['mu_fraction']:g} | {v['description']} |")
     out += ["", "## Conditions", ""] + [f"* **{c['name']}**: {c['description']}" for c in bench.conditions]
     for m, (label, unit) in MEASURES.items():
         out += ["", f"## {label} [{unit}]", ""] + measure_table(bench, m)

@@ -185,3 +185,106 @@ def fit_time_constant(t_s, level_db, final_db: float | None = None, start_db: fl
     if slope >= 0:
         return EnvelopeFit(None, slope, i1 - i0, float(t[i0]), float(t[i1 - 1]))
     return EnvelopeFit(-LOG10_E_DB / slope, slope, i1 - i0, float(t[i0]), float(t[i1 - 1]))
+
+
+# ------------------------------------------------------------------------------------------ modified FxLMS
+# The modified update (avc.engine.modified) adapts on e_mod = e - Shat * u + w . r_hat. With tonal references
+# the weights are again an LTI filter of e_mod (the two-weight notch), and so is the term w . r_hat:
+# w(n) . r_hat(n) = -mu sum_{i<n} e_mod(i) r_hat(i) . r_hat(n) = -mu |Shat|^2 sum_{i<n} e_mod(i) cos(w (n - i)),
+# the notch with the real gain |Shat|^2 in place of Shat. Shat * u through the plant is the model factor P(z)
+# applied to the plant's own output (Shat = P S), so the loop is
+#     e_mod = e - P(z) e + y2,  u = N_Shat(z) e_mod,  y2 = N_|Shat|^2(z) e_mod,  e = S(z) u.
+# With the exact model (P = 1) the plant drops out: z^2 - (2 - mu |Shat|^2) cos(w) z + (1 - mu |Shat|^2) = 0,
+# stable exactly for 0 < mu |Shat|^2 < 2 (Jury), whatever the delay.
+
+
+def modified_exact_radius(mu_eff: float, shat_abs2: float, omega_rad: float) -> float:
+    """The largest root modulus of the modified loop with the exact model (one line, one path):
+    z^2 - (2 - a2) cos(w) z + (1 - a2), a2 = mu_eff |Shat|^2."""
+    a2 = float(mu_eff) * float(shat_abs2)
+    return float(np.max(np.abs(np.roots([1.0, -(2.0 - a2) * math.cos(omega_rad), 1.0 - a2]))))
+
+
+def modified_loop_matrix(arrays, omegas_rad, shat_gains, factor, mu_eff: float, delay_samples: int) -> np.ndarray:
+    """State matrix of the modified narrowband loop on the path 0 -> 0 (one actuator, one sensor): the plant's
+    blocks (those the sensor sees and the actuator drives), the delay line, two notch states per line and
+    len(factor) - 1 past errors for the model factor P(z) = sum_i factor[i] z^-i (Shat = P S; [1.0]: exact).
+    ``shat_gains`` (H,) = P(e^{j w_h}) S_h, the filtered references' gains. State order as
+    :func:`avc.engine.bounds.multichannel_loop_matrix` (controllable canonical notches), the memory last."""
+    a, bu, ce, deu = arrays.a, arrays.bu, arrays.ce, arrays.deu
+    keep = (np.any(ce[0] != 0, axis=0)) & (np.any(bu[0] != 0, axis=0))
+    n = int(keep.sum())
+    D = int(delay_samples)
+    om = np.atleast_1d(np.asarray(omegas_rad, dtype=float))
+    g = np.atleast_1d(np.asarray(shat_gains, dtype=complex)).ravel()
+    p = np.atleast_1d(np.asarray(factor, dtype=float))
+    nh, nm = len(om), len(p) - 1
+    ns = 2 * n + D + 2 * nh + nm
+    A = np.zeros((ns, ns))
+    idx = np.arange(n)
+    A[idx, idx], A[idx, n + idx] = a[0][keep], a[1][keep]
+    A[n + idx, idx], A[n + idx, n + idx] = a[2][keep], a[3][keep]
+    iz = 2 * n
+    A[idx, iz + D - 1], A[n + idx, iz + D - 1] = bu[0, 0][keep], bu[0, 1][keep]
+    for m in range(1, D):
+        A[iz + m, iz + m - 1] = 1.0
+    ig, im_ = iz + D, iz + D + 2 * nh
+    row_e = np.zeros(ns)                       # e(n) = C x + d_eu f, f = z_D
+    row_e[:n], row_e[n:2 * n] = ce[0, 0][keep], ce[0, 1][keep]
+    row_e[iz + D - 1] += deu[0, 0]
+    eps_row = (1.0 - p[0]) * row_e             # e_mod = (1 - p0) e - sum_i p_i e(n - i) + y2
+    for i in range(1, nm + 1):
+        eps_row[im_ + i - 1] -= p[i]
+    for h in range(nh):
+        r = ig + 2 * h
+        c = math.cos(om[h])
+        eps_row[r] += -mu_eff * abs(g[h]) ** 2 * c   # y2: the notch with the real gain |Shat_h|^2
+        eps_row[r + 1] += mu_eff * abs(g[h]) ** 2
+    for h in range(nh):
+        r = ig + 2 * h
+        A[r, r], A[r, r + 1], A[r + 1, r] = 2.0 * math.cos(om[h]), -1.0, 1.0
+        A[r] += eps_row
+        A[iz, r] += -mu_eff * float(np.real(np.conj(g[h]) * np.exp(1j * om[h])))   # u = N_Shat e_mod -> z_1
+        A[iz, r + 1] += mu_eff * float(np.real(g[h]))
+    if nm:
+        A[im_] = row_e                          # m_1(n + 1) = e(n)
+        for i in range(1, nm):
+            A[im_ + i, im_ + i - 1] = 1.0
+    return A
+
+
+def modified_loop_poles(arrays, omegas_rad, shat_gains, factor, mu_eff: float, delay_samples: int,
+                        steps: int = 24) -> tuple:
+    """(spectral radius, adaptation radius) of :func:`modified_loop_matrix` at ``mu_eff``. The adaptation poles
+    are followed from the notch poles e^{+-j w_h} at mu = 0 through ``steps`` equal steps of mu, each matched to
+    the nearest pole of the next step: at the large steps the modified loop allows they travel far (real roots,
+    further from their start than a lightly damped plant pole is), where matching at the end alone would
+    mistake a plant pole for them."""
+    from avc.threads import blas_threads
+
+    def eig(mu):
+        with blas_threads():
+            return np.linalg.eigvals(modified_loop_matrix(arrays, omegas_rad, shat_gains, factor, mu, delay_samples))
+    track = [np.exp(sgn * 1j * w) for w in np.atleast_1d(omegas_rad) for sgn in (1, -1)]
+    ev = None
+    for k in range(1, int(steps) + 1):
+        ev = eig(mu_eff * k / steps)
+        free = list(range(len(ev)))
+        for t, z0 in enumerate(track):
+            i = min(free, key=lambda i: abs(ev[i] - z0))
+            free.remove(i)
+            track[t] = ev[i]
+    return float(np.max(np.abs(ev))), float(max(abs(z) for z in track))
+
+
+def modified_edge_deg(arrays, omega_rad: float, s_gain, mu_eff: float, delay_samples: int, gain: float = 1.0,
+                      tol_deg: float = 0.05) -> float | None:
+    """The model phase error [deg] at which the modified loop at ``mu_eff`` turns unstable (one line, the
+    model (1 + g) e^{-j phi} S made causal by the line factor of :func:`avc.engine.modified.line_factor`)."""
+    from avc.engine.modified import line_factor
+
+    def radius(phi):
+        r = gain * np.exp(-1j * math.radians(phi))
+        p = line_factor([r], [omega_rad])
+        return modified_loop_poles(arrays, [omega_rad], [r * s_gain], p, mu_eff, delay_samples)[0]
+    return loop_edge_deg(radius, 0.0, 180.0, tol_deg)

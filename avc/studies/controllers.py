@@ -34,7 +34,8 @@ class Variant:
     exact model (None: no leak); ``harmonics`` controlled (1..); ``model``: the secondary-path model
     ("exact" from the plant, "identified" offline, "online" Eriksson-style); ``concept``: the
     actuator(s), a combination "c3+c4" for a multichannel loop (None: the benchmark's concept);
-    ``mu_fraction``: the step size as this fraction of the exact model's bound."""
+    ``mu_fraction``: the step size as this fraction of the exact model's bound (the update's own bound:
+    :data:`UPDATES`); ``update``: the weight update, a key of :data:`UPDATES`."""
 
     name: str
     form: str = "narrowband"
@@ -46,6 +47,7 @@ class Variant:
     taps: int | None = None
     mu_fraction: float = 0.1
     description: str = ""
+    update: str = "fxlms"
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,8 @@ _VARIANTS = (
     Variant("fxlms-nb-id", model="identified", description="narrowband, model identified offline"),
     Variant("fxlms-nb-online", model="online", description="narrowband, model identified online"),
     Variant("fxlms-nb-mc", concept="c3+c4", description="multichannel narrowband, c3 and c4 together"),
+    Variant("mfxlms-nb", update="modified", description="modified narrowband FxLMS: the error recomputed with the "
+                                                        "current weights (at 0.1 of its own bound, 2/|Shat|^2)"),
 )
 _CONDITIONS = (
     Condition("nominal", description="exact model, constant speed, no noise"),
@@ -95,7 +99,7 @@ QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir")
 QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
 # what this benchmark leaves out: these need changes to the loop's kernel
 NOT_COVERED = (
-    "modified FxLMS (the error recomputed with the current weights): not in the loop's kernel",
+    "the modified FxLMS in the FIR form (on a broadband reference): the loop's kernel has it narrowband only",
     "a secondary path that drifts during the run (bearing or mesh stiffness changing): the plant is fixed per run",
     "a step change of the mesh frequency: the drive offers constant speed and linear run-ups only",
     "the FIR form's per-eigenvector decay 1/(mu lambda_i) needs a white reference: checked on a small plant in the "
@@ -173,6 +177,7 @@ class EdgeResult:
     diverged_deg: float | None
     theory_deg: float | None
     runs: int
+    bracket_deg: tuple = (60.0, 120.0)   # the phase errors [deg] the bisection started from
 
 
 @dataclass(frozen=True, eq=False)
@@ -292,6 +297,7 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
               taps=variant.taps if variant.form == "fir" else None, normalized=variant.normalized, leak=float(leak),
               model=variant.model, snr_ref_db=condition.snr_ref_db, snr_err_db=condition.snr_err_db,
               seed=settings["seed"], mesh_hz_end=mesh_end, keep_result=True, allow_large=True)
+    kw.update(UPDATES[variant.update].run_kw)
     if mu is None:
         kw["mu_fraction"] = variant.mu_fraction
     else:
@@ -337,6 +343,11 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
 
 
 def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
+    """The theory of one cell, by the variant's update (:data:`UPDATES`)."""
+    return UPDATES[variant.update].theory(rl, s, shat, mu, variant, condition, leak, dc)
+
+
+def _fxlms_theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
     """The mean-weight recursion's time constants and the leak's closed form for one cell."""
     from avc.engine.arrays import loop_arrays
 
@@ -362,6 +373,66 @@ def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
     return out
 
 
+def _modified_theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
+    """The modified update's time constants for one cell (one actuator and one sensor, no leak): the small-mu
+    rate a cos(phi) (the same first order as FxLMS: the delayed (S - Shat) * u and the undelayed w . r_hat add
+    up to S W at the line) and the adaptation pole of the exact loop
+    (:func:`avc.studies.controller_theory.modified_loop_poles`), None where that loop is unstable."""
+    from avc.engine.arrays import loop_arrays
+    from avc.engine.modified import line_factor
+
+    if s.shape[:2] != (1, 1) or leak != 0.0:
+        return {}
+    fs = rl.plant.fs_hz
+    mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
+    arrays = loop_arrays(rl.plant, rl.displacement_outputs)
+    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1]) / fs
+    factor = line_factor(shat[0, 0] / s[0, 0], om) if condition.perturbs_model else [1.0]
+    radius, adapt = theory.modified_loop_poles(arrays, om, shat[0, 0], factor, mu_eff, dc)
+    a = theory.effective_a(mu_eff, abs(s[0, 0, 0]), abs(shat[0, 0, 0]))
+    phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
+    pred = theory.decay_prediction(a, phi, fs, adapt if radius < 1.0 else None)
+    return dict(tau_small_mu_s=pred.tau_small_mu_s, tau_eigen_s=pred.tau_eigen_s)
+
+
+def _fxlms_edge_theory(arrays, om, s, mu_eff, dc):
+    def radius(phi):
+        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc)
+    return theory.loop_edge_deg(radius, 0.0, 180.0, 0.05)
+
+
+def _modified_edge_theory(arrays, om, s, mu_eff, dc):
+    if s.shape[:2] != (1, 1) or len(om) != 1:
+        return None
+    return theory.modified_edge_deg(arrays, float(om[0]), s[0, 0, 0], mu_eff, dc)
+
+
+@dataclass(frozen=True)
+class Update:
+    """A weight update a variant can name (:data:`UPDATES`): ``run_kw``, the keywords of
+    :func:`avc.studies.fxlms.fxlms_case` that select it; ``bound``, the bound its ``mu_fraction`` is taken of, in
+    words; ``theory`` (cell -> the theory fields of :class:`BenchmarkCell`) and ``edge_theory`` (the exact loop's
+    robustness edge [deg]); ``edge_centred``: the edge search brackets 60 deg around that theory edge instead of
+    the 60..120 deg of the 90 deg rule (an update whose edge lies far from it)."""
+
+    name: str
+    run_kw: MappingProxyType
+    bound: str
+    theory: object
+    edge_theory: object
+    edge_centred: bool = False
+
+
+#: the weight updates, by name: add an :class:`Update` here to give variants a new one
+UPDATES = {
+    "fxlms": Update("fxlms", MappingProxyType({}), "the exact narrowband bound of the FxLMS loop (closed-loop poles)",
+                    _fxlms_theory, _fxlms_edge_theory),
+    "modified": Update("modified", MappingProxyType({"modified": True}),
+                       "2 / sum |Shat|^2, the LMS bound of the modified update with the exact model",
+                       _modified_theory, _modified_edge_theory, edge_centred=True),
+}
+
+
 def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float = 60.0, hi_deg: float = 120.0,
                 tol_deg: float = 1.0, run=None, theory: bool = True) -> EdgeResult:
     """The phase error at which ``variant`` stops converging at step size ``mu``, by bisection of runs
@@ -380,15 +451,20 @@ def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float 
 
     lo, hi = float(lo_deg), float(hi_deg)
     edge_th = _theory_edge(scn, variant, settings, mu) if theory else None
+    if UPDATES[variant.update].edge_centred and edge_th is not None:   # the same width, about the theory's edge
+        width = hi - lo
+        lo = min(max(edge_th - 0.5 * width, 0.0), 180.0 - width)
+        hi = lo + width
+    bracket = (_round(lo), _round(hi))
     if grows(lo) or not grows(hi):
-        return EdgeResult(variant.name, None, None, None, edge_th, n)
+        return EdgeResult(variant.name, None, None, None, edge_th, n, bracket)
     while hi - lo > tol_deg:
         mid = 0.5 * (lo + hi)
         if grows(mid):
             hi = mid
         else:
             lo = mid
-    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n)
+    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n, bracket)
 
 
 def _theory_edge(scn, variant, settings, mu):
@@ -405,10 +481,7 @@ def _theory_edge(scn, variant, settings, mu):
     arrays = loop_arrays(rl.plant, rl.displacement_outputs)
     om = 2 * np.pi * f_lines / rl.plant.fs_hz
     mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(s) ** 2)))
-
-    def radius(phi):
-        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc)
-    return _round(theory.loop_edge_deg(radius, 0.0, 180.0, 0.05), 6)
+    return _round(UPDATES[variant.update].edge_theory(arrays, om, s, mu_eff, dc), 6)
 
 
 # ------------------------------------------------------------------------------------------ matrix
@@ -441,6 +514,10 @@ def _pick(items, registry, name, cls, quick_names):
 
 def _check_variant(v: Variant):
     checks.choice(v.form, "variants", ("narrowband", "fir"))
+    checks.choice(v.update, "variants", tuple(UPDATES))
+    if v.update == "modified" and (v.form != "narrowband" or v.model != "exact"):
+        raise InputError(f"variants: {v.name}: the modified update runs narrowband with the model given (exact)",
+                         parameter="variants")
     checks.choice(v.model, "variants", MODEL_KINDS)
     checks.count(v.harmonics, "variants", 1, 8)
     checks.number(v.mu_fraction, "variants", 0.0, 1.0, lo_open=True, hi_open=True)

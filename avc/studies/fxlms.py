@@ -133,7 +133,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
                force_limit_n: float = math.inf, voltage_limit_v: float | None = None,
                mesh_hz_end: float | None = None, check_stability: bool = True, track_model: bool = True,
                sensors=("housing",), mu_fraction: float | None = None, kernel=None,
-               loop_radius: bool = True, allow_large: bool = False, model_response=None, time_series: bool = False):
+               loop_radius: bool = True, allow_large: bool = False, model_response=None, time_series: bool = False,
+               modified: bool = False):
     """One closed-loop run on the rotor plant of ``concept`` (a concept, or a combination "c3+c4" of
     actuators driven together by one multichannel FxLMS). Returns the JSON-ready dict (and the
     ``ClosedLoopResult`` too if ``keep_result``). Keys: concept, variant, mesh_hz, fs_hz, harmonics,
@@ -163,7 +164,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     ``allow_large``: run even when the estimated time or memory is above :mod:`avc.worklimits`'
     limits (refused otherwise with the estimate, before anything large is allocated).
     ``time_series``: return an :class:`FxLMSCase` whose ``time_series`` holds every sample of the run
-    (the same loop once more, recording each sample; the figures come from the first pass)."""
+    (the same loop once more, recording each sample; the figures come from the first pass).
+    ``modified``: the modified FxLMS (narrowband, the model given: docs/fxlms.rst), at its own bound."""
     from avc.engine.loop import start_closed_loop
     from avc.engine.rotor import rotor_loop
     from controllers.fxlms import FxLMSConfig, SecondaryPathModel
@@ -184,7 +186,8 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     mu = checks.optional(checks.number, mu, "mu", 0.0, lo_open=True)
     mu_fraction = checks.optional(checks.number, mu_fraction, "mu_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
     for name, v in (("normalized", normalized), ("keep_result", keep_result), ("check_stability", check_stability),
-                    ("track_model", track_model), ("loop_radius", loop_radius), ("time_series", time_series)):
+                    ("track_model", track_model), ("loop_radius", loop_radius), ("time_series", time_series),
+                    ("modified", modified)):
         checks.flag(v, name)
     model_phase_error_deg = checks.number(model_phase_error_deg, "model_phase_error_deg", -180.0, 180.0, unit="deg")
     snr_ref_db = checks.snr_db(snr_ref_db, "snr_ref_db")
@@ -234,7 +237,7 @@ def fxlms_case(scn, concept, mesh_hz: float = 300.0, harmonics: int = 1, duratio
     cfg = FxLMSConfig(form=form, harmonics=tuple(range(1, int(harmonics) + 1)), taps=taps, mu=mu,
                       normalized=normalized, leak=float(leaks[0]) if leaks.size == 1 else 0.0,
                       model=SecondaryPathModel(kind=kind, phase_error_deg=model_phase_error_deg, seed=seed + 1),
-                      **cfg_kw)
+                      modified=bool(modified), **cfg_kw)
     vw = None
     if voltage_limit_v is not None:
         pair = (-float(voltage_limit_v), float(voltage_limit_v))
