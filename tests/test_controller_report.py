@@ -42,6 +42,31 @@ def test_speed_verdict_without_a_time_constant_and_on_nominal_only():
     assert "at nominal: not compared: nfxlms-nb has no time constant" in v
 
 
+@pytest.mark.parametrize("tau_m, words", [(0.04, "mfxlms-nb converges 3.0x faster than fxlms-nb at phase-60 (model "
+                                                 "phase error 60 deg) (time constant 0.04 s against 0.12 s; the "
+                                                 "exact loops' adaptation poles predict 4.0x faster (tau 0.025 s "
+                                                 "against 0.1 s))."),
+                                          (0.3, "mfxlms-nb converges 2.5x slower than fxlms-nb at phase-60")])
+def test_update_verdict_quotes_the_cells_and_their_theory(tau_m, words):
+    b = _bench([_cell("fxlms-nb", "nominal", grew=True), _cell("mfxlms-nb", "nominal", tau_fit_s=0.01),
+                _cell("fxlms-nb", "phase-60", tau_fit_s=0.12, tau_eigen_s=0.1),
+                _cell("mfxlms-nb", "phase-60", tau_fit_s=tau_m, tau_eigen_s=0.025)], variants=("fxlms-nb", "mfxlms-nb"))
+    nominal, at60 = rep.update_verdicts(b)
+    assert nominal == ("mfxlms-nb and fxlms-nb at nominal (exact model, constant speed, no noise): not compared: "
+                       "fxlms-nb has no time constant there (it grew).")
+    assert words in at60
+    # a model start-up slower than the adaptation pole is the prediction instead
+    slow = replace(b.cells[3], tau_path_s=0.2)
+    (_, at60) = rep.update_verdicts(replace(b, cells=b.cells[:3] + (slow,)))
+    assert ("its model's start-up transient (slower than its adaptation pole, 0.025 s) and the reference's "
+            "adaptation pole predict 2.0x slower (tau 0.2 s against 0.1 s)") in at60
+    # FxLMS variants get none, nor a matrix without the reference variant
+    assert rep.update_verdicts(_bench([_cell("fxlms-nb", "nominal"), _cell("nfxlms-nb", "nominal")],
+                                      conditions=("nominal",))) == []
+    assert rep.update_verdicts(_bench([_cell("nfxlms-nb", "nominal"), _cell("mfxlms-nb", "nominal")],
+                                      variants=("nfxlms-nb", "mfxlms-nb"), conditions=("nominal",))) == []
+
+
 @pytest.mark.parametrize("f_n, words", [(0.45, "needs 0.82x the RMS force of fxlms-nb at nominal, less"),
                                         (0.70, "needs 1.27x the RMS force of fxlms-nb at nominal (for"),
                                         (0.56, "need the same RMS force within 10% at nominal")])

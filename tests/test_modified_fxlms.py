@@ -198,6 +198,7 @@ def test_rotor_bounds_and_the_benchmark_verdict(rotor_bench):
     bound is 2/|S|^2 (to 1e-5: the model's cut tail) and about 100 times the FxLMS bound; each variant runs at
     0.1 of its own bound. The verdict quotes the cells' own time constants and their ratio."""
     from avc.engine.rotor import rotor_loop
+    from avc.report.controllers import _predicted_tau as rep_tau
     from avc.report.controllers import update_verdicts
 
     scn = avc.load_scenario()
@@ -217,4 +218,6 @@ def test_rotor_bounds_and_the_benchmark_verdict(rotor_bench):
         assert float(m.group(2)) == pytest.approx(a.tau_fit_s, rel=5e-3)
         assert float(m.group(3)) == pytest.approx(b.tau_fit_s, rel=5e-3)
         assert float(m.group(1)) == pytest.approx(b.tau_fit_s / a.tau_fit_s, abs=0.051)
-        assert a.tau_eigen_s is not None and f"{b.tau_eigen_s / a.tau_eigen_s:.1f}x" in line
+        pred = rep_tau(a)
+        rt = b.tau_eigen_s / pred
+        assert f"predict {rt:.1f}x faster" in line if rt >= 1.0 else f"predict {1.0 / rt:.1f}x slower" in line

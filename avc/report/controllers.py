@@ -76,11 +76,20 @@ def speed_verdicts(bench) -> list:
     return out
 
 
+def _predicted_tau(cell):
+    """The envelope's predicted time constant [s]: the adaptation pole's, or the model's start-up transient
+    (``tau_path_s``, the modified update) where that is slower; None without an adaptation pole."""
+    if cell.tau_eigen_s is None:
+        return None
+    return max(cell.tau_eigen_s, cell.tau_path_s) if cell.tau_path_s is not None else cell.tau_eigen_s
+
+
 def update_verdicts(bench, reference: str = UPDATE_REFERENCE) -> list:
     """Each variant with another update than FxLMS (``Variant.update``) against ``reference`` under every
     condition where both converged: "mfxlms-nb converges 3.1x faster than fxlms-nb at phase-60 (...)", the ratio
     of their time constants (:func:`_speed`: fitted to the line envelope, else the convergence time) beside the
-    ratio their exact loops' adaptation poles predict (tau_eigen_s)."""
+    ratio the theory predicts (:func:`_predicted_tau`: the adaptation poles, or the slower start-up transient
+    of the modified update's model)."""
     names = [v["name"] for v in bench.variants]
     if reference not in names:
         return []
@@ -105,10 +114,15 @@ def update_verdicts(bench, reference: str = UPDATE_REFERENCE) -> list:
             r = b / a
             words = f"{r:.1f}x faster" if r >= 1.0 else f"{1.0 / r:.1f}x slower"
             th = ""
-            if mine.tau_eigen_s is not None and ref.tau_eigen_s is not None:
-                rt = ref.tau_eigen_s / mine.tau_eigen_s
-                th = (f"; the exact loops' adaptation poles predict {rt:.1f}x (tau {mine.tau_eigen_s:.3g} s against "
-                      f"{ref.tau_eigen_s:.3g} s)")
+            pred = _predicted_tau(mine)
+            if pred is not None and ref.tau_eigen_s is not None:
+                rt = ref.tau_eigen_s / pred
+                how = ("the exact loops' adaptation poles" if pred == mine.tau_eigen_s else
+                       f"its model's start-up transient (slower than its adaptation pole, {mine.tau_eigen_s:.3g} s) "
+                       f"and the reference's adaptation pole")
+                words_t = f"{rt:.1f}x faster" if rt >= 1.0 else f"{1.0 / rt:.1f}x slower"
+                th = f"; {how} predict {words_t} (tau {pred:.3g} s against {ref.tau_eigen_s:.3g} s)"
+
             out.append(f"{name} converges {words} than {reference} at {where} (time constant {a:.3g} s against "
                        f"{b:.3g} s{th}).")
     return out
@@ -160,13 +174,18 @@ def theory_verdicts(bench) -> list:
     out = []
     pairs = [(c, c.tau_fit_s) for c in bench.cells if c.tau_fit_s is not None]
     for field, what in (("tau_eigen_s", "the exact loop's adaptation pole"),
-                        ("tau_small_mu_s", "the first-order (small-mu) formula")):
-        judged = [(c, t) for c, t in pairs if getattr(c, field) is not None]
+                        ("tau_small_mu_s", "the first-order (small-mu) formula"),
+                        ("predicted", "the predicted envelope (the adaptation pole, or the modified update's slower "
+                                      "model start-up)")):
+        get = _predicted_tau if field == "predicted" else (lambda c, f=field: getattr(c, f))
+        if field == "predicted" and not any(c.tau_path_s is not None for c, _ in pairs):
+            continue
+        judged = [(c, t) for c, t in pairs if get(c) is not None]
         if not judged:
             continue
-        ok = [c for c, t in judged if abs(t / getattr(c, field) - 1.0) <= THEORY_REL]
-        worst = max(judged, key=lambda ct: abs(ct[1] / getattr(ct[0], field) - 1.0))
-        dev = worst[1] / getattr(worst[0], field) - 1.0
+        ok = [c for c, t in judged if abs(t / get(c) - 1.0) <= THEORY_REL]
+        worst = max(judged, key=lambda ct: abs(ct[1] / get(ct[0]) - 1.0))
+        dev = worst[1] / get(worst[0]) - 1.0
         out.append(f"the fitted time constant lies within {THEORY_REL:.0%} of {what} in {len(ok)} of {len(judged)} "
                    f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
     mis = [c for c in bench.cells if c.misadjustment is not None and c.misadjustment_theory is not None]
@@ -275,14 +294,14 @@ def curves_figure(bench, cells=None):
 
 
 def theory_lines(bench) -> list:
-    lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | attenuation [dB] | "
-             "leak closed form [dB] | misadjustment | a/cos(phi) |", "|---" * 9 + "|"]
+    lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | tau model start-up [s] | "
+             "attenuation [dB] | leak closed form [dB] | misadjustment | a/cos(phi) |", "|---" * 10 + "|"]
     for c in bench.cells:
         if c.tau_small_mu_s is None and c.tau_eigen_s is None and c.attenuation_theory_db is None:
             continue
         lines.append(f"| {c.variant} | {c.condition} | {_fmt(c.tau_fit_s)} | {_fmt(c.tau_small_mu_s)} | "
-                     f"{_fmt(c.tau_eigen_s)} | {_fmt(c.attenuation_db)} | {_fmt(c.attenuation_theory_db)} | "
-                     f"{_fmt(c.misadjustment)} | {_fmt(c.misadjustment_theory)} |")
+                     f"{_fmt(c.tau_eigen_s)} | {_fmt(c.tau_path_s)} | {_fmt(c.attenuation_db)} | "
+                     f"{_fmt(c.attenuation_theory_db)} | {_fmt(c.misadjustment)} | {_fmt(c.misadjustment_theory)} |")
     return lines
 
 

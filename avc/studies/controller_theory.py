@@ -288,3 +288,23 @@ def modified_edge_deg(arrays, omega_rad: float, s_gain, mu_eff: float, delay_sam
         p = line_factor([r], [omega_rad])
         return modified_loop_poles(arrays, [omega_rad], [r * s_gain], p, mu_eff, delay_samples)[0]
     return loop_edge_deg(radius, 0.0, 180.0, tol_deg)
+
+
+def tail_time_constant(ir, lo: float = 1e-3, hi: float = 1e-1) -> float | None:
+    """The time constant [samples] of an impulse response's l2 tail T(n) = sqrt(sum_{m >= n} ir_m^2): a line
+    fitted to ln T(n) where T(n)/T(0) lies between ``lo`` and ``hi`` (None: fewer than 3 samples there).
+
+    It is the start-up transient of the modified update's model: the references filtered through the FIR
+    from n = 0 differ from their steady state by the part of the response not yet reached, and the weights
+    (LMS on those references) follow that moving target once they adapt faster than it decays. On a lightly
+    damped path it, not the adaptation pole, sets the line envelope's decay."""
+    a = np.asarray(ir, dtype=float)
+    t = np.sqrt(np.cumsum((a * a)[::-1])[::-1])
+    if t[0] <= 0:
+        return None
+    r = t / t[0]
+    k = np.nonzero((r >= lo) & (r <= hi))[0]
+    if len(k) < 3:
+        return None
+    slope = float(np.polyfit(k, np.log(t[k]), 1)[0])
+    return -1.0 / slope if slope < 0 else None

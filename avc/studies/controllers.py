@@ -22,6 +22,7 @@ import numpy as np
 from avc import checks
 from avc.errors import InputError, InputTypeError
 from avc.studies import controller_theory as theory
+from avc.studies.controller_updates import UPDATES, Update  # noqa: F401 (Update re-exported)
 
 INF = math.inf
 MODEL_KINDS = ("exact", "identified", "online")
@@ -95,7 +96,7 @@ _CONDITIONS = (
 )
 DEFAULT_VARIANTS = MappingProxyType({v.name: v for v in _VARIANTS})
 DEFAULT_CONDITIONS = MappingProxyType({c.name: c for c in _CONDITIONS})
-QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir")
+QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir", "mfxlms-nb")
 QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
 # what this benchmark leaves out: these need changes to the loop's kernel
 NOT_COVERED = (
@@ -132,7 +133,9 @@ class BenchmarkCell:
     ``late_slope_db_per_s``, the slope of its second half, > 0); ``rms_attenuation_db`` (the RMS of the uncontrolled over the controlled
     physical error, steady tail: it does not miss a residual that drifts off the line). Theory: ``tau_small_mu_s`` 1/(a cos phi + mu beta), ``tau_eigen_s`` from the exact
     loop's eigenvalue, ``attenuation_theory_db`` the leak's closed form (narrowband, constant speed,
-    model from the plant)."""
+    model from the plant); the modified update adds ``tau_path_s``, the time constant of its model's start-up
+    transient (:func:`avc.studies.controller_theory.tail_time_constant`): its envelope is predicted to decay
+    with the slower of that and ``tau_eigen_s``."""
 
     variant: str
     condition: str
@@ -144,6 +147,7 @@ class BenchmarkCell:
     tau_fit_s: float | None = None
     tau_small_mu_s: float | None = None
     tau_eigen_s: float | None = None
+    tau_path_s: float | None = None
     attenuation_db: float | None = None
     attenuation_theory_db: float | None = None
     misadjustment: float | None = None
@@ -345,92 +349,6 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
 def _theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
     """The theory of one cell, by the variant's update (:data:`UPDATES`)."""
     return UPDATES[variant.update].theory(rl, s, shat, mu, variant, condition, leak, dc)
-
-
-def _fxlms_theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
-    """The mean-weight recursion's time constants and the leak's closed form for one cell."""
-    from avc.engine.arrays import loop_arrays
-
-    fs = rl.plant.fs_hz
-    mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
-    arrays = loop_arrays(rl.plant, rl.displacement_outputs)
-    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1]) / fs
-    out = {}
-    siso = s.shape[:2] == (1, 1)
-    radius = theory.loop_poles(arrays, om, shat, mu_eff, dc)[1] if leak == 0.0 else None
-    if siso:
-        a = theory.effective_a(mu_eff, abs(s[0, 0, 0]), abs(shat[0, 0, 0]))
-        phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
-        pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
-        out.update(tau_small_mu_s=pred.tau_small_mu_s, tau_eigen_s=pred.tau_eigen_s)
-        if math.isfinite(condition.snr_err_db) and leak == 0.0:
-            out["misadjustment_theory"] = theory.misadjustment(a, phi)
-        if leak > 0:
-            # beta acts against mu_eff: in the normalised update the leak factor is 1 - mu_bar beta
-            out["attenuation_theory_db"] = theory.leak_attenuation_db(leak * mu / mu_eff, s[0, 0, 0], shat[0, 0, 0])
-    elif radius is not None and radius < 1:
-        out["tau_eigen_s"] = -1.0 / math.log(radius) / fs
-    return out
-
-
-def _modified_theory(rl, s, shat, mu, variant, condition, leak, dc) -> dict:
-    """The modified update's time constants for one cell (one actuator and one sensor, no leak): the small-mu
-    rate a cos(phi) (the same first order as FxLMS: the delayed (S - Shat) * u and the undelayed w . r_hat add
-    up to S W at the line) and the adaptation pole of the exact loop
-    (:func:`avc.studies.controller_theory.modified_loop_poles`), None where that loop is unstable."""
-    from avc.engine.arrays import loop_arrays
-    from avc.engine.modified import line_factor
-
-    if s.shape[:2] != (1, 1) or leak != 0.0:
-        return {}
-    fs = rl.plant.fs_hz
-    mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
-    arrays = loop_arrays(rl.plant, rl.displacement_outputs)
-    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(rl.drive.base_hz[-1]) / fs
-    factor = line_factor(shat[0, 0] / s[0, 0], om) if condition.perturbs_model else [1.0]
-    radius, adapt = theory.modified_loop_poles(arrays, om, shat[0, 0], factor, mu_eff, dc)
-    a = theory.effective_a(mu_eff, abs(s[0, 0, 0]), abs(shat[0, 0, 0]))
-    phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
-    pred = theory.decay_prediction(a, phi, fs, adapt if radius < 1.0 else None)
-    return dict(tau_small_mu_s=pred.tau_small_mu_s, tau_eigen_s=pred.tau_eigen_s)
-
-
-def _fxlms_edge_theory(arrays, om, s, mu_eff, dc):
-    def radius(phi):
-        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc)
-    return theory.loop_edge_deg(radius, 0.0, 180.0, 0.05)
-
-
-def _modified_edge_theory(arrays, om, s, mu_eff, dc):
-    if s.shape[:2] != (1, 1) or len(om) != 1:
-        return None
-    return theory.modified_edge_deg(arrays, float(om[0]), s[0, 0, 0], mu_eff, dc)
-
-
-@dataclass(frozen=True)
-class Update:
-    """A weight update a variant can name (:data:`UPDATES`): ``run_kw``, the keywords of
-    :func:`avc.studies.fxlms.fxlms_case` that select it; ``bound``, the bound its ``mu_fraction`` is taken of, in
-    words; ``theory`` (cell -> the theory fields of :class:`BenchmarkCell`) and ``edge_theory`` (the exact loop's
-    robustness edge [deg]); ``edge_centred``: the edge search brackets 60 deg around that theory edge instead of
-    the 60..120 deg of the 90 deg rule (an update whose edge lies far from it)."""
-
-    name: str
-    run_kw: MappingProxyType
-    bound: str
-    theory: object
-    edge_theory: object
-    edge_centred: bool = False
-
-
-#: the weight updates, by name: add an :class:`Update` here to give variants a new one
-UPDATES = {
-    "fxlms": Update("fxlms", MappingProxyType({}), "the exact narrowband bound of the FxLMS loop (closed-loop poles)",
-                    _fxlms_theory, _fxlms_edge_theory),
-    "modified": Update("modified", MappingProxyType({"modified": True}),
-                       "2 / sum |Shat|^2, the LMS bound of the modified update with the exact model",
-                       _modified_theory, _modified_edge_theory, edge_centred=True),
-}
 
 
 def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float = 60.0, hi_deg: float = 120.0,
