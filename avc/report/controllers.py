@@ -294,8 +294,9 @@ def curves_figure(bench, cells=None):
 
 
 def theory_lines(bench) -> list:
-    lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | tau model start-up [s] | "
-             "attenuation [dB] | leak closed form [dB] | misadjustment | a/cos(phi) |", "|---" * 10 + "|"]
+    lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | "
+             "tau model start-up [s] | attenuation [dB] | leak closed form [dB] | misadjustment | a/cos(phi) |",
+             "|---" * 10 + "|"]
     for c in bench.cells:
         if c.tau_small_mu_s is None and c.tau_eigen_s is None and c.attenuation_theory_db is None:
             continue
@@ -309,7 +310,8 @@ def report_md(bench, figures: dict) -> str:
     s = bench.settings
     out = ["# avc controllers: FxLMS variants under the conditions that break them", "",
            f"Concept {s['concept']}, mesh frequency {s['mesh_hz']:g} Hz, {s['duration_s']:g} s per cell, seed "
-           f"{s['seed']}. Each variant's step size is fixed on the exact model (its mu_fraction of the bound) and "
+           f"{s['seed']}. Each variant's step size is fixed on the exact model (its mu_fraction of its update's "
+           "own bound: FxLMS the closed loop's poles, the modified update 2/sum|Shat|^2) and "
            "kept under every condition. 'grew': the line's envelope ends at or above the uncontrolled line and still rises.", "",
            "## Verdicts", ""] + [f"* {v}" for v in verdicts(bench)] + ["", "## Variants", "",
                                                                        "| name | form | update | normalised | "
@@ -328,7 +330,9 @@ def report_md(bench, figures: dict) -> str:
             "Narrowband cells with the model given (exact or perturbed), constant speed: the small-mu time constant "
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
             "pole (no leak); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
-            "misadjustment a/cos(phi) under sensor noise.", ""] + theory_lines(bench)
+            "misadjustment a/cos(phi) under sensor noise. The modified update (mfxlms-nb) adds the start-up "
+            "transient of its FIR model (tau model start-up): its envelope is predicted to decay with the slower "
+            "of that and its own loop's adaptation pole.", ""] + theory_lines(bench)
     if "curves" in figures:
         out += ["", "## Convergence curves", "", f"![curves]({figures['curves']})"]
     out += ["", "## Robustness edge (model phase error)", "", "| variant | edge [deg] | converged at [deg] | "
