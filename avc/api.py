@@ -240,7 +240,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         estimated with the model plus the error the current weights would give, so the path delay leaves
         the adaptation loop. The model is then an FIR (the plant's impulse response, cut where its l1 tail
         is below 1e-6 of its norm, times a short factor that puts a given per-line model error exactly at
-        the lines; or the FIR array given) and the bound is 2 / sum |Shat|^2.
+        the lines; or the FIR array given) and the bound is ``2 / sum |Shat|^2``.
     allow_large : bool
         Run even when the estimated time or memory (samples x lines or taps, the weight history) is
         above the limits of :mod:`avc.worklimits`; without it such a call raises
