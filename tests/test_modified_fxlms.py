@@ -222,3 +222,24 @@ def test_rotor_bounds_and_the_benchmark_verdict(rotor_bench):
         pred = rep_tau(a)
         rt = b.tau_eigen_s / pred
         assert f"predict {rt:.1f}x faster" in line if rt >= 1.0 else f"predict {1.0 / rt:.1f}x slower" in line
+
+
+def test_cli_modified_runs_at_its_bound_and_refuses_the_fir_form():
+    """``avc fxlms --modified``: the bound it reports is 2/|S|^2 of the rotor's path (1e-5: the model's cut tail);
+    with the FIR form or a broadband reference it is refused in one line, exit 2."""
+    import json
+
+    from conftest import run_cli
+
+    r = run_cli("fxlms", "--concept", "c4", "--modified", "--duration-s", "0.1", "--json")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout)
+    scn = avc.load_scenario()
+    from avc.engine.rotor import rotor_loop
+
+    s = secondary_path(rotor_loop(scn, "c4", 300.0, 0.1, None, None).plant, [300.0], scn.time.delay_samples)
+    assert js["mu_max"] == pytest.approx(2.0 / abs(s.ravel()[0]) ** 2, rel=1e-5)
+    for extra in (("--form", "fir"), ("--form", "fir", "--reference", "te")):
+        bad = run_cli("fxlms", "--concept", "c4", "--modified", "--duration-s", "0.1", *extra)
+        assert bad.returncode == 2 and bad.stderr.startswith("avc fxlms: error: --modified: ")
+        assert len(bad.stderr.strip().splitlines()) == 1

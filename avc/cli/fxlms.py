@@ -63,6 +63,10 @@ def register(sub) -> None:
                         "with --normalized] (default: 0.3 x the computed stability bound)")
     p.add_argument("--normalized", action="store_true",
                    help="normalised step mu/(eps + |r_hat|^2) (default off)")
+    p.add_argument("--modified", action="store_true",
+                   help="the modified FxLMS (narrowband; docs/fxlms.rst): the error recomputed with the current "
+                        "weights, so the path delay leaves the adaptation loop; its bound is 2/sum|Shat|^2 "
+                        "(default off)")
     p.add_argument("--leak", type=_leak_arg, default=0.0,
                    help="leakage beta >= 0 [1/mu units: the weights shrink by (1 - mu beta) per sample]; for a "
                         "combination one value for all actuators or comma-separated, one per actuator in the "
@@ -178,6 +182,9 @@ def cmd_fxlms(args) -> int:
 
     scn = load_scenario(args.scenario, args.overrides)
     _check_taps(args)
+    if args.modified and args.reference is not None:
+        raise InputError("modified: the modified FxLMS runs on the lines (narrowband), not on a broadband reference",
+                         parameter="modified")
     if args.reference is not None:     # broadband, on a random TE (avc/cli/broadband.py)
         with work_limit_in_flags(FLAGS):
             return cmd_broadband(scn, args)
@@ -189,7 +196,8 @@ def cmd_fxlms(args) -> int:
                           mesh_hz_end=args.mesh_hz_end, check_stability=not args.no_stability_check,
                           sensors=tuple(x.strip() for x in str(args.sensors).split(",")),
                           allow_large=args.allow_large, time_series=bool(args.out),
-                          model_response=None if args.model_file is None else load_path_model(args.model_file))
+                          model_response=None if args.model_file is None else load_path_model(args.model_file),
+                          modified=args.modified)
     js, r = (case.data, case.run) if args.out else case
     if args.out:
         write_fxlms_report(args.out, js, r, case.time_series)
