@@ -236,12 +236,11 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
         A broadband run's band (lo, hi) [Hz] for the band figures of its result (``band_attenuation_db``,
         ``band_wiener_attenuation_db``, ``band_coherence_limit_db``).
     modified : bool
-        The modified FxLMS (narrowband form, or the FIR form on a broadband reference; docs/fxlms.rst): the
-        update's error is the disturbance estimated with the model plus the error the current weights would
-        give, so the path delay leaves the adaptation loop. The model is then an FIR (the plant's impulse
-        response, cut where its l1 tail is below 1e-6 of its norm, on lines times a short factor that puts
-        a given per-line model error exactly at the lines; or the FIR array given); the bound is
-        ``2 / sum |Shat|^2`` on lines, the LMS bound ``2 / tr R`` on a broadband reference.
+        The modified FxLMS (narrowband form; docs/fxlms.rst): the update's error is the disturbance
+        estimated with the model plus the error the current weights would give, so the path delay leaves
+        the adaptation loop. The model is then an FIR (the plant's impulse response, cut where its l1 tail
+        is below 1e-6 of its norm, times a short factor that puts a given per-line model error exactly at
+        the lines; or the FIR array given) and the bound is ``2 / sum |Shat|^2``.
     allow_large : bool
         Run even when the estimated time or memory (samples x lines or taps, the weight history) is
         above the limits of :mod:`avc.worklimits`; without it such a call raises
@@ -297,15 +296,14 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
     seed = checks.seed(seed)
     check_stability = checks.flag(check_stability, "check_stability")
     modified = checks.flag(modified, "modified")
-    if modified and form != "narrowband" and not broadband:
-        raise InputError("modified: on lines the modified FxLMS is narrowband (form='narrowband'); the FIR form takes "
-                         "it on a broadband reference (no frequencies_hz)", parameter="modified")
+    if modified and form != "narrowband":
+        raise InputError("modified: the modified FxLMS is built for the narrowband form (form='narrowband')",
+                         parameter="modified")
     if broadband:
         return _broadband(plant, reference, disturbance, taps=taps, model=model, model_taps=model_taps, mu=mu,
                           mu_fraction=mu_fraction, leak=leak, normalized=normalized, initial_weights=initial_weights,
                           delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed, weight_every=weight_every,
-                          check_stability=check_stability, allow_large=allow_large, band_hz=band_hz,
-                          modified=modified)
+                          check_stability=check_stability, allow_large=allow_large, band_hz=band_hz)
     fl = list(checks.frequencies_hz(frequencies_hz, "frequencies_hz", plant.fs_hz))
     f = np.asarray(fl)
     if weight_every is None:
@@ -369,7 +367,7 @@ def fxlms(plant, reference=None, disturbance=None, *, form: str = "fir", frequen
 
 def _broadband(plant, reference, disturbance, *, taps, model, model_taps, mu, mu_fraction, leak, normalized,
                initial_weights, delay_samples, snr_err_db, seed, weight_every, check_stability, allow_large,
-               band_hz, modified=False) -> FxLMSRun:
+               band_hz) -> FxLMSRun:
     """:func:`fxlms` in the FIR form without lines (the numbers both forms take already checked by it): its
     own checks, then :func:`avc.engine.broadband.start_broadband`."""
     from avc.engine.broadband import start_broadband
@@ -419,7 +417,7 @@ def _broadband(plant, reference, disturbance, *, taps, model, model_taps, mu, mu
                               normalized=normalized, leaks=np.broadcast_to(leak_arr, (J,)) if leak_arr.size else None,
                               delay_samples=delay_samples, snr_err_db=snr_err_db, seed=seed,
                               weight_every=weight_every, initial_weights=initial_weights,
-                              check_stability=check_stability, band_hz=band_hz, modified=modified)
+                              check_stability=check_stability, band_hz=band_hz)
     records = pending.records
     n_done = int(records.n_done)
     return FxLMSRun(error=records.error[:n_done], command=records.force[:n_done], weights=np.asarray(records.weights),

@@ -191,14 +191,9 @@ def loop_reference(plant, signals, model, settings) -> LoopRecords:
                 rv = [[_hist(rh[k][j], L) for j in range(J)] for k in range(K)]
                 nrm = sum(float(rv[k][j] @ rv[k][j]) for k in range(K) for j in range(J))
                 g = settings.mu / (settings.eps + nrm) if settings.normalized else settings.mu
-                eu = e
-                if settings.modified:   # e_mod = e - Shat * (u + v) + w . r_hat (the weights before the update)
-                    went = [_hist(cmd[j] + [float(weights[j] @ xv[:L]) + vn[j]], M) for j in range(J)]
-                    eu = np.array([e[k] + sum(float(weights[j] @ rv[k][j]) - float(shat[k, j] @ went[j])
-                                              for j in range(J)) for k in range(K)])
                 for j in range(J):
                     u[j] = float(weights[j] @ xv[:L])
-                    weights[j] = settings.leak[j] * weights[j] - sum(g * eu[k] * rv[k][j] for k in range(K))
+                    weights[j] = settings.leak[j] * weights[j] - sum(g * e[k] * rv[k][j] for k in range(K))
         elif settings.form == FORM_NB:
             cn = np.array([harmonic(h, n)[0] for h in range(nh)])
             sn = np.array([harmonic(h, n)[1] for h in range(nh)])

@@ -139,9 +139,6 @@ CASES = {
     "multichannel-nb-J2-K2-modified": dict(form=FORM_NB, J=2, K=2, tones=1, shat_fir=True, modified=True),
     "multichannel-nb-J2-K3-modified-online-norm": dict(form=FORM_NB, J=2, K=3, shat_fir=True, modified=True,
                                                        id_mode=2, norm=True),
-    "fir-modified": dict(form=FORM_FIR, shat_fir=True, modified=True),
-    "fir-modified-probe-offline-norm": dict(form=FORM_FIR, shat_fir=True, modified=True, id_mode=1, norm=True),
-    "multichannel-fir-J2-K3-modified-online": dict(form=FORM_FIR, J=2, K=3, shat_fir=True, modified=True, id_mode=2),
 }
 
 

@@ -178,7 +178,7 @@ def test_the_model_length_cuts_a_negligible_tail():
     assert M >= 2048
 
 
-def test_modified_is_refused_in_the_fir_form_on_lines(damped):
+def test_modified_is_refused_outside_the_narrowband_form(damped):
     with pytest.raises(avc.InputError) as exc:
         avc.fxlms(damped, disturbance=_tone(4000), form="fir", frequencies_hz=[F], modified=True)
     assert exc.value.parameter == "modified"
@@ -243,51 +243,3 @@ def test_cli_modified_runs_at_its_bound_and_refuses_the_fir_form():
         bad = run_cli("fxlms", "--concept", "c4", "--modified", "--duration-s", "0.1", *extra)
         assert bad.returncode == 2 and bad.stderr.startswith("avc fxlms: error: --modified: ")
         assert len(bad.stderr.strip().splitlines()) == 1
-
-
-# ------------------------------------------------------------------------------------- the FIR form, broadband
-def _broadband_case(n, seed=1):
-    """A white reference and a disturbance that is the reference 30 samples later (the 20-sample control path
-    can cancel it: 10 samples to spare), on the fast mode (zeta 0.9 at 5 kHz; the model's cut tail < 1e-20)."""
-    x = np.random.default_rng(seed).standard_normal(n)
-    return _one_mode(5000.0, 0.9), x, np.concatenate([np.zeros(30), x[:-30]])
-
-
-def test_broadband_exact_model_weights_are_plain_lms():
-    """The FIR form on a white reference: the weights equal a numpy LMS on the regressor of the last L samples
-    of r_hat = Shat * x and the uncontrolled error d, to 1e-12 of the weights."""
-    n, L = 3000, 8
-    p, x, dist = _broadband_case(n)
-    first = avc.fxlms(p, reference=x, disturbance=dist, form="fir", taps=L, modified=True, delay_samples=DC)
-    mu = 0.1 * first.mu_max
-    run = avc.fxlms(p, reference=x, disturbance=dist, form="fir", taps=L, modified=True, delay_samples=DC, mu=mu,
-                    weight_every=1)
-    M = model_length(p, DC)
-    r = np.convolve(p.impulse_response(M, 1, 0, DC), x)[:n]
-    d = np.convolve(p.impulse_response(n, 0, 0, 0), dist)[:n]
-    w = np.zeros(L)
-    hist = np.zeros((n, L))
-    for k in range(n):
-        reg = np.array([r[k - i] if k >= i else 0.0 for i in range(L)])
-        w = w - mu * (d[k] + w @ reg) * reg
-        hist[k] = w
-    got = run.weight_history[:n, 0, :]
-    assert np.max(np.abs(got - hist)) <= 1e-12 * np.max(np.abs(hist))
-
-
-def test_broadband_bound_is_the_lms_bound_without_the_delay():
-    """The modified FIR form's bound is 2 / tr R of the model's filtered reference (tr R = L mean(r_hat^2), to
-    1e-9); the FxLMS bound with the 20-sample delay is 4.2 times smaller. At 0.5 of the modified bound the
-    modified loop reaches the disturbance's cancellation (above 100 dB) where FxLMS at the same step diverges."""
-    n, L = 40_000, 16
-    p, x, dist = _broadband_case(n)
-    md = avc.fxlms(p, reference=x, disturbance=dist, form="fir", taps=L, modified=True, delay_samples=DC)
-    fx = avc.fxlms(p, reference=x, disturbance=dist, form="fir", taps=L, delay_samples=DC)
-    r = np.convolve(p.impulse_response(model_length(p, DC), 1, 0, DC), x)[:n]
-    assert md.mu_max == pytest.approx(2.0 / (L * np.mean(r ** 2)), rel=1e-9)
-    assert md.mu_max / fx.mu_max > 3.0
-    kw = dict(reference=x, disturbance=dist, form="fir", taps=L, delay_samples=DC, mu=0.5 * md.mu_max,
-              check_stability=False)
-    ok, bad = avc.fxlms(p, modified=True, **kw), avc.fxlms(p, **kw)
-    assert not ok.diverged and ok.limits.attenuation_db[0] > 100.0
-    assert bad.diverged

@@ -15,7 +15,7 @@ Units: the plant's (SI); Hz and dB in the result.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import signal
@@ -26,7 +26,6 @@ from avc.engine.bounds import broadband_fir_bound
 from avc.engine.filtered import filtered_reference
 from avc.engine.guard import disturbance_l1
 from avc.engine.kernel import FORM_FIR, FORM_OFF, LoopModel, LoopSettings, LoopSignals, loop_kernel
-from avc.engine.modified import model_length
 from avc.engine.paths import impulse_responses
 from avc.errors import InputError, StabilityError
 from controllers.fxlms import FxLMSConfig
@@ -157,15 +156,13 @@ def _model_filtered(arrays, plant, x, dc, model, J, K):
 def start_broadband(plant, x, d, *, taps: int, model=("exact", None), mu=None, mu_fraction: float = 0.3,
                     normalized: bool = False, eps: float = FxLMSConfig.eps, leaks=None, delay_samples: int = 1,
                     snr_err_db: float = math.inf, seed: int = 0, weight_every: int = 0, initial_weights=None,
-                    check_stability: bool = True, band_hz=None, modified: bool = False) -> BroadbandPending:
+                    check_stability: bool = True, band_hz=None) -> BroadbandPending:
     """Run broadband FIR FxLMS on ``plant``: reference ``x`` (N,), disturbance samples ``d`` (N, nd).
 
     ``model``: ("exact", None), ("plant", Plant), ("truncated", M) or ("fir", (K, J, M) array);
     ``mu``: None for ``mu_fraction`` of the bound (normalised: mu_bar); ``leaks`` (J,) beta_j or None;
     ``snr_err_db``: sensor noise re the uncontrolled error power; ``band_hz``: (lo, hi) [Hz] of the
-    band figures; ``modified``: the modified FxLMS (docs/fxlms.rst), its exact model the plant's impulse response
-    cut where its l1 tail is negligible (:func:`avc.engine.modified.model_length`), its bound the LMS bound
-    2 / tr R with no delay in it. Returns a :class:`BroadbandPending`."""
+    band figures. Returns a :class:`BroadbandPending`."""
     fs = float(plant.fs_hz)
     J, K = len(plant.actuator_inputs), len(plant.error_outputs)
     arrays = loop_arrays(plant)
@@ -173,24 +170,12 @@ def start_broadband(plant, x, d, *, taps: int, model=("exact", None), mu=None, m
     d = np.ascontiguousarray(d, dtype=float)
     N = len(x)
     L, dc = int(taps), int(delay_samples)
-    if modified and model[0] in ("exact", "plant"):   # one FIR model for both sides of e_mod
-        src = plant if model[0] == "exact" else model[1]
-        rhat, shat, model_name = _model_filtered(arrays, plant, x, dc, ("truncated", model_length(src, dc)), J, K)
-        if model[0] == "plant":
-            shat = np.array(impulse_responses(src, shat.shape[2], dc), order="C")
-        model_name = f"{model[0]}, as an FIR of {shat.shape[2]} taps"
-    else:
-        rhat, shat, model_name = _model_filtered(arrays, plant, x, dc, model, J, K)
+    rhat, shat, model_name = _model_filtered(arrays, plant, x, dc, model, J, K)
     r_model = rhat
     if r_model is None:    # the model's filtered reference for the bound: the FIR model on x
         r_model = np.stack([np.stack([signal.lfilter(shat[k, j], [1.0], x) for j in range(J)]) for k in range(K)])
-    # (the modified update has no delay in its loop: a unit impulse, delta = 0, leaves the LMS bound 2 / tr R)
-    ir = np.ones((K, J, 1)) if modified else impulse_responses(plant, max(4 * L, 8192), dc)
+    ir = impulse_responses(plant, max(4 * L, 8192), dc)
     bound = broadband_fir_bound(r_model, L, ir, normalized=normalized, eps=eps, mu_fraction=mu_fraction)
-    if modified:
-        bound = replace(bound, rule="modified FxLMS, broadband: mu_max = 2/trR (the LMS bound: no delay in the "
-                                    "adaptation loop with the exact model)" + ("; normalised: on mu_bar"
-                                                                                if normalized else ""))
     if mu is None:
         mu = bound.mu_default
     elif check_stability and mu > bound.mu_max:
@@ -246,7 +231,7 @@ def start_broadband(plant, x, d, *, taps: int, model=("exact", None), mu=None, m
         peak = max(float(np.max(np.abs(reference_pass().error))), 1e-30)
         guard = dict(e_lim=1e3 * peak + noise_e)
     run_settings = settings(form=FORM_FIR, taps=L, normalized=bool(normalized), shat_fir=True, w_dec=int(weight_every),
-                            mu=float(mu), leak=1.0 - float(mu) * betas, modified=bool(modified), **guard)
+                            mu=float(mu), leak=1.0 - float(mu) * betas, **guard)
     sig = LoopSignals(d=d, xref=x, m2=m2, rhat=np.zeros((0, 0, 0)) if rhat is None else rhat, **empty)
     model_arrays = LoopModel(g_re=np.zeros((K, J, 0, 1)), g_im=np.zeros((K, J, 0, 1)), shat=shat, w0=w0)
     records = loop_kernel(arrays, sig, model_arrays, run_settings)

@@ -18,9 +18,8 @@ Per sample n (the order defines the delays):
    on the probe noise v_j by NLMS;
 5. the controller reads the reference and gives u_j(n); the weights update with e(n) (from n_on on):
    w_j <- (1 - mu beta_j) w_j - mu_eff sum_k e_k r_hat_kj; the modified FxLMS (``LoopSettings.modified``,
-   on the FIR models, narrowband or FIR form) updates with e_mod_k = e_k - sum_j Shat_kj * (u_j + v_j)
-   + sum_j w_j . r_hat_kj instead (the disturbance estimated with the model, plus the error the current weights
-   would give);
+   narrowband on the FIR models) updates with e_mod_k = e_k - sum_j Shat_kj * (u_j + v_j) + sum_j w_j . r_hat_kj
+   instead (the disturbance estimated with the model, plus the error the current weights would give);
 6. u_j(n) + v_j(n) enters the delay line.
 Before step 1, with the causal guard on (``LoopSettings.g_l1``), the running peak of each disturbance
 channel takes in d(n) and the divergence limits follow it; a non-finite d(n) ends the run at n. The run
@@ -45,7 +44,7 @@ from avc.engine.records import (FORM_FIR, FORM_NB, FORM_OFF, ID_NONE, ID_OFFLINE
 # numba's cache checks only this file's stamp: what it inlines from these files is fingerprinted here, so that
 # a change there changes this file too (tests/test_numba_cache.py holds the two together)
 SOURCE_DEPENDENCIES = ("controllers/steps.py", "avc/engine/passes.py", "avc/engine/records.py")
-DEPENDENCY_DIGEST = "7f8a0f6b85272533"
+DEPENDENCY_DIGEST = "bcc4a911f0332c8d"
 
 
 @njit(**JIT)
@@ -386,13 +385,7 @@ def loop_kernel(plant, signals, model, settings):
                         nrm = energy_buf(r_buf00, r_head, L)
                     g = step_size(st_mu, st_normalized, st_eps, nrm)
                     u[0] = dot_buf(weights0, x_buf, x_head, L)
-                    ge = g * e[0]
-                    if st_modified:   # d_hat + the error the current weights would give
-                        u_head = push(u_buf[0], u_head, M, u[0] + v_now[0])
-                        ge = g * (e[0] - dot_buf(shat00, u_buf[0], u_head, M) + dot_buf(weights0, r_buf00, r_head, L))
-                    lms_update(weights0, r_buf00, r_head, L, st_leak[0], ge)
-                elif st_modified:
-                    u_head = push(u_buf[0], u_head, M, v_now[0])
+                    lms_update(weights0, r_buf00, r_head, L, st_leak[0], g * e[0])
                 r_head_k = r_head
                 K_loop = 0
             else:
@@ -404,21 +397,10 @@ def loop_kernel(plant, signals, model, settings):
                     if st_normalized:
                         nrm += energy_buf(r_buf[k, j], r_head_k, L)
             r_head = r_head_k
-            if st_modified and not siso:   # the commands as they went out; e_mod with the weights before the update
-                u_head_j = u_head
-                for j in range(J):
-                    if n >= n_on:
-                        u[j] = dot_buf(weights[j], x_buf, x_head, L)
-                    u_head_j = push(u_buf[j], u_head, M, u[j] + v_now[j])
-                u_head = u_head_j
             if n >= n_on and not siso:
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
-                    ek = e[k]
-                    if st_modified:
-                        for j in range(J):
-                            ek += dot_buf(weights[j], r_buf[k, j], r_head, L) - dot_buf(shat[k, j], u_buf[j], u_head, M)
-                    g_e[k] = g * ek
+                    g_e[k] = g * e[k]
                 for j in range(J):
                     u[j] = dot_buf(weights[j], x_buf, x_head, L)
                     for k in range(K):

@@ -88,7 +88,7 @@ class LoopSettings(NamedTuple):
     # phi(n + 1) - phi(n) [rad] when the reference phase is a ramp (constant speed; Drive.phase_step), else 0:
     # the tones' cos/sin then rotate by order_t phase_step between resyncs (PHASOR_RESYNC)
     phase_step: float = 0.0
-    # the modified FxLMS (on the FIR models Shat, shat_fir; narrowband or FIR form): the update's error is
+    # the modified FxLMS (narrowband on the FIR models Shat, shat_fir): the update's error is
     # e_mod_k = e_k - sum_j Shat_kj * (u_j + v_j) + sum_j w_j . r_hat_kj (avc.engine.kernel, step 5)
     modified: bool = False
 

@@ -100,8 +100,7 @@ QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir", "mfxlms-nb")
 QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
 # what this benchmark leaves out: these need changes to the loop's kernel
 NOT_COVERED = (
-    "the modified FxLMS in the FIR form on the lines: the loop runs it narrowband (and in the FIR form on a "
-    "broadband reference, avc.fxlms, not this matrix's)",
+    "the modified FxLMS in the FIR form (on a broadband reference): the loop's kernel has it narrowband only",
     "a secondary path that drifts during the run (bearing or mesh stiffness changing): the plant is fixed per run",
     "a step change of the mesh frequency: the drive offers constant speed and linear run-ups only",
     "the FIR form's per-eigenvector decay 1/(mu lambda_i) needs a white reference: checked on a small plant in the "
