@@ -108,7 +108,7 @@ def loop_kernel(plant, signals, model, settings):
     cs_buf = np.zeros((nh, 2, 2 * M))
     st_modified = settings.modified
     u_buf = np.zeros((J, 2 * M if st_modified else 0))   # the modified update's command history
-    u_head = 0
+    u_pos = np.zeros(1, dtype=np.int64)   # its head (in an array: no extra scalar carried through the hot loops)
     ref_cos, ref_sin = np.zeros(nh), np.zeros(nh)
     r_cos, r_sin = np.zeros((K, J, nh)), np.zeros((K, J, nh))
     r_buf00 = r_buf[0, 0]              # single-channel views, made once
@@ -473,10 +473,11 @@ def loop_kernel(plant, signals, model, settings):
                         r_sin[k, j, h] = rsk
                         nrm += rck * rck + rsk * rsk
             if st_modified:   # the commands as they went out (probe included), for Shat * u
+                u_head = u_pos[0]
                 u_head_j = u_head
                 for j in range(J):
                     u_head_j = push(u_buf[j], u_head, M, (u[j] if n >= n_on else 0.0) + v_now[j])
-                u_head = u_head_j
+                u_pos[0] = u_head_j
             if n >= n_on:
                 g = step_size(st_mu, st_normalized, st_eps, nrm)
                 for k in range(K):
@@ -484,7 +485,7 @@ def loop_kernel(plant, signals, model, settings):
                     if st_modified:   # d_hat_k + the error the current weights would give
                         for j in range(J):
                             ek += (nb_output(weights[j], nh, r_cos[k, j], r_sin[k, j])
-                                   - dot_buf(shat[k, j], u_buf[j], u_head, M))
+                                   - dot_buf(shat[k, j], u_buf[j], u_pos[0], M))
                     g_e[k] = g * ek
                 for j in range(J):
                     lk = st_leak[j]
