@@ -239,6 +239,8 @@ def test_cli_modified_runs_at_its_bound_and_refuses_the_fir_form():
 
     s = secondary_path(rotor_loop(scn, "c4", 300.0, 0.1, None, None).plant, [300.0], scn.time.delay_samples)
     assert js["mu_max"] == pytest.approx(2.0 / abs(s.ravel()[0]) ** 2, rel=1e-5)
+    text = run_cli("fxlms", "--concept", "c4", "--modified", "--duration-s", "0.1")
+    assert text.returncode == 0 and "modified narrowband FxLMS" in text.stdout.splitlines()[0]
     for extra in (("--form", "fir"), ("--form", "fir", "--reference", "te")):
         bad = run_cli("fxlms", "--concept", "c4", "--modified", "--duration-s", "0.1", *extra)
         assert bad.returncode == 2 and bad.stderr.startswith("avc fxlms: error: --modified: ")

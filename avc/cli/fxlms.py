@@ -207,7 +207,8 @@ def cmd_fxlms(args) -> int:
         js = _null_as_na(js)        # a null figure of a harmonic prints as n/a
         h = js["harmonics"]
         print(f"{js['concept']} ({js['variant']}), mesh {js['mesh_hz']:.1f} Hz, fs {js['fs_hz']:.0f} Hz, "
-              f"{js['form']} FxLMS, model {js['model']}, delay {js['delay_samples']} sample(s), mu {js['mu']:.3g}"
+              f"{'modified ' if args.modified else ''}{js['form']} FxLMS, model {js['model']}, delay "
+              f"{js['delay_samples']} sample(s), mu {js['mu']:.3g}"
               + (f" (bound {js['mu_max']:.3g})" if js["mu_max"] is not None else " (no stable bound)"))
         print(f"  {js['verdict']}")
         for i, k in enumerate(h):
