@@ -94,8 +94,8 @@ def _plain_fxlms_weights(plant, mu, n):
 
 def test_the_exact_bound_is_two_over_shat_squared_whatever_the_delay(damped):
     """mu_max = 2/|Shat|^2 (Jury on z^2 - (2 - mu|Shat|^2) cos(w) z + 1 - mu|Shat|^2): the run at 0.95 of it
-    converges, at 1.05 it diverges (5 % either side: the roots sit near -0.95 and -1.05); the FxLMS bound with
-    the 20-sample delay is far below it."""
+    converges (slowly: its roots are 0.9998 and -0.900), at 1.05 it diverges (-1.100 and 1.0002); the FxLMS
+    bound with the 20-sample delay is far below it."""
     s = secondary_path(damped, [F], DC).ravel()[0]
     run = avc.fxlms(damped, disturbance=_tone(4000), form="narrowband", frequencies_hz=[F], modified=True,
                     delay_samples=DC)
