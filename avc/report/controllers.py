@@ -27,6 +27,7 @@ THEORY_REL = 0.2        # a measured time constant "agrees" with a prediction wi
 LEAK_DB = 0.5           # a leak's attenuation "agrees" with its closed form within this [dB]
 RULE_DEG = (80.0, 100.0)   # the 90 deg rule's band for the edge at small mu
 SPEED_CONDITION = "phase-60"   # the condition the speeds are compared at (else the nominal one)
+UPDATE_REFERENCE = "fxlms-nb"   # the variant another update (Variant.update) is compared with
 
 
 def _fmt(v, digits=3):
@@ -72,6 +73,58 @@ def speed_verdicts(bench) -> list:
         else:
             out.append(f"{name} and {ref} converge at the same rate within {SAME_SPEED - 1:.0%} at {cond} "
                        f"({a:.3g} s and {b:.3g} s).")
+    return out
+
+
+def _predicted_tau(cell):
+    """The envelope's predicted time constant [s]: the adaptation pole's, or the model's start-up transient
+    (``tau_path_s``, the modified update) where that is slower; None without an adaptation pole."""
+    if cell.tau_eigen_s is None:
+        return None
+    return max(cell.tau_eigen_s, cell.tau_path_s) if cell.tau_path_s is not None else cell.tau_eigen_s
+
+
+def update_verdicts(bench, reference: str = UPDATE_REFERENCE) -> list:
+    """Each variant with another update than FxLMS (``Variant.update``) against ``reference`` under every
+    condition where both converged: "mfxlms-nb converges 3.1x faster than fxlms-nb at phase-60 (...)", the ratio
+    of their time constants (:func:`_speed`: fitted to the line envelope, else the convergence time) beside the
+    ratio the theory predicts (:func:`_predicted_tau`: the adaptation poles, or the slower start-up transient
+    of the modified update's model)."""
+    names = [v["name"] for v in bench.variants]
+    if reference not in names:
+        return []
+    cells = _cells(bench)
+    desc = {c["name"]: c.get("description", "") for c in bench.conditions}
+    out = []
+    for v in bench.variants:
+        if v.get("update", "fxlms") == "fxlms":
+            continue
+        name = v["name"]
+        for cond in [c["name"] for c in bench.conditions]:
+            mine, ref = cells.get((name, cond)), cells.get((reference, cond))
+            if mine is None or ref is None or not (mine.applies and ref.applies):
+                continue
+            where = f"{cond} ({desc[cond]})" if desc[cond] else cond
+            a, b = _speed(mine), _speed(ref)
+            if a is None or b is None:
+                who = " and ".join(n for n, x in ((name, a), (reference, b)) if x is None)
+                out.append(f"{name} and {reference} at {where}: not compared: {who} has no time constant there (it "
+                           f"grew).")
+                continue
+            r = b / a
+            words = f"{r:.1f}x faster" if r >= 1.0 else f"{1.0 / r:.1f}x slower"
+            th = ""
+            pred = _predicted_tau(mine)
+            if pred is not None and ref.tau_eigen_s is not None:
+                rt = ref.tau_eigen_s / pred
+                how = ("the exact loops' adaptation poles" if pred == mine.tau_eigen_s else
+                       f"its model's start-up transient (slower than its adaptation pole, {mine.tau_eigen_s:.3g} s) "
+                       f"and the reference's adaptation pole")
+                words_t = f"{rt:.1f}x faster" if rt >= 1.0 else f"{1.0 / rt:.1f}x slower"
+                th = f"; {how} predict {words_t} (tau {pred:.3g} s against {ref.tau_eigen_s:.3g} s)"
+
+            out.append(f"{name} converges {words} than {reference} at {where} (time constant {a:.3g} s against "
+                       f"{b:.3g} s{th}).")
     return out
 
 
@@ -121,13 +174,18 @@ def theory_verdicts(bench) -> list:
     out = []
     pairs = [(c, c.tau_fit_s) for c in bench.cells if c.tau_fit_s is not None]
     for field, what in (("tau_eigen_s", "the exact loop's adaptation pole"),
-                        ("tau_small_mu_s", "the first-order (small-mu) formula")):
-        judged = [(c, t) for c, t in pairs if getattr(c, field) is not None]
+                        ("tau_small_mu_s", "the first-order (small-mu) formula"),
+                        ("predicted", "the predicted envelope (the adaptation pole, or the modified update's slower "
+                                      "model start-up)")):
+        get = _predicted_tau if field == "predicted" else (lambda c, f=field: getattr(c, f))
+        if field == "predicted" and not any(c.tau_path_s is not None for c, _ in pairs):
+            continue
+        judged = [(c, t) for c, t in pairs if get(c) is not None]
         if not judged:
             continue
-        ok = [c for c, t in judged if abs(t / getattr(c, field) - 1.0) <= THEORY_REL]
-        worst = max(judged, key=lambda ct: abs(ct[1] / getattr(ct[0], field) - 1.0))
-        dev = worst[1] / getattr(worst[0], field) - 1.0
+        ok = [c for c, t in judged if abs(t / get(c) - 1.0) <= THEORY_REL]
+        worst = max(judged, key=lambda ct: abs(ct[1] / get(ct[0]) - 1.0))
+        dev = worst[1] / get(worst[0]) - 1.0
         out.append(f"the fitted time constant lies within {THEORY_REL:.0%} of {what} in {len(ok)} of {len(judged)} "
                    f"cells (largest deviation {dev:+.0%}, {worst[0].variant} at {worst[0].condition}).")
     after = [(c, c.tau_after_fit_s) for c in bench.cells if c.tau_after_fit_s is not None]
@@ -166,8 +224,9 @@ def edge_verdicts(bench) -> list:
     out = []
     for e in bench.edges:
         if e.edge_deg is None:
-            out.append(f"{e.variant}: no edge between 60 and 120 deg of phase error (it either fails at 60 or holds "
-                       f"at 120 deg).")
+            lo, hi = e.bracket_deg
+            out.append(f"{e.variant}: no edge between {lo:.3g} and {hi:.3g} deg of phase error (it either fails at "
+                       f"{lo:.3g} or holds at {hi:.3g} deg).")
             continue
         th = "" if e.theory_deg is None else f", beside {e.theory_deg:.1f} deg for the exact loop"
         if e.leak:     # a leak adds mu beta to the decay rate: the edge moves past 90 deg by design
@@ -184,8 +243,8 @@ def edge_verdicts(bench) -> list:
 
 def verdicts(bench) -> list:
     """Every verdict, in words, each computed from the numbers with the thresholds above."""
-    return (speed_verdicts(bench) + effort_verdicts(bench) + robustness_verdicts(bench) + theory_verdicts(bench)
-            + edge_verdicts(bench))
+    return (speed_verdicts(bench) + update_verdicts(bench) + effort_verdicts(bench) + robustness_verdicts(bench)
+            + theory_verdicts(bench) + edge_verdicts(bench))
 
 
 def measure_table(bench, measure: str) -> list:
@@ -252,14 +311,15 @@ def curves_figure(bench, cells=None):
 
 
 def theory_lines(bench) -> list:
-    lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | attenuation [dB] | "
-             "leak closed form [dB] | misadjustment | a/cos(phi) |", "|---" * 9 + "|"]
+    lines = ["| variant | condition | tau fitted [s] | tau small-mu [s] | tau exact loop [s] | "
+             "tau model start-up [s] | attenuation [dB] | leak closed form [dB] | misadjustment | a/cos(phi) |",
+             "|---" * 10 + "|"]
     for c in bench.cells:
         if c.tau_small_mu_s is None and c.tau_eigen_s is None and c.attenuation_theory_db is None:
             continue
         lines.append(f"| {c.variant} | {c.condition} | {_fmt(c.tau_fit_s)} | {_fmt(c.tau_small_mu_s)} | "
-                     f"{_fmt(c.tau_eigen_s)} | {_fmt(c.attenuation_db)} | {_fmt(c.attenuation_theory_db)} | "
-                     f"{_fmt(c.misadjustment)} | {_fmt(c.misadjustment_theory)} |")
+                     f"{_fmt(c.tau_eigen_s)} | {_fmt(c.tau_path_s)} | {_fmt(c.attenuation_db)} | "
+                     f"{_fmt(c.attenuation_theory_db)} | {_fmt(c.misadjustment)} | {_fmt(c.misadjustment_theory)} |")
     return lines
 
 
@@ -281,15 +341,17 @@ def report_md(bench, figures: dict) -> str:
     s = bench.settings
     out = ["# avc controllers: FxLMS variants under the conditions that break them", "",
            f"Concept {s['concept']}, mesh frequency {s['mesh_hz']:g} Hz, {s['duration_s']:g} s per cell, seed "
-           f"{s['seed']}. Each variant's step size is fixed on the exact model (its mu_fraction of the bound) and "
+           f"{s['seed']}. Each variant's step size is fixed on the exact model (its mu_fraction of its update's "
+           "own bound: FxLMS the closed loop's poles, the modified update 2/sum|Shat|^2) and "
            "kept under every condition. 'grew': the line's envelope ends at or above the uncontrolled line and still rises.", "",
            "## Verdicts", ""] + [f"* {v}" for v in verdicts(bench)] + ["", "## Variants", "",
-                                                                       "| name | form | normalised | leak for [dB] | "
-                                                                       "lines | model | concept | mu_fraction | "
-                                                                       "description |", "|---" * 9 + "|"]
+                                                                       "| name | form | update | normalised | "
+                                                                       "leak for [dB] | lines | model | concept | "
+                                                                       "mu_fraction | description |", "|---" * 10 + "|"]
     for v in bench.variants:
-        out.append(f"| {v['name']} | {v['form']} | {_fmt(v['normalized'])} | {_fmt(v['leak_db'])} | {v['harmonics']} "
-                   f"| {v['model']} | {v['concept'] or s['concept']} | {v['mu_fraction']:g} | {v['description']} |")
+        out.append(f"| {v['name']} | {v['form']} | {v.get('update', 'fxlms')} | {_fmt(v['normalized'])} | "
+                   f"{_fmt(v['leak_db'])} | {v['harmonics']} | {v['model']} | {v['concept'] or s['concept']} | "
+                   f"{v['mu_fraction']:g} | {v['description']} |")
     out += ["", "## Conditions", ""] + [f"* **{c['name']}**: {c['description']}" for c in bench.conditions]
     for m, (label, unit) in MEASURES.items():
         out += ["", f"## {label} [{unit}]", ""] + measure_table(bench, m)
@@ -299,7 +361,9 @@ def report_md(bench, figures: dict) -> str:
             "Narrowband cells with the model given (exact or perturbed), constant speed: the small-mu time constant "
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
             "pole (with the leak: notch poles at (1 - mu beta) e^{+-jw}); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
-            "misadjustment a/cos(phi) under sensor noise.", ""] + theory_lines(bench)
+            "misadjustment a/cos(phi) under sensor noise. The modified update (mfxlms-nb) adds the start-up "
+            "transient of its FIR model (tau model start-up): its envelope is predicted to decay with the slower "
+            "of that and its own loop's adaptation pole.", ""] + theory_lines(bench)
     changes = change_lines(bench)
     if changes:
         out += ["", "## After a change during the run (mesh step, drift)", "",

@@ -22,6 +22,7 @@ import numpy as np
 from avc import checks
 from avc.errors import InputError, InputTypeError
 from avc.studies import controller_theory as theory
+from avc.studies.controller_updates import UPDATES, Update  # noqa: F401 (Update re-exported)
 
 INF = math.inf
 MODEL_KINDS = ("exact", "identified", "online")
@@ -34,7 +35,8 @@ class Variant:
     exact model (None: no leak); ``harmonics`` controlled (1..); ``model``: the secondary-path model
     ("exact" from the plant, "identified" offline, "online" Eriksson-style); ``concept``: the
     actuator(s), a combination "c3+c4" for a multichannel loop (None: the benchmark's concept);
-    ``mu_fraction``: the step size as this fraction of the exact model's bound."""
+    ``mu_fraction``: the step size as this fraction of the exact model's bound (the update's own bound:
+    :data:`UPDATES`); ``update``: the weight update, a key of :data:`UPDATES`."""
 
     name: str
     form: str = "narrowband"
@@ -46,6 +48,7 @@ class Variant:
     taps: int | None = None
     mu_fraction: float = 0.1
     description: str = ""
+    update: str = "fxlms"
 
 
 @dataclass(frozen=True)
@@ -105,6 +108,8 @@ _VARIANTS = (
     Variant("fxlms-nb-id", model="identified", description="narrowband, model identified offline"),
     Variant("fxlms-nb-online", model="online", description="narrowband, model identified online"),
     Variant("fxlms-nb-mc", concept="c3+c4", description="multichannel narrowband, c3 and c4 together"),
+    Variant("mfxlms-nb", update="modified", description="modified narrowband FxLMS: the error recomputed with the "
+                                                        "current weights (at 0.1 of its own bound, 2/|Shat|^2)"),
 )
 _CONDITIONS = (
     Condition("nominal", description="exact model, constant speed, no noise"),
@@ -124,11 +129,11 @@ _CONDITIONS = (
 )
 DEFAULT_VARIANTS = MappingProxyType({v.name: v for v in _VARIANTS})
 DEFAULT_CONDITIONS = MappingProxyType({c.name: c for c in _CONDITIONS})
-QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir")
+QUICK_VARIANTS = ("fxlms-nb", "nfxlms-nb", "leaky-nb", "fxlms-fir", "mfxlms-nb")
 QUICK_CONDITIONS = ("nominal", "phase-60", "phase-100", "gain-2", "err-snr-20")
 # what this benchmark leaves out: these need changes to the loop's kernel
 NOT_COVERED = (
-    "modified FxLMS (the error recomputed with the current weights): not in the loop's kernel",
+    "the modified FxLMS in the FIR form (on a broadband reference): the loop's kernel has it narrowband only",
     "the FIR form's per-eigenvector decay 1/(mu lambda_i) needs a white reference: checked on a small plant in the "
     "tests, not in this matrix (the rotor's reference is tonal)",
 )
@@ -172,7 +177,10 @@ class BenchmarkCell:
     ``tau_after_theory_s`` 1 / (a rho cos psi + mu beta) (one channel), ``tau_after_eigen_s`` from the exact
     loop's adaptation pole on the plant and lines after the change (with the leak) and ``recovered_theory_s``
     (RECOVERY_DB / 8.69 of the exact, else the small-mu, time constant); a leak's ``attenuation_theory_db``
-    is then that of the paths after the change (the steady tail lies after it)."""
+    is then that of the paths after the change (the steady tail lies after it);
+    the modified update adds ``tau_path_s``, the time constant of its model's start-up
+    transient (:func:`avc.studies.controller_theory.tail_time_constant`): its envelope is predicted to decay
+    with the slower of that and ``tau_eigen_s``."""
 
     variant: str
     condition: str
@@ -184,6 +192,7 @@ class BenchmarkCell:
     tau_fit_s: float | None = None
     tau_small_mu_s: float | None = None
     tau_eigen_s: float | None = None
+    tau_path_s: float | None = None
     attenuation_db: float | None = None
     attenuation_theory_db: float | None = None
     misadjustment: float | None = None
@@ -228,6 +237,7 @@ class EdgeResult:
     diverged_deg: float | None
     theory_deg: float | None
     runs: int
+    bracket_deg: tuple = (60.0, 120.0)   # the phase errors [deg] the bisection started from
     leak: float = 0.0
 
 
@@ -394,6 +404,7 @@ def run_cell(scn, variant: Variant, condition: Condition, settings: dict, mu=Non
               model=variant.model, snr_ref_db=condition.snr_ref_db, snr_err_db=condition.snr_err_db,
               seed=settings["seed"], mesh_hz_end=mesh_end, keep_result=True, allow_large=True, mesh_step=step,
               drift=condition.drift(duration_s))
+    kw.update(UPDATES[variant.update].run_kw)
     if mu is None:
         kw["mu_fraction"] = variant.mu_fraction
     else:
@@ -501,30 +512,9 @@ def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, lin
 
 
 def _theory(rl, s, shat, mu, variant, condition, leak, dc, f_hz) -> dict:
-    """The mean-weight recursion's time constants and the leak's closed form for one cell (mesh frequency
-    ``f_hz``; a cell whose loop changes during the run: before the change)."""
-    from avc.engine.arrays import loop_arrays
-
-    fs = rl.plant.fs_hz
-    mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
-    arrays = loop_arrays(rl.plant, rl.displacement_outputs)
-    om = 2 * np.pi * np.arange(1, variant.harmonics + 1) * float(f_hz) / fs
-    out = {}
-    siso = s.shape[:2] == (1, 1)
-    radius = theory.loop_poles(arrays, om, shat, mu_eff, dc, 1.0 - mu * leak)[1]
-    if siso:
-        a = theory.effective_a(mu_eff, abs(s[0, 0, 0]), abs(shat[0, 0, 0]))
-        phi = math.degrees(float(np.angle(s[0, 0, 0] / shat[0, 0, 0])))
-        pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
-        out.update(tau_small_mu_s=pred.tau_small_mu_s, tau_eigen_s=pred.tau_eigen_s)
-        if math.isfinite(condition.snr_err_db) and leak == 0.0:
-            out["misadjustment_theory"] = theory.misadjustment(a, phi)
-        if leak > 0:
-            # beta acts against mu_eff: in the normalised update the leak factor is 1 - mu_bar beta
-            out["attenuation_theory_db"] = theory.leak_attenuation_db(leak * mu / mu_eff, s[0, 0, 0], shat[0, 0, 0])
-    elif radius is not None and radius < 1:
-        out["tau_eigen_s"] = -1.0 / math.log(radius) / fs
-    return out
+    """The theory of one cell, by the variant's update (:data:`UPDATES`), at mesh frequency ``f_hz`` (a cell
+    whose loop changes during the run: before the change)."""
+    return UPDATES[variant.update].theory(rl, s, shat, mu, variant, condition, leak, dc, f_hz)
 
 
 def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float = 60.0, hi_deg: float = 120.0,
@@ -551,15 +541,21 @@ def edge_search(scn, variant: Variant, settings: dict, mu: float, lo_deg: float 
 
     lo, hi = float(lo_deg), float(hi_deg)
     edge_th = _theory_edge(scn, variant, settings, mu, leak) if theory else None
+    if UPDATES[variant.update].edge_centred and edge_th is not None:   # the same width, about the theory's edge
+        width = hi - lo
+        lo = min(max(edge_th - 0.5 * width, 0.0), 180.0 - width)
+        hi = lo + width
+    bracket = (_round(lo), _round(hi))
     if grows(lo) or not grows(hi):
-        return EdgeResult(variant.name, None, None, None, edge_th, n, _round(leak))
+        return EdgeResult(variant.name, None, None, None, edge_th, n, bracket, _round(leak))
     while hi - lo > tol_deg:
         mid = 0.5 * (lo + hi)
         if grows(mid):
             hi = mid
         else:
             lo = mid
-    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n, _round(leak))
+    return EdgeResult(variant.name, _round(0.5 * (lo + hi)), _round(lo), _round(hi), edge_th, n, bracket,
+                      _round(leak))
 
 
 def _theory_edge(scn, variant, settings, mu, leak=0.0):
@@ -576,10 +572,7 @@ def _theory_edge(scn, variant, settings, mu, leak=0.0):
     arrays = loop_arrays(rl.plant, rl.displacement_outputs)
     om = 2 * np.pi * f_lines / rl.plant.fs_hz
     mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(s) ** 2)))
-
-    def radius(phi):
-        return theory.loop_radius(arrays, om, s * np.exp(-1j * math.radians(phi)), mu_eff, dc, 1.0 - mu * leak)
-    return _round(theory.loop_edge_deg(radius, 0.0, 180.0, 0.05), 6)
+    return _round(UPDATES[variant.update].edge_theory(arrays, om, s, mu_eff, dc, 1.0 - mu * leak), 6)
 
 
 # ------------------------------------------------------------------------------------------ matrix
@@ -612,6 +605,10 @@ def _pick(items, registry, name, cls, quick_names):
 
 def _check_variant(v: Variant):
     checks.choice(v.form, "variants", ("narrowband", "fir"))
+    checks.choice(v.update, "variants", tuple(UPDATES))
+    if v.update == "modified" and (v.form != "narrowband" or v.model != "exact"):
+        raise InputError(f"variants: {v.name}: the modified update runs narrowband with the model given (exact)",
+                         parameter="variants")
     checks.choice(v.model, "variants", MODEL_KINDS)
     checks.count(v.harmonics, "variants", 1, 8)
     checks.number(v.mu_fraction, "variants", 0.0, 1.0, lo_open=True, hi_open=True)
