@@ -32,6 +32,8 @@ def _fxlms_args(cell, variant, condition, settings):
         args += ["--taps", str(variant["taps"])]
     if variant["normalized"]:
         args.append("--normalized")
+    if variant.get("update") == "modified":
+        args.append("--modified")
     return args
 
 
