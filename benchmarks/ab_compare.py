@@ -8,8 +8,8 @@ Each round runs both checkouts once, in alternating order (A B, then B A, ...), 
 speeds up or slows down during the run weighs on both alike. One warm-up run of each comes first (it
 compiles or loads the numba cache, and is not counted). Both use this interpreter, with PYTHONPATH
 naming the checkout, so the same packages serve both, and with bytecode caching on whatever the
-environment says (a user's install writes .pyc; without them each run compiles its sources anew). Reported: every round's wall time, the medians,
-and their ratio (this / baseline). The answer is checked: the active concepts' rows of both runs'
+environment says (a user's install writes .pyc; without them each run compiles its sources anew).
+Reported: every round's wall time, the medians, and their ratio (this / baseline). The answer is checked: the active concepts' rows of both runs'
 summary.json hold the same numbers (within 1e-9 relative; their words and the absorber's rows may
 change between versions), or the row says ok=False.
 """

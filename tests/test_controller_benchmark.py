@@ -189,7 +189,8 @@ def test_edge_search_bisects_what_it_is_given():
     assert res.converged_deg <= 87.3 < res.diverged_deg and res.diverged_deg - res.converged_deg <= 0.5
     assert calls[:2] == [60.0, 120.0] and res.runs == len(calls)
     # no bracket: a loop that grows everywhere has no edge in [60, 120]
-    none = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, run=lambda c: {"diverged": True, "approach_slope_db_per_s": None}, theory=False)
+    none = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, theory=False,
+                          run=lambda c: {"diverged": True, "approach_slope_db_per_s": None})
     assert none.edge_deg is None and none.runs == 1
     # a run whose line settled to round-off converges, whatever its slope
     settled = cb.edge_search(None, cb.DEFAULT_VARIANTS["fxlms-nb"], {}, 1.0, tol_deg=0.5, theory=False,

@@ -360,7 +360,8 @@ def report_md(bench, figures: dict) -> str:
     out += ["", "## Theory beside the measured numbers", "",
             "Narrowband cells with the model given (exact or perturbed), constant speed: the small-mu time constant "
             "1/(a cos phi + mu beta) with a = mu_eff |S||Shat|/2, and -1/ln(rho) of the exact loop's adaptation "
-            "pole (with the leak: notch poles at (1 - mu beta) e^{+-jw}); the leak's closed form 20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
+            "pole (with the leak: notch poles at (1 - mu beta) e^{+-jw}); the leak's closed form "
+            "20 log10|1 + conj(Shat) S/(2 beta)|; the first-order "
             "misadjustment a/cos(phi) under sensor noise. The modified update (mfxlms-nb) adds the start-up "
             "transient of its FIR model (tau model start-up): its envelope is predicted to decay with the slower "
             "of that and its own loop's adaptation pole.", ""] + theory_lines(bench)

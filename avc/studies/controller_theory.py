@@ -70,7 +70,8 @@ def loop_poles(arrays, omegas_rad, shat, mu_eff: float, delay_samples: int, leak
                                                         float(leak_factor)))
     # at mu = 0 the notches' poles are lam e^{+-j omega_h}, one pair per (sensor or actuator channel, line)
     K, J = shat.shape[:2]
-    notch = [leak_factor * np.exp(sgn * 1j * w) for w in np.atleast_1d(omegas_rad) for sgn in (1, -1) for _ in range(min(K, J))]
+    notch = [leak_factor * np.exp(sgn * 1j * w) for w in np.atleast_1d(omegas_rad) for sgn in (1, -1)
+             for _ in range(min(K, J))]
     free = list(range(len(ev)))
     adapt = []
     for z0 in notch:

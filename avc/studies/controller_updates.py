@@ -84,7 +84,8 @@ class Update:
     """A weight update a variant can name (:data:`UPDATES`): ``run_kw``, the keywords of
     :func:`avc.studies.fxlms.fxlms_case` that select it; ``bound``, the bound its ``mu_fraction`` is taken of, in
     words; ``theory`` (cell -> the theory fields of :class:`BenchmarkCell`) and ``edge_theory`` (the exact loop's
-    robustness edge [deg], given the leak factor 1 - mu beta); ``edge_centred``: the edge search brackets 60 deg around that theory edge instead of
+    robustness edge [deg], given the leak factor 1 - mu beta); ``edge_centred``: the edge search brackets 60 deg
+    around that theory edge instead of
     the 60..120 deg of the 90 deg rule (an update whose edge lies far from it)."""
 
     name: str
