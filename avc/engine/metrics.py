@@ -80,6 +80,22 @@ def db(a):
     return 20.0 * np.log10(np.maximum(np.abs(a), 1e-300))
 
 
+def period_windows(phase: np.ndarray, periods: int) -> tuple:
+    """(start, stop) sample indices of consecutive windows of ``periods`` whole base periods: window m holds
+    the samples whose phase lies in [2 pi periods m, 2 pi periods (m + 1)) from the first sample's (empty
+    windows dropped; none when the record is shorter than one)."""
+    phase = np.asarray(phase, dtype=float)
+    cyc = (phase - phase[0]) / (2 * np.pi * int(periods))
+    n_win = int(np.floor(cyc[-1] + 1e-12)) if len(cyc) else 0
+    if n_win < 1:
+        return np.zeros(0, int), np.zeros(0, int)
+    b = np.searchsorted(cyc, np.arange(n_win + 1) - 1e-9)
+    b[-1] = min(b[-1], len(phase))
+    start, stop = b[:-1], b[1:]
+    keep = stop > start
+    return start[keep], stop[keep]
+
+
 def line_envelope(x: np.ndarray, phase: np.ndarray, harmonics, periods: int):
     """Complex line amplitudes of ``x`` over consecutive windows of ``periods`` whole base periods.
 
@@ -88,15 +104,9 @@ def line_envelope(x: np.ndarray, phase: np.ndarray, harmonics, periods: int):
     and X (H, windows), X_h = (2/n) sum x e^{-j h phase} over the window."""
     x = np.asarray(x, dtype=float)
     phase = np.asarray(phase, dtype=float)
-    cyc = (phase - phase[0]) / (2 * np.pi * int(periods))
-    n_win = int(np.floor(cyc[-1] + 1e-12)) if len(cyc) else 0
-    if n_win < 1:
-        return np.zeros(0, int), np.zeros(0, int), np.zeros((len(harmonics), 0), complex)
-    b = np.searchsorted(cyc, np.arange(n_win + 1) - 1e-9)
-    b[-1] = min(b[-1], len(x))
-    start, stop = b[:-1], b[1:]
-    keep = stop > start
-    start, stop = start[keep], stop[keep]
+    start, stop = period_windows(phase, periods)
+    if not len(start):
+        return start, stop, np.zeros((len(harmonics), 0), complex)
     h = np.asarray(harmonics, dtype=float)[:, None]
     z = x[None, :] * np.exp(-1j * h * phase[None, :])
     X = np.add.reduceat(z, start, axis=1)

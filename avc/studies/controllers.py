@@ -215,14 +215,16 @@ def _approach(r, base_hz: float, line_t_s) -> tuple:
 
 def _window_phasors(y, phase, periods: int) -> np.ndarray:
     """X_m = a - j b of the least-squares a cos(phase) + b sin(phase) on each window of ``periods`` whole
-    periods (the windows of :func:`avc.engine.metrics.line_envelope`)."""
-    cyc = (phase - phase[0]) / (2 * np.pi * periods)
-    n_win = int(np.floor(cyc[-1] + 1e-12))
-    b = np.searchsorted(cyc, np.arange(n_win + 1) - 1e-9)
-    start = b[:-1][b[1:] > b[:-1] + 2]
+    periods (:func:`avc.engine.metrics.period_windows`, as the envelope's) that holds more than two samples."""
+    from avc.engine.metrics import period_windows
+
+    start, stop = period_windows(phase, periods)
+    keep = stop > start + 2
+    start, stop = start[keep], stop[keep]
     c, s_ = np.cos(phase), np.sin(phase)
-    sums = [np.add.reduceat(v, start)[:-1] for v in (c * c, s_ * s_, c * s_, y * c, y * s_)]
-    cc, ss, cs, yc, ys = sums
+    # reduceat's sum i runs to start i + 1; its last runs on to the record's end, past its window: left out
+    cc, ss, cs, yc, ys = (np.add.reduceat(v, start)[:-1] if len(start) > 1 else np.zeros(0)
+                          for v in (c * c, s_ * s_, c * s_, y * c, y * s_))
     det = cc * ss - cs * cs
     a = (yc * ss - ys * cs) / det
     bb = (ys * cc - yc * cs) / det
@@ -343,7 +345,6 @@ def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, lin
     tachometer, psi = 0 at the new lines; the drift: S_after / S_before, the model staying nominal); the
     small-mu time constant 1 / (a rho cos psi + mu beta), a = mu_eff |Shat|^2 / 2 (line 1, one channel), and
     -1 / ln(rho_a) of the exact loop's adaptation pole on the plant and lines after the change (its leak too)."""
-    from avc.engine.arrays import loop_arrays
     from avc.engine.drift import rotor_changes
     from avc.engine.paths import secondary_path
 
@@ -358,20 +359,14 @@ def _after_change(scn, rl, condition, variant, pert, mu, leak, dc, t_change, lin
     out = dict(change_s=float(t_change), model_error_rho=abs(ratio),
                model_error_psi_deg=math.degrees(math.atan2(ratio.imag, ratio.real)))
     if variant.form == "narrowband" and variant.model == "exact":
-        fs = rl.plant.fs_hz
-        mu_eff = theory.effective_mu(mu, variant.normalized, float(np.sum(np.abs(shat) ** 2)))
-        arrays = loop_arrays(plant_after, rl.displacement_outputs)
-        radius = theory.loop_poles(arrays, 2 * np.pi * f_after / fs, shat, mu_eff, dc, 1.0 - mu * leak)[1]
-        if shat.shape[:2] == (1, 1):
-            a = theory.effective_a(mu_eff, abs(s_after[0, 0, 0]), abs(shat[0, 0, 0]))
-            phi = math.degrees(float(np.angle(s_after[0, 0, 0] / shat[0, 0, 0])))
-            pred = theory.decay_prediction(a, phi, fs, radius, mu_beta=mu * leak)
-            out.update(tau_after_theory_s=pred.tau_small_mu_s, tau_after_eigen_s=pred.tau_eigen_s)
-            if leak > 0:      # the steady tail lies after the change: the leak's fixed point on those paths
-                out["attenuation_theory_db"] = theory.leak_attenuation_db(leak * mu / mu_eff, s_after[0, 0, 0],
-                                                                          shat[0, 0, 0])
-        elif radius is not None and radius < 1:
-            out["tau_after_eigen_s"] = -1.0 / math.log(radius) / fs
+        # the FxLMS closed forms of a cell (UPDATES["fxlms"]) on the plant and lines after the change; a leak's
+        # attenuation is then that of the paths after it (the steady tail lies after the change)
+        th = UPDATES["fxlms"].theory(replace(rl, plant=plant_after), s_after, shat, mu, variant, condition, leak, dc,
+                                     float(rl.drive.base_hz[-1]))
+        for before, after in (("tau_small_mu_s", "tau_after_theory_s"), ("tau_eigen_s", "tau_after_eigen_s"),
+                              ("attenuation_theory_db", "attenuation_theory_db")):
+            if before in th:
+                out[after] = th[before]
         tau = out.get("tau_after_eigen_s") or out.get("tau_after_theory_s")
         if tau is not None:
             out["recovered_theory_s"] = tau * RECOVERY_DB / theory.LOG10_E_DB
@@ -694,17 +689,12 @@ class _Runner:
         else:
             cell = run_cell(scn, variant, cond, settings, mu=nom["mu"], leak=nom["leak"])
             if self.journal is not None:
-                from avc.io import to_jsonable
-
-                self.journal.append({"id": eid, "edge_of": nominal_id, "cell": cell,
-                                     "case": to_jsonable({"variant": asdict(variant), "condition": asdict(cond)})})
+                self.journal.append({"id": eid, "edge_of": nominal_id, "cell": cell, "case": _case(variant, cond)})
         if progress is not None:
             progress(1, label=label)
         return cell
 
     def run(self, scn, jobs, settings, ids, done, timing, progress) -> dict:
-        from avc.io import to_jsonable
-
         out, todo = {}, []
         for v, c, mu, leak in jobs:
             key = (v.name, c.name)
@@ -716,11 +706,10 @@ class _Runner:
             else:
                 todo.append((key, cid, v, c, mu, leak))
         pool = self.executor or self.pool
-        case = lambda v, c: to_jsonable({"variant": asdict(v), "condition": asdict(c)})  # noqa: E731
         if pool is None:
             for key, cid, v, c, mu, leak in todo:
                 cell, sec = _cell_job(scn, v, c, settings, mu, leak)
-                self._record(key, cid, case(v, c), cell, sec, out, timing, progress)
+                self._record(key, cid, _case(v, c), cell, sec, out, timing, progress)
             return out
         from concurrent.futures import as_completed
 
@@ -730,11 +719,18 @@ class _Runner:
             for fut in as_completed(futs):
                 key, cid, v, c = futs[fut]
                 cell, sec = fut.result()
-                self._record(key, cid, case(v, c), cell, sec, out, timing, progress)
+                self._record(key, cid, _case(v, c), cell, sec, out, timing, progress)
         finally:
             for fut in futs:
                 fut.cancel()
         return out
+
+
+def _case(variant, condition) -> dict:
+    """A journal line's ``case``: the variant and the condition it ran, as JSON-ready dicts."""
+    from avc.io import to_jsonable
+
+    return to_jsonable({"variant": asdict(variant), "condition": asdict(condition)})
 
 
 def _exists(path) -> bool:
